@@ -1,0 +1,330 @@
+//! The gait environment: time slots of held serpenoid targets, and every per-slot quantity of the
+//! paper's Section III.B (eqs. 6-11) plus the observations the learners need.
+//!
+//! One slot runs as three named stages, in the spirit of rapier's pipeline:
+//! 1. [`SnakeEnv::apply_gait`] writes the eq. (5) targets of the current control step into `ctrl`;
+//! 2. [`SnakeEnv::integrate_control_step`] holds them for the control step's physics steps and
+//!    accumulates joint power, torque and angular velocity in the same pass (no allocation);
+//! 3. [`SnakeEnv::finish_slot`] turns the accumulators into a [`SlotReport`] and checks MuJoCo's
+//!    warning counters and the state for non-finite values.
+
+pub mod layout;
+
+pub use layout::SnakeLayout;
+
+use crate::error::{Error, Result};
+use crate::mujoco::{Data, Model};
+use crate::robot::{Serpenoid, N_JOINTS, N_MODULES};
+use std::sync::Arc;
+
+/// Length of the continuous observation (SPEC 6): per joint, slot-mean torque, slot-mean angular
+/// velocity and angle at the slot's end.
+pub const OBSERVATION_LEN: usize = 3 * N_JOINTS;
+
+/// Angular velocity that maps to 1.0 in the observation, rad/s (the fastest action's target speed,
+/// `30 deg x 31 deg / 50 ms`, is about 5.7 rad/s).
+pub const OBS_ANGVEL_SCALE: f64 = 10.0;
+
+/// Time structure and episode limits (SPEC 3 and 4).
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnvConfig {
+    /// Eq. (5) shape parameters.
+    pub gait: Serpenoid,
+    /// Control step (zero-order hold of the targets), seconds.
+    pub control_dt_s: f64,
+    /// Control steps per time slot (one learning step).
+    pub control_steps_per_slot: usize,
+    /// Forward head progress that terminates an episode, metres.
+    pub goal_distance_m: f64,
+    /// Slot cap that truncates an episode.
+    pub max_slots: usize,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        EnvConfig {
+            gait: crate::robot::GaitPreset::Paper.gait(),
+            control_dt_s: 0.05,
+            control_steps_per_slot: 10,
+            goal_distance_m: 0.5,
+            max_slots: 400,
+        }
+    }
+}
+
+/// Everything measured over one time slot `k`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SlotReport {
+    /// Slot index `k` within the episode, starting at 1.
+    pub slot: usize,
+    /// Simulated time at the slot's end, seconds since the episode start.
+    pub t_end_s: f64,
+    /// Eq. (6) as a time average: mean of `|tau_i * dphi_i|` over the slot's physics steps, watts.
+    pub joint_power_w: [f64; N_JOINTS],
+    /// Eq. (8): robot power, the sum of the joint powers, watts.
+    pub power_w: f64,
+    /// Forward velocity: x displacement of the head's centre of mass over the slot / slot time.
+    pub velocity_mps: f64,
+    /// Eq. (10): Euclidean (x, y) displacement of the head over the slot / slot time.
+    pub speed_eq10_mps: f64,
+    /// Head centre of mass at the slot's end, world metres.
+    pub head: [f64; 3],
+    /// Forward (x) progress of the head since the episode start, metres.
+    pub progress_m: f64,
+    /// Continuous state for the deep learners (SPEC 6), scaled to about [-1, 1].
+    pub observation: [f64; OBSERVATION_LEN],
+    /// Mean number of contacts per physics step over the slot.
+    pub mean_contacts: f64,
+    /// The head has progressed the goal distance.
+    pub terminated: bool,
+    /// The slot cap is reached without termination.
+    pub truncated: bool,
+}
+
+impl SlotReport {
+    /// Eq. (7): power of module `j` (1-based), the sum of its male and female joints, watts.
+    pub fn module_power_w(&self, module: usize) -> f64 {
+        assert!(
+            (1..=N_MODULES).contains(&module),
+            "module {module} out of 1..={N_MODULES}"
+        );
+        self.joint_power_w[2 * module - 2] + self.joint_power_w[2 * module - 1]
+    }
+}
+
+/// Per-slot sums filled by the physics loop.
+#[derive(Debug, Clone, Default)]
+struct SlotAccumulator {
+    power: [f64; N_JOINTS],
+    torque: [f64; N_JOINTS],
+    angvel: [f64; N_JOINTS],
+    contacts: usize,
+    steps: usize,
+}
+
+/// The snake on a flat floor, driven one time slot at a time.
+///
+/// ```
+/// use snakegait::env::{EnvConfig, SnakeEnv};
+/// let model = snakegait::mujoco::Model::from_xml("models/snake8.xml").unwrap();
+/// let mut env = SnakeEnv::new(&model, EnvConfig::default()).unwrap();
+/// let report = env.step_slot(18.0).unwrap();
+/// assert_eq!(report.slot, 1);
+/// assert!(report.power_w > 0.0);
+/// ```
+#[derive(Clone)]
+pub struct SnakeEnv {
+    data: Data,
+    layout: SnakeLayout,
+    config: EnvConfig,
+    physics_steps_per_control: usize,
+    control_step: u64,
+    slot: usize,
+    head_start: [f64; 3],
+    head_prev: [f64; 3],
+    accumulator: SlotAccumulator,
+}
+
+impl SnakeEnv {
+    /// Builds the environment on a loaded model and resets it to the episode start.
+    pub fn new(model: &Arc<Model>, config: EnvConfig) -> Result<SnakeEnv> {
+        config.gait.validate()?;
+        let physics_steps_per_control = physics_steps_per_control(model, &config)?;
+        if config.control_steps_per_slot == 0 || config.max_slots == 0 {
+            return Err(Error::InvalidValue {
+                key: "env.control_steps_per_slot / env.max_slots".into(),
+                value: format!("{} / {}", config.control_steps_per_slot, config.max_slots),
+                reason: "must be positive".into(),
+            });
+        }
+        if config.goal_distance_m.is_nan() || config.goal_distance_m <= 0.0 {
+            return Err(Error::InvalidValue {
+                key: "env.goal_distance_m".into(),
+                value: config.goal_distance_m.to_string(),
+                reason: "must be a positive distance in metres".into(),
+            });
+        }
+        let mut env = SnakeEnv {
+            data: Data::new(model)?,
+            layout: SnakeLayout::resolve(model)?,
+            config,
+            physics_steps_per_control,
+            control_step: 0,
+            slot: 0,
+            head_start: [0.0; 3],
+            head_prev: [0.0; 3],
+            accumulator: SlotAccumulator::default(),
+        };
+        env.reset()?;
+        Ok(env)
+    }
+
+    /// Episode start: at rest at the origin, straight, gait phase `t = 0`.
+    pub fn reset(&mut self) -> Result<()> {
+        self.data.reset();
+        self.data.forward()?;
+        self.control_step = 0;
+        self.slot = 0;
+        self.head_start = self.head();
+        self.head_prev = self.head_start;
+        Ok(())
+    }
+
+    /// Runs one time slot at gait frequency `freq_deg` (degrees per control step) and reports it.
+    pub fn step_slot(&mut self, freq_deg: f64) -> Result<SlotReport> {
+        self.accumulator = SlotAccumulator::default();
+        for _ in 0..self.config.control_steps_per_slot {
+            self.apply_gait(freq_deg);
+            self.integrate_control_step()?;
+        }
+        self.finish_slot()
+    }
+
+    /// Stage 1: eq. (5) targets of the current control step into `ctrl` (held for the whole step).
+    pub fn apply_gait(&mut self, freq_deg: f64) {
+        let mut targets = [0.0; N_JOINTS];
+        self.config
+            .gait
+            .targets_rad(self.control_step, freq_deg, &mut targets);
+        let ctrl = self.data.ctrl_mut();
+        for (joint, target) in targets.iter().enumerate() {
+            ctrl[self.layout.joint_actuator[joint]] = *target;
+        }
+    }
+
+    /// Stage 2: the control step's physics steps, with eq. (6)'s `|tau * dphi|` sampled each step.
+    pub fn integrate_control_step(&mut self) -> Result<()> {
+        let acc = &mut self.accumulator;
+        for _ in 0..self.physics_steps_per_control {
+            self.data.step()?;
+            let force = self.data.actuator_force();
+            let qvel = self.data.qvel();
+            for joint in 0..N_JOINTS {
+                let tau = force[self.layout.joint_actuator[joint]];
+                let omega = qvel[self.layout.joint_dof[joint]];
+                acc.power[joint] += (tau * omega).abs();
+                acc.torque[joint] += tau;
+                acc.angvel[joint] += omega;
+            }
+            acc.contacts += self.data.ncon();
+            acc.steps += 1;
+        }
+        self.control_step += 1;
+        Ok(())
+    }
+
+    /// Stage 3: slot averages (eqs. 6-8, 10), forward velocity, observation, termination.
+    pub fn finish_slot(&mut self) -> Result<SlotReport> {
+        self.data.check_warnings()?;
+        let time_s = self.data.time();
+        if !self
+            .data
+            .qpos()
+            .iter()
+            .chain(self.data.qvel())
+            .all(|v| v.is_finite())
+        {
+            return Err(Error::NonFinite {
+                time_s,
+                what: "qpos/qvel",
+            });
+        }
+        self.slot += 1;
+        let acc = &self.accumulator;
+        let steps = acc.steps.max(1) as f64;
+        let slot_s = steps * self.data.model().timestep();
+        let joint_power_w = acc.power.map(|sum| sum / steps);
+        let head = self.head();
+        let (dx, dy) = (head[0] - self.head_prev[0], head[1] - self.head_prev[1]);
+        let mut observation = [0.0; OBSERVATION_LEN];
+        let qpos = self.data.qpos();
+        for joint in 0..N_JOINTS {
+            observation[joint] = acc.torque[joint] / steps / self.torque_scale(joint);
+            observation[N_JOINTS + joint] = acc.angvel[joint] / steps / OBS_ANGVEL_SCALE;
+            observation[2 * N_JOINTS + joint] =
+                qpos[self.layout.joint_qpos[joint]] / std::f64::consts::FRAC_PI_2;
+        }
+        let progress_m = head[0] - self.head_start[0];
+        let terminated = progress_m >= self.config.goal_distance_m;
+        let report = SlotReport {
+            slot: self.slot,
+            t_end_s: time_s,
+            joint_power_w,
+            power_w: joint_power_w.iter().sum(),
+            velocity_mps: dx / slot_s,
+            speed_eq10_mps: dx.hypot(dy) / slot_s,
+            head,
+            progress_m,
+            observation,
+            mean_contacts: acc.contacts as f64 / steps,
+            terminated,
+            truncated: !terminated && self.slot >= self.config.max_slots,
+        };
+        self.head_prev = head;
+        Ok(report)
+    }
+
+    /// Torque that maps to 1.0 in the observation: the actuator's force limit.
+    fn torque_scale(&self, joint: usize) -> f64 {
+        let [lo, hi] = self.data.model().actuator_forcerange()[self.layout.joint_actuator[joint]];
+        let limit = lo.abs().max(hi.abs());
+        if limit > 0.0 {
+            limit
+        } else {
+            1.0
+        }
+    }
+
+    /// Head link's centre of mass, world metres.
+    pub fn head(&self) -> [f64; 3] {
+        self.data.xipos()[self.layout.link_bodies[0]]
+    }
+
+    /// Control steps since the episode start (`t` of eq. 5).
+    pub fn control_step(&self) -> u64 {
+        self.control_step
+    }
+
+    /// Slots completed in this episode.
+    pub fn slot(&self) -> usize {
+        self.slot
+    }
+
+    /// Physics steps per control step (control step / timestep).
+    pub fn physics_steps_per_control(&self) -> usize {
+        self.physics_steps_per_control
+    }
+
+    /// The environment's configuration.
+    pub fn config(&self) -> &EnvConfig {
+        &self.config
+    }
+
+    /// The resolved model layout.
+    pub fn layout(&self) -> &SnakeLayout {
+        &self.layout
+    }
+
+    /// The simulation state (read-only).
+    pub fn data(&self) -> &Data {
+        &self.data
+    }
+}
+
+/// The control step must be a whole number of physics steps.
+fn physics_steps_per_control(model: &Model, config: &EnvConfig) -> Result<usize> {
+    let ratio = config.control_dt_s / model.timestep();
+    let steps = ratio.round();
+    if steps < 1.0 || (ratio - steps).abs() > 1e-9 {
+        return Err(Error::InvalidValue {
+            key: "env.control_dt_s".into(),
+            value: config.control_dt_s.to_string(),
+            reason: format!(
+                "must be a whole multiple of the model timestep {} s ({})",
+                model.timestep(),
+                model.path().display()
+            ),
+        });
+    }
+    Ok(steps as usize)
+}

@@ -1,0 +1,100 @@
+//! The crate's single error type, in the style of polars: one enum, one `Result` alias, and every
+//! variant carries the context (file, key, value, MuJoCo's own message) a user needs to fix it.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in snakegait.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The linked MuJoCo library is not the version the FFI was generated for.
+    #[error("MuJoCo version mismatch: linked library reports {found}, snakegait needs {expected} (Debian libmujoco-dev 2.2.2)")]
+    MujocoVersion {
+        /// Version the build expects (`mjVERSION_HEADER`).
+        expected: i32,
+        /// Version reported by `mj_version()`.
+        found: i32,
+    },
+    /// MuJoCo refused to load or compile a model file.
+    #[error("{}: {message}", path.display())]
+    ModelLoad {
+        /// The model file.
+        path: PathBuf,
+        /// MuJoCo's message (or ours, for a missing file).
+        message: String,
+    },
+    /// A named element the robot needs is absent from the model.
+    #[error("{}: no {kind} named '{name}' in the model", path.display())]
+    UnknownName {
+        /// The model file.
+        path: PathBuf,
+        /// Element kind (body, joint, actuator).
+        kind: &'static str,
+        /// The missing name.
+        name: String,
+    },
+    /// The model loads, but does not have the structure the snake environment assumes.
+    #[error("{}: {message}", path.display())]
+    ModelStructure {
+        /// The model file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// MuJoCo raised a fatal error (`mju_error`) inside a call; the data has been reset.
+    #[error("MuJoCo error in {call}: {message}")]
+    Mujoco {
+        /// The API call that failed.
+        call: &'static str,
+        /// MuJoCo's message.
+        message: String,
+    },
+    /// The simulation raised a warning (bad qacc, auto-reset, contact overflow...); the rollout is void.
+    #[error("MuJoCo simulation warning at t = {time_s:.3} s: {warning} ({message})")]
+    SimulationWarning {
+        /// Warning kind, named after `mjtWarning`.
+        warning: &'static str,
+        /// Simulated time when it was detected.
+        time_s: f64,
+        /// MuJoCo's message, if it sent one.
+        message: String,
+    },
+    /// The simulation state contains a non-finite value.
+    #[error("non-finite simulation state at t = {time_s:.3} s ({what})")]
+    NonFinite {
+        /// Simulated time when it was detected.
+        time_s: f64,
+        /// Which quantity.
+        what: &'static str,
+    },
+    /// A command-line or configuration value is out of its valid range.
+    #[error("invalid value for {key}: {value} ({reason})")]
+    InvalidValue {
+        /// The option or key.
+        key: String,
+        /// The offending value.
+        value: String,
+        /// Why it is rejected.
+        reason: String,
+    },
+    /// File-system failure, with the path involved.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+}
+
+/// `Result` with the crate's [`Error`].
+pub type Result<T> = std::result::Result<T, Error>;
+
+impl Error {
+    /// Wraps an I/O error with the path it concerns.
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.into(),
+            source,
+        }
+    }
+}

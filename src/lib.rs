@@ -1,0 +1,18 @@
+//! snakegait: energy-efficient gait learning for a snake-like modular robot simulated in MuJoCo 2.2,
+//! reproducing "Energy-Efficient Gait Optimization of Snake-Like Modular Robots by Using
+//! Multiobjective Reinforcement Learning and a Fuzzy Inference System" (FI-MORL).
+//!
+//! Data flows one way: config -> runner -> [`env`] + agents -> records -> [`report`].
+//! [`mujoco`] holds the FFI and the crate's only `unsafe` code; [`robot`] the gait (eq. 5) and
+//! kinematics (eqs. 1-4); [`env`] the time slots and objectives (eqs. 6-11).
+
+#![deny(missing_docs)]
+
+pub mod bench;
+pub mod env;
+pub mod error;
+pub mod mujoco;
+pub mod report;
+pub mod robot;
+
+pub use error::{Error, Result};

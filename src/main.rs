@@ -1,0 +1,174 @@
+//! The `snakegait` command line (SPEC 8). Parsing and printing only; the work lives in the library.
+
+use clap::{Parser, Subcommand};
+use snakegait::env::{EnvConfig, SnakeEnv};
+use snakegait::mujoco::{self, Model, ObjectKind};
+use snakegait::robot::{Serpenoid, N_JOINTS};
+use snakegait::{report, Error, Result};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+const DEFAULT_MODEL: &str = "models/snake8.xml";
+
+#[derive(Parser)]
+#[command(
+    name = "snakegait",
+    version,
+    about = "Energy-efficient snake gaits with FI-MORL in MuJoCo 2.2"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run one constant gait and write its per-slot CSV.
+    Rollout {
+        /// MJCF model file.
+        #[arg(long, default_value = DEFAULT_MODEL)]
+        model: PathBuf,
+        /// Gait frequency F, degrees per control step.
+        #[arg(long)]
+        freq_deg: f64,
+        /// Amplitude A_m = A_f, degrees.
+        #[arg(long, default_value_t = 30.0)]
+        amp_deg: f64,
+        /// Phase delta_m = delta_f, degrees.
+        #[arg(long, default_value_t = 180.0)]
+        phase_deg: f64,
+        /// Number of 0.5 s time slots.
+        #[arg(long, default_value_t = 40)]
+        slots: usize,
+        /// Output CSV file (default: stdout).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Measure env, bare-physics and rest throughput (key=value lines).
+    Bench {
+        /// MJCF model file.
+        #[arg(long, default_value = DEFAULT_MODEL)]
+        model: PathBuf,
+        /// Physics steps per loop.
+        #[arg(long, default_value_t = 200_000)]
+        steps: usize,
+    },
+    /// MuJoCo version and a model summary.
+    Info {
+        /// MJCF model file.
+        #[arg(long, default_value = DEFAULT_MODEL)]
+        model: PathBuf,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli.command) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("error: {err}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(command: Command) -> Result<()> {
+    match command {
+        Command::Rollout {
+            model,
+            freq_deg,
+            amp_deg,
+            phase_deg,
+            slots,
+            out,
+        } => rollout(model, freq_deg, amp_deg, phase_deg, slots, out),
+        Command::Bench { model, steps } => {
+            let model = Model::from_xml(model)?;
+            print!(
+                "{}",
+                snakegait::bench::run(&model, steps, 0)?.to_key_values()
+            );
+            Ok(())
+        }
+        Command::Info { model } => info(model),
+    }
+}
+
+fn rollout(
+    model: PathBuf,
+    freq_deg: f64,
+    amp_deg: f64,
+    phase_deg: f64,
+    slots: usize,
+    out: Option<PathBuf>,
+) -> Result<()> {
+    if !(freq_deg.is_finite() && freq_deg > 0.0) {
+        return Err(Error::InvalidValue {
+            key: "--freq-deg".into(),
+            value: freq_deg.to_string(),
+            reason: "must be a positive number of degrees per control step".into(),
+        });
+    }
+    let model = Model::from_xml(model)?;
+    let config = EnvConfig {
+        gait: Serpenoid::new(amp_deg, amp_deg, phase_deg, phase_deg),
+        max_slots: slots.max(1),
+        ..EnvConfig::default()
+    };
+    let mut env = SnakeEnv::new(&model, config)?;
+    let reports = (0..slots)
+        .map(|_| env.step_slot(freq_deg))
+        .collect::<Result<Vec<_>>>()?;
+    let csv = report::rollout::to_csv(&reports);
+    match out {
+        Some(path) => report::write_atomically(&path, csv.as_bytes()),
+        None => {
+            print!("{csv}");
+            Ok(())
+        }
+    }
+}
+
+fn info(path: PathBuf) -> Result<()> {
+    let model = Model::from_xml(&path)?;
+    let env = SnakeEnv::new(&model, EnvConfig::default())?;
+    let layout = env.layout();
+    println!("mujoco_version={}", mujoco::version_string());
+    println!("model={}", path.display());
+    println!("timestep_s={}", model.timestep());
+    println!(
+        "nq={} nv={} nu={} nbody={} ngeom={}",
+        model.nq(),
+        model.nv(),
+        model.nu(),
+        model.nbody(),
+        model.ngeom()
+    );
+    println!("joint_spacing_m={}", layout.joint_spacing_m);
+    let masses: Vec<f64> = layout
+        .link_bodies
+        .iter()
+        .map(|&b| model.body_mass()[b])
+        .collect();
+    println!("total_mass_kg={:.4}", masses.iter().sum::<f64>());
+    for link in 0..layout.link_bodies.len() {
+        println!("link_{} mass_kg={:.4}", link + 1, masses[link]);
+    }
+    for joint in 0..N_JOINTS {
+        let actuator = layout.joint_actuator[joint];
+        let jid = model.require_id(ObjectKind::Joint, &format!("joint_{}", joint + 1))?;
+        let [lo, hi] = model.jnt_range()[jid];
+        let [flo, fhi] = model.actuator_forcerange()[actuator];
+        println!(
+            "joint_{} range_deg=[{:.1},{:.1}] actuator={} kp={} forcerange_nm=[{},{}]",
+            joint + 1,
+            lo.to_degrees(),
+            hi.to_degrees(),
+            model.name(ObjectKind::Actuator, actuator),
+            model.actuator_gain(actuator),
+            flo,
+            fhi
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,47 @@
+//! The per-slot CSV of `snakegait rollout` (SPEC 8).
+
+use crate::env::SlotReport;
+use crate::robot::N_JOINTS;
+use std::fmt::Write;
+
+/// Header of the rollout CSV.
+pub fn header() -> String {
+    let joints: Vec<String> = (1..=N_JOINTS)
+        .map(|j| format!("joint_power_w_{j}"))
+        .collect();
+    format!(
+        "slot,t_end_s,power_w,velocity_mps,speed_eq10_mps,head_x,head_y,head_z,{}",
+        joints.join(",")
+    )
+}
+
+/// The rollout CSV, header included; floats use Rust's shortest round-trip form, so equal runs give
+/// byte-identical files.
+///
+/// ```
+/// let csv = snakegait::report::rollout::to_csv(&[]);
+/// assert!(csv.starts_with("slot,t_end_s,power_w"));
+/// ```
+pub fn to_csv(reports: &[SlotReport]) -> String {
+    let mut csv = header();
+    csv.push('\n');
+    for r in reports {
+        let _ = write!(
+            csv,
+            "{},{},{},{},{},{},{},{}",
+            r.slot,
+            r.t_end_s,
+            r.power_w,
+            r.velocity_mps,
+            r.speed_eq10_mps,
+            r.head[0],
+            r.head[1],
+            r.head[2]
+        );
+        for power in r.joint_power_w {
+            let _ = write!(csv, ",{power}");
+        }
+        csv.push('\n');
+    }
+    csv
+}

@@ -1,0 +1,17 @@
+//! The robot side of the system: the serpenoid gait generator (eq. 5) and the planar kinematics of
+//! Section II (eqs. 1-4).
+
+pub mod gait;
+pub mod kinematics;
+
+/// Number of modules in the snake.
+pub const N_MODULES: usize = 4;
+/// Number of actuated joints: two per module, odd = male, even = female.
+pub const N_JOINTS: usize = 2 * N_MODULES;
+/// Number of rigid links: one more than the joints.
+pub const N_LINKS: usize = N_JOINTS + 1;
+
+pub use gait::{GaitPreset, Serpenoid};
+
+/// The five actions of Section V: gait frequencies `F_m = F_f` in degrees per control step.
+pub const PAPER_ACTIONS_DEG: [f64; 5] = [10.0, 12.0, 18.0, 22.0, 31.0];
