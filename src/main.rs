@@ -151,8 +151,8 @@ fn info(path: PathBuf) -> Result<()> {
         .map(|&b| model.body_mass()[b])
         .collect();
     println!("total_mass_kg={:.4}", masses.iter().sum::<f64>());
-    for link in 0..layout.link_bodies.len() {
-        println!("link_{} mass_kg={:.4}", link + 1, masses[link]);
+    for (link, mass) in masses.iter().enumerate() {
+        println!("link_{} mass_kg={mass:.4}", link + 1);
     }
     for joint in 0..N_JOINTS {
         let actuator = layout.joint_actuator[joint];

@@ -6,7 +6,8 @@
 //! 2. [`SnakeEnv::integrate_control_step`] holds them for the control step's physics steps and
 //!    accumulates joint power, torque and angular velocity in the same pass (no allocation);
 //! 3. [`SnakeEnv::finish_slot`] turns the accumulators into a [`SlotReport`] and checks MuJoCo's
-//!    warning counters and the state for non-finite values.
+//!    warning counters and the state for non-finite values; body positions are brought up to date
+//!    with `mj_kinematics` so that the head position is the one at the slot's end.
 
 pub mod layout;
 
@@ -216,6 +217,8 @@ impl SnakeEnv {
     /// Stage 3: slot averages (eqs. 6-8, 10), forward velocity, observation, termination.
     pub fn finish_slot(&mut self) -> Result<SlotReport> {
         self.data.check_warnings()?;
+        // Positions must describe the slot's end, not the state before its last integration.
+        self.data.kinematics()?;
         let time_s = self.data.time();
         if !self
             .data

@@ -501,6 +501,13 @@ impl Data {
         self.call("mj_forward", |m, d| unsafe { ffi::mj_forward(m, d) })
     }
 
+    /// Recomputes body positions and orientations (`xpos`, `xmat`, `xipos`...) from the current `qpos`
+    /// (`mj_kinematics`). After `mj_step` they describe the state *before* the step's integration;
+    /// this brings them up to date at a cost of well under one percent of a step.
+    pub fn kinematics(&mut self) -> Result<()> {
+        self.call("mj_kinematics", |m, d| unsafe { ffi::mj_kinematics(m, d) })
+    }
+
     /// Returns to the model's reference configuration at rest, clearing warnings (`mj_resetData`).
     pub fn reset(&mut self) {
         // SAFETY: valid pointers; mj_resetData does not raise errors.

@@ -1,0 +1,182 @@
+//! The `snakegait` binary's contract (SPEC 8): outputs, exit codes and one-line errors.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn snakegait(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_snakegait"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("snakegait-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Non-zero exit, exactly one line on stderr that contains every `needle`, and no panic.
+fn assert_one_line_error(output: &Output, needles: &[&str]) {
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(stderr.trim_end().lines().count(), 1, "stderr: {stderr}");
+    assert!(!stderr.contains("panicked"), "stderr: {stderr}");
+    for needle in needles {
+        assert!(stderr.contains(needle), "'{needle}' missing from: {stderr}");
+    }
+}
+
+#[test]
+fn rollout_writes_the_documented_csv_reproducibly() {
+    let dir = scratch("rollout");
+    let (a, b) = (dir.join("a.csv"), dir.join("b.csv"));
+    for out in [&a, &b] {
+        let output = snakegait(&[
+            "rollout",
+            "--freq-deg",
+            "22",
+            "--slots",
+            "12",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+    }
+    let csv = std::fs::read_to_string(&a).unwrap();
+    assert_eq!(
+        csv,
+        std::fs::read_to_string(&b).unwrap(),
+        "same inputs, same bytes"
+    );
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap();
+    let expected: Vec<String> =
+        "slot,t_end_s,power_w,velocity_mps,speed_eq10_mps,head_x,head_y,head_z"
+            .split(',')
+            .map(String::from)
+            .chain((1..=8).map(|j| format!("joint_power_w_{j}")))
+            .collect();
+    assert_eq!(header, expected.join(","));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 12);
+    assert_eq!(rows[11][0], 12.0);
+    assert!(rows[11][5] > 0.0, "head moved forward");
+    let stdout = snakegait(&["rollout", "--freq-deg", "22", "--slots", "12"]);
+    assert_eq!(
+        String::from_utf8_lossy(&stdout.stdout),
+        csv,
+        "stdout and --out agree"
+    );
+}
+
+#[test]
+fn info_reports_version_and_model() {
+    let output = snakegait(&["info"]);
+    assert!(output.status.success());
+    let text = String::from_utf8_lossy(&output.stdout);
+    assert!(text.contains("mujoco_version=2.2.2"));
+    assert!(text.contains("timestep_s=0.005"));
+    assert!(text.contains("nq=15 nv=14 nu=8"));
+    assert!(text.contains("forcerange_nm=[-0.52,0.52]"));
+}
+
+#[test]
+fn bench_prints_the_three_throughputs() {
+    let output = snakegait(&["bench", "--steps", "3000"]);
+    assert!(output.status.success());
+    let text = String::from_utf8_lossy(&output.stdout);
+    for key in [
+        "env_steps_per_s",
+        "raw_steps_per_s",
+        "rest_steps_per_s",
+        "crawling_contacts_per_step",
+    ] {
+        let value: f64 = text
+            .lines()
+            .find_map(|l| l.strip_prefix(&format!("{key}=")))
+            .unwrap_or_else(|| panic!("{key} missing"))
+            .parse()
+            .unwrap();
+        assert!(value > 0.0);
+    }
+}
+
+#[test]
+fn missing_model_is_one_clear_line() {
+    let output = snakegait(&[
+        "rollout",
+        "--model",
+        "models/absent.xml",
+        "--freq-deg",
+        "10",
+    ]);
+    assert_one_line_error(&output, &["models/absent.xml", "not found"]);
+}
+
+#[test]
+fn malformed_xml_reports_mujocos_parser_message() {
+    let path = scratch("malformed").join("broken.xml");
+    std::fs::write(&path, "<mujoco><worldbody><body name='a'></worldbody>").unwrap();
+    let output = snakegait(&["info", "--model", path.to_str().unwrap()]);
+    assert_one_line_error(&output, &[path.to_str().unwrap(), "XML"]);
+}
+
+#[test]
+fn unknown_joint_name_reports_the_file_and_name() {
+    let model = std::fs::read_to_string("models/snake8.xml").unwrap();
+    let dir = scratch("unknown-joint");
+    // an actuator naming a joint that does not exist: MuJoCo's compiler rejects it
+    let path = dir.join("bad_actuator.xml");
+    std::fs::write(
+        &path,
+        model.replace(r#"joint="joint_3""#, r#"joint="joint_99""#),
+    )
+    .unwrap();
+    let output = snakegait(&[
+        "rollout",
+        "--model",
+        path.to_str().unwrap(),
+        "--freq-deg",
+        "10",
+    ]);
+    assert_one_line_error(&output, &[path.to_str().unwrap(), "joint_99"]);
+    // a model whose joint is renamed: snakegait's layout lookup names the missing joint
+    let path = dir.join("renamed_joint.xml");
+    std::fs::write(&path, model.replace("joint_5", "hinge_5")).unwrap();
+    let output = snakegait(&[
+        "rollout",
+        "--model",
+        path.to_str().unwrap(),
+        "--freq-deg",
+        "10",
+    ]);
+    assert_one_line_error(&output, &[path.to_str().unwrap(), "joint_5"]);
+}
+
+#[test]
+fn non_positive_frequency_is_rejected() {
+    let output = snakegait(&["rollout", "--freq-deg", "0"]);
+    assert_one_line_error(&output, &["--freq-deg", "0"]);
+}
+
+#[test]
+fn model_passes_debians_mujoco_testxml() {
+    let output = Command::new("mujoco-testxml")
+        .arg("models/snake8.xml")
+        .output()
+        .expect("mujoco-testxml (Debian package libmujoco-samples) is installed");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stdout)
+    );
+    let text = String::from_utf8_lossy(&output.stdout);
+    assert!(text.contains("Max difference : 0"), "{text}");
+}
