@@ -129,13 +129,13 @@ fn eq1_joint_angles_and_eq3_chain_match_mujoco() {
             .map(|&b| kinematics::link_angle(&data.xmat()[b]))
             .collect();
         let phi = kinematics::joint_angles(&thetas);
-        for joint in 0..N_JOINTS {
-            let q = data.qpos()[layout.joint_qpos[joint]];
+        assert_eq!(phi.len(), N_JOINTS);
+        for (joint, (angle, &adr)) in phi.iter().zip(&layout.joint_qpos).enumerate() {
+            let q = data.qpos()[adr];
             assert!(
-                (phi[joint] - q).abs() < 1e-9,
-                "joint {}: eq. (1) {} vs qpos {q}",
-                joint + 1,
-                phi[joint]
+                (angle - q).abs() < 1e-9,
+                "joint {}: eq. (1) {angle} vs qpos {q}",
+                joint + 1
             );
         }
         // planar forward kinematics from the head pose reproduces every link's centre (x, z)
