@@ -132,32 +132,24 @@ fn malformed_xml_reports_mujocos_parser_message() {
 fn unknown_joint_name_reports_the_file_and_name() {
     let model = std::fs::read_to_string("models/snake8.xml").unwrap();
     let dir = scratch("unknown-joint");
-    // an actuator naming a joint that does not exist: MuJoCo's compiler rejects it
-    let path = dir.join("bad_actuator.xml");
-    std::fs::write(
-        &path,
-        model.replace(r#"joint="joint_3""#, r#"joint="joint_99""#),
-    )
-    .unwrap();
-    let output = snakegait(&[
-        "rollout",
-        "--model",
-        path.to_str().unwrap(),
-        "--freq-deg",
-        "10",
-    ]);
-    assert_one_line_error(&output, &[path.to_str().unwrap(), "joint_99"]);
-    // a model whose joint is renamed: snakegait's layout lookup names the missing joint
-    let path = dir.join("renamed_joint.xml");
-    std::fs::write(&path, model.replace("joint_5", "hinge_5")).unwrap();
-    let output = snakegait(&[
-        "rollout",
-        "--model",
-        path.to_str().unwrap(),
-        "--freq-deg",
-        "10",
-    ]);
-    assert_one_line_error(&output, &[path.to_str().unwrap(), "joint_5"]);
+    let cases = [
+        // an actuator naming a joint that does not exist: MuJoCo's compiler rejects it
+        (
+            "bad_actuator.xml",
+            r#"joint="joint_3""#,
+            r#"joint="joint_99""#,
+            "joint_99",
+        ),
+        // a joint renamed away: snakegait's layout lookup names the joint it needs
+        ("renamed_joint.xml", "joint_5", "hinge_5", "joint_5"),
+    ];
+    for (file, from, to, needle) in cases {
+        let path = dir.join(file);
+        std::fs::write(&path, model.replace(from, to)).unwrap();
+        let path = path.to_str().unwrap();
+        let output = snakegait(&["rollout", "--model", path, "--freq-deg", "10"]);
+        assert_one_line_error(&output, &[path, needle]);
+    }
 }
 
 #[test]
