@@ -3,6 +3,7 @@
 use crate::env::{EnvConfig, SnakeEnv};
 use crate::error::Result;
 use crate::mujoco::{Data, Model};
+use crate::robot::gait::GaitClock;
 use crate::robot::{N_JOINTS, PAPER_ACTIONS_DEG};
 use rand::{Rng, SeedableRng};
 use std::sync::Arc;
@@ -75,17 +76,16 @@ pub fn run(model: &Arc<Model>, steps: usize, seed: u64) -> Result<BenchReport> {
 
     // The same control sequence, precomputed so the timed loop is nothing but ctrl writes and mj_step.
     let mut sequence = Vec::with_capacity(slots * config.control_steps_per_slot);
-    let mut t = 0u64;
+    let mut clock = GaitClock::new(config.phase);
     for &action in &actions {
         for _ in 0..config.control_steps_per_slot {
             let mut targets = [0.0; N_JOINTS];
-            config.gait.targets_rad(t, action, &mut targets);
+            config.gait.targets_rad(clock.tick(action), &mut targets);
             sequence.push(targets.map(|_| 0.0));
             let ctrl = sequence.last_mut().expect("just pushed");
             for (joint, target) in targets.iter().enumerate() {
                 ctrl[env.layout().joint_actuator[joint]] = *target;
             }
-            t += 1;
         }
     }
     let mut data = Data::new(model)?;

@@ -76,6 +76,31 @@ pub enum Error {
         /// Why it is rejected.
         reason: String,
     },
+    /// A configuration file cannot be parsed or has an unknown key.
+    #[error("{}: {}{message}", file.display(), if key.is_empty() { String::new() } else { format!("{key}: ") })]
+    Config {
+        /// The config file.
+        file: PathBuf,
+        /// Where: a line number or the `--set` assignment (may be empty).
+        key: String,
+        /// What is wrong, one line.
+        message: String,
+    },
+    /// A configuration value is out of range or inconsistent.
+    #[error("{}: {key} = {value}: {reason}", file.display())]
+    ConfigValue {
+        /// The config file.
+        file: PathBuf,
+        /// Dotted key path, e.g. `scenarios[0].schedule[1].w`.
+        key: String,
+        /// The offending value.
+        value: String,
+        /// Why it is rejected.
+        reason: String,
+    },
+    /// Building or writing a results table failed.
+    #[error("results table: {0}")]
+    Table(String),
     /// File-system failure, with the path involved.
     #[error("{}: {source}", path.display())]
     Io {

@@ -4,13 +4,18 @@
 //!
 //! Data flows one way: config -> runner -> [`env`] + agents -> records -> [`report`].
 //! [`mujoco`] holds the FFI and the crate's only `unsafe` code; [`robot`] the gait (eq. 5) and
-//! kinematics (eqs. 1-4); [`env`] the time slots and objectives (eqs. 6-11).
+//! kinematics (eqs. 1-4); [`env`] the time slots and objectives (eqs. 6-14); [`fuzzy`] the state
+//! (eqs. 17-20); [`agents`] the learners (eqs. 16, 21, 22); [`experiment`] config, calibration and
+//! the parallel runner.
 
 #![deny(missing_docs)]
 
+pub mod agents;
 pub mod bench;
 pub mod env;
 pub mod error;
+pub mod experiment;
+pub mod fuzzy;
 pub mod mujoco;
 pub mod report;
 pub mod robot;

@@ -2,6 +2,7 @@
 
 use clap::{Parser, Subcommand};
 use snakegait::env::{EnvConfig, SnakeEnv};
+use snakegait::experiment::RunOptions;
 use snakegait::mujoco::{self, Model, ObjectKind};
 use snakegait::robot::{Serpenoid, N_JOINTS};
 use snakegait::{report, Error, Result};
@@ -14,11 +15,28 @@ const DEFAULT_MODEL: &str = "models/snake8.xml";
 #[command(
     name = "snakegait",
     version,
-    about = "Energy-efficient snake gaits with FI-MORL in MuJoCo 2.2"
+    about = "Energy-efficient snake gaits with FI-MORL in MuJoCo 2.2",
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true
 )]
 struct Cli {
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
+    /// Experiment config (TOML) to run.
+    #[arg(required = true)]
+    config: Option<PathBuf>,
+    /// Results folder (default: <output_dir>/<name> from the config).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Override a config key by dotted path, the value parsed as TOML (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(Subcommand)]
@@ -63,7 +81,11 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match run(cli.command) {
+    let result = match cli.command {
+        Some(command) => run(command),
+        None => experiment(&cli),
+    };
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {
             eprintln!("error: {err}");
@@ -92,6 +114,28 @@ fn run(command: Command) -> Result<()> {
         }
         Command::Info { model } => info(model),
     }
+}
+
+fn experiment(cli: &Cli) -> Result<()> {
+    let config = cli
+        .config
+        .as_deref()
+        .expect("clap requires CONFIG without a subcommand");
+    let options = RunOptions {
+        overrides: cli.set.clone(),
+        out: cli.out.clone(),
+        threads: cli.threads,
+        progress: !cli.quiet,
+    };
+    let summary = snakegait::experiment::run(config, &options)?;
+    print!("{}", report::tables::format_table4(&summary.table4)?);
+    eprintln!(
+        "results in {} ({:.1} s, {} threads)",
+        summary.out_dir.display(),
+        summary.wall_s,
+        summary.threads
+    );
+    Ok(())
 }
 
 fn rollout(

@@ -10,11 +10,14 @@
 //!    with `mj_kinematics` so that the head position is the one at the slot's end.
 
 pub mod layout;
+pub mod objectives;
 
 pub use layout::SnakeLayout;
+pub use objectives::{scalarize, Normalization};
 
 use crate::error::{Error, Result};
 use crate::mujoco::{Data, Model};
+use crate::robot::gait::{GaitClock, PhaseMode};
 use crate::robot::{Serpenoid, N_JOINTS, N_MODULES};
 use std::sync::Arc;
 
@@ -31,6 +34,8 @@ pub const OBS_ANGVEL_SCALE: f64 = 10.0;
 pub struct EnvConfig {
     /// Eq. (5) shape parameters.
     pub gait: Serpenoid,
+    /// How eq. (5)'s phase follows a change of action.
+    pub phase: PhaseMode,
     /// Control step (zero-order hold of the targets), seconds.
     pub control_dt_s: f64,
     /// Control steps per time slot (one learning step).
@@ -45,6 +50,7 @@ impl Default for EnvConfig {
     fn default() -> Self {
         EnvConfig {
             gait: crate::robot::GaitPreset::Paper.gait(),
+            phase: PhaseMode::default(),
             control_dt_s: 0.05,
             control_steps_per_slot: 10,
             goal_distance_m: 0.5,
@@ -119,7 +125,7 @@ pub struct SnakeEnv {
     layout: SnakeLayout,
     config: EnvConfig,
     physics_steps_per_control: usize,
-    control_step: u64,
+    clock: GaitClock,
     slot: usize,
     head_start: [f64; 3],
     head_prev: [f64; 3],
@@ -150,7 +156,7 @@ impl SnakeEnv {
             layout: SnakeLayout::resolve(model)?,
             config,
             physics_steps_per_control,
-            control_step: 0,
+            clock: GaitClock::new(PhaseMode::default()),
             slot: 0,
             head_start: [0.0; 3],
             head_prev: [0.0; 3],
@@ -164,7 +170,7 @@ impl SnakeEnv {
     pub fn reset(&mut self) -> Result<()> {
         self.data.reset();
         self.data.forward()?;
-        self.control_step = 0;
+        self.clock = GaitClock::new(self.config.phase);
         self.slot = 0;
         self.head_start = self.head();
         self.head_prev = self.head_start;
@@ -184,9 +190,8 @@ impl SnakeEnv {
     /// Stage 1: eq. (5) targets of the current control step into `ctrl` (held for the whole step).
     pub fn apply_gait(&mut self, freq_deg: f64) {
         let mut targets = [0.0; N_JOINTS];
-        self.config
-            .gait
-            .targets_rad(self.control_step, freq_deg, &mut targets);
+        let wave = self.clock.tick(freq_deg);
+        self.config.gait.targets_rad(wave, &mut targets);
         let ctrl = self.data.ctrl_mut();
         for (joint, target) in targets.iter().enumerate() {
             ctrl[self.layout.joint_actuator[joint]] = *target;
@@ -210,7 +215,6 @@ impl SnakeEnv {
             acc.contacts += self.data.ncon();
             acc.steps += 1;
         }
-        self.control_step += 1;
         Ok(())
     }
 
@@ -285,7 +289,7 @@ impl SnakeEnv {
 
     /// Control steps since the episode start (`t` of eq. 5).
     pub fn control_step(&self) -> u64 {
-        self.control_step
+        self.clock.t()
     }
 
     /// Slots completed in this episode.

@@ -1,6 +1,9 @@
-//! Everything written to disk: CSV tables, written atomically (temporary file, then rename).
+//! Everything written to disk, atomically: the rollout CSV, the experiment tables (polars) and the
+//! results folder.
 
+pub mod files;
 pub mod rollout;
+pub mod tables;
 
 use crate::error::{Error, Result};
 use std::io::Write;

@@ -2,6 +2,7 @@
 
 use super::N_JOINTS;
 use crate::error::{Error, Result};
+use serde::{Deserialize, Serialize};
 
 /// Shape parameters of eq. (5); the frequency `F` is the learner's action and is passed per call.
 ///
@@ -45,8 +46,12 @@ impl Serpenoid {
 
     /// Eq. (5): target angle of joint `i` (1-based) at control step `t` for frequency `F`, degrees.
     pub fn joint_angle_deg(&self, joint: usize, t: u64, freq_deg: f64) -> f64 {
+        self.joint_angle_at_wave_deg(joint, freq_deg * t as f64)
+    }
+
+    /// Eq. (5) with the travelling phase `F t` given directly (see [`GaitClock`]), degrees.
+    pub fn joint_angle_at_wave_deg(&self, joint: usize, wave: f64) -> f64 {
         let i = joint as f64;
-        let wave = freq_deg * t as f64;
         if joint % 2 == 1 {
             self.amp_male_deg * (wave + self.phase_male_deg * i).to_radians().sin()
         } else {
@@ -54,10 +59,12 @@ impl Serpenoid {
         }
     }
 
-    /// Eq. (5) for all joints at once, in radians (MuJoCo's unit), written into `targets`.
-    pub fn targets_rad(&self, t: u64, freq_deg: f64, targets: &mut [f64; N_JOINTS]) {
+    /// Eq. (5) for all joints at once at phase `wave = F t` (degrees), in radians (MuJoCo's unit).
+    pub fn targets_rad(&self, wave_deg: f64, targets: &mut [f64; N_JOINTS]) {
         for (index, target) in targets.iter_mut().enumerate() {
-            *target = self.joint_angle_deg(index + 1, t, freq_deg).to_radians();
+            *target = self
+                .joint_angle_at_wave_deg(index + 1, wave_deg)
+                .to_radians();
         }
     }
 
@@ -88,6 +95,80 @@ impl Serpenoid {
             }
         }
         Ok(())
+    }
+}
+
+/// How the phase `F t` of eq. (5) evolves when the action `F` changes during an episode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PhaseMode {
+    /// The phase advances by the current `F` each control step, so a change of action changes the
+    /// wave's speed but not its position (the default; see docs/DESIGN.md for the measurements).
+    #[default]
+    Continuous,
+    /// `F t` with `t` the control step since the episode start, literally: a change of `F` jumps the
+    /// phase by `(F_new - F_old) t`.
+    Literal,
+}
+
+/// The clock of eq. (5): the control step `t` and the phase `F t` under a [`PhaseMode`].
+///
+/// For a constant action both modes give exactly `F * t`; in continuous mode the phase after a
+/// switch at step `t0` is `phase(t0) + F (t - t0)`.
+///
+/// ```
+/// use snakegait::robot::gait::{GaitClock, PhaseMode};
+/// let mut clock = GaitClock::new(PhaseMode::Continuous);
+/// for _ in 0..3 { clock.tick(10.0); }          // t = 0, 1, 2 at F = 10
+/// assert_eq!(clock.tick(31.0), 30.0);          // t = 3: 30 deg, no jump
+/// assert_eq!(clock.tick(31.0), 61.0);
+/// let mut literal = GaitClock::new(PhaseMode::Literal);
+/// for _ in 0..3 { literal.tick(10.0); }
+/// assert_eq!(literal.tick(31.0), 93.0);        // 31 x 3
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GaitClock {
+    mode: PhaseMode,
+    t: u64,
+    segment_start: u64,
+    segment_phase: f64,
+    segment_freq: Option<f64>,
+}
+
+impl GaitClock {
+    /// A clock at `t = 0`, phase 0.
+    pub fn new(mode: PhaseMode) -> GaitClock {
+        GaitClock {
+            mode,
+            t: 0,
+            segment_start: 0,
+            segment_phase: 0.0,
+            segment_freq: None,
+        }
+    }
+
+    /// The phase `F t` (degrees) of the current control step at frequency `freq_deg`; advances `t`.
+    pub fn tick(&mut self, freq_deg: f64) -> f64 {
+        let phase = match self.mode {
+            PhaseMode::Literal => freq_deg * self.t as f64,
+            PhaseMode::Continuous => {
+                if self.segment_freq != Some(freq_deg) {
+                    if let Some(old) = self.segment_freq {
+                        self.segment_phase += old * (self.t - self.segment_start) as f64;
+                    }
+                    self.segment_start = self.t;
+                    self.segment_freq = Some(freq_deg);
+                }
+                self.segment_phase + freq_deg * (self.t - self.segment_start) as f64
+            }
+        };
+        self.t += 1;
+        phase
+    }
+
+    /// Control steps ticked since the start.
+    pub fn t(&self) -> u64 {
+        self.t
     }
 }
 
@@ -231,7 +312,7 @@ mod tests {
     fn targets_are_eq5_in_radians() {
         let gait = GaitPreset::Paper.gait();
         let mut targets = [0.0; N_JOINTS];
-        gait.targets_rad(5, 18.0, &mut targets);
+        gait.targets_rad(5.0 * 18.0, &mut targets);
         for (index, target) in targets.iter().enumerate() {
             assert_eq!(
                 *target,

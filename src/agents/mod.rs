@@ -1,0 +1,81 @@
+//! Learners. All of them implement [`Agent`]: they see the same observation (the fuzzy state and the
+//! continuous joint state), choose one of the same actions, and learn from the same transitions.
+//!
+//! The weight `w` reaches a single-objective learner only through `Transition::reward_u`;
+//! FI-MORL also reads it to scalarise its two Q-tables when choosing actions.
+
+pub mod tabular;
+
+use crate::env::OBSERVATION_LEN;
+use rand_chacha::ChaCha8Rng;
+
+/// What a learner observes at the start of a slot.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observation {
+    /// Fuzzy state of eq. (20), `0..81`.
+    pub state: usize,
+    /// Scaled continuous joint state (SPEC 6).
+    pub continuous: [f64; OBSERVATION_LEN],
+}
+
+impl Observation {
+    /// The episode's first observation: all modules Low (`s_0`), joints at rest.
+    pub fn initial() -> Observation {
+        Observation {
+            state: 0,
+            continuous: [0.0; OBSERVATION_LEN],
+        }
+    }
+}
+
+/// One slot's experience.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Transition<'a> {
+    /// Observation the action was chosen in.
+    pub observation: &'a Observation,
+    /// Index of the action taken.
+    pub action: usize,
+    /// Per-objective rewards `[R1, R2] = [f_p, f_v]` (eq. 14).
+    pub rewards: [f64; 2],
+    /// Scalarised reward `U = w f_p + (1 - w) f_v` (eq. 22).
+    pub reward_u: f64,
+    /// Observation after the slot.
+    pub next_observation: &'a Observation,
+    /// The episode ended by reaching the goal (no bootstrapping past it). Truncation at the slot
+    /// cap is not terminal.
+    pub terminal: bool,
+}
+
+/// A learner behind the experiment runner.
+///
+/// Each task owns one agent and one RNG; the agent must draw randomness only from the RNG it is
+/// given, so that a task's results depend on its seed alone.
+pub trait Agent: Send {
+    /// Chooses an action index for `observation` under weight `weight`.
+    fn act(&mut self, observation: &Observation, weight: f64, rng: &mut ChaCha8Rng) -> usize;
+    /// The action the learned policy prefers, without exploration (for evaluation).
+    fn greedy_action(&self, observation: &Observation, weight: f64) -> usize;
+    /// Learns from one transition.
+    fn learn(&mut self, transition: &Transition<'_>, weight: f64, rng: &mut ChaCha8Rng);
+    /// Called after an episode's last transition.
+    fn end_episode(&mut self, _rng: &mut ChaCha8Rng) {}
+    /// A deep copy, used to fork a shared schedule prefix into several scenarios.
+    fn boxed_clone(&self) -> Box<dyn Agent>;
+}
+
+impl Clone for Box<dyn Agent> {
+    fn clone(&self) -> Self {
+        self.boxed_clone()
+    }
+}
+
+/// Index of the largest value; ties go to the lowest index.
+pub(crate) fn argmax(values: impl IntoIterator<Item = f64>) -> usize {
+    let mut best = (0, f64::NEG_INFINITY);
+    for (index, value) in values.into_iter().enumerate() {
+        if value > best.1 {
+            best = (index, value);
+        }
+    }
+    best.0
+}

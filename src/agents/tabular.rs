@@ -1,0 +1,330 @@
+//! FI-MORL (two Q-tables, eq. 21) and FI-SORL (one Q-table, eq. 16 with reward eq. 22) on the 81
+//! fuzzy states.
+
+use super::{argmax, Agent, Observation, Transition};
+use crate::fuzzy::N_STATES;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// How FI-MORL's two tables bootstrap the next state's value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Bootstrap {
+    /// The paper's eq. (21): each table bootstraps its own `max_a Q_i(s', a)`.
+    PerObjective,
+    /// Both tables bootstrap `a* = argmax_a [w Q1 + (1 - w) Q2](s', a)` (Van Moffaert et al. 2013).
+    Scalarized,
+}
+
+/// Hyperparameters shared by the tabular learners (`[tabular]` in a config).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TabularConfig {
+    /// Learning rate `alpha`.
+    pub alpha: f64,
+    /// Discount factor `gamma`.
+    pub gamma: f64,
+    /// Exploration rate `epsilon`.
+    pub epsilon: f64,
+    /// Q-values start uniform in `[0, init_scale)`. The default, 10 = 1 / (1 - gamma) for the
+    /// paper's gamma, is the largest discounted value a `[0, 1]` reward can reach: optimistic, so
+    /// every action is tried in every visited state before the values settle.
+    pub init_scale: f64,
+    /// FI-MORL's bootstrap rule.
+    pub bootstrap: Bootstrap,
+}
+
+impl Default for TabularConfig {
+    /// The paper's values: alpha 0.1, gamma 0.9, epsilon 0.1; optimistic random initial values.
+    fn default() -> Self {
+        TabularConfig {
+            alpha: 0.1,
+            gamma: 0.9,
+            epsilon: 0.1,
+            init_scale: 10.0,
+            bootstrap: Bootstrap::PerObjective,
+        }
+    }
+}
+
+/// A `states x actions` table of values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QTable {
+    values: Vec<f64>,
+    actions: usize,
+}
+
+impl QTable {
+    /// A table with entries uniform in `[0, scale)`.
+    pub fn random(actions: usize, scale: f64, rng: &mut ChaCha8Rng) -> QTable {
+        let values = (0..N_STATES * actions)
+            .map(|_| {
+                if scale > 0.0 {
+                    rng.random_range(0.0..scale)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        QTable { values, actions }
+    }
+
+    /// The values of every action in `state`.
+    pub fn row(&self, state: usize) -> &[f64] {
+        &self.values[state * self.actions..(state + 1) * self.actions]
+    }
+
+    fn update(&mut self, state: usize, action: usize, target: f64, alpha: f64) {
+        let q = &mut self.values[state * self.actions + action];
+        *q = (1.0 - alpha) * *q + alpha * target;
+    }
+}
+
+fn epsilon_greedy(
+    epsilon: f64,
+    actions: usize,
+    greedy: impl FnOnce() -> usize,
+    rng: &mut ChaCha8Rng,
+) -> usize {
+    if rng.random::<f64>() < epsilon {
+        rng.random_range(0..actions)
+    } else {
+        greedy()
+    }
+}
+
+/// FI-MORL: `Q1` learns `R1 = f_p`, `Q2` learns `R2 = f_v`; actions are epsilon-greedy on
+/// `w Q1 + (1 - w) Q2` (Algorithm 1), so a weight change needs no relearning.
+#[derive(Debug, Clone)]
+pub struct FiMorl {
+    config: TabularConfig,
+    tables: [QTable; 2],
+}
+
+impl FiMorl {
+    /// Both tables randomly initialised from `rng`.
+    pub fn new(config: TabularConfig, actions: usize, rng: &mut ChaCha8Rng) -> FiMorl {
+        let q1 = QTable::random(actions, config.init_scale, rng);
+        let q2 = QTable::random(actions, config.init_scale, rng);
+        FiMorl {
+            config,
+            tables: [q1, q2],
+        }
+    }
+
+    /// `w Q1(s, .) + (1 - w) Q2(s, .)`.
+    pub fn scalarized(&self, state: usize, weight: f64) -> Vec<f64> {
+        let [q1, q2] = &self.tables;
+        q1.row(state)
+            .iter()
+            .zip(q2.row(state))
+            .map(|(a, b)| weight * a + (1.0 - weight) * b)
+            .collect()
+    }
+
+    /// The two tables `[Q1, Q2]`.
+    pub fn tables(&self) -> &[QTable; 2] {
+        &self.tables
+    }
+}
+
+impl Agent for FiMorl {
+    fn act(&mut self, observation: &Observation, weight: f64, rng: &mut ChaCha8Rng) -> usize {
+        let actions = self.tables[0].actions;
+        epsilon_greedy(
+            self.config.epsilon,
+            actions,
+            || self.greedy_action(observation, weight),
+            rng,
+        )
+    }
+
+    fn greedy_action(&self, observation: &Observation, weight: f64) -> usize {
+        argmax(self.scalarized(observation.state, weight))
+    }
+
+    /// Eq. (21) for `i = 1, 2`.
+    fn learn(&mut self, t: &Transition<'_>, weight: f64, _rng: &mut ChaCha8Rng) {
+        let next = t.next_observation.state;
+        let bootstrap_action = match self.config.bootstrap {
+            Bootstrap::PerObjective => None,
+            Bootstrap::Scalarized => Some(argmax(self.scalarized(next, weight))),
+        };
+        for (table, reward) in self.tables.iter_mut().zip(t.rewards) {
+            let future = if t.terminal {
+                0.0
+            } else {
+                match bootstrap_action {
+                    None => table
+                        .row(next)
+                        .iter()
+                        .copied()
+                        .fold(f64::NEG_INFINITY, f64::max),
+                    Some(action) => table.row(next)[action],
+                }
+            };
+            table.update(
+                t.observation.state,
+                t.action,
+                reward + self.config.gamma * future,
+                self.config.alpha,
+            );
+        }
+    }
+
+    fn boxed_clone(&self) -> Box<dyn Agent> {
+        Box::new(self.clone())
+    }
+}
+
+/// FI-SORL: one Q-table learning the scalarised reward `U` (eqs. 16, 22).
+#[derive(Debug, Clone)]
+pub struct FiSorl {
+    config: TabularConfig,
+    table: QTable,
+}
+
+impl FiSorl {
+    /// The table randomly initialised from `rng`.
+    pub fn new(config: TabularConfig, actions: usize, rng: &mut ChaCha8Rng) -> FiSorl {
+        let table = QTable::random(actions, config.init_scale, rng);
+        FiSorl { config, table }
+    }
+
+    /// The Q-table.
+    pub fn table(&self) -> &QTable {
+        &self.table
+    }
+}
+
+impl Agent for FiSorl {
+    fn act(&mut self, observation: &Observation, weight: f64, rng: &mut ChaCha8Rng) -> usize {
+        let actions = self.table.actions;
+        epsilon_greedy(
+            self.config.epsilon,
+            actions,
+            || self.greedy_action(observation, weight),
+            rng,
+        )
+    }
+
+    fn greedy_action(&self, observation: &Observation, _weight: f64) -> usize {
+        argmax(self.table.row(observation.state).iter().copied())
+    }
+
+    /// Eq. (16) with `R = U` (eq. 22).
+    fn learn(&mut self, t: &Transition<'_>, _weight: f64, _rng: &mut ChaCha8Rng) {
+        let next = self.table.row(t.next_observation.state);
+        let future = if t.terminal {
+            0.0
+        } else {
+            next.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+        };
+        self.table.update(
+            t.observation.state,
+            t.action,
+            t.reward_u + self.config.gamma * future,
+            self.config.alpha,
+        );
+    }
+
+    fn boxed_clone(&self) -> Box<dyn Agent> {
+        Box::new(self.clone())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    /// A one-state bandit whose action `a` pays `[1 - a/4, a/4]`: action 0 is best for power,
+    /// action 4 for velocity.
+    fn pull(agent: &mut dyn Agent, weight: f64, rng: &mut ChaCha8Rng) -> usize {
+        let obs = Observation::initial();
+        let action = agent.act(&obs, weight, rng);
+        let f_v = action as f64 / 4.0;
+        let rewards = [1.0 - f_v, f_v];
+        let transition = Transition {
+            observation: &obs,
+            action,
+            rewards,
+            reward_u: weight * rewards[0] + (1.0 - weight) * rewards[1],
+            next_observation: &obs,
+            terminal: true,
+        };
+        agent.learn(&transition, weight, rng);
+        action
+    }
+
+    fn greedy_choice(agent: &dyn Agent, weight: f64) -> usize {
+        agent.greedy_action(&Observation::initial(), weight)
+    }
+
+    #[test]
+    fn fi_morl_follows_a_weight_change_without_relearning() {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let config = TabularConfig {
+            epsilon: 0.3,
+            ..TabularConfig::default()
+        };
+        let mut agent = FiMorl::new(config, 5, &mut rng);
+        for _ in 0..2000 {
+            pull(&mut agent, 0.5, &mut rng);
+        }
+        assert_eq!(greedy_choice(&agent, 0.9), 0);
+        assert_eq!(greedy_choice(&agent, 0.1), 4);
+    }
+
+    #[test]
+    fn fi_sorl_needs_to_relearn_after_a_weight_change() {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let config = TabularConfig {
+            epsilon: 0.3,
+            ..TabularConfig::default()
+        };
+        let mut agent = FiSorl::new(config, 5, &mut rng);
+        for _ in 0..2000 {
+            pull(&mut agent, 0.9, &mut rng);
+        }
+        assert_eq!(
+            greedy_choice(&agent, 0.1),
+            0,
+            "SORL ignores w until rewarded under it"
+        );
+        for _ in 0..2000 {
+            pull(&mut agent, 0.1, &mut rng);
+        }
+        assert_eq!(greedy_choice(&agent, 0.1), 4);
+    }
+
+    #[test]
+    fn eq21_update_moves_each_table_toward_its_own_target() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let config = TabularConfig {
+            init_scale: 0.0,
+            ..TabularConfig::default()
+        };
+        let mut agent = FiMorl::new(config, 5, &mut rng);
+        let (obs, next) = (
+            Observation::initial(),
+            Observation {
+                state: 7,
+                ..Observation::initial()
+            },
+        );
+        let transition = Transition {
+            observation: &obs,
+            action: 2,
+            rewards: [0.8, 0.2],
+            reward_u: 0.5,
+            next_observation: &next,
+            terminal: false,
+        };
+        agent.learn(&transition, 0.5, &mut rng);
+        // Q_i <- (1 - 0.1) * 0 + 0.1 * (R_i + 0.9 * 0)
+        assert!((agent.tables()[0].row(0)[2] - 0.08).abs() < 1e-12);
+        assert!((agent.tables()[1].row(0)[2] - 0.02).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,386 @@
+//! The parallel runner: one learner per (method, seed) and scenario group, with shared schedule
+//! prefixes run once and forked (SPEC 7), on a rayon pool.
+//!
+//! Determinism: a learner's random stream is seeded from (experiment seed, method, seed) only, and
+//! every learner owns its environment, agent and RNG, so results do not depend on the thread count
+//! or on scheduling order. A fork clones all three, so a forked scenario equals the same scenario
+//! run on its own.
+
+use super::calibration::objective_velocity;
+use super::config::{ExperimentConfig, Method, ScenarioConfig, VelocityMeasure};
+use crate::agents::tabular::{FiMorl, FiSorl, TabularConfig};
+use crate::agents::{Agent, Observation, Transition};
+use crate::env::{scalarize, EnvConfig, Normalization, SnakeEnv};
+use crate::error::Result;
+use crate::fuzzy::StateEncoder;
+use crate::mujoco::Model;
+use indicatif::ProgressBar;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use std::sync::Arc;
+
+/// One row of `episodes.parquet` (SPEC 9).
+#[derive(Debug, Clone, PartialEq)]
+pub struct EpisodeRecord {
+    /// Learner.
+    pub method: Method,
+    /// Index into the config's scenarios.
+    pub scenario: usize,
+    /// Seed index.
+    pub seed: u32,
+    /// Episode index, from 0.
+    pub episode: u32,
+    /// Weight `w` in force.
+    pub weight: f64,
+    /// Slots run.
+    pub slots: u32,
+    /// Simulated duration, seconds.
+    pub sim_time_s: f64,
+    /// Mean robot power over the slots (Table 4 "power"), watts.
+    pub power_w: f64,
+    /// Mean forward velocity over the slots (eq. 11 with forward slot velocities), m/s.
+    pub velocity_mps: f64,
+    /// Mean eq. (10) speed over the slots, m/s.
+    pub speed_eq10_mps: f64,
+    /// Energy: sum of slot power x slot duration, joules.
+    pub energy_j: f64,
+    /// Forward progress of the head, metres.
+    pub distance_m: f64,
+    /// Mean scalarised reward U over the slots (Table 4 "average return").
+    pub return_u: f64,
+    /// Mean f_p over the slots.
+    pub f_p: f64,
+    /// Mean f_v over the slots.
+    pub f_v: f64,
+    /// The episode reached the goal distance (else it was truncated at the slot cap).
+    pub terminated: bool,
+}
+
+/// Everything a learner needs that does not change between tasks.
+pub struct Experiment<'a> {
+    config: &'a ExperimentConfig,
+    model: Arc<Model>,
+    env_config: EnvConfig,
+    normalization: Normalization,
+    encoder: StateEncoder,
+}
+
+/// A learner's whole mutable state; cloning it forks the run.
+#[derive(Clone)]
+struct Learner {
+    env: SnakeEnv,
+    agent: Box<dyn Agent>,
+    rng: ChaCha8Rng,
+}
+
+/// Records computed once for a set of scenarios that share them.
+type SharedRecords = (Vec<usize>, Vec<EpisodeRecord>);
+
+impl<'a> Experiment<'a> {
+    /// Binds a validated config to its model and calibrated normalisation.
+    pub fn new(
+        config: &'a ExperimentConfig,
+        model: Arc<Model>,
+        normalization: Normalization,
+    ) -> Result<Self> {
+        let variable = config.fuzzy.variable(normalization.joint_p_max_w);
+        Ok(Experiment {
+            env_config: config.env_config()?,
+            config,
+            model,
+            normalization,
+            encoder: StateEncoder::new(crate::fuzzy::ModuleFis::table3(variable)),
+        })
+    }
+
+    /// Episodes that will actually be simulated (shared prefixes counted once), for progress.
+    pub fn simulated_episodes(&self) -> u64 {
+        let per_learner: u64 = self
+            .scenario_groups()
+            .iter()
+            .map(|group| self.tree_episodes(group, 0))
+            .sum();
+        per_learner * self.config.methods().len() as u64 * u64::from(self.config.seeds)
+    }
+
+    /// Runs every (method, seed, scenario) and returns the records sorted by method, scenario,
+    /// seed and episode.
+    pub fn run(&self, progress: &ProgressBar) -> Result<Vec<EpisodeRecord>> {
+        let methods = self.config.methods();
+        let groups = self.scenario_groups();
+        let mut tasks: Vec<(Method, u32, &Vec<usize>)> = Vec::new();
+        for &method in &methods {
+            for seed in 0..self.config.seeds {
+                tasks.extend(groups.iter().map(|group| (method, seed, group)));
+            }
+        }
+        let shared: Vec<Vec<SharedRecords>> = tasks
+            .par_iter()
+            .map(|&(method, seed, group)| {
+                let tabular = self.config.tabular_for(&self.config.scenarios[group[0]]);
+                let learner = self.new_learner(method, seed, &tabular)?;
+                self.run_node(method, seed, group.clone(), 0, learner, progress)
+            })
+            .collect::<Result<_>>()?;
+        let mut records: Vec<EpisodeRecord> = shared
+            .into_iter()
+            .flatten()
+            .flat_map(|(scenarios, records)| {
+                scenarios.into_iter().flat_map(move |scenario| {
+                    records
+                        .clone()
+                        .into_iter()
+                        .map(move |r| EpisodeRecord { scenario, ..r })
+                })
+            })
+            .collect();
+        records.sort_by_key(|r| (r.method, r.scenario, r.seed, r.episode));
+        Ok(records)
+    }
+
+    /// Scenarios that can share computation: equal learner hyperparameters.
+    fn scenario_groups(&self) -> Vec<Vec<usize>> {
+        let mut groups: Vec<Vec<usize>> = Vec::new();
+        for (index, scenario) in self.config.scenarios.iter().enumerate() {
+            let tabular = self.config.tabular_for(scenario);
+            match groups
+                .iter_mut()
+                .find(|g| self.config.tabular_for(&self.config.scenarios[g[0]]) == tabular)
+            {
+                Some(group) => group.push(index),
+                None => groups.push(vec![index]),
+            }
+        }
+        groups
+    }
+
+    /// First episode at or after `start` where the group's weights disagree, or the episode count.
+    fn shared_until(&self, group: &[usize], start: u32) -> u32 {
+        let scenarios: Vec<&ScenarioConfig> =
+            group.iter().map(|&i| &self.config.scenarios[i]).collect();
+        (start..self.config.episodes)
+            .find(|&e| {
+                scenarios
+                    .iter()
+                    .any(|s| s.weight_at(e) != scenarios[0].weight_at(e))
+            })
+            .unwrap_or(self.config.episodes)
+    }
+
+    /// The group's scenarios split by their weight at `episode`, in config order.
+    fn split(&self, group: &[usize], episode: u32) -> Vec<Vec<usize>> {
+        let mut parts: Vec<(f64, Vec<usize>)> = Vec::new();
+        for &index in group {
+            let w = self.config.scenarios[index].weight_at(episode);
+            match parts.iter_mut().find(|(pw, _)| *pw == w) {
+                Some((_, part)) => part.push(index),
+                None => parts.push((w, vec![index])),
+            }
+        }
+        parts.into_iter().map(|(_, part)| part).collect()
+    }
+
+    fn tree_episodes(&self, group: &[usize], start: u32) -> u64 {
+        let end = self.shared_until(group, start);
+        let own = u64::from(end - start);
+        if end == self.config.episodes {
+            own
+        } else {
+            own + self
+                .split(group, end)
+                .iter()
+                .map(|part| self.tree_episodes(part, end))
+                .sum::<u64>()
+        }
+    }
+
+    fn new_learner(&self, method: Method, seed: u32, tabular: &TabularConfig) -> Result<Learner> {
+        let mut rng =
+            ChaCha8Rng::seed_from_u64(task_seed(self.config.experiment_seed, method, seed));
+        let actions = self.config.gait.actions_deg.len();
+        let agent: Box<dyn Agent> = match method {
+            Method::FiMorl => Box::new(FiMorl::new(tabular.clone(), actions, &mut rng)),
+            Method::FiSorl => Box::new(FiSorl::new(tabular.clone(), actions, &mut rng)),
+        };
+        Ok(Learner {
+            env: self.new_env()?,
+            agent,
+            rng,
+        })
+    }
+
+    /// Runs the group's shared episodes from `start`, then forks into the groups that diverge.
+    fn run_node(
+        &self,
+        method: Method,
+        seed: u32,
+        group: Vec<usize>,
+        start: u32,
+        mut learner: Learner,
+        progress: &ProgressBar,
+    ) -> Result<Vec<SharedRecords>> {
+        let end = self.shared_until(&group, start);
+        let scenario = &self.config.scenarios[group[0]];
+        let mut records = Vec::with_capacity((end - start) as usize);
+        for episode in start..end {
+            let Learner { env, agent, rng } = &mut learner;
+            let mut record =
+                self.run_episode(env, agent.as_mut(), rng, scenario.weight_at(episode))?;
+            record.method = method;
+            record.seed = seed;
+            record.episode = episode;
+            records.push(record);
+            progress.inc(1);
+        }
+        let mut out = vec![(group.clone(), records)];
+        if end < self.config.episodes {
+            let mut parts = self.split(&group, end);
+            // Every fork gets its own copy; the last one takes the original.
+            let last = parts.pop().map(|part| (part, learner.clone()));
+            let branches: Vec<(Vec<usize>, Learner)> = parts
+                .into_iter()
+                .map(|part| (part, learner.clone()))
+                .chain(last)
+                .collect();
+            let forks: Vec<Vec<SharedRecords>> = branches
+                .into_par_iter()
+                .map(|(part, learner)| self.run_node(method, seed, part, end, learner, progress))
+                .collect::<Result<_>>()?;
+            out.extend(forks.into_iter().flatten());
+        }
+        Ok(out)
+    }
+
+    /// A fresh environment with this experiment's model and time structure.
+    pub fn new_env(&self) -> Result<SnakeEnv> {
+        SnakeEnv::new(&self.model, self.env_config.clone())
+    }
+
+    /// The normalisation in use.
+    pub fn normalization(&self) -> &Normalization {
+        &self.normalization
+    }
+
+    /// One episode of `agent` from rest until the goal or the slot cap (Algorithm 1, lines 2-8).
+    /// The record's method, seed and episode fields are left for the caller to fill.
+    pub fn run_episode(
+        &self,
+        env: &mut SnakeEnv,
+        agent: &mut dyn Agent,
+        rng: &mut ChaCha8Rng,
+        weight: f64,
+    ) -> Result<EpisodeRecord> {
+        env.reset()?;
+        let measure: VelocityMeasure = self.config.velocity;
+        let mut observation = Observation::initial();
+        let mut sums = EpisodeSums::default();
+        let last = loop {
+            let action = agent.act(&observation, weight, rng);
+            let report = env.step_slot(self.config.gait.actions_deg[action])?;
+            let objectives = self
+                .normalization
+                .objectives(report.power_w, objective_velocity(measure, &report));
+            let reward_u = scalarize(weight, objectives);
+            let next = Observation {
+                state: self.encoder.state(&report.joint_power_w),
+                continuous: report.observation,
+            };
+            agent.learn(
+                &Transition {
+                    observation: &observation,
+                    action,
+                    rewards: objectives,
+                    reward_u,
+                    next_observation: &next,
+                    terminal: report.terminated && self.config.terminal_at_goal,
+                },
+                weight,
+                rng,
+            );
+            sums.add(
+                report.power_w,
+                report.velocity_mps,
+                report.speed_eq10_mps,
+                objectives,
+                reward_u,
+            );
+            if report.terminated || report.truncated {
+                break report;
+            }
+            observation = next;
+        };
+        agent.end_episode(rng);
+        let n = sums.slots as f64;
+        let slot_s = last.t_end_s / n;
+        Ok(EpisodeRecord {
+            method: Method::FiMorl,
+            scenario: 0,
+            seed: 0,
+            episode: 0,
+            weight,
+            slots: sums.slots,
+            sim_time_s: last.t_end_s,
+            power_w: sums.power / n,
+            velocity_mps: sums.velocity / n,
+            speed_eq10_mps: sums.speed_eq10 / n,
+            energy_j: sums.power * slot_s,
+            distance_m: last.progress_m,
+            return_u: sums.return_u / n,
+            f_p: sums.f_p / n,
+            f_v: sums.f_v / n,
+            terminated: last.terminated,
+        })
+    }
+}
+
+#[derive(Default)]
+struct EpisodeSums {
+    slots: u32,
+    power: f64,
+    velocity: f64,
+    speed_eq10: f64,
+    f_p: f64,
+    f_v: f64,
+    return_u: f64,
+}
+
+impl EpisodeSums {
+    fn add(
+        &mut self,
+        power: f64,
+        velocity: f64,
+        speed_eq10: f64,
+        objectives: [f64; 2],
+        return_u: f64,
+    ) {
+        self.slots += 1;
+        self.power += power;
+        self.velocity += velocity;
+        self.speed_eq10 += speed_eq10;
+        self.f_p += objectives[0];
+        self.f_v += objectives[1];
+        self.return_u += return_u;
+    }
+}
+
+/// The seed of a learner's random stream, from (experiment seed, method, seed) only (SplitMix64
+/// finaliser over the three, with the method's name hashed by FNV-1a).
+pub fn task_seed(experiment_seed: u64, method: Method, seed: u32) -> u64 {
+    let name_hash = method
+        .name()
+        .bytes()
+        .fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+            (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+        });
+    [name_hash, u64::from(seed)]
+        .iter()
+        .fold(splitmix(experiment_seed), |acc, v| splitmix(acc ^ v))
+}
+
+fn splitmix(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}

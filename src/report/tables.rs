@@ -1,0 +1,479 @@
+//! Table 4, steady-state episodes and learning curves (SPEC 9), aggregated in plain Rust from the
+//! episode records, and the polars frames that hold them.
+
+use crate::error::{Error, Result};
+use crate::experiment::config::ExperimentConfig;
+use crate::experiment::runner::EpisodeRecord;
+use polars::prelude::*;
+
+/// A contiguous run of episodes with one weight.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Phase {
+    /// `before` (the first), `after` (the last) or `phase_k` in between.
+    pub name: String,
+    /// Weight in force.
+    pub weight: f64,
+    /// First episode.
+    pub start: u32,
+    /// One past the last episode.
+    pub end: u32,
+}
+
+/// The phases of a schedule over `episodes` episodes.
+pub fn phases(schedule: &[crate::experiment::config::WeightChange], episodes: u32) -> Vec<Phase> {
+    let count = schedule.len();
+    schedule
+        .iter()
+        .enumerate()
+        .map(|(k, change)| Phase {
+            name: match k {
+                0 => "before".into(),
+                k if k + 1 == count => "after".into(),
+                k => format!("phase_{}", k + 1),
+            },
+            weight: change.w,
+            start: change.episode,
+            end: schedule.get(k + 1).map_or(episodes, |next| next.episode),
+        })
+        .collect()
+}
+
+/// Sample mean and standard deviation (`None` for fewer than two values).
+pub fn mean_sd(values: &[f64]) -> (f64, Option<f64>) {
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let sd = (values.len() > 1)
+        .then(|| (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt());
+    (mean, sd)
+}
+
+/// Episodes from the start of a phase until the moving average of `return_u` (window `window`,
+/// restricted to the phase) stays within `tolerance` (relative) of its final value.
+///
+/// ```
+/// use snakegait::report::tables::episodes_to_steady;
+/// let returns = [0.0, 0.2, 0.4, 0.5, 0.5, 0.5, 0.5, 0.5];
+/// assert_eq!(episodes_to_steady(&returns, 1, 0.02), 3);
+/// ```
+pub fn episodes_to_steady(returns: &[f64], window: usize, tolerance: f64) -> usize {
+    let moving: Vec<f64> = (0..returns.len())
+        .map(|i| {
+            let from = (i + 1).saturating_sub(window);
+            returns[from..=i].iter().sum::<f64>() / (i + 1 - from) as f64
+        })
+        .collect();
+    let Some(&last) = moving.last() else { return 0 };
+    let band = tolerance * last.abs();
+    moving
+        .iter()
+        .rposition(|m| (m - last).abs() > band)
+        .map_or(0, |outside| outside + 1)
+}
+
+/// Records of one (method, scenario), grouped by seed and ordered by episode.
+struct MethodScenario<'a> {
+    method: &'static str,
+    scenario: &'a str,
+    by_seed: Vec<Vec<&'a EpisodeRecord>>,
+}
+
+fn series<'a>(
+    records: &'a [EpisodeRecord],
+    config: &'a ExperimentConfig,
+) -> Vec<MethodScenario<'a>> {
+    let mut out: Vec<MethodScenario<'a>> = Vec::new();
+    for record in records {
+        let (method, scenario) = (
+            record.method.name(),
+            config.scenarios[record.scenario].name.as_str(),
+        );
+        if out
+            .last()
+            .is_none_or(|s| s.method != method || s.scenario != scenario)
+        {
+            out.push(MethodScenario {
+                method,
+                scenario,
+                by_seed: Vec::new(),
+            });
+        }
+        let current = out.last_mut().expect("just pushed");
+        if current
+            .by_seed
+            .last()
+            .is_none_or(|seed: &Vec<&EpisodeRecord>| seed[0].seed != record.seed)
+        {
+            current.by_seed.push(Vec::new());
+        }
+        current
+            .by_seed
+            .last_mut()
+            .expect("just pushed")
+            .push(record);
+    }
+    out
+}
+
+fn frame(columns: Vec<Column>) -> Result<DataFrame> {
+    DataFrame::new_infer_height(columns).map_err(polars_error)
+}
+
+/// A polars error as our error.
+pub fn polars_error(err: PolarsError) -> Error {
+    Error::Table(err.to_string())
+}
+
+/// The `episodes` table: one row per (method, scenario, seed, episode).
+pub fn episodes(records: &[EpisodeRecord], config: &ExperimentConfig) -> Result<DataFrame> {
+    let col_f64 = |name: &str, f: fn(&EpisodeRecord) -> f64| {
+        Column::new(name.into(), records.iter().map(f).collect::<Vec<f64>>())
+    };
+    let col_i64 = |name: &str, f: fn(&EpisodeRecord) -> i64| {
+        Column::new(name.into(), records.iter().map(f).collect::<Vec<i64>>())
+    };
+    frame(vec![
+        Column::new(
+            "method".into(),
+            records.iter().map(|r| r.method.name()).collect::<Vec<_>>(),
+        ),
+        Column::new(
+            "scenario".into(),
+            records
+                .iter()
+                .map(|r| config.scenarios[r.scenario].name.as_str())
+                .collect::<Vec<_>>(),
+        ),
+        col_i64("seed", |r| i64::from(r.seed)),
+        col_i64("episode", |r| i64::from(r.episode)),
+        col_f64("weight", |r| r.weight),
+        col_i64("slots", |r| i64::from(r.slots)),
+        col_f64("sim_time_s", |r| r.sim_time_s),
+        col_f64("power_w", |r| r.power_w),
+        col_f64("velocity_mps", |r| r.velocity_mps),
+        col_f64("speed_eq10_mps", |r| r.speed_eq10_mps),
+        col_f64("energy_j", |r| r.energy_j),
+        col_f64("distance_m", |r| r.distance_m),
+        col_f64("return_u", |r| r.return_u),
+        col_f64("f_p", |r| r.f_p),
+        col_f64("f_v", |r| r.f_v),
+        Column::new(
+            "terminated".into(),
+            records.iter().map(|r| r.terminated).collect::<Vec<bool>>(),
+        ),
+    ])
+}
+
+/// Accumulates rows of string keys and float statistics.
+#[derive(Default)]
+struct Rows {
+    method: Vec<&'static str>,
+    scenario: Vec<String>,
+    phase: Vec<String>,
+    floats: Vec<(String, Vec<Option<f64>>)>,
+    counts: Vec<(String, Vec<i64>)>,
+}
+
+impl Rows {
+    fn push(
+        &mut self,
+        method: &'static str,
+        scenario: &str,
+        phase: &str,
+        floats: &[(&str, Option<f64>)],
+        counts: &[(&str, i64)],
+    ) {
+        self.method.push(method);
+        self.scenario.push(scenario.to_string());
+        self.phase.push(phase.to_string());
+        if self.floats.is_empty() {
+            self.floats = floats
+                .iter()
+                .map(|(name, _)| (name.to_string(), Vec::new()))
+                .collect();
+            self.counts = counts
+                .iter()
+                .map(|(name, _)| (name.to_string(), Vec::new()))
+                .collect();
+        }
+        for ((_, column), (_, value)) in self.floats.iter_mut().zip(floats) {
+            column.push(*value);
+        }
+        for ((_, column), (_, value)) in self.counts.iter_mut().zip(counts) {
+            column.push(*value);
+        }
+    }
+
+    fn into_frame(self, phase_column: &str) -> Result<DataFrame> {
+        let mut columns = vec![
+            Column::new("method".into(), self.method),
+            Column::new("scenario".into(), self.scenario),
+            Column::new(phase_column.into(), self.phase),
+        ];
+        columns.extend(
+            self.floats
+                .into_iter()
+                .map(|(name, values)| Column::new(name.into(), values)),
+        );
+        columns.extend(
+            self.counts
+                .into_iter()
+                .map(|(name, values)| Column::new(name.into(), values)),
+        );
+        frame(columns)
+    }
+}
+
+/// Table 4: per (method, scenario, phase), means over the last `steady_window` episodes of the
+/// phase, then mean and sample SD over seeds.
+pub fn table4(records: &[EpisodeRecord], config: &ExperimentConfig) -> Result<DataFrame> {
+    let window = config.report.steady_window as usize;
+    let mut rows = Rows::default();
+    for s in series(records, config) {
+        let scenario = config
+            .scenarios
+            .iter()
+            .find(|c| c.name == s.scenario)
+            .expect("known scenario");
+        for phase in phases(&scenario.schedule, config.episodes) {
+            let per_seed = |f: fn(&EpisodeRecord) -> f64| -> Vec<f64> {
+                s.by_seed
+                    .iter()
+                    .map(|episodes| {
+                        let in_phase = &episodes[phase.start as usize..phase.end as usize];
+                        let tail = &in_phase[in_phase.len().saturating_sub(window)..];
+                        tail.iter().map(|r| f(r)).sum::<f64>() / tail.len() as f64
+                    })
+                    .collect()
+            };
+            let (p, p_sd) = mean_sd(&per_seed(|r| r.power_w));
+            let (v, v_sd) = mean_sd(&per_seed(|r| r.velocity_mps));
+            let (u, u_sd) = mean_sd(&per_seed(|r| r.return_u));
+            rows.push(
+                s.method,
+                s.scenario,
+                &phase.name,
+                &[
+                    ("weight", Some(phase.weight)),
+                    ("power_w_mean", Some(p)),
+                    ("power_w_sd", p_sd),
+                    ("velocity_mps_mean", Some(v)),
+                    ("velocity_mps_sd", v_sd),
+                    ("return_u_mean", Some(u)),
+                    ("return_u_sd", u_sd),
+                ],
+                &[("n_seeds", s.by_seed.len() as i64)],
+            );
+        }
+    }
+    rows.into_frame("phase")
+}
+
+/// Episodes to steady state per (method, scenario, phase): mean and SD over seeds.
+pub fn steady_state(records: &[EpisodeRecord], config: &ExperimentConfig) -> Result<DataFrame> {
+    let mut rows = Rows::default();
+    for s in series(records, config) {
+        let scenario = config
+            .scenarios
+            .iter()
+            .find(|c| c.name == s.scenario)
+            .expect("known scenario");
+        for phase in phases(&scenario.schedule, config.episodes) {
+            let counts: Vec<f64> = s
+                .by_seed
+                .iter()
+                .map(|episodes| {
+                    let returns: Vec<f64> = episodes[phase.start as usize..phase.end as usize]
+                        .iter()
+                        .map(|r| r.return_u)
+                        .collect();
+                    episodes_to_steady(
+                        &returns,
+                        config.report.steady_window as usize,
+                        config.report.steady_tolerance,
+                    ) as f64
+                })
+                .collect();
+            let (mean, sd) = mean_sd(&counts);
+            rows.push(
+                s.method,
+                s.scenario,
+                &phase.name,
+                &[
+                    ("episodes_to_steady_mean", Some(mean)),
+                    ("episodes_to_steady_sd", sd),
+                ],
+                &[],
+            );
+        }
+    }
+    rows.into_frame("phase")
+}
+
+/// Learning curves: per (method, scenario, block of `curve_block` episodes), means over the block
+/// and the seeds, and the SD over seeds of the block's mean return.
+pub fn curves(records: &[EpisodeRecord], config: &ExperimentConfig) -> Result<DataFrame> {
+    let block = config.report.curve_block as usize;
+    let (mut method, mut scenario) = (Vec::new(), Vec::new());
+    let mut ints: [Vec<i64>; 3] = Default::default();
+    let mut floats: [Vec<Option<f64>>; 5] = Default::default();
+    for s in series(records, config) {
+        let episodes = s.by_seed[0].len();
+        for (index, start) in (0..episodes).step_by(block).enumerate() {
+            let end = (start + block).min(episodes);
+            let block_mean = |seed: &Vec<&EpisodeRecord>, f: fn(&EpisodeRecord) -> f64| {
+                seed[start..end].iter().map(|r| f(r)).sum::<f64>() / (end - start) as f64
+            };
+            let seeds_mean = |f: fn(&EpisodeRecord) -> f64| {
+                mean_sd(
+                    &s.by_seed
+                        .iter()
+                        .map(|seed| block_mean(seed, f))
+                        .collect::<Vec<_>>(),
+                )
+            };
+            let (u, u_sd) = seeds_mean(|r| r.return_u);
+            method.push(s.method);
+            scenario.push(s.scenario.to_string());
+            for (column, value) in ints
+                .iter_mut()
+                .zip([index as i64, start as i64, end as i64 - 1])
+            {
+                column.push(value);
+            }
+            let values = [
+                Some(s.by_seed[0][start].weight),
+                Some(u),
+                u_sd,
+                Some(seeds_mean(|r| r.power_w).0),
+                Some(seeds_mean(|r| r.velocity_mps).0),
+            ];
+            for (column, value) in floats.iter_mut().zip(values) {
+                column.push(value);
+            }
+        }
+    }
+    let [block_index, first, last] = ints;
+    let [weight, u, u_sd, p, v] = floats;
+    frame(vec![
+        Column::new("method".into(), method),
+        Column::new("scenario".into(), scenario),
+        Column::new("block".into(), block_index),
+        Column::new("episode_start".into(), first),
+        Column::new("episode_end".into(), last),
+        Column::new("weight".into(), weight),
+        Column::new("return_u_mean".into(), u),
+        Column::new("return_u_sd".into(), u_sd),
+        Column::new("power_w_mean".into(), p),
+        Column::new("velocity_mps_mean".into(), v),
+    ])
+}
+
+/// The one-row normalisation table.
+pub fn normalization(n: &crate::env::Normalization) -> Result<DataFrame> {
+    frame(vec![
+        Column::new("p_min_w".into(), [n.p_min_w]),
+        Column::new("p_max_w".into(), [n.p_max_w]),
+        Column::new("v_min_mps".into(), [n.v_min_mps]),
+        Column::new("v_max_mps".into(), [n.v_max_mps]),
+        Column::new("joint_p_max_w".into(), [n.joint_p_max_w]),
+    ])
+}
+
+/// Table 4 as a compact text table for the terminal (power in mW, as in the paper).
+pub fn format_table4(table4: &DataFrame) -> Result<String> {
+    let text = |name: &str| -> Result<Vec<String>> {
+        Ok(table4
+            .column(name)
+            .and_then(|c| c.str())
+            .map_err(polars_error)?
+            .iter()
+            .map(|v| v.unwrap_or_default().to_string())
+            .collect())
+    };
+    let number = |name: &str| -> Result<Vec<Option<f64>>> {
+        Ok(table4
+            .column(name)
+            .and_then(|c| c.f64())
+            .map_err(polars_error)?
+            .iter()
+            .collect())
+    };
+    let (method, scenario, phase) = (text("method")?, text("scenario")?, text("phase")?);
+    let (w, p, p_sd) = (
+        number("weight")?,
+        number("power_w_mean")?,
+        number("power_w_sd")?,
+    );
+    let (v, v_sd, u, u_sd) = (
+        number("velocity_mps_mean")?,
+        number("velocity_mps_sd")?,
+        number("return_u_mean")?,
+        number("return_u_sd")?,
+    );
+    let sd = |x: Option<f64>, scale: f64, digits: usize| {
+        x.map_or("-".to_string(), |x| format!("{:.digits$}", x * scale))
+    };
+    let mut out = format!(
+        "{:<8} {:<12} {:<7} {:>4} {:>18} {:>20} {:>16}\n",
+        "method", "scenario", "phase", "w", "power (mW)", "velocity (m/s)", "return U"
+    );
+    for i in 0..method.len() {
+        out += &format!(
+            "{:<8} {:<12} {:<7} {:>4.2} {:>10.1} +- {:<5} {:>8.4} +- {:<7} {:>7.4} +- {:<6}\n",
+            method[i],
+            scenario[i],
+            phase[i],
+            w[i].unwrap_or(f64::NAN),
+            p[i].unwrap_or(f64::NAN) * 1000.0,
+            sd(p_sd[i], 1000.0, 1),
+            v[i].unwrap_or(f64::NAN),
+            sd(v_sd[i], 1.0, 4),
+            u[i].unwrap_or(f64::NAN),
+            sd(u_sd[i], 1.0, 4),
+        );
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::config::WeightChange;
+
+    #[test]
+    fn phases_split_the_schedule() {
+        let schedule = [
+            WeightChange { episode: 0, w: 0.5 },
+            WeightChange {
+                episode: 30,
+                w: 0.9,
+            },
+        ];
+        let p = phases(&schedule, 100);
+        assert_eq!(
+            (p[0].name.as_str(), p[0].start, p[0].end, p[0].weight),
+            ("before", 0, 30, 0.5)
+        );
+        assert_eq!(
+            (p[1].name.as_str(), p[1].start, p[1].end, p[1].weight),
+            ("after", 30, 100, 0.9)
+        );
+    }
+
+    #[test]
+    fn steady_state_waits_for_the_moving_average_to_settle() {
+        let mut returns = vec![0.1; 10];
+        returns.extend(vec![0.6; 40]);
+        // window 10: the average reaches 0.6 once the window holds no 0.1 (from episode 19 on)
+        assert_eq!(episodes_to_steady(&returns, 10, 0.02), 19);
+        assert_eq!(episodes_to_steady(&[0.5; 5], 10, 0.02), 0);
+    }
+
+    #[test]
+    fn mean_and_sample_sd() {
+        let (mean, sd) = mean_sd(&[1.0, 2.0, 3.0]);
+        assert_eq!(mean, 2.0);
+        assert!((sd.unwrap() - 1.0).abs() < 1e-12);
+        assert_eq!(mean_sd(&[4.0]).1, None);
+    }
+}

@@ -1,0 +1,311 @@
+//! The experiment runner end to end through the binary: determinism across thread counts, forked
+//! scenarios, the results folder's schema, and bad configs.
+
+use polars::prelude::*;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn snakegait(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_snakegait"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("snakegait-exp-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn run_smoke(out: &Path, extra: &[&str]) {
+    let mut args = vec![
+        "experiments/smoke.toml",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let output = snakegait(&args);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+}
+
+fn read_parquet(path: &Path) -> DataFrame {
+    ParquetReader::new(std::fs::File::open(path).unwrap())
+        .finish()
+        .unwrap()
+}
+
+#[test]
+fn thread_count_does_not_change_results() {
+    let dir = scratch("threads");
+    let (one, two) = (dir.join("one"), dir.join("two"));
+    run_smoke(&one, &["--threads", "1"]);
+    run_smoke(&two, &["--threads", "2"]);
+    let (a, b) = (
+        read_parquet(&one.join("episodes.parquet")),
+        read_parquet(&two.join("episodes.parquet")),
+    );
+    assert!(a.height() > 0);
+    assert!(
+        a.equals_missing(&b),
+        "episodes differ between --threads 1 and 2"
+    );
+    for file in [
+        "episodes.csv",
+        "table4.csv",
+        "steady_state.csv",
+        "curves.csv",
+        "normalization.csv",
+    ] {
+        assert_eq!(
+            std::fs::read(one.join(file)).unwrap(),
+            std::fs::read(two.join(file)).unwrap(),
+            "{file}"
+        );
+    }
+}
+
+#[test]
+fn forked_scenario_equals_the_scenario_run_alone() {
+    let dir = scratch("fork");
+    let (both, alone) = (dir.join("both"), dir.join("alone"));
+    run_smoke(&both, &[]);
+    run_smoke(
+        &alone,
+        &[
+            "--set",
+            r#"scenarios=[{ name = "to_0.1", schedule = [{ episode = 0, w = 0.5 }, { episode = 20, w = 0.1 }] }]"#,
+        ],
+    );
+    let only = |frame: DataFrame| {
+        let mask = frame
+            .column("scenario")
+            .unwrap()
+            .str()
+            .unwrap()
+            .equal("to_0.1");
+        frame.filter(&mask).unwrap()
+    };
+    let forked = only(read_parquet(&both.join("episodes.parquet")));
+    let separate = only(read_parquet(&alone.join("episodes.parquet")));
+    assert_eq!(forked.height(), 2 * 2 * 40);
+    assert!(forked.equals_missing(&separate));
+    // the shared prefix really is shared: both scenarios agree before the change, not after
+    let all = read_parquet(&both.join("episodes.parquet"));
+    let return_of = |scenario: &str, episode: i64| {
+        let s = all
+            .column("scenario")
+            .unwrap()
+            .str()
+            .unwrap()
+            .equal(scenario);
+        let e = all.column("episode").unwrap().i64().unwrap().equal(episode);
+        let row = all.filter(&(s & e)).unwrap();
+        row.column("return_u")
+            .unwrap()
+            .f64()
+            .unwrap()
+            .get(0)
+            .unwrap()
+    };
+    assert_eq!(return_of("to_0.9", 19), return_of("to_0.1", 19));
+    assert_ne!(return_of("to_0.9", 25), return_of("to_0.1", 25));
+}
+
+#[test]
+fn results_folder_has_the_documented_schema() {
+    let dir = scratch("schema");
+    let out = dir.join("smoke");
+    run_smoke(&out, &[]);
+    let episodes = read_parquet(&out.join("episodes.parquet"));
+    let expected = [
+        ("method", DataType::String),
+        ("scenario", DataType::String),
+        ("seed", DataType::Int64),
+        ("episode", DataType::Int64),
+        ("weight", DataType::Float64),
+        ("slots", DataType::Int64),
+        ("sim_time_s", DataType::Float64),
+        ("power_w", DataType::Float64),
+        ("velocity_mps", DataType::Float64),
+        ("speed_eq10_mps", DataType::Float64),
+        ("energy_j", DataType::Float64),
+        ("distance_m", DataType::Float64),
+        ("return_u", DataType::Float64),
+        ("f_p", DataType::Float64),
+        ("f_v", DataType::Float64),
+        ("terminated", DataType::Boolean),
+    ];
+    let schema: Vec<(String, DataType)> = episodes
+        .schema()
+        .iter()
+        .map(|(name, dtype)| (name.to_string(), dtype.clone()))
+        .collect();
+    let expected: Vec<(String, DataType)> = expected
+        .iter()
+        .map(|(n, t)| (n.to_string(), t.clone()))
+        .collect();
+    assert_eq!(schema, expected);
+    // 2 methods x 2 scenarios x 2 seeds x 40 episodes
+    assert_eq!(episodes.height(), 320);
+    let table4 = read_parquet(&out.join("table4.parquet"));
+    let names: Vec<String> = table4
+        .get_column_names()
+        .iter()
+        .map(|n| n.to_string())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "method",
+            "scenario",
+            "phase",
+            "weight",
+            "power_w_mean",
+            "power_w_sd",
+            "velocity_mps_mean",
+            "velocity_mps_sd",
+            "return_u_mean",
+            "return_u_sd",
+            "n_seeds"
+        ]
+    );
+    // 2 methods x 2 scenarios x (before, after)
+    assert_eq!(table4.height(), 8);
+    assert!(table4
+        .column("n_seeds")
+        .unwrap()
+        .i64()
+        .unwrap()
+        .into_no_null_iter()
+        .all(|n| n == 2));
+    let read_csv = |name: &str| std::fs::read_to_string(out.join(name)).unwrap();
+    assert!(read_csv("steady_state.csv")
+        .starts_with("method,scenario,phase,episodes_to_steady_mean,episodes_to_steady_sd\n"));
+    assert_eq!(read_csv("steady_state.csv").lines().count(), 9);
+    assert!(read_csv("curves.csv")
+        .starts_with("method,scenario,block,episode_start,episode_end,weight,return_u_mean"));
+    assert_eq!(read_csv("curves.csv").lines().count(), 1 + 2 * 2 * 4);
+    let normalization = read_csv("normalization.csv");
+    assert!(normalization.starts_with("p_min_w,p_max_w,v_min_mps,v_max_mps,joint_p_max_w\n"));
+    assert_eq!(normalization.lines().count(), 2);
+    let manifest: serde_json::Value = serde_json::from_str(&read_csv("manifest.json")).unwrap();
+    assert_eq!(manifest["versions"]["mujoco"], "2.2.2");
+    assert_eq!(manifest["config"]["episodes"], 40);
+    // every episode either reached the goal or hit the cap, and energy is power x time
+    let terminated = episodes.column("terminated").unwrap().bool().unwrap();
+    let slots = episodes.column("slots").unwrap().i64().unwrap();
+    for (done, n) in terminated.iter().zip(slots.iter()) {
+        let (done, n) = (done.unwrap(), n.unwrap());
+        assert!(done || n == 400);
+    }
+    // no temporary folders are left next to the results
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(leftovers, vec![std::ffi::OsString::from("smoke")]);
+}
+
+/// Non-zero exit, one line naming every needle, and no results folder.
+fn assert_rejected(config_text: &str, extra: &[&str], needles: &[&str]) {
+    let dir = scratch(&format!("bad-{:x}", config_text.len() * 31 + extra.len()));
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, config_text).unwrap();
+    let out = dir.join("results");
+    let mut args = vec![
+        path.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let output = snakegait(&args);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "accepted: {config_text}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    for needle in needles.iter().chain([&path.to_str().unwrap()]) {
+        assert!(stderr.contains(needle), "'{needle}' missing from: {stderr}");
+    }
+    assert!(!out.exists(), "a results folder was left behind");
+}
+
+const GOOD: &str = r#"
+name = "bad"
+model = "models/snake8.xml"
+seeds = 1
+episodes = 10
+methods = ["FI-MORL"]
+[[scenarios]]
+name = "s"
+schedule = [{ episode = 0, w = 0.5 }, { episode = 5, w = 0.9 }]
+"#;
+
+#[test]
+fn bad_configs_are_rejected_with_key_and_value() {
+    assert_rejected(
+        &GOOD.replace("seeds = 1", "seeds = 1\nseedz = 3"),
+        &[],
+        &["seedz", "line 5"],
+    );
+    assert_rejected(
+        &GOOD.replace("w = 0.9", "w = 1.5"),
+        &[],
+        &["scenarios[0].schedule[1].w", "1.5"],
+    );
+    assert_rejected(
+        &GOOD.replace("episode = 5", "episode = 0"),
+        &[],
+        &["scenarios[0].schedule[1].episode", "increasing"],
+    );
+    assert_rejected(
+        &GOOD.replace(r#"["FI-MORL"]"#, r#"["FI-MORL", "Q-LAMBDA"]"#),
+        &[],
+        &["methods[1]", "Q-LAMBDA"],
+    );
+    assert_rejected(
+        &GOOD.replace("models/snake8.xml", "models/gone.xml"),
+        &[],
+        &["model", "models/gone.xml"],
+    );
+    assert_rejected(
+        &GOOD.replace("episode = 5", "episode = 50"),
+        &[],
+        &["schedule[1].episode", "50"],
+    );
+    assert_rejected(GOOD, &["--set", "tabular.epsilonn=0.2"], &["epsilonn"]);
+    assert_rejected(GOOD, &["--set", "tabular.alpha=0"], &["tabular.alpha", "0"]);
+    assert_rejected("name = ", &[], &["line 1"]);
+}
+
+#[test]
+fn set_overrides_reach_the_run() {
+    let dir = scratch("set");
+    let out = dir.join("r");
+    run_smoke(
+        &out,
+        &[
+            "--set",
+            "seeds=1",
+            "--set",
+            "episodes=24",
+            "--set",
+            r#"methods=["FI-SORL"]"#,
+            "--set",
+            "report.curve_block=3",
+        ],
+    );
+    let episodes = read_parquet(&out.join("episodes.parquet"));
+    assert_eq!(episodes.height(), 2 * 24);
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["config"]["methods"][0], "FI-SORL");
+    assert_eq!(manifest["overrides"].as_array().unwrap().len(), 4);
+}

@@ -1,0 +1,170 @@
+//! Learning on the real environment (reduced episodes, fixed seeds): FI-MORL and FI-SORL against
+//! a uniformly random policy and the best constant action, and after a weight change.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use snakegait::agents::{Agent, Observation, Transition};
+use snakegait::experiment::calibration::calibrate;
+use snakegait::experiment::config::ExperimentConfig;
+use snakegait::experiment::runner::{EpisodeRecord, Experiment};
+use snakegait::mujoco::Model;
+use std::path::Path;
+
+/// Always the same action.
+#[derive(Clone)]
+struct Constant(usize);
+
+impl Agent for Constant {
+    fn act(&mut self, _: &Observation, _: f64, _: &mut ChaCha8Rng) -> usize {
+        self.0
+    }
+    fn greedy_action(&self, _: &Observation, _: f64) -> usize {
+        self.0
+    }
+    fn learn(&mut self, _: &Transition<'_>, _: f64, _: &mut ChaCha8Rng) {}
+    fn boxed_clone(&self) -> Box<dyn Agent> {
+        Box::new(self.clone())
+    }
+}
+
+/// A uniformly random action every slot.
+#[derive(Clone)]
+struct Uniform(usize);
+
+impl Agent for Uniform {
+    fn act(&mut self, _: &Observation, _: f64, rng: &mut ChaCha8Rng) -> usize {
+        rng.random_range(0..self.0)
+    }
+    fn greedy_action(&self, _: &Observation, _: f64) -> usize {
+        0
+    }
+    fn learn(&mut self, _: &Transition<'_>, _: f64, _: &mut ChaCha8Rng) {}
+    fn boxed_clone(&self) -> Box<dyn Agent> {
+        Box::new(self.clone())
+    }
+}
+
+const CONFIG: &str = "experiments/smoke.toml";
+
+fn config(overrides: &[&str]) -> ExperimentConfig {
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    ExperimentConfig::load(Path::new(CONFIG), &overrides).unwrap()
+}
+
+fn mean(values: impl Iterator<Item = f64>) -> f64 {
+    let (sum, n) = values.fold((0.0, 0), |(s, n), v| (s + v, n + 1));
+    sum / n as f64
+}
+
+/// Mean return of `episodes` episodes of `agent` at weight `w`.
+fn policy_return(
+    experiment: &Experiment,
+    agent: &mut dyn Agent,
+    w: f64,
+    episodes: usize,
+    seed: u64,
+) -> f64 {
+    let mut env = experiment.new_env().unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let records: Vec<EpisodeRecord> = (0..episodes)
+        .map(|_| {
+            experiment
+                .run_episode(&mut env, agent, &mut rng, w)
+                .unwrap()
+        })
+        .collect();
+    mean(records.iter().map(|r| r.return_u))
+}
+
+/// Follows an inner policy, but takes a uniformly random action with probability `epsilon`.
+struct EpsilonGreedy<A: Agent> {
+    inner: A,
+    epsilon: f64,
+    actions: usize,
+}
+
+impl<A: Agent + Clone + 'static> Agent for EpsilonGreedy<A> {
+    fn act(&mut self, observation: &Observation, w: f64, rng: &mut ChaCha8Rng) -> usize {
+        if rng.random::<f64>() < self.epsilon {
+            rng.random_range(0..self.actions)
+        } else {
+            self.inner.act(observation, w, rng)
+        }
+    }
+    fn greedy_action(&self, observation: &Observation, w: f64) -> usize {
+        self.inner.greedy_action(observation, w)
+    }
+    fn learn(&mut self, _: &Transition<'_>, _: f64, _: &mut ChaCha8Rng) {}
+    fn boxed_clone(&self) -> Box<dyn Agent> {
+        Box::new(EpsilonGreedy {
+            inner: self.inner.clone(),
+            epsilon: self.epsilon,
+            actions: self.actions,
+        })
+    }
+}
+
+fn experiment(config: &ExperimentConfig) -> Experiment<'_> {
+    let model = Model::from_xml(&config.model).unwrap();
+    let (_, normalization) = calibrate(config, Path::new(CONFIG), &model).unwrap();
+    Experiment::new(config, model, normalization).unwrap()
+}
+
+/// Episode records of every (method, seed) of a small run, by the real runner.
+fn run(experiment: &Experiment, method: Method) -> Vec<Vec<EpisodeRecord>> {
+    let records = experiment.run(&indicatif::ProgressBar::hidden()).unwrap();
+    let mut by_seed: Vec<Vec<EpisodeRecord>> = Vec::new();
+    for record in records
+        .into_iter()
+        .filter(|r| r.method == method && r.scenario == 0)
+    {
+        if by_seed
+            .last()
+            .is_none_or(|seed| seed[0].seed != record.seed)
+        {
+            by_seed.push(Vec::new());
+        }
+        by_seed.last_mut().unwrap().push(record);
+    }
+    by_seed
+}
+
+use snakegait::experiment::config::Method;
+
+const W05: &str = r#"scenarios=[{ name = "w05", schedule = [{ episode = 0, w = 0.5 }] }]"#;
+
+#[test]
+fn tabular_learners_beat_random_and_approach_the_best_constant_action() {
+    let config = config(&["episodes=600", "seeds=3", W05]);
+    let experiment = experiment(&config);
+    let actions = config.gait.actions_deg.len();
+    let constant: Vec<f64> = (0..actions)
+        .map(|a| policy_return(&experiment, &mut Constant(a), 0.5, 1, 0))
+        .collect();
+    let best = (0..actions)
+        .max_by(|&a, &b| constant[a].total_cmp(&constant[b]))
+        .unwrap();
+    let epsilon = config.tabular.epsilon;
+    let mut explored_best = EpsilonGreedy {
+        inner: Constant(best),
+        epsilon,
+        actions,
+    };
+    let explored_best = policy_return(&experiment, &mut explored_best, 0.5, 40, 1);
+    let random = policy_return(&experiment, &mut Uniform(actions), 0.5, 40, 2);
+    for method in [Method::FiMorl, Method::FiSorl] {
+        let by_seed = run(&experiment, method);
+        let steady = mean(
+            by_seed
+                .iter()
+                .map(|episodes| mean(episodes[500..].iter().map(|r| r.return_u))),
+        );
+        let summary = format!(
+            "{}: steady {steady:.4}, random {random:.4}, constant actions {constant:.4?}, best (F index {best}) with epsilon = {epsilon} exploration {explored_best:.4}",
+            method.name()
+        );
+        println!("{summary}");
+        assert!(steady > random + 0.05, "{summary}");
+        assert!(steady >= 0.97 * explored_best, "{summary}");
+    }
+}
