@@ -4,6 +4,8 @@
 //! The weight `w` reaches a single-objective learner only through `Transition::reward_u`;
 //! FI-MORL also reads it to scalarise its two Q-tables when choosing actions.
 
+pub mod deep;
+pub mod nn;
 pub mod tabular;
 
 use crate::env::OBSERVATION_LEN;
@@ -44,6 +46,8 @@ pub struct Transition<'a> {
     /// The episode ended by reaching the goal (no bootstrapping past it). Truncation at the slot
     /// cap is not terminal.
     pub terminal: bool,
+    /// The episode ends after this slot (goal or slot cap); the next `act` sees a reset robot.
+    pub episode_end: bool,
 }
 
 /// A learner behind the experiment runner.

@@ -253,6 +253,7 @@ mod tests {
             reward_u: weight * rewards[0] + (1.0 - weight) * rewards[1],
             next_observation: &obs,
             terminal: true,
+            episode_end: true,
         };
         agent.learn(&transition, weight, rng);
         action
@@ -321,6 +322,7 @@ mod tests {
             reward_u: 0.5,
             next_observation: &next,
             terminal: false,
+            episode_end: false,
         };
         agent.learn(&transition, 0.5, &mut rng);
         // Q_i <- (1 - 0.1) * 0 + 0.1 * (R_i + 0.9 * 0)

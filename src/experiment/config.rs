@@ -1,6 +1,7 @@
 //! Experiment configuration (SPEC 7): TOML with `deny_unknown_fields`, `--set` overrides by dotted
 //! path, and validation whose every error names the file, the key and the bad value.
 
+use crate::agents::deep::{DqnConfig, OnPolicyConfig};
 use crate::agents::tabular::TabularConfig;
 use crate::env::EnvConfig;
 use crate::error::{Error, Result};
@@ -17,17 +18,36 @@ pub enum Method {
     FiMorl,
     /// Fuzzy-inference single-objective Q-learning.
     FiSorl,
+    /// Deep Q-network.
+    Dqn,
+    /// Proximal policy optimisation.
+    Ppo,
+    /// Advantage actor-critic.
+    Ac,
+    /// Vanilla policy gradient (REINFORCE with a value baseline).
+    Vpg,
 }
 
 impl Method {
     /// Every method, in Table 4 order.
-    pub const ALL: [Method; 2] = [Method::FiMorl, Method::FiSorl];
+    pub const ALL: [Method; 6] = [
+        Method::FiMorl,
+        Method::FiSorl,
+        Method::Dqn,
+        Method::Ppo,
+        Method::Ac,
+        Method::Vpg,
+    ];
 
     /// The method's name (`FI-MORL`, `FI-SORL`).
     pub fn name(self) -> &'static str {
         match self {
             Method::FiMorl => "FI-MORL",
             Method::FiSorl => "FI-SORL",
+            Method::Dqn => "DQN",
+            Method::Ppo => "PPO",
+            Method::Ac => "AC",
+            Method::Vpg => "VPG",
         }
     }
 
@@ -280,6 +300,18 @@ pub struct ExperimentConfig {
     /// Tabular learners' hyperparameters.
     #[serde(default)]
     pub tabular: TabularConfig,
+    /// DQN's hyperparameters.
+    #[serde(default)]
+    pub dqn: DqnConfig,
+    /// PPO's hyperparameters.
+    #[serde(default = "OnPolicyConfig::ppo")]
+    pub ppo: OnPolicyConfig,
+    /// AC's hyperparameters.
+    #[serde(default = "OnPolicyConfig::ac")]
+    pub ac: OnPolicyConfig,
+    /// VPG's hyperparameters.
+    #[serde(default = "OnPolicyConfig::vpg")]
+    pub vpg: OnPolicyConfig,
     /// Output settings.
     #[serde(default)]
     pub report: ReportConfig,
@@ -295,6 +327,13 @@ impl ExperimentConfig {
             apply_override(path, &mut table, assignment)?;
         }
         merge_scenario_tables(&mut table);
+        for (section, defaults) in [
+            ("ppo", OnPolicyConfig::ppo()),
+            ("ac", OnPolicyConfig::ac()),
+            ("vpg", OnPolicyConfig::vpg()),
+        ] {
+            fill_section_defaults(&mut table, section, &defaults);
+        }
         if overrides.is_empty() {
             // Deserialising the text itself keeps spans, so schema errors get a line number.
             toml::from_str::<ExperimentConfig>(&text)
@@ -461,6 +500,17 @@ impl ExperimentConfig {
             )?;
         }
         validate_tabular(&self.tabular, "tabular", &bad)?;
+        validate_dqn(&self.dqn, &bad)?;
+        for (section, config) in [("ppo", &self.ppo), ("ac", &self.ac), ("vpg", &self.vpg)] {
+            validate_on_policy(config, section, &bad)?;
+        }
+        if self.gait.actions_deg.len() > crate::agents::nn::MAX_ACTIONS {
+            return Err(bad(
+                "gait.actions_deg".into(),
+                format!("{} actions", self.gait.actions_deg.len()),
+                &format!("at most {} actions", crate::agents::nn::MAX_ACTIONS),
+            ));
+        }
         self.gait
             .serpenoid()
             .and_then(|gait| gait.validate())
@@ -583,6 +633,143 @@ fn validate_tabular(
     Ok(())
 }
 
+fn check(
+    ok: bool,
+    key: String,
+    value: String,
+    reason: &str,
+    bad: &impl Fn(String, String, &str) -> Error,
+) -> Result<()> {
+    if ok {
+        Ok(())
+    } else {
+        Err(bad(key, value, reason))
+    }
+}
+
+fn validate_dqn(c: &DqnConfig, bad: &impl Fn(String, String, &str) -> Error) -> Result<()> {
+    let rate = |v: f64| v.is_finite() && v > 0.0;
+    check(
+        rate(c.learning_rate),
+        "dqn.learning_rate".into(),
+        c.learning_rate.to_string(),
+        "must be positive",
+        bad,
+    )?;
+    check(
+        (0.0..1.0).contains(&c.gamma),
+        "dqn.gamma".into(),
+        c.gamma.to_string(),
+        "must be in [0, 1)",
+        bad,
+    )?;
+    check(
+        c.batch_size >= 1 && c.batch_size <= c.buffer_size,
+        "dqn.batch_size".into(),
+        c.batch_size.to_string(),
+        "must be in 1..=buffer_size",
+        bad,
+    )?;
+    check(
+        c.train_freq >= 1,
+        "dqn.train_freq".into(),
+        c.train_freq.to_string(),
+        "must be at least 1",
+        bad,
+    )?;
+    check(
+        c.target_update_interval >= 1,
+        "dqn.target_update_interval".into(),
+        c.target_update_interval.to_string(),
+        "must be at least 1",
+        bad,
+    )?;
+    for (key, v) in [
+        ("dqn.exploration_initial_eps", c.exploration_initial_eps),
+        ("dqn.exploration_final_eps", c.exploration_final_eps),
+    ] {
+        check(
+            (0.0..=1.0).contains(&v),
+            key.into(),
+            v.to_string(),
+            "must be in [0, 1]",
+            bad,
+        )?;
+    }
+    check(
+        rate(c.max_grad_norm),
+        "dqn.max_grad_norm".into(),
+        c.max_grad_norm.to_string(),
+        "must be positive",
+        bad,
+    )
+}
+
+fn validate_on_policy(
+    c: &OnPolicyConfig,
+    section: &str,
+    bad: &impl Fn(String, String, &str) -> Error,
+) -> Result<()> {
+    let key = |field: &str| format!("{section}.{field}");
+    let rate = |v: f64| v.is_finite() && v > 0.0;
+    check(
+        rate(c.learning_rate),
+        key("learning_rate"),
+        c.learning_rate.to_string(),
+        "must be positive",
+        bad,
+    )?;
+    check(
+        rate(c.value_learning_rate),
+        key("value_learning_rate"),
+        c.value_learning_rate.to_string(),
+        "must be positive",
+        bad,
+    )?;
+    check(
+        (0.0..1.0).contains(&c.gamma),
+        key("gamma"),
+        c.gamma.to_string(),
+        "must be in [0, 1)",
+        bad,
+    )?;
+    check(
+        (0.0..=1.0).contains(&c.gae_lambda),
+        key("gae_lambda"),
+        c.gae_lambda.to_string(),
+        "must be in [0, 1]",
+        bad,
+    )?;
+    check(
+        c.clip_range >= 0.0 && c.clip_range < 1.0,
+        key("clip_range"),
+        c.clip_range.to_string(),
+        "must be in [0, 1)",
+        bad,
+    )?;
+    check(
+        c.n_epochs >= 1,
+        key("n_epochs"),
+        c.n_epochs.to_string(),
+        "must be at least 1",
+        bad,
+    )?;
+    check(
+        c.ent_coef >= 0.0 && c.ent_coef.is_finite(),
+        key("ent_coef"),
+        c.ent_coef.to_string(),
+        "must be >= 0",
+        bad,
+    )?;
+    check(
+        rate(c.max_grad_norm),
+        key("max_grad_norm"),
+        c.max_grad_norm.to_string(),
+        "must be positive",
+        bad,
+    )
+}
+
 /// Prefixes an `InvalidValue` from a lower layer with the config file.
 fn in_file(file: &Path, err: Error) -> Error {
     match err {
@@ -646,6 +833,18 @@ fn apply_override(path: &Path, table: &mut toml::Table, assignment: &str) -> Res
     }
     node.insert(last.to_string(), value);
     Ok(())
+}
+
+/// Fills the keys a `[section]` table does not set with that algorithm's defaults (the three
+/// on-policy learners share one struct but not its defaults).
+fn fill_section_defaults(table: &mut toml::Table, section: &str, defaults: &OnPolicyConfig) {
+    let Some(own) = table.get_mut(section).and_then(|v| v.as_table_mut()) else {
+        return;
+    };
+    let defaults = toml::Table::try_from(defaults).expect("plain struct serialises");
+    for (key, value) in defaults {
+        own.entry(key).or_insert(value);
+    }
 }
 
 /// Fills each scenario's `tabular` table with the top-level `[tabular]` keys it does not set.

@@ -8,6 +8,7 @@
 
 use super::calibration::objective_velocity;
 use super::config::{ExperimentConfig, Method, ScenarioConfig, VelocityMeasure};
+use crate::agents::deep::{Dqn, OnPolicy};
 use crate::agents::tabular::{FiMorl, FiSorl, TabularConfig};
 use crate::agents::{Agent, Observation, Transition};
 use crate::env::{scalarize, EnvConfig, Normalization, SnakeEnv};
@@ -202,6 +203,10 @@ impl<'a> Experiment<'a> {
         let agent: Box<dyn Agent> = match method {
             Method::FiMorl => Box::new(FiMorl::new(tabular.clone(), actions, &mut rng)),
             Method::FiSorl => Box::new(FiSorl::new(tabular.clone(), actions, &mut rng)),
+            Method::Dqn => Box::new(Dqn::new(self.config.dqn.clone(), actions, &mut rng)),
+            Method::Ppo => Box::new(OnPolicy::new(self.config.ppo.clone(), actions, &mut rng)),
+            Method::Ac => Box::new(OnPolicy::new(self.config.ac.clone(), actions, &mut rng)),
+            Method::Vpg => Box::new(OnPolicy::new(self.config.vpg.clone(), actions, &mut rng)),
         };
         Ok(Learner {
             env: self.new_env()?,
@@ -294,6 +299,7 @@ impl<'a> Experiment<'a> {
                     reward_u,
                     next_observation: &next,
                     terminal: report.terminated && self.config.terminal_at_goal,
+                    episode_end: report.terminated || report.truncated,
                 },
                 weight,
                 rng,

@@ -1,0 +1,508 @@
+//! Deep single-objective baselines on the 24-value continuous state (SPEC 6), reward U:
+//! DQN, and the on-policy family PPO, advantage actor-critic (AC) and REINFORCE with a value
+//! baseline (VPG), which share one rollout buffer and differ in their update.
+//!
+//! Defaults follow Stable-Baselines3 (v2) where it has the algorithm, rescaled where our runs are
+//! far shorter than SB3's intended millions of steps; every deviation is noted on its field.
+//! The discount is 0.9 for all, the tabular learners' value, so every method discounts the same
+//! per-slot objective.
+
+use super::nn::{self, Activation, Adam, Mlp, MlpGrads};
+use super::{Agent, Observation, Transition};
+use crate::env::OBSERVATION_LEN;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// Hidden layers of every network (SB3's default `net_arch`).
+const HIDDEN: [usize; 2] = [64, 64];
+
+fn layer_sizes(outputs: usize) -> [usize; 4] {
+    [OBSERVATION_LEN, HIDDEN[0], HIDDEN[1], outputs]
+}
+
+/// `[dqn]`: DQN hyperparameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DqnConfig {
+    /// Adam learning rate (SB3: 1e-4).
+    pub learning_rate: f64,
+    /// Replay capacity in slots (SB3: 1e6; ours holds a whole run).
+    pub buffer_size: usize,
+    /// Slots before learning starts (SB3: 100).
+    pub learning_starts: u64,
+    /// Minibatch size (SB3: 32).
+    pub batch_size: usize,
+    /// Discount.
+    pub gamma: f64,
+    /// Slots between gradient steps (SB3: 4).
+    pub train_freq: u64,
+    /// Gradient steps per update (SB3: 1).
+    pub gradient_steps: usize,
+    /// Slots between target-network syncs (SB3: 10000; ours 1000 for runs of ~1e5 slots).
+    pub target_update_interval: u64,
+    /// Initial exploration rate (SB3: 1.0).
+    pub exploration_initial_eps: f64,
+    /// Final exploration rate (SB3: 0.05).
+    pub exploration_final_eps: f64,
+    /// Slots over which epsilon decays linearly (SB3: 10 % of the run; ours fixed).
+    pub exploration_slots: u64,
+    /// Gradient-norm clip (SB3: 10).
+    pub max_grad_norm: f64,
+}
+
+impl Default for DqnConfig {
+    fn default() -> Self {
+        DqnConfig {
+            learning_rate: 1e-4,
+            buffer_size: 100_000,
+            learning_starts: 100,
+            batch_size: 32,
+            gamma: 0.9,
+            train_freq: 4,
+            gradient_steps: 1,
+            target_update_interval: 1000,
+            exploration_initial_eps: 1.0,
+            exploration_final_eps: 0.05,
+            exploration_slots: 5000,
+            max_grad_norm: 10.0,
+        }
+    }
+}
+
+/// One stored transition.
+#[derive(Debug, Clone, Copy)]
+struct Stored {
+    observation: [f64; OBSERVATION_LEN],
+    action: usize,
+    reward: f64,
+    next: [f64; OBSERVATION_LEN],
+    terminal: bool,
+}
+
+/// Deep Q-network: replay buffer, target network, epsilon-greedy with linear decay, Huber loss.
+#[derive(Debug, Clone)]
+pub struct Dqn {
+    config: DqnConfig,
+    q: Mlp,
+    target: Mlp,
+    adam: Adam,
+    grads: MlpGrads,
+    buffer: Vec<Stored>,
+    next_slot: usize,
+    slots: u64,
+    grad_out: Vec<f64>,
+}
+
+impl Dqn {
+    /// Q and target networks (ReLU, SB3's DQN default) initialised from `rng`.
+    pub fn new(config: DqnConfig, actions: usize, rng: &mut ChaCha8Rng) -> Dqn {
+        let q = Mlp::new(&layer_sizes(actions), Activation::Relu, 1.0, rng);
+        let mut target = q.clone();
+        target.copy_params_from(&q);
+        Dqn {
+            adam: Adam::new(&q, config.learning_rate),
+            grads: q.zero_grads(),
+            buffer: Vec::with_capacity(config.buffer_size.min(1 << 16)),
+            next_slot: 0,
+            slots: 0,
+            grad_out: vec![0.0; actions],
+            config,
+            q,
+            target,
+        }
+    }
+
+    fn epsilon(&self) -> f64 {
+        let c = &self.config;
+        let progress = (self.slots as f64 / c.exploration_slots.max(1) as f64).min(1.0);
+        c.exploration_initial_eps + progress * (c.exploration_final_eps - c.exploration_initial_eps)
+    }
+
+    fn train(&mut self, rng: &mut ChaCha8Rng) {
+        let batch = self.config.batch_size;
+        self.grads.clear();
+        for _ in 0..batch {
+            let sample = self.buffer[rng.random_range(0..self.buffer.len())];
+            let future = if sample.terminal {
+                0.0
+            } else {
+                self.target.forward(&sample.next).max()
+            };
+            let target = sample.reward + self.config.gamma * future;
+            let q = self.q.forward(&sample.observation)[sample.action];
+            let (_, dq) = nn::huber(q, target);
+            self.grad_out.fill(0.0);
+            self.grad_out[sample.action] = dq;
+            self.q.backward(&self.grad_out, &mut self.grads);
+        }
+        self.grads.scale(1.0 / batch as f64);
+        self.grads.clip_norm(self.config.max_grad_norm);
+        self.adam.step(&mut self.q, &self.grads);
+    }
+}
+
+impl Agent for Dqn {
+    fn act(&mut self, observation: &Observation, weight: f64, rng: &mut ChaCha8Rng) -> usize {
+        if rng.random::<f64>() < self.epsilon() {
+            rng.random_range(0..self.q.outputs())
+        } else {
+            self.greedy_action(observation, weight)
+        }
+    }
+
+    fn greedy_action(&self, observation: &Observation, _weight: f64) -> usize {
+        let mut q = self.q.clone();
+        super::argmax(q.forward(&observation.continuous).iter().copied())
+    }
+
+    fn learn(&mut self, t: &Transition<'_>, _weight: f64, rng: &mut ChaCha8Rng) {
+        let stored = Stored {
+            observation: t.observation.continuous,
+            action: t.action,
+            reward: t.reward_u,
+            next: t.next_observation.continuous,
+            terminal: t.terminal,
+        };
+        if self.buffer.len() < self.config.buffer_size {
+            self.buffer.push(stored);
+        } else {
+            self.buffer[self.next_slot] = stored;
+        }
+        self.next_slot = (self.next_slot + 1) % self.config.buffer_size;
+        self.slots += 1;
+        if self.slots >= self.config.learning_starts && self.slots % self.config.train_freq == 0 {
+            for _ in 0..self.config.gradient_steps {
+                self.train(rng);
+            }
+        }
+        if self.slots % self.config.target_update_interval == 0 {
+            self.target.copy_params_from(&self.q);
+        }
+    }
+
+    fn boxed_clone(&self) -> Box<dyn Agent> {
+        Box::new(self.clone())
+    }
+}
+
+/// Hyperparameters of the on-policy learners (`[ppo]`, `[ac]`, `[vpg]`). Keys missing from a
+/// section take that algorithm's defaults (filled in when the config is loaded).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OnPolicyConfig {
+    /// Adam learning rate of the policy.
+    pub learning_rate: f64,
+    /// Adam learning rate of the value network (the same as the policy's in SB3).
+    pub value_learning_rate: f64,
+    /// Slots per rollout; 0 means one rollout per episode (VPG).
+    pub n_steps: usize,
+    /// Minibatch size; 0 means the whole rollout.
+    pub batch_size: usize,
+    /// Passes over each rollout.
+    pub n_epochs: usize,
+    /// Extra value-only passes per rollout (Spinning Up's VPG fits the baseline harder).
+    pub value_epochs: usize,
+    /// Discount.
+    pub gamma: f64,
+    /// GAE lambda (1 = Monte Carlo returns with a bootstrap at truncation).
+    pub gae_lambda: f64,
+    /// PPO's clip range; 0 disables clipping (plain policy gradient).
+    pub clip_range: f64,
+    /// Entropy bonus coefficient.
+    pub ent_coef: f64,
+    /// Normalise advantages per minibatch.
+    pub normalize_advantage: bool,
+    /// Gradient-norm clip per network.
+    pub max_grad_norm: f64,
+}
+
+impl Default for OnPolicyConfig {
+    fn default() -> Self {
+        OnPolicyConfig::ppo()
+    }
+}
+
+impl OnPolicyConfig {
+    /// SB3's PPO defaults, with `n_steps` 512 instead of 2048 so a short run makes many updates.
+    pub fn ppo() -> OnPolicyConfig {
+        OnPolicyConfig {
+            learning_rate: 3e-4,
+            value_learning_rate: 3e-4,
+            n_steps: 512,
+            batch_size: 64,
+            n_epochs: 10,
+            value_epochs: 0,
+            gamma: 0.9,
+            gae_lambda: 0.95,
+            clip_range: 0.2,
+            ent_coef: 0.0,
+            normalize_advantage: true,
+            max_grad_norm: 0.5,
+        }
+    }
+
+    /// SB3's A2C defaults (5-step returns, lr 7e-4, no advantage normalisation), with Adam instead
+    /// of SB3's RMSprop, as the issue asks for Adam everywhere.
+    pub fn ac() -> OnPolicyConfig {
+        OnPolicyConfig {
+            learning_rate: 7e-4,
+            value_learning_rate: 7e-4,
+            n_steps: 5,
+            batch_size: 0,
+            n_epochs: 1,
+            value_epochs: 0,
+            gamma: 0.9,
+            gae_lambda: 1.0,
+            clip_range: 0.0,
+            ent_coef: 0.0,
+            normalize_advantage: false,
+            max_grad_norm: 0.5,
+        }
+    }
+
+    /// REINFORCE with a value baseline after Spinning Up's VPG: one update per episode, policy lr
+    /// 3e-4, value lr 1e-3 with extra value passes, normalised advantages.
+    pub fn vpg() -> OnPolicyConfig {
+        OnPolicyConfig {
+            learning_rate: 3e-4,
+            value_learning_rate: 1e-3,
+            n_steps: 0,
+            batch_size: 0,
+            n_epochs: 1,
+            value_epochs: 10,
+            gamma: 0.9,
+            gae_lambda: 1.0,
+            clip_range: 0.0,
+            ent_coef: 0.0,
+            normalize_advantage: true,
+            max_grad_norm: 0.5,
+        }
+    }
+}
+
+/// One slot of a rollout.
+#[derive(Debug, Clone, Copy)]
+struct Step {
+    observation: [f64; OBSERVATION_LEN],
+    action: usize,
+    log_prob: f64,
+    value: f64,
+    reward: f64,
+    /// Value to bootstrap from when the episode ends after this slot (0 if terminal).
+    end_value: Option<f64>,
+    advantage: f64,
+    ret: f64,
+}
+
+/// PPO, AC and VPG: a categorical policy network and a value network (separate 2x64 tanh MLPs, as
+/// SB3's `MlpPolicy`), trained on rollouts of their own experience.
+#[derive(Debug, Clone)]
+pub struct OnPolicy {
+    config: OnPolicyConfig,
+    policy: Mlp,
+    value: Mlp,
+    policy_adam: Adam,
+    value_adam: Adam,
+    policy_grads: MlpGrads,
+    value_grads: MlpGrads,
+    rollout: Vec<Step>,
+    pending: Option<(f64, f64)>,
+    grad_logits: Vec<f64>,
+    logits: Vec<f64>,
+    order: Vec<usize>,
+}
+
+impl OnPolicy {
+    /// Networks initialised from `rng`; the policy head starts near uniform (gain 0.01, as SB3).
+    pub fn new(config: OnPolicyConfig, actions: usize, rng: &mut ChaCha8Rng) -> OnPolicy {
+        let policy = Mlp::new(&layer_sizes(actions), Activation::Tanh, 0.01, rng);
+        let value = Mlp::new(&layer_sizes(1), Activation::Tanh, 1.0, rng);
+        OnPolicy {
+            policy_adam: Adam::new(&policy, config.learning_rate),
+            value_adam: Adam::new(&value, config.value_learning_rate),
+            policy_grads: policy.zero_grads(),
+            value_grads: value.zero_grads(),
+            rollout: Vec::with_capacity(config.n_steps.max(64)),
+            pending: None,
+            grad_logits: vec![0.0; actions],
+            logits: vec![0.0; actions],
+            order: Vec::new(),
+            config,
+            policy,
+            value,
+        }
+    }
+
+    /// GAE(lambda) advantages and returns over the rollout; chains break at episode ends, which
+    /// bootstrap from the stored end value.
+    fn compute_advantages(&mut self, last_value: f64) {
+        let (gamma, lambda) = (self.config.gamma, self.config.gae_lambda);
+        let mut next_advantage = 0.0;
+        let mut next_value = last_value;
+        for step in self.rollout.iter_mut().rev() {
+            if let Some(end) = step.end_value {
+                next_value = end;
+                next_advantage = 0.0;
+            }
+            let delta = step.reward + gamma * next_value - step.value;
+            step.advantage = delta + gamma * lambda * next_advantage;
+            step.ret = step.advantage + step.value;
+            next_advantage = step.advantage;
+            next_value = step.value;
+        }
+    }
+
+    fn update(&mut self, last_value: f64, rng: &mut ChaCha8Rng) {
+        self.compute_advantages(last_value);
+        let n = self.rollout.len();
+        let batch = if self.config.batch_size == 0 {
+            n
+        } else {
+            self.config.batch_size.min(n)
+        };
+        self.order.clear();
+        self.order.extend(0..n);
+        for epoch in 0..self.config.n_epochs.max(self.config.value_epochs) {
+            // Fisher-Yates with the task's RNG: deterministic minibatches
+            for i in (1..n).rev() {
+                self.order.swap(i, rng.random_range(0..=i));
+            }
+            let train_policy = epoch < self.config.n_epochs;
+            let train_value = epoch < self.config.n_epochs.max(self.config.value_epochs);
+            for start in (0..n).step_by(batch) {
+                let end = (start + batch).min(n);
+                self.minibatch(start, end, train_policy, train_value);
+            }
+        }
+        self.rollout.clear();
+    }
+
+    fn minibatch(&mut self, start: usize, end: usize, train_policy: bool, train_value: bool) {
+        let indices = &self.order[start..end];
+        let (mut mean, mut sd) = (0.0, 1.0);
+        if self.config.normalize_advantage && indices.len() > 1 {
+            let m = indices.len() as f64;
+            mean = indices
+                .iter()
+                .map(|&i| self.rollout[i].advantage)
+                .sum::<f64>()
+                / m;
+            let var = indices
+                .iter()
+                .map(|&i| (self.rollout[i].advantage - mean).powi(2))
+                .sum::<f64>()
+                / (m - 1.0);
+            sd = var.sqrt() + 1e-8;
+        }
+        self.policy_grads.clear();
+        self.value_grads.clear();
+        for &i in indices {
+            let step = self.rollout[i];
+            if train_policy {
+                let advantage = (step.advantage - mean) / sd;
+                let out = self.policy.forward(&step.observation);
+                self.logits.copy_from_slice(out.as_slice());
+                let logits = &self.logits;
+                if self.config.clip_range > 0.0 {
+                    nn::ppo_clip_loss(
+                        logits,
+                        step.action,
+                        step.log_prob,
+                        advantage,
+                        self.config.clip_range,
+                        self.config.ent_coef,
+                        &mut self.grad_logits,
+                    );
+                } else {
+                    nn::policy_gradient_loss(
+                        logits,
+                        step.action,
+                        advantage,
+                        self.config.ent_coef,
+                        &mut self.grad_logits,
+                    );
+                }
+                self.policy
+                    .backward(&self.grad_logits, &mut self.policy_grads);
+            }
+            if train_value {
+                let v = self.value.forward(&step.observation)[0];
+                let (_, dv) = nn::mse(v, step.ret);
+                self.value.backward(&[dv], &mut self.value_grads);
+            }
+        }
+        let scale = 1.0 / indices.len() as f64;
+        if train_policy {
+            self.policy_grads.scale(scale);
+            self.policy_grads.clip_norm(self.config.max_grad_norm);
+            self.policy_adam.step(&mut self.policy, &self.policy_grads);
+        }
+        if train_value {
+            self.value_grads.scale(scale);
+            self.value_grads.clip_norm(self.config.max_grad_norm);
+            self.value_adam.step(&mut self.value, &self.value_grads);
+        }
+    }
+}
+
+impl Agent for OnPolicy {
+    fn act(&mut self, observation: &Observation, _weight: f64, rng: &mut ChaCha8Rng) -> usize {
+        let logits = self.policy.forward(&observation.continuous);
+        let (action, log_prob) = nn::sample_categorical(logits.as_slice(), rng);
+        let value = self.value.forward(&observation.continuous)[0];
+        self.pending = Some((log_prob, value));
+        action
+    }
+
+    fn greedy_action(&self, observation: &Observation, _weight: f64) -> usize {
+        let mut policy = self.policy.clone();
+        super::argmax(policy.forward(&observation.continuous).iter().copied())
+    }
+
+    fn learn(&mut self, t: &Transition<'_>, _weight: f64, rng: &mut ChaCha8Rng) {
+        let (log_prob, value) = match self.pending.take() {
+            Some(pending) => pending,
+            None => {
+                let logp = nn::log_prob(
+                    self.policy.forward(&t.observation.continuous).as_slice(),
+                    t.action,
+                );
+                (logp, self.value.forward(&t.observation.continuous)[0])
+            }
+        };
+        let end_value = t.episode_end.then(|| {
+            if t.terminal {
+                0.0
+            } else {
+                self.value.forward(&t.next_observation.continuous)[0]
+            }
+        });
+        self.rollout.push(Step {
+            observation: t.observation.continuous,
+            action: t.action,
+            log_prob,
+            value,
+            reward: t.reward_u,
+            end_value,
+            advantage: 0.0,
+            ret: 0.0,
+        });
+        let full = match self.config.n_steps {
+            0 => t.episode_end,
+            n => self.rollout.len() >= n,
+        };
+        if full {
+            let last_value = if t.terminal {
+                0.0
+            } else {
+                self.value.forward(&t.next_observation.continuous)[0]
+            };
+            self.update(last_value, rng);
+        }
+    }
+
+    fn boxed_clone(&self) -> Box<dyn Agent> {
+        Box::new(self.clone())
+    }
+}

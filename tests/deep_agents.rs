@@ -1,0 +1,234 @@
+//! The deep baselines on problems with known answers (built on the same `Agent` trait as the
+//! robot), and on the real environment against a uniformly random policy.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use snakegait::agents::deep::{Dqn, DqnConfig, OnPolicy, OnPolicyConfig};
+use snakegait::agents::{Agent, Observation, Transition};
+use snakegait::env::OBSERVATION_LEN;
+
+fn one_hot(index: usize) -> Observation {
+    let mut continuous = [0.0; OBSERVATION_LEN];
+    continuous[index] = 1.0;
+    Observation {
+        state: index,
+        continuous,
+    }
+}
+
+/// A tiny episodic problem: `reset` gives the first state, `step` the reward, next state and
+/// whether the episode terminated.
+trait Problem {
+    fn reset(&mut self, rng: &mut ChaCha8Rng) -> usize;
+    fn step(&mut self, state: usize, action: usize) -> (f64, usize, bool);
+    const MAX_STEPS: usize;
+}
+
+/// Two contexts; action 0 pays 1 in context 0, action 1 pays 1 in context 1; one step per episode.
+struct Bandit;
+
+impl Problem for Bandit {
+    const MAX_STEPS: usize = 1;
+    fn reset(&mut self, rng: &mut ChaCha8Rng) -> usize {
+        rng.random_range(0..2)
+    }
+    fn step(&mut self, state: usize, action: usize) -> (f64, usize, bool) {
+        (if action == state { 1.0 } else { 0.0 }, state, true)
+    }
+}
+
+/// A 4-state chain from state 0: action 1 moves right, action 0 left; reaching state 3 pays 1 and
+/// ends the episode; at most 12 steps (a truncation, not a terminal state).
+struct Chain;
+
+impl Problem for Chain {
+    const MAX_STEPS: usize = 12;
+    fn reset(&mut self, _: &mut ChaCha8Rng) -> usize {
+        0
+    }
+    fn step(&mut self, state: usize, action: usize) -> (f64, usize, bool) {
+        let next = if action == 1 {
+            state + 1
+        } else {
+            state.saturating_sub(1)
+        };
+        if next == 3 {
+            (1.0, next, true)
+        } else {
+            (0.0, next, false)
+        }
+    }
+}
+
+fn train<P: Problem>(problem: &mut P, agent: &mut dyn Agent, slots: usize, rng: &mut ChaCha8Rng) {
+    let mut done = 0;
+    while done < slots {
+        let mut state = problem.reset(rng);
+        for step in 0..P::MAX_STEPS {
+            let observation = one_hot(state);
+            let action = agent.act(&observation, 0.5, rng);
+            let (reward, next, terminal) = problem.step(state, action);
+            let next_observation = one_hot(next);
+            let episode_end = terminal || step + 1 == P::MAX_STEPS;
+            agent.learn(
+                &Transition {
+                    observation: &observation,
+                    action,
+                    rewards: [reward, reward],
+                    reward_u: reward,
+                    next_observation: &next_observation,
+                    terminal,
+                    episode_end,
+                },
+                0.5,
+                rng,
+            );
+            done += 1;
+            state = next;
+            if episode_end {
+                break;
+            }
+        }
+        agent.end_episode(rng);
+    }
+}
+
+fn agents(actions: usize, rng: &mut ChaCha8Rng) -> Vec<(&'static str, Box<dyn Agent>)> {
+    vec![
+        (
+            "DQN",
+            Box::new(Dqn::new(
+                DqnConfig {
+                    learning_rate: 1e-3,
+                    exploration_slots: 2000,
+                    ..DqnConfig::default()
+                },
+                actions,
+                rng,
+            )),
+        ),
+        (
+            "PPO",
+            Box::new(OnPolicy::new(
+                OnPolicyConfig {
+                    learning_rate: 1e-3,
+                    value_learning_rate: 1e-3,
+                    ..OnPolicyConfig::ppo()
+                },
+                actions,
+                rng,
+            )),
+        ),
+        (
+            "AC",
+            Box::new(OnPolicy::new(OnPolicyConfig::ac(), actions, rng)),
+        ),
+        (
+            "VPG",
+            Box::new(OnPolicy::new(
+                OnPolicyConfig {
+                    learning_rate: 1e-3,
+                    ..OnPolicyConfig::vpg()
+                },
+                actions,
+                rng,
+            )),
+        ),
+    ]
+}
+
+#[test]
+fn every_deep_agent_solves_a_contextual_bandit() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for (name, mut agent) in agents(2, &mut rng) {
+        train(&mut Bandit, agent.as_mut(), 6000, &mut rng);
+        for context in 0..2 {
+            assert_eq!(
+                agent.greedy_action(&one_hot(context), 0.5),
+                context,
+                "{name} in context {context}"
+            );
+        }
+    }
+}
+
+#[test]
+fn every_deep_agent_solves_a_short_chain() {
+    let mut rng = ChaCha8Rng::seed_from_u64(6);
+    for (name, mut agent) in agents(2, &mut rng) {
+        train(&mut Chain, agent.as_mut(), 12000, &mut rng);
+        for state in 0..3 {
+            assert_eq!(
+                agent.greedy_action(&one_hot(state), 0.5),
+                1,
+                "{name} in state {state}"
+            );
+        }
+    }
+}
+
+#[test]
+fn every_deep_agent_beats_a_random_policy_on_the_robot() {
+    use snakegait::experiment::calibration::calibrate;
+    use snakegait::experiment::config::{ExperimentConfig, Method};
+    use std::path::Path;
+    let overrides: Vec<String> = [
+        "episodes=200",
+        "seeds=2",
+        r#"methods=["DQN", "PPO", "AC", "VPG"]"#,
+        r#"scenarios=[{ name = "w05", schedule = [{ episode = 0, w = 0.5 }] }]"#,
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let path = Path::new("experiments/smoke.toml");
+    let config = ExperimentConfig::load(path, &overrides).unwrap();
+    let model = snakegait::mujoco::Model::from_xml(&config.model).unwrap();
+    let (_, normalization) = calibrate(&config, path, &model).unwrap();
+    let experiment =
+        snakegait::experiment::runner::Experiment::new(&config, model, normalization).unwrap();
+    let actions = config.gait.actions_deg.len();
+    // a uniformly random policy, through the same episode loop
+    struct Uniform(usize);
+    impl Agent for Uniform {
+        fn act(&mut self, _: &Observation, _: f64, rng: &mut ChaCha8Rng) -> usize {
+            rng.random_range(0..self.0)
+        }
+        fn greedy_action(&self, _: &Observation, _: f64) -> usize {
+            0
+        }
+        fn learn(&mut self, _: &Transition<'_>, _: f64, _: &mut ChaCha8Rng) {}
+        fn boxed_clone(&self) -> Box<dyn Agent> {
+            Box::new(Uniform(self.0))
+        }
+    }
+    let mut env = experiment.new_env().unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    let random: f64 = (0..40)
+        .map(|_| {
+            experiment
+                .run_episode(&mut env, &mut Uniform(actions), &mut rng, 0.5)
+                .unwrap()
+                .return_u
+        })
+        .sum::<f64>()
+        / 40.0;
+    let records = experiment.run(&indicatif::ProgressBar::hidden()).unwrap();
+    for method in [Method::Dqn, Method::Ppo, Method::Ac, Method::Vpg] {
+        let last: Vec<f64> = records
+            .iter()
+            .filter(|r| r.method == method && r.episode >= 150)
+            .map(|r| r.return_u)
+            .collect();
+        let mean = last.iter().sum::<f64>() / last.len() as f64;
+        println!(
+            "{}: last 50 episodes {mean:.4}, random {random:.4}",
+            method.name()
+        );
+        assert!(
+            mean > random + 0.02,
+            "{}: {mean} vs random {random}",
+            method.name()
+        );
+    }
+}
