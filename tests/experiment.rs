@@ -94,7 +94,7 @@ fn forked_scenario_equals_the_scenario_run_alone() {
     };
     let forked = only(read_parquet(&both.join("episodes.parquet")));
     let separate = only(read_parquet(&alone.join("episodes.parquet")));
-    assert_eq!(forked.height(), 2 * 2 * 40);
+    assert_eq!(forked.height(), 6 * 2 * 40);
     assert!(forked.equals_missing(&separate));
     // the shared prefix really is shared: both scenarios agree before the change, not after
     let all = read_parquet(&both.join("episodes.parquet"));
@@ -152,8 +152,8 @@ fn results_folder_has_the_documented_schema() {
         .map(|(n, t)| (n.to_string(), t.clone()))
         .collect();
     assert_eq!(schema, expected);
-    // 2 methods x 2 scenarios x 2 seeds x 40 episodes
-    assert_eq!(episodes.height(), 320);
+    // 6 methods x 2 scenarios x 2 seeds x 40 episodes
+    assert_eq!(episodes.height(), 960);
     let table4 = read_parquet(&out.join("table4.parquet"));
     let names: Vec<String> = table4
         .get_column_names()
@@ -176,8 +176,18 @@ fn results_folder_has_the_documented_schema() {
             "n_seeds"
         ]
     );
-    // 2 methods x 2 scenarios x (before, after)
-    assert_eq!(table4.height(), 8);
+    // 6 methods x 2 scenarios x (before, after)
+    assert_eq!(table4.height(), 24);
+    let methods: Vec<&str> = table4
+        .column("method")
+        .unwrap()
+        .str()
+        .unwrap()
+        .iter()
+        .step_by(4)
+        .map(|m| m.unwrap())
+        .collect();
+    assert_eq!(methods, ["FI-MORL", "FI-SORL", "DQN", "PPO", "AC", "VPG"]);
     assert!(table4
         .column("n_seeds")
         .unwrap()
@@ -188,10 +198,10 @@ fn results_folder_has_the_documented_schema() {
     let read_csv = |name: &str| std::fs::read_to_string(out.join(name)).unwrap();
     assert!(read_csv("steady_state.csv")
         .starts_with("method,scenario,phase,episodes_to_steady_mean,episodes_to_steady_sd\n"));
-    assert_eq!(read_csv("steady_state.csv").lines().count(), 9);
+    assert_eq!(read_csv("steady_state.csv").lines().count(), 1 + 24);
     assert!(read_csv("curves.csv")
         .starts_with("method,scenario,block,episode_start,episode_end,weight,return_u_mean"));
-    assert_eq!(read_csv("curves.csv").lines().count(), 1 + 2 * 2 * 4);
+    assert_eq!(read_csv("curves.csv").lines().count(), 1 + 6 * 2 * 4);
     let normalization = read_csv("normalization.csv");
     assert!(normalization.starts_with("p_min_w,p_max_w,v_min_mps,v_max_mps,joint_p_max_w\n"));
     assert_eq!(normalization.lines().count(), 2);
