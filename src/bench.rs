@@ -121,3 +121,53 @@ pub fn run(model: &Arc<Model>, steps: usize, seed: u64) -> Result<BenchReport> {
         env_progress_m: progress,
     })
 }
+
+/// Per method: microseconds per slot in the agent (act + learn) and in the environment.
+#[derive(Debug, Clone)]
+pub struct AgentTiming {
+    /// Method name.
+    pub method: &'static str,
+    /// Slots timed.
+    pub slots: u64,
+    /// Agent time per slot, microseconds.
+    pub agent_us_per_slot: f64,
+    /// Environment (physics) time per slot, microseconds.
+    pub physics_us_per_slot: f64,
+}
+
+/// Runs `episodes` episodes of every method of the config at its first scenario's first weight,
+/// on one thread, timing agent and environment separately.
+pub fn agents(config_path: &std::path::Path, episodes: usize) -> Result<Vec<AgentTiming>> {
+    use crate::experiment::{calibration, config::ExperimentConfig, runner};
+    let config = ExperimentConfig::load(config_path, &[])?;
+    let model = Model::from_xml(&config.model)?;
+    let (_, normalization) = calibration::calibrate(&config, config_path, &model)?;
+    let experiment = runner::Experiment::new(&config, model, normalization)?;
+    let weight = config.scenarios[0].schedule[0].w;
+    config
+        .methods()
+        .into_iter()
+        .map(|method| {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+            let mut agent = experiment.new_agent(method, &config.tabular, &mut rng);
+            let mut env = experiment.new_env()?;
+            let mut times = runner::SlotTimes::default();
+            for _ in 0..episodes {
+                experiment.run_episode_timed(
+                    &mut env,
+                    agent.as_mut(),
+                    &mut rng,
+                    weight,
+                    &mut times,
+                )?;
+            }
+            let per_slot = |s: f64| s * 1e6 / times.slots.max(1) as f64;
+            Ok(AgentTiming {
+                method: method.name(),
+                slots: times.slots,
+                agent_us_per_slot: per_slot(times.agent_s),
+                physics_us_per_slot: per_slot(times.env_s),
+            })
+        })
+        .collect()
+}

@@ -115,6 +115,19 @@ pub enum Error {
 pub type Result<T> = std::result::Result<T, Error>;
 
 impl Error {
+    /// Attributes a value error raised below the config layer to the config file it came from.
+    pub fn in_config(self, file: &std::path::Path) -> Error {
+        match self {
+            Error::InvalidValue { key, value, reason } => Error::ConfigValue {
+                file: file.to_path_buf(),
+                key,
+                value,
+                reason,
+            },
+            other => other,
+        }
+    }
+
     /// Wraps an I/O error with the path it concerns.
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Error::Io {

@@ -70,6 +70,12 @@ enum Command {
         /// Physics steps per loop.
         #[arg(long, default_value_t = 200_000)]
         steps: usize,
+        /// Also time every method of this experiment config (agent vs physics per slot).
+        #[arg(long, value_name = "CONFIG")]
+        agents: Option<PathBuf>,
+        /// Episodes per method for `--agents`.
+        #[arg(long, default_value_t = 30)]
+        agent_episodes: usize,
     },
     /// MuJoCo version and a model summary.
     Info {
@@ -104,12 +110,30 @@ fn run(command: Command) -> Result<()> {
             slots,
             out,
         } => rollout(model, freq_deg, amp_deg, phase_deg, slots, out),
-        Command::Bench { model, steps } => {
+        Command::Bench {
+            model,
+            steps,
+            agents,
+            agent_episodes,
+        } => {
             let model = Model::from_xml(model)?;
             print!(
                 "{}",
                 snakegait::bench::run(&model, steps, 0)?.to_key_values()
             );
+            if let Some(config) = agents {
+                for timing in snakegait::bench::agents(&config, agent_episodes)? {
+                    println!(
+                        "agent_us_per_slot_{}={:.1}",
+                        timing.method, timing.agent_us_per_slot
+                    );
+                    println!(
+                        "physics_us_per_slot_{}={:.1}",
+                        timing.method, timing.physics_us_per_slot
+                    );
+                    println!("slots_{}={}", timing.method, timing.slots);
+                }
+            }
             Ok(())
         }
         Command::Info { model } => info(model),

@@ -1,20 +1,9 @@
 //! The `snakegait` binary's contract (SPEC 8): outputs, exit codes and one-line errors.
 
-use std::path::PathBuf;
+mod common;
+
+use common::{scratch, snakegait};
 use std::process::{Command, Output};
-
-fn snakegait(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_snakegait"))
-        .args(args)
-        .output()
-        .expect("binary runs")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("snakegait-cli-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// Non-zero exit, exactly one line on stderr that contains every `needle`, and no panic.
 fn assert_one_line_error(output: &Output, needles: &[&str]) {
@@ -105,6 +94,37 @@ fn bench_prints_the_three_throughputs() {
             .parse()
             .unwrap();
         assert!(value > 0.0);
+    }
+}
+
+#[test]
+fn bench_times_every_method_of_a_config() {
+    let output = snakegait(&[
+        "bench",
+        "--steps",
+        "1000",
+        "--agents",
+        "experiments/smoke.toml",
+        "--agent-episodes",
+        "1",
+    ]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let text = String::from_utf8_lossy(&output.stdout);
+    for method in ["FI-MORL", "FI-SORL", "DQN", "PPO", "AC", "VPG"] {
+        for key in ["agent_us_per_slot", "physics_us_per_slot"] {
+            let line = format!("{key}_{method}=");
+            let value: f64 = text
+                .lines()
+                .find_map(|l| l.strip_prefix(&line))
+                .unwrap_or_else(|| panic!("{line} missing"))
+                .parse()
+                .unwrap();
+            assert!(value > 0.0, "{line}{value}");
+        }
     }
 }
 

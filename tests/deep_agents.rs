@@ -1,6 +1,8 @@
 //! The deep baselines on problems with known answers (built on the same `Agent` trait as the
 //! robot), and on the real environment against a uniformly random policy.
 
+mod common;
+
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use snakegait::agents::deep::{Dqn, DqnConfig, OnPolicy, OnPolicyConfig};
@@ -169,50 +171,20 @@ fn every_deep_agent_solves_a_short_chain() {
 
 #[test]
 fn every_deep_agent_beats_a_random_policy_on_the_robot() {
-    use snakegait::experiment::calibration::calibrate;
-    use snakegait::experiment::config::{ExperimentConfig, Method};
-    use std::path::Path;
-    let overrides: Vec<String> = [
-        "episodes=200",
-        "seeds=2",
-        r#"methods=["DQN", "PPO", "AC", "VPG"]"#,
-        r#"scenarios=[{ name = "w05", schedule = [{ episode = 0, w = 0.5 }] }]"#,
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    let path = Path::new("experiments/smoke.toml");
-    let config = ExperimentConfig::load(path, &overrides).unwrap();
-    let model = snakegait::mujoco::Model::from_xml(&config.model).unwrap();
-    let (_, normalization) = calibrate(&config, path, &model).unwrap();
-    let experiment =
-        snakegait::experiment::runner::Experiment::new(&config, model, normalization).unwrap();
+    use snakegait::experiment::config::Method;
+    let path = "experiments/smoke.toml";
+    let config = common::load_config(
+        path,
+        &[
+            "episodes=200",
+            "seeds=2",
+            r#"methods=["DQN", "PPO", "AC", "VPG"]"#,
+            r#"scenarios=[{ name = "w05", schedule = [{ episode = 0, w = 0.5 }] }]"#,
+        ],
+    );
+    let experiment = common::experiment(&config, path);
     let actions = config.gait.actions_deg.len();
-    // a uniformly random policy, through the same episode loop
-    struct Uniform(usize);
-    impl Agent for Uniform {
-        fn act(&mut self, _: &Observation, _: f64, rng: &mut ChaCha8Rng) -> usize {
-            rng.random_range(0..self.0)
-        }
-        fn greedy_action(&self, _: &Observation, _: f64) -> usize {
-            0
-        }
-        fn learn(&mut self, _: &Transition<'_>, _: f64, _: &mut ChaCha8Rng) {}
-        fn boxed_clone(&self) -> Box<dyn Agent> {
-            Box::new(Uniform(self.0))
-        }
-    }
-    let mut env = experiment.new_env().unwrap();
-    let mut rng = ChaCha8Rng::seed_from_u64(2);
-    let random: f64 = (0..40)
-        .map(|_| {
-            experiment
-                .run_episode(&mut env, &mut Uniform(actions), &mut rng, 0.5)
-                .unwrap()
-                .return_u
-        })
-        .sum::<f64>()
-        / 40.0;
+    let random = common::policy_return(&experiment, &mut common::Uniform(actions), 0.5, 40, 2);
     let records = experiment.run(&indicatif::ProgressBar::hidden()).unwrap();
     for method in [Method::Dqn, Method::Ppo, Method::Ac, Method::Vpg] {
         let last: Vec<f64> = records

@@ -1,23 +1,11 @@
 //! The experiment runner end to end through the binary: determinism across thread counts, forked
 //! scenarios, the results folder's schema, and bad configs.
 
+mod common;
+
+use common::{scratch, snakegait};
 use polars::prelude::*;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn snakegait(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_snakegait"))
-        .args(args)
-        .output()
-        .expect("binary runs")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("snakegait-exp-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+use std::path::Path;
 
 fn run_smoke(out: &Path, extra: &[&str]) {
     let mut args = vec![

@@ -1,79 +1,28 @@
 //! Learning on the real environment (reduced episodes, fixed seeds): FI-MORL and FI-SORL against
 //! a uniformly random policy and the best constant action, and after a weight change.
 
-use rand::{Rng, SeedableRng};
+mod common;
+
+use common::{policy_return, Constant, Uniform};
+use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use snakegait::agents::{Agent, Observation, Transition};
-use snakegait::experiment::calibration::calibrate;
-use snakegait::experiment::config::ExperimentConfig;
+use snakegait::experiment::config::{ExperimentConfig, Method};
 use snakegait::experiment::runner::{EpisodeRecord, Experiment};
-use snakegait::mujoco::Model;
-use std::path::Path;
-
-/// Always the same action.
-#[derive(Clone)]
-struct Constant(usize);
-
-impl Agent for Constant {
-    fn act(&mut self, _: &Observation, _: f64, _: &mut ChaCha8Rng) -> usize {
-        self.0
-    }
-    fn greedy_action(&self, _: &Observation, _: f64) -> usize {
-        self.0
-    }
-    fn learn(&mut self, _: &Transition<'_>, _: f64, _: &mut ChaCha8Rng) {}
-    fn boxed_clone(&self) -> Box<dyn Agent> {
-        Box::new(self.clone())
-    }
-}
-
-/// A uniformly random action every slot.
-#[derive(Clone)]
-struct Uniform(usize);
-
-impl Agent for Uniform {
-    fn act(&mut self, _: &Observation, _: f64, rng: &mut ChaCha8Rng) -> usize {
-        rng.random_range(0..self.0)
-    }
-    fn greedy_action(&self, _: &Observation, _: f64) -> usize {
-        0
-    }
-    fn learn(&mut self, _: &Transition<'_>, _: f64, _: &mut ChaCha8Rng) {}
-    fn boxed_clone(&self) -> Box<dyn Agent> {
-        Box::new(self.clone())
-    }
-}
 
 const CONFIG: &str = "experiments/smoke.toml";
 
 fn config(overrides: &[&str]) -> ExperimentConfig {
-    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    ExperimentConfig::load(Path::new(CONFIG), &overrides).unwrap()
+    common::load_config(CONFIG, overrides)
+}
+
+fn experiment(config: &ExperimentConfig) -> Experiment<'_> {
+    common::experiment(config, CONFIG)
 }
 
 fn mean(values: impl Iterator<Item = f64>) -> f64 {
     let (sum, n) = values.fold((0.0, 0), |(s, n), v| (s + v, n + 1));
     sum / n as f64
-}
-
-/// Mean return of `episodes` episodes of `agent` at weight `w`.
-fn policy_return(
-    experiment: &Experiment,
-    agent: &mut dyn Agent,
-    w: f64,
-    episodes: usize,
-    seed: u64,
-) -> f64 {
-    let mut env = experiment.new_env().unwrap();
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let records: Vec<EpisodeRecord> = (0..episodes)
-        .map(|_| {
-            experiment
-                .run_episode(&mut env, agent, &mut rng, w)
-                .unwrap()
-        })
-        .collect();
-    mean(records.iter().map(|r| r.return_u))
 }
 
 /// Follows an inner policy, but takes a uniformly random action with probability `epsilon`.
@@ -104,12 +53,6 @@ impl<A: Agent + Clone + 'static> Agent for EpsilonGreedy<A> {
     }
 }
 
-fn experiment(config: &ExperimentConfig) -> Experiment<'_> {
-    let model = Model::from_xml(&config.model).unwrap();
-    let (_, normalization) = calibrate(config, Path::new(CONFIG), &model).unwrap();
-    Experiment::new(config, model, normalization).unwrap()
-}
-
 /// One method's records of one scenario, split by seed.
 fn by_seed(records: &[EpisodeRecord], method: Method, scenario: usize) -> Vec<Vec<EpisodeRecord>> {
     let mut by_seed: Vec<Vec<EpisodeRecord>> = Vec::new();
@@ -127,8 +70,6 @@ fn by_seed(records: &[EpisodeRecord], method: Method, scenario: usize) -> Vec<Ve
     }
     by_seed
 }
-
-use snakegait::experiment::config::Method;
 
 const TABULAR: &str = r#"methods=["FI-MORL", "FI-SORL"]"#;
 const W05: &str = r#"scenarios=[{ name = "w05", schedule = [{ episode = 0, w = 0.5 }] }]"#;

@@ -95,15 +95,8 @@ pub fn calibrate(
         config.calibration.slots,
         config.velocity,
     )?;
-    let bounds = normalization(&summaries, &config.calibration).map_err(|err| match err {
-        Error::InvalidValue { key, value, reason } => Error::ConfigValue {
-            file: file.to_path_buf(),
-            key,
-            value,
-            reason,
-        },
-        other => other,
-    })?;
+    let bounds =
+        normalization(&summaries, &config.calibration).map_err(|err| err.in_config(file))?;
     Ok((summaries, bounds))
 }
 

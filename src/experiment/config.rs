@@ -514,7 +514,7 @@ impl ExperimentConfig {
         self.gait
             .serpenoid()
             .and_then(|gait| gait.validate())
-            .map_err(|err| in_file(file, err))?;
+            .map_err(|err| err.in_config(file))?;
         if self.gait.actions_deg.is_empty() {
             return Err(bad(
                 "gait.actions_deg".into(),
@@ -574,7 +574,7 @@ impl ExperimentConfig {
                 "must be positive",
             ));
         }
-        self.fuzzy.validate().map_err(|err| in_file(file, err))?;
+        self.fuzzy.validate().map_err(|err| err.in_config(file))?;
         let report = &self.report;
         if report.steady_window == 0 || report.curve_block == 0 {
             return Err(bad(
@@ -768,19 +768,6 @@ fn validate_on_policy(
         "must be positive",
         bad,
     )
-}
-
-/// Prefixes an `InvalidValue` from a lower layer with the config file.
-fn in_file(file: &Path, err: Error) -> Error {
-    match err {
-        Error::InvalidValue { key, value, reason } => Error::ConfigValue {
-            file: file.to_path_buf(),
-            key,
-            value,
-            reason,
-        },
-        other => other,
-    }
 }
 
 fn one_line(message: &str) -> String {

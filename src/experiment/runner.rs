@@ -20,6 +20,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use std::sync::Arc;
+use std::time::Instant;
 
 /// One row of `episodes.parquet` (SPEC 9).
 #[derive(Debug, Clone, PartialEq)]
@@ -199,20 +200,30 @@ impl<'a> Experiment<'a> {
     fn new_learner(&self, method: Method, seed: u32, tabular: &TabularConfig) -> Result<Learner> {
         let mut rng =
             ChaCha8Rng::seed_from_u64(task_seed(self.config.experiment_seed, method, seed));
-        let actions = self.config.gait.actions_deg.len();
-        let agent: Box<dyn Agent> = match method {
-            Method::FiMorl => Box::new(FiMorl::new(tabular.clone(), actions, &mut rng)),
-            Method::FiSorl => Box::new(FiSorl::new(tabular.clone(), actions, &mut rng)),
-            Method::Dqn => Box::new(Dqn::new(self.config.dqn.clone(), actions, &mut rng)),
-            Method::Ppo => Box::new(OnPolicy::new(self.config.ppo.clone(), actions, &mut rng)),
-            Method::Ac => Box::new(OnPolicy::new(self.config.ac.clone(), actions, &mut rng)),
-            Method::Vpg => Box::new(OnPolicy::new(self.config.vpg.clone(), actions, &mut rng)),
-        };
+        let agent = self.new_agent(method, tabular, &mut rng);
         Ok(Learner {
             env: self.new_env()?,
             agent,
             rng,
         })
+    }
+
+    /// A fresh learner of `method` with this experiment's hyperparameters, initialised from `rng`.
+    pub fn new_agent(
+        &self,
+        method: Method,
+        tabular: &TabularConfig,
+        rng: &mut ChaCha8Rng,
+    ) -> Box<dyn Agent> {
+        let actions = self.config.gait.actions_deg.len();
+        match method {
+            Method::FiMorl => Box::new(FiMorl::new(tabular.clone(), actions, rng)),
+            Method::FiSorl => Box::new(FiSorl::new(tabular.clone(), actions, rng)),
+            Method::Dqn => Box::new(Dqn::new(self.config.dqn.clone(), actions, rng)),
+            Method::Ppo => Box::new(OnPolicy::new(self.config.ppo.clone(), actions, rng)),
+            Method::Ac => Box::new(OnPolicy::new(self.config.ac.clone(), actions, rng)),
+            Method::Vpg => Box::new(OnPolicy::new(self.config.vpg.clone(), actions, rng)),
+        }
     }
 
     /// Runs the group's shared episodes from `start`, then forks into the groups that diverge.
@@ -276,13 +287,29 @@ impl<'a> Experiment<'a> {
         rng: &mut ChaCha8Rng,
         weight: f64,
     ) -> Result<EpisodeRecord> {
+        self.run_episode_timed(env, agent, rng, weight, &mut SlotTimes::default())
+    }
+
+    /// [`Experiment::run_episode`], adding the wall time spent in the environment (physics) and in
+    /// the agent (acting and learning) to `times`.
+    pub fn run_episode_timed(
+        &self,
+        env: &mut SnakeEnv,
+        agent: &mut dyn Agent,
+        rng: &mut ChaCha8Rng,
+        weight: f64,
+        times: &mut SlotTimes,
+    ) -> Result<EpisodeRecord> {
         env.reset()?;
         let measure: VelocityMeasure = self.config.velocity;
         let mut observation = Observation::initial();
         let mut sums = EpisodeSums::default();
         let last = loop {
+            let started = Instant::now();
             let action = agent.act(&observation, weight, rng);
+            let acted = Instant::now();
             let report = env.step_slot(self.config.gait.actions_deg[action])?;
+            let stepped = Instant::now();
             let objectives = self
                 .normalization
                 .objectives(report.power_w, objective_velocity(measure, &report));
@@ -304,6 +331,10 @@ impl<'a> Experiment<'a> {
                 weight,
                 rng,
             );
+            let learned = Instant::now();
+            times.slots += 1;
+            times.env_s += (stepped - acted).as_secs_f64();
+            times.agent_s += (acted - started).as_secs_f64() + (learned - stepped).as_secs_f64();
             sums.add(
                 report.power_w,
                 report.velocity_mps,
@@ -338,6 +369,17 @@ impl<'a> Experiment<'a> {
             terminated: last.terminated,
         })
     }
+}
+
+/// Where a run's wall time goes, per slot.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SlotTimes {
+    /// Slots timed.
+    pub slots: u64,
+    /// Seconds in `SnakeEnv::step_slot` (physics and measurements).
+    pub env_s: f64,
+    /// Seconds in `Agent::act` and `Agent::learn`.
+    pub agent_s: f64,
 }
 
 #[derive(Default)]

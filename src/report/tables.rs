@@ -71,6 +71,7 @@ pub fn episodes_to_steady(returns: &[f64], window: usize, tolerance: f64) -> usi
 }
 
 /// Records of one (method, scenario), grouped by seed and ordered by episode.
+#[derive(Clone)]
 struct MethodScenario<'a> {
     method: &'static str,
     scenario: &'a str,
@@ -110,6 +111,25 @@ fn series<'a>(
             .last_mut()
             .expect("just pushed")
             .push(record);
+    }
+    out
+}
+
+/// Every (method, scenario) series with each phase of its scenario's schedule.
+fn series_phases<'a>(
+    records: &'a [EpisodeRecord],
+    config: &'a ExperimentConfig,
+) -> Vec<(MethodScenario<'a>, Phase)> {
+    let mut out = Vec::new();
+    for s in series(records, config) {
+        let scenario = config
+            .scenarios
+            .iter()
+            .find(|c| c.name == s.scenario)
+            .expect("known scenario");
+        for phase in phases(&scenario.schedule, config.episodes) {
+            out.push((s.clone(), phase));
+        }
     }
     out
 }
@@ -228,42 +248,35 @@ impl Rows {
 pub fn table4(records: &[EpisodeRecord], config: &ExperimentConfig) -> Result<DataFrame> {
     let window = config.report.steady_window as usize;
     let mut rows = Rows::default();
-    for s in series(records, config) {
-        let scenario = config
-            .scenarios
-            .iter()
-            .find(|c| c.name == s.scenario)
-            .expect("known scenario");
-        for phase in phases(&scenario.schedule, config.episodes) {
-            let per_seed = |f: fn(&EpisodeRecord) -> f64| -> Vec<f64> {
-                s.by_seed
-                    .iter()
-                    .map(|episodes| {
-                        let in_phase = &episodes[phase.start as usize..phase.end as usize];
-                        let tail = &in_phase[in_phase.len().saturating_sub(window)..];
-                        tail.iter().map(|r| f(r)).sum::<f64>() / tail.len() as f64
-                    })
-                    .collect()
-            };
-            let (p, p_sd) = mean_sd(&per_seed(|r| r.power_w));
-            let (v, v_sd) = mean_sd(&per_seed(|r| r.velocity_mps));
-            let (u, u_sd) = mean_sd(&per_seed(|r| r.return_u));
-            rows.push(
-                s.method,
-                s.scenario,
-                &phase.name,
-                &[
-                    ("weight", Some(phase.weight)),
-                    ("power_w_mean", Some(p)),
-                    ("power_w_sd", p_sd),
-                    ("velocity_mps_mean", Some(v)),
-                    ("velocity_mps_sd", v_sd),
-                    ("return_u_mean", Some(u)),
-                    ("return_u_sd", u_sd),
-                ],
-                &[("n_seeds", s.by_seed.len() as i64)],
-            );
-        }
+    for (s, phase) in series_phases(records, config) {
+        let per_seed = |f: fn(&EpisodeRecord) -> f64| -> Vec<f64> {
+            s.by_seed
+                .iter()
+                .map(|episodes| {
+                    let in_phase = &episodes[phase.start as usize..phase.end as usize];
+                    let tail = &in_phase[in_phase.len().saturating_sub(window)..];
+                    tail.iter().map(|r| f(r)).sum::<f64>() / tail.len() as f64
+                })
+                .collect()
+        };
+        let (p, p_sd) = mean_sd(&per_seed(|r| r.power_w));
+        let (v, v_sd) = mean_sd(&per_seed(|r| r.velocity_mps));
+        let (u, u_sd) = mean_sd(&per_seed(|r| r.return_u));
+        rows.push(
+            s.method,
+            s.scenario,
+            &phase.name,
+            &[
+                ("weight", Some(phase.weight)),
+                ("power_w_mean", Some(p)),
+                ("power_w_sd", p_sd),
+                ("velocity_mps_mean", Some(v)),
+                ("velocity_mps_sd", v_sd),
+                ("return_u_mean", Some(u)),
+                ("return_u_sd", u_sd),
+            ],
+            &[("n_seeds", s.by_seed.len() as i64)],
+        );
     }
     rows.into_frame("phase")
 }
@@ -271,40 +284,33 @@ pub fn table4(records: &[EpisodeRecord], config: &ExperimentConfig) -> Result<Da
 /// Episodes to steady state per (method, scenario, phase): mean and SD over seeds.
 pub fn steady_state(records: &[EpisodeRecord], config: &ExperimentConfig) -> Result<DataFrame> {
     let mut rows = Rows::default();
-    for s in series(records, config) {
-        let scenario = config
-            .scenarios
+    for (s, phase) in series_phases(records, config) {
+        let counts: Vec<f64> = s
+            .by_seed
             .iter()
-            .find(|c| c.name == s.scenario)
-            .expect("known scenario");
-        for phase in phases(&scenario.schedule, config.episodes) {
-            let counts: Vec<f64> = s
-                .by_seed
-                .iter()
-                .map(|episodes| {
-                    let returns: Vec<f64> = episodes[phase.start as usize..phase.end as usize]
-                        .iter()
-                        .map(|r| r.return_u)
-                        .collect();
-                    episodes_to_steady(
-                        &returns,
-                        config.report.steady_window as usize,
-                        config.report.steady_tolerance,
-                    ) as f64
-                })
-                .collect();
-            let (mean, sd) = mean_sd(&counts);
-            rows.push(
-                s.method,
-                s.scenario,
-                &phase.name,
-                &[
-                    ("episodes_to_steady_mean", Some(mean)),
-                    ("episodes_to_steady_sd", sd),
-                ],
-                &[],
-            );
-        }
+            .map(|episodes| {
+                let returns: Vec<f64> = episodes[phase.start as usize..phase.end as usize]
+                    .iter()
+                    .map(|r| r.return_u)
+                    .collect();
+                episodes_to_steady(
+                    &returns,
+                    config.report.steady_window as usize,
+                    config.report.steady_tolerance,
+                ) as f64
+            })
+            .collect();
+        let (mean, sd) = mean_sd(&counts);
+        rows.push(
+            s.method,
+            s.scenario,
+            &phase.name,
+            &[
+                ("episodes_to_steady_mean", Some(mean)),
+                ("episodes_to_steady_sd", sd),
+            ],
+            &[],
+        );
     }
     rows.into_frame("phase")
 }

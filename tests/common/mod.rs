@@ -1,0 +1,96 @@
+//! Helpers shared by the integration tests: running the binary, scratch folders, reference
+//! policies, and an experiment built from a config with `--set` overrides.
+#![allow(dead_code)] // each test crate uses its own subset
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use snakegait::agents::{Agent, Observation, Transition};
+use snakegait::experiment::calibration::calibrate;
+use snakegait::experiment::config::ExperimentConfig;
+use snakegait::experiment::runner::Experiment;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// Runs the `snakegait` binary.
+pub fn snakegait(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_snakegait"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+/// A fresh, empty folder unique to this test process and `name`.
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("snakegait-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Always the same action.
+#[derive(Clone)]
+pub struct Constant(pub usize);
+
+impl Agent for Constant {
+    fn act(&mut self, _: &Observation, _: f64, _: &mut ChaCha8Rng) -> usize {
+        self.0
+    }
+    fn greedy_action(&self, _: &Observation, _: f64) -> usize {
+        self.0
+    }
+    fn learn(&mut self, _: &Transition<'_>, _: f64, _: &mut ChaCha8Rng) {}
+    fn boxed_clone(&self) -> Box<dyn Agent> {
+        Box::new(self.clone())
+    }
+}
+
+/// A uniformly random action among `self.0` every slot.
+#[derive(Clone)]
+pub struct Uniform(pub usize);
+
+impl Agent for Uniform {
+    fn act(&mut self, _: &Observation, _: f64, rng: &mut ChaCha8Rng) -> usize {
+        rng.random_range(0..self.0)
+    }
+    fn greedy_action(&self, _: &Observation, _: f64) -> usize {
+        0
+    }
+    fn learn(&mut self, _: &Transition<'_>, _: f64, _: &mut ChaCha8Rng) {}
+    fn boxed_clone(&self) -> Box<dyn Agent> {
+        Box::new(self.clone())
+    }
+}
+
+/// The config `path` with `--set`-style overrides.
+pub fn load_config(path: &str, overrides: &[&str]) -> ExperimentConfig {
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    ExperimentConfig::load(Path::new(path), &overrides).unwrap()
+}
+
+/// The experiment of `config` (loaded from `path`), calibrated.
+pub fn experiment<'a>(config: &'a ExperimentConfig, path: &str) -> Experiment<'a> {
+    let model = snakegait::mujoco::Model::from_xml(&config.model).unwrap();
+    let (_, normalization) = calibrate(config, Path::new(path), &model).unwrap();
+    Experiment::new(config, model, normalization).unwrap()
+}
+
+/// Mean `return_u` of `episodes` episodes of `agent` at weight `w`.
+pub fn policy_return(
+    experiment: &Experiment,
+    agent: &mut dyn Agent,
+    w: f64,
+    episodes: usize,
+    seed: u64,
+) -> f64 {
+    let mut env = experiment.new_env().unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let total: f64 = (0..episodes)
+        .map(|_| {
+            experiment
+                .run_episode(&mut env, agent, &mut rng, w)
+                .unwrap()
+                .return_u
+        })
+        .sum();
+    total / episodes as f64
+}
