@@ -468,38 +468,33 @@ mod tests {
             .collect();
         let mut grads = net.zero_grads();
         net.backward(&grad_out, &mut grads);
-        for l in 0..net.layers.len() {
-            for idx in 0..net.layers[l].w.len() {
-                let at = net.layers[l].w[idx];
-                let n = numeric(
-                    |v| {
-                        let mut probe = net.clone();
-                        probe.layers[l].w[idx] = v;
-                        loss(&mut probe, &x)
-                    },
-                    at,
-                );
-                assert_close(
-                    grads.layers[l].w[idx],
-                    n,
-                    &format!("{activation:?} layer {l} w[{idx}]"),
-                );
+        /// A layer's weights (`bias = false`) or biases as one flat slice.
+        fn params(layer: &mut Dense, bias: bool) -> &mut [f64] {
+            if bias {
+                layer.b.as_mut_slice()
+            } else {
+                layer.w.as_mut_slice()
             }
-            for idx in 0..net.layers[l].b.len() {
-                let at = net.layers[l].b[idx];
-                let n = numeric(
-                    |v| {
-                        let mut probe = net.clone();
-                        probe.layers[l].b[idx] = v;
-                        loss(&mut probe, &x)
-                    },
-                    at,
-                );
-                assert_close(
-                    grads.layers[l].b[idx],
-                    n,
-                    &format!("{activation:?} layer {l} b[{idx}]"),
-                );
+        }
+        for l in 0..net.layers.len() {
+            for bias in [false, true] {
+                let analytic = params(&mut grads.layers[l], bias).to_vec();
+                for (idx, expected) in analytic.iter().enumerate() {
+                    let at = params(&mut net.layers[l], bias)[idx];
+                    let n = numeric(
+                        |v| {
+                            let mut probe = net.clone();
+                            params(&mut probe.layers[l], bias)[idx] = v;
+                            loss(&mut probe, &x)
+                        },
+                        at,
+                    );
+                    assert_close(
+                        *expected,
+                        n,
+                        &format!("{activation:?} layer {l} bias {bias} [{idx}]"),
+                    );
+                }
             }
         }
         // input gradient, as a dense layer hands it back
