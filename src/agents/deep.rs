@@ -143,14 +143,15 @@ impl Dqn {
 }
 
 impl Agent for Dqn {
-    fn act(&mut self, observation: &Observation, weight: f64, rng: &mut ChaCha8Rng) -> usize {
+    fn act(&mut self, observation: &Observation, _weight: f64, rng: &mut ChaCha8Rng) -> usize {
         if rng.random::<f64>() < self.epsilon() {
             rng.random_range(0..self.q.outputs())
         } else {
-            self.greedy_action(observation, weight)
+            super::argmax(self.q.forward(&observation.continuous).iter().copied())
         }
     }
 
+    /// Evaluation only: copies the network to run a forward pass without touching its buffers.
     fn greedy_action(&self, observation: &Observation, _weight: f64) -> usize {
         let mut q = self.q.clone();
         super::argmax(q.forward(&observation.continuous).iter().copied())
@@ -455,6 +456,7 @@ impl Agent for OnPolicy {
         action
     }
 
+    /// Evaluation only: copies the network to run a forward pass without touching its buffers.
     fn greedy_action(&self, observation: &Observation, _weight: f64) -> usize {
         let mut policy = self.policy.clone();
         super::argmax(policy.forward(&observation.continuous).iter().copied())
