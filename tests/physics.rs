@@ -3,6 +3,7 @@
 use rand::{Rng, SeedableRng};
 use snakegait::env::{EnvConfig, SlotReport, SnakeEnv};
 use snakegait::mujoco::Model;
+use snakegait::robot::gait::PhaseMode;
 use snakegait::robot::{kinematics, N_JOINTS, PAPER_ACTIONS_DEG};
 use std::sync::Arc;
 
@@ -155,18 +156,56 @@ fn eq1_joint_angles_and_eq3_chain_match_mujoco() {
     }
 }
 
-#[test]
-fn held_targets_follow_eq5_exactly() {
+/// Runs 30 control steps, switching the action every 7, and checks each held target against
+/// `expected(t, freq, wave)` where `wave` is the sum of the frequencies of the earlier steps.
+fn check_targets(phase: PhaseMode, expected: impl Fn(u64, f64, f64) -> f64) {
     let model = model();
-    let mut env = SnakeEnv::new(&model, EnvConfig::default()).unwrap();
+    let mut env = SnakeEnv::new(
+        &model,
+        EnvConfig {
+            phase,
+            ..EnvConfig::default()
+        },
+    )
+    .unwrap();
     let gait = env.config().gait;
+    let mut wave = 0.0;
     for t in 0..30u64 {
         let freq = PAPER_ACTIONS_DEG[(t as usize / 7) % 5];
         assert_eq!(env.control_step(), t);
         env.apply_gait(freq);
+        let at = expected(t, freq, wave);
         for joint in 0..N_JOINTS {
             let ctrl = env.data().ctrl()[env.layout().joint_actuator[joint]];
-            assert_eq!(ctrl, gait.joint_angle_deg(joint + 1, t, freq).to_radians());
+            assert_eq!(
+                ctrl,
+                gait.joint_angle_at_wave_deg(joint + 1, at).to_radians(),
+                "{phase:?}, t = {t}"
+            );
+        }
+        env.integrate_control_step().unwrap();
+        wave += freq;
+    }
+}
+
+#[test]
+fn literal_phase_targets_follow_eq5_exactly() {
+    // eq. (5) with t since the episode start, even across action changes
+    check_targets(PhaseMode::Literal, |t, freq, _| freq * t as f64);
+}
+
+#[test]
+fn continuous_phase_is_eq5_for_a_constant_action_and_never_jumps() {
+    // the phase is the sum of the frequencies so far: F t for a constant F, no jump at a switch
+    check_targets(PhaseMode::Continuous, |_, _, wave| wave);
+    let model = model();
+    let mut env = SnakeEnv::new(&model, EnvConfig::default()).unwrap();
+    let gait = env.config().gait;
+    for t in 0..25u64 {
+        env.apply_gait(18.0);
+        for joint in 0..N_JOINTS {
+            let ctrl = env.data().ctrl()[env.layout().joint_actuator[joint]];
+            assert_eq!(ctrl, gait.joint_angle_deg(joint + 1, t, 18.0).to_radians());
         }
         env.integrate_control_step().unwrap();
     }
