@@ -22,9 +22,9 @@ impl Normalization {
     ///
     /// ```
     /// use snakegait::env::Normalization;
-    /// let n = Normalization { p_min_w: 2.0, p_max_w: 10.0, v_min_mps: 0.02, v_max_mps: 0.1, joint_p_max_w: 1.0 };
-    /// assert_eq!(n.objectives(2.0, 0.1), [1.0, 1.0]);
-    /// assert_eq!(n.objectives(6.0, 0.06), [0.5, 0.5]);
+    /// let n = Normalization { p_min_w: 2.0, p_max_w: 10.0, v_min_mps: 0.25, v_max_mps: 0.75, joint_p_max_w: 1.0 };
+    /// assert_eq!(n.objectives(2.0, 0.75), [1.0, 1.0]);
+    /// assert_eq!(n.objectives(6.0, 0.5), [0.5, 0.5]);
     /// assert_eq!(n.objectives(20.0, -1.0), [0.0, 0.0]);
     /// ```
     pub fn objectives(&self, power_w: f64, velocity_mps: f64) -> [f64; 2] {
