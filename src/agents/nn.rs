@@ -345,6 +345,23 @@ fn entropy(logp: &[f64]) -> f64 {
     -logp.iter().map(|l| l.exp() * l).sum::<f64>()
 }
 
+/// Gradient w.r.t. the logits of `-c log pi(action) - entropy_coef * H`, written into `grad`:
+/// `d(-c log pi_a)/dz_k = -c (1[k = a] - p_k)` and `dH/dz_k = -p_k (log p_k + H)`.
+fn categorical_gradient(
+    logp: &[f64],
+    entropy: f64,
+    action: usize,
+    c: f64,
+    entropy_coef: f64,
+    grad: &mut [f64],
+) {
+    for (k, g) in grad.iter_mut().enumerate() {
+        let p = logp[k].exp();
+        let indicator = if k == action { 1.0 } else { 0.0 };
+        *g = -c * (indicator - p) + entropy_coef * p * (logp[k] + entropy);
+    }
+}
+
 /// Policy-gradient loss of a categorical policy, `-advantage * log pi(action) - entropy_coef * H(pi)`,
 /// and its gradient with respect to the logits, written into `grad`.
 pub fn policy_gradient_loss(
@@ -357,12 +374,7 @@ pub fn policy_gradient_loss(
     let n = logits.len();
     let logp = log_probs(logits);
     let (logp, h) = (&logp[..n], entropy(&logp[..n]));
-    for (k, g) in grad.iter_mut().enumerate() {
-        let p = logp[k].exp();
-        let indicator = if k == action { 1.0 } else { 0.0 };
-        // d(-A log pi_a)/dz_k = -A (1[k = a] - p_k); dH/dz_k = -p_k (log p_k + H)
-        *g = -advantage * (indicator - p) + entropy_coef * p * (logp[k] + h);
-    }
+    categorical_gradient(logp, h, action, advantage, entropy_coef, grad);
     -advantage * logp[action] - entropy_coef * h
 }
 
@@ -383,18 +395,13 @@ pub fn ppo_clip_loss(
     let ratio = (logp[action] - old_log_prob).exp();
     let unclipped = ratio * advantage;
     let clipped = ratio.clamp(1.0 - clip, 1.0 + clip) * advantage;
-    // the gradient flows only through the unclipped branch when it is the smaller one
-    let active = unclipped <= clipped;
-    for (k, g) in grad.iter_mut().enumerate() {
-        let p = logp[k].exp();
-        let indicator = if k == action { 1.0 } else { 0.0 };
-        let surrogate = if active {
-            -advantage * ratio * (indicator - p)
-        } else {
-            0.0
-        };
-        *g = surrogate + entropy_coef * p * (logp[k] + h);
-    }
+    // d(r A)/dz = r A d(log pi_a)/dz, and only through the unclipped branch when it is the smaller
+    let c = if unclipped <= clipped {
+        advantage * ratio
+    } else {
+        0.0
+    };
+    categorical_gradient(logp, h, action, c, entropy_coef, grad);
     -unclipped.min(clipped) - entropy_coef * h
 }
 
