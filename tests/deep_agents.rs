@@ -185,7 +185,10 @@ fn every_deep_agent_beats_a_random_policy_on_the_robot() {
     let experiment = common::experiment(&config, path);
     let actions = config.gait.actions_deg.len();
     let random = common::policy_return(&experiment, &mut common::Uniform(actions), 0.5, 40, 2);
-    let records = experiment.run(&indicatif::ProgressBar::hidden()).unwrap();
+    let records = experiment
+        .run(&indicatif::ProgressBar::hidden())
+        .unwrap()
+        .episodes;
     for method in [Method::Dqn, Method::Ppo, Method::Ac, Method::Vpg] {
         let last: Vec<f64> = records
             .iter()

@@ -35,17 +35,20 @@ fn thread_count_does_not_change_results() {
     let (one, two) = (dir.join("one"), dir.join("two"));
     run_smoke(&one, &["--threads", "1"]);
     run_smoke(&two, &["--threads", "2"]);
-    let (a, b) = (
-        read_parquet(&one.join("episodes.parquet")),
-        read_parquet(&two.join("episodes.parquet")),
-    );
-    assert!(a.height() > 0);
-    assert!(
-        a.equals_missing(&b),
-        "episodes differ between --threads 1 and 2"
-    );
+    for table in ["episodes.parquet", "greedy.parquet"] {
+        let (a, b) = (
+            read_parquet(&one.join(table)),
+            read_parquet(&two.join(table)),
+        );
+        assert!(a.height() > 0);
+        assert!(
+            a.equals_missing(&b),
+            "{table} differs between --threads 1 and 2"
+        );
+    }
     for file in [
         "episodes.csv",
+        "greedy.csv",
         "table4.csv",
         "steady_state.csv",
         "curves.csv",
@@ -83,6 +86,10 @@ fn forked_scenario_equals_the_scenario_run_alone() {
     let forked = only(read_parquet(&both.join("episodes.parquet")));
     let separate = only(read_parquet(&alone.join("episodes.parquet")));
     assert_eq!(forked.height(), 6 * 2 * 40);
+    assert!(forked.equals_missing(&separate));
+    let forked = only(read_parquet(&both.join("greedy.parquet")));
+    let separate = only(read_parquet(&alone.join("greedy.parquet")));
+    assert_eq!(forked.height(), 6 * 2 * 4);
     assert!(forked.equals_missing(&separate));
     // the shared prefix really is shared: both scenarios agree before the change, not after
     let all = read_parquet(&both.join("episodes.parquet"));
@@ -142,6 +149,19 @@ fn results_folder_has_the_documented_schema() {
     assert_eq!(schema, expected);
     // 6 methods x 2 scenarios x 2 seeds x 40 episodes
     assert_eq!(episodes.height(), 960);
+    // the greedy evaluations have the episodes' schema, one row after every 10th episode
+    let greedy = read_parquet(&out.join("greedy.parquet"));
+    assert_eq!(greedy.schema(), episodes.schema());
+    assert_eq!(greedy.height(), 6 * 2 * 2 * 4);
+    let evaluated: Vec<i64> = greedy
+        .column("episode")
+        .unwrap()
+        .i64()
+        .unwrap()
+        .into_no_null_iter()
+        .take(4)
+        .collect();
+    assert_eq!(evaluated, [9, 19, 29, 39]);
     let table4 = read_parquet(&out.join("table4.parquet"));
     let names: Vec<String> = table4
         .get_column_names()
@@ -161,6 +181,10 @@ fn results_folder_has_the_documented_schema() {
             "velocity_mps_sd",
             "return_u_mean",
             "return_u_sd",
+            "greedy_power_w_mean",
+            "greedy_velocity_mps_mean",
+            "greedy_return_u_mean",
+            "greedy_return_u_sd",
             "n_seeds"
         ]
     );
@@ -184,8 +208,10 @@ fn results_folder_has_the_documented_schema() {
         .into_no_null_iter()
         .all(|n| n == 2));
     let read_csv = |name: &str| std::fs::read_to_string(out.join(name)).unwrap();
-    assert!(read_csv("steady_state.csv")
-        .starts_with("method,scenario,phase,episodes_to_steady_mean,episodes_to_steady_sd\n"));
+    assert!(read_csv("steady_state.csv").starts_with(
+        "method,scenario,phase,episodes_to_steady_mean,episodes_to_steady_sd,\
+         greedy_episodes_to_steady_mean,greedy_episodes_to_steady_sd\n"
+    ));
     assert_eq!(read_csv("steady_state.csv").lines().count(), 1 + 24);
     assert!(read_csv("curves.csv")
         .starts_with("method,scenario,block,episode_start,episode_end,weight,return_u_mean"));
@@ -209,6 +235,37 @@ fn results_folder_has_the_documented_schema() {
         .map(|e| e.unwrap().file_name())
         .collect();
     assert_eq!(leftovers, vec![std::ffi::OsString::from("smoke")]);
+}
+
+#[test]
+fn greedy_evaluations_leave_training_untouched() {
+    let dir = scratch("greedy");
+    let (with, without) = (dir.join("with"), dir.join("without"));
+    let methods = r#"methods=["FI-MORL", "DQN", "PPO"]"#;
+    run_smoke(&with, &["--set", methods, "--set", "report.greedy_every=3"]);
+    run_smoke(
+        &without,
+        &["--set", methods, "--set", "report.greedy_every=0"],
+    );
+    let (a, b) = (
+        read_parquet(&with.join("episodes.parquet")),
+        read_parquet(&without.join("episodes.parquet")),
+    );
+    assert!(a.equals_missing(&b));
+    // after episodes 2, 5, ..., 38 and the last one, 39
+    assert_eq!(
+        read_parquet(&with.join("greedy.parquet")).height(),
+        3 * 2 * 2 * 14
+    );
+    assert_eq!(read_parquet(&without.join("greedy.parquet")).height(), 0);
+    let table4 = read_parquet(&without.join("table4.parquet"));
+    let greedy_u = table4.column("greedy_return_u_mean").unwrap();
+    assert_eq!(greedy_u.null_count(), table4.height());
+    let table4 = read_parquet(&with.join("table4.parquet"));
+    assert_eq!(
+        table4.column("greedy_return_u_mean").unwrap().null_count(),
+        0
+    );
 }
 
 /// Non-zero exit, one line naming every needle, and no results folder.

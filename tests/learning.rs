@@ -76,7 +76,7 @@ const W05: &str = r#"scenarios=[{ name = "w05", schedule = [{ episode = 0, w = 0
 
 #[test]
 fn tabular_learners_beat_random_and_approach_the_best_constant_action() {
-    let config = config(&["episodes=600", "seeds=3", W05, TABULAR]);
+    let config = config(&["episodes=1000", "seeds=4", W05, TABULAR]);
     let experiment = experiment(&config);
     let actions = config.gait.actions_deg.len();
     let constant: Vec<f64> = (0..actions)
@@ -97,19 +97,28 @@ fn tabular_learners_beat_random_and_approach_the_best_constant_action() {
     let random = policy_return(&experiment, &mut Uniform(actions), 0.5, 40, 2);
     let records = experiment.run(&indicatif::ProgressBar::hidden()).unwrap();
     for method in [Method::FiMorl, Method::FiSorl] {
-        let by_seed = by_seed(&records, method, 0);
-        let steady = mean(
-            by_seed
-                .iter()
-                .map(|episodes| mean(episodes[500..].iter().map(|r| r.return_u))),
-        );
+        let steady_of = |records: &[EpisodeRecord]| {
+            mean(by_seed(records, method, 0).iter().map(|episodes| {
+                mean(
+                    episodes
+                        .iter()
+                        .filter(|r| r.episode >= 900)
+                        .map(|r| r.return_u),
+                )
+            }))
+        };
+        // While learning, with epsilon-exploration; and the learned greedy policy, evaluated
+        // without exploration like the constant actions.
+        let (steady, greedy) = (steady_of(&records.episodes), steady_of(&records.greedy));
+
         let summary = format!(
-            "{}: steady {steady:.4}, random {random:.4}, constant actions {constant:.4?}, best (index {best}) with epsilon {epsilon}: {explored_best:.4}",
+            "{}: steady {steady:.4}, greedy {greedy:.4}, random {random:.4}, constant actions {constant:.4?}, best (index {best}) with epsilon {epsilon}: {explored_best:.4}",
             method.name()
         );
         println!("{summary}");
         assert!(steady > random + 0.05, "{summary}");
         assert!(steady >= 0.95 * explored_best, "{summary}");
+        assert!(greedy >= 0.95 * constant[best], "{summary}");
     }
 }
 
@@ -124,7 +133,10 @@ fn fi_morl_recovers_faster_than_fi_sorl_after_a_change_to_w_09() {
         TABULAR,
     ]);
     let experiment = experiment(&config);
-    let records = experiment.run(&indicatif::ProgressBar::hidden()).unwrap();
+    let records = experiment
+        .run(&indicatif::ProgressBar::hidden())
+        .unwrap()
+        .episodes;
     let after = |method: Method| {
         let by_seed = by_seed(&records, method, 0);
         let to_steady = mean(by_seed.iter().map(|episodes| {
@@ -143,4 +155,28 @@ fn fi_morl_recovers_faster_than_fi_sorl_after_a_change_to_w_09() {
     println!("{summary}");
     assert!(morl.0 < sorl.0, "{summary}");
     assert!(morl.1 >= sorl.1, "{summary}");
+}
+
+#[test]
+fn a_greedy_evaluation_measures_the_policy_exactly() {
+    let config = config(&[W05, TABULAR]);
+    let experiment = experiment(&config);
+    let mut rng = <ChaCha8Rng as rand::SeedableRng>::seed_from_u64(7);
+    let mut agent = experiment.new_agent(Method::FiMorl, &config.tabular, &mut rng);
+    let mut env = experiment.new_env().unwrap();
+    for _ in 0..10 {
+        experiment
+            .run_episode(&mut env, agent.as_mut(), &mut rng, 0.5)
+            .unwrap();
+    }
+    let first = experiment.evaluate_greedy(agent.as_ref(), 0.5).unwrap();
+    let second = experiment.evaluate_greedy(agent.as_ref(), 0.5).unwrap();
+    assert_eq!(first, second);
+    // a constant policy's greedy evaluation is its episode from rest
+    let constant = experiment.evaluate_greedy(&Constant(0), 0.5).unwrap();
+    assert_eq!(
+        constant.return_u,
+        policy_return(&experiment, &mut Constant(0), 0.5, 1, 0)
+    );
+    assert!(constant.terminated && constant.distance_m >= 0.5);
 }

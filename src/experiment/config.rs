@@ -234,6 +234,9 @@ pub struct ReportConfig {
     pub steady_tolerance: f64,
     /// Episodes per block of `curves.csv`.
     pub curve_block: u32,
+    /// After every `greedy_every`-th training episode (and the last), each learner runs one
+    /// greedy episode (no exploration, no learning) into `greedy.parquet`; 0 turns this off.
+    pub greedy_every: u32,
 }
 
 impl Default for ReportConfig {
@@ -242,6 +245,7 @@ impl Default for ReportConfig {
             steady_window: 100,
             steady_tolerance: 0.02,
             curve_block: 100,
+            greedy_every: 50,
         }
     }
 }

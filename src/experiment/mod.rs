@@ -87,10 +87,11 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
     let table4 = tables::table4(&records, &config)?;
     let wall_s = started.elapsed().as_secs_f64();
     let files = ResultFiles {
-        episodes: tables::episodes(&records, &config)?,
+        episodes: tables::episodes(&records.episodes, &config)?,
+        greedy: tables::episodes(&records.greedy, &config)?,
         table4: table4.clone(),
         steady_state: tables::steady_state(&records, &config)?,
-        curves: tables::curves(&records, &config)?,
+        curves: tables::curves(&records.episodes, &config)?,
         normalization: tables::normalization(&normalization)?,
         manifest: manifest(&config, config_path, options, threads, wall_s, &summaries),
     };

@@ -77,7 +77,34 @@ struct Learner {
 }
 
 /// Records computed once for a set of scenarios that share them.
-type SharedRecords = (Vec<usize>, Vec<EpisodeRecord>);
+struct SharedRecords {
+    scenarios: Vec<usize>,
+    records: RunRecords,
+}
+
+/// Everything a run records, sorted by method, scenario, seed and episode.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RunRecords {
+    /// One record per training episode (`episodes.parquet`).
+    pub episodes: Vec<EpisodeRecord>,
+    /// One record per greedy evaluation (`greedy.parquet`); its `episode` is the training episode
+    /// after which the learner was evaluated.
+    pub greedy: Vec<EpisodeRecord>,
+}
+
+impl RunRecords {
+    fn sort(&mut self) {
+        for records in [&mut self.episodes, &mut self.greedy] {
+            records.sort_by_key(|r| (r.method, r.scenario, r.seed, r.episode));
+        }
+    }
+}
+
+/// What plays an episode: a learner (exploring and learning) or a frozen greedy policy.
+enum Policy<'p> {
+    Learning(&'p mut dyn Agent, &'p mut ChaCha8Rng),
+    Greedy(&'p dyn Agent),
+}
 
 impl<'a> Experiment<'a> {
     /// Binds a validated config to its model and calibrated normalisation.
@@ -108,7 +135,7 @@ impl<'a> Experiment<'a> {
 
     /// Runs every (method, seed, scenario) and returns the records sorted by method, scenario,
     /// seed and episode.
-    pub fn run(&self, progress: &ProgressBar) -> Result<Vec<EpisodeRecord>> {
+    pub fn run(&self, progress: &ProgressBar) -> Result<RunRecords> {
         let methods = self.config.methods();
         let groups = self.scenario_groups();
         let mut tasks: Vec<(Method, u32, &Vec<usize>)> = Vec::new();
@@ -125,20 +152,20 @@ impl<'a> Experiment<'a> {
                 self.run_node(method, seed, group.clone(), 0, learner, progress)
             })
             .collect::<Result<_>>()?;
-        let mut records: Vec<EpisodeRecord> = shared
-            .into_iter()
-            .flatten()
-            .flat_map(|(scenarios, records)| {
-                scenarios.into_iter().flat_map(move |scenario| {
-                    records
-                        .clone()
-                        .into_iter()
-                        .map(move |r| EpisodeRecord { scenario, ..r })
-                })
-            })
-            .collect();
-        records.sort_by_key(|r| (r.method, r.scenario, r.seed, r.episode));
-        Ok(records)
+        let mut out = RunRecords::default();
+        for SharedRecords { scenarios, records } in shared.into_iter().flatten() {
+            for scenario in scenarios {
+                let with_scenario = |r: &EpisodeRecord| EpisodeRecord {
+                    scenario,
+                    ..r.clone()
+                };
+                out.episodes
+                    .extend(records.episodes.iter().map(with_scenario));
+                out.greedy.extend(records.greedy.iter().map(with_scenario));
+            }
+        }
+        out.sort();
+        Ok(out)
     }
 
     /// Scenarios that can share computation: equal learner hyperparameters.
@@ -238,18 +265,28 @@ impl<'a> Experiment<'a> {
     ) -> Result<Vec<SharedRecords>> {
         let end = self.shared_until(&group, start);
         let scenario = &self.config.scenarios[group[0]];
-        let mut records = Vec::with_capacity((end - start) as usize);
+        let mut records = RunRecords::default();
+        let label = |record: EpisodeRecord, episode: u32| EpisodeRecord {
+            method,
+            seed,
+            episode,
+            ..record
+        };
         for episode in start..end {
+            let weight = scenario.weight_at(episode);
             let Learner { env, agent, rng } = &mut learner;
-            let mut record =
-                self.run_episode(env, agent.as_mut(), rng, scenario.weight_at(episode))?;
-            record.method = method;
-            record.seed = seed;
-            record.episode = episode;
-            records.push(record);
+            let record = self.run_episode(env, agent.as_mut(), rng, weight)?;
+            records.episodes.push(label(record, episode));
+            if self.greedy_due(episode) {
+                let record = self.evaluate_greedy(agent.as_ref(), weight)?;
+                records.greedy.push(label(record, episode));
+            }
             progress.inc(1);
         }
-        let mut out = vec![(group.clone(), records)];
+        let mut out = vec![SharedRecords {
+            scenarios: group.clone(),
+            records,
+        }];
         if end < self.config.episodes {
             let mut parts = self.split(&group, end);
             // Every fork gets its own copy; the last one takes the original.
@@ -266,6 +303,25 @@ impl<'a> Experiment<'a> {
             out.extend(forks.into_iter().flatten());
         }
         Ok(out)
+    }
+
+    /// Whether a greedy evaluation follows training episode `episode` (`report.greedy_every`).
+    fn greedy_due(&self, episode: u32) -> bool {
+        let every = self.config.report.greedy_every;
+        every > 0 && ((episode + 1) % every == 0 || episode + 1 == self.config.episodes)
+    }
+
+    /// One episode of `agent`'s greedy policy at weight `weight`, in a fresh environment, without
+    /// exploration or learning: the environment is deterministic, so one episode measures the
+    /// policy exactly, and the learner's own state and random stream are untouched.
+    pub fn evaluate_greedy(&self, agent: &dyn Agent, weight: f64) -> Result<EpisodeRecord> {
+        let mut env = self.new_env()?;
+        self.episode(
+            &mut env,
+            Policy::Greedy(agent),
+            weight,
+            &mut SlotTimes::default(),
+        )
     }
 
     /// A fresh environment with this experiment's model and time structure.
@@ -300,13 +356,26 @@ impl<'a> Experiment<'a> {
         weight: f64,
         times: &mut SlotTimes,
     ) -> Result<EpisodeRecord> {
+        self.episode(env, Policy::Learning(agent, rng), weight, times)
+    }
+
+    fn episode(
+        &self,
+        env: &mut SnakeEnv,
+        mut policy: Policy<'_>,
+        weight: f64,
+        times: &mut SlotTimes,
+    ) -> Result<EpisodeRecord> {
         env.reset()?;
         let measure: VelocityMeasure = self.config.velocity;
         let mut observation = Observation::initial();
         let mut sums = EpisodeSums::default();
         let last = loop {
             let started = Instant::now();
-            let action = agent.act(&observation, weight, rng);
+            let action = match &mut policy {
+                Policy::Learning(agent, rng) => agent.act(&observation, weight, rng),
+                Policy::Greedy(agent) => agent.greedy_action(&observation, weight),
+            };
             let acted = Instant::now();
             let report = env.step_slot(self.config.gait.actions_deg[action])?;
             let stepped = Instant::now();
@@ -318,19 +387,21 @@ impl<'a> Experiment<'a> {
                 state: self.encoder.state(&report.joint_power_w),
                 continuous: report.observation,
             };
-            agent.learn(
-                &Transition {
-                    observation: &observation,
-                    action,
-                    rewards: objectives,
-                    reward_u,
-                    next_observation: &next,
-                    terminal: report.terminated && self.config.terminal_at_goal,
-                    episode_end: report.terminated || report.truncated,
-                },
-                weight,
-                rng,
-            );
+            if let Policy::Learning(agent, rng) = &mut policy {
+                agent.learn(
+                    &Transition {
+                        observation: &observation,
+                        action,
+                        rewards: objectives,
+                        reward_u,
+                        next_observation: &next,
+                        terminal: report.terminated && self.config.terminal_at_goal,
+                        episode_end: report.terminated || report.truncated,
+                    },
+                    weight,
+                    rng,
+                );
+            }
             let learned = Instant::now();
             times.slots += 1;
             times.env_s += (stepped - acted).as_secs_f64();
@@ -347,7 +418,9 @@ impl<'a> Experiment<'a> {
             }
             observation = next;
         };
-        agent.end_episode(rng);
+        if let Policy::Learning(agent, rng) = policy {
+            agent.end_episode(rng);
+        }
         let n = sums.slots as f64;
         let slot_s = last.t_end_s / n;
         Ok(EpisodeRecord {

@@ -10,6 +10,8 @@ use std::path::{Path, PathBuf};
 pub struct ResultFiles {
     /// `episodes.parquet` + `episodes.csv`.
     pub episodes: DataFrame,
+    /// `greedy.parquet` + `greedy.csv`: the greedy evaluations, with the episodes' columns.
+    pub greedy: DataFrame,
     /// `table4.parquet` + `table4.csv`.
     pub table4: DataFrame,
     /// `steady_state.csv`.
@@ -45,6 +47,8 @@ impl ResultFiles {
     fn write_into(mut self, dir: &Path) -> Result<()> {
         write_parquet(dir, "episodes.parquet", &mut self.episodes)?;
         write_csv(dir, "episodes.csv", &mut self.episodes)?;
+        write_parquet(dir, "greedy.parquet", &mut self.greedy)?;
+        write_csv(dir, "greedy.csv", &mut self.greedy)?;
         write_parquet(dir, "table4.parquet", &mut self.table4)?;
         write_csv(dir, "table4.csv", &mut self.table4)?;
         write_csv(dir, "steady_state.csv", &mut self.steady_state)?;

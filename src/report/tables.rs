@@ -3,8 +3,9 @@
 
 use crate::error::{Error, Result};
 use crate::experiment::config::ExperimentConfig;
-use crate::experiment::runner::EpisodeRecord;
+use crate::experiment::runner::{EpisodeRecord, RunRecords};
 use polars::prelude::*;
+use std::ops::Range;
 
 /// A contiguous run of episodes with one weight.
 #[derive(Debug, Clone, PartialEq)]
@@ -243,12 +244,52 @@ impl Rows {
     }
 }
 
+/// Per seed of `s`, its greedy evaluations that followed training episodes in `episodes`.
+fn greedy_of<'a>(
+    greedy: &'a [EpisodeRecord],
+    config: &ExperimentConfig,
+    s: &MethodScenario<'_>,
+    episodes: Range<u32>,
+) -> Vec<Vec<&'a EpisodeRecord>> {
+    s.by_seed
+        .iter()
+        .map(|seed| {
+            greedy
+                .iter()
+                .filter(|r| {
+                    r.method.name() == s.method
+                        && config.scenarios[r.scenario].name == s.scenario
+                        && r.seed == seed[0].seed
+                        && episodes.contains(&r.episode)
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Mean and SD over seeds of each seed's mean of `f`; `None` if a seed has no records.
+fn seeds_mean_sd(
+    by_seed: &[Vec<&EpisodeRecord>],
+    f: fn(&EpisodeRecord) -> f64,
+) -> (Option<f64>, Option<f64>) {
+    if by_seed.is_empty() || by_seed.iter().any(|seed| seed.is_empty()) {
+        return (None, None);
+    }
+    let means: Vec<f64> = by_seed
+        .iter()
+        .map(|seed| seed.iter().map(|r| f(r)).sum::<f64>() / seed.len() as f64)
+        .collect();
+    let (mean, sd) = mean_sd(&means);
+    (Some(mean), sd)
+}
+
 /// Table 4: per (method, scenario, phase), means over the last `steady_window` episodes of the
-/// phase, then mean and sample SD over seeds.
-pub fn table4(records: &[EpisodeRecord], config: &ExperimentConfig) -> Result<DataFrame> {
+/// phase, then mean and sample SD over seeds; the `greedy_*` columns do the same over the greedy
+/// evaluations in that window (null when there are none).
+pub fn table4(records: &RunRecords, config: &ExperimentConfig) -> Result<DataFrame> {
     let window = config.report.steady_window as usize;
     let mut rows = Rows::default();
-    for (s, phase) in series_phases(records, config) {
+    for (s, phase) in series_phases(&records.episodes, config) {
         let per_seed = |f: fn(&EpisodeRecord) -> f64| -> Vec<f64> {
             s.by_seed
                 .iter()
@@ -262,6 +303,9 @@ pub fn table4(records: &[EpisodeRecord], config: &ExperimentConfig) -> Result<Da
         let (p, p_sd) = mean_sd(&per_seed(|r| r.power_w));
         let (v, v_sd) = mean_sd(&per_seed(|r| r.velocity_mps));
         let (u, u_sd) = mean_sd(&per_seed(|r| r.return_u));
+        let tail_start = phase.end.saturating_sub(window as u32).max(phase.start);
+        let greedy = greedy_of(&records.greedy, config, &s, tail_start..phase.end);
+        let (greedy_u, greedy_u_sd) = seeds_mean_sd(&greedy, |r| r.return_u);
         rows.push(
             s.method,
             s.scenario,
@@ -274,6 +318,16 @@ pub fn table4(records: &[EpisodeRecord], config: &ExperimentConfig) -> Result<Da
                 ("velocity_mps_sd", v_sd),
                 ("return_u_mean", Some(u)),
                 ("return_u_sd", u_sd),
+                (
+                    "greedy_power_w_mean",
+                    seeds_mean_sd(&greedy, |r| r.power_w).0,
+                ),
+                (
+                    "greedy_velocity_mps_mean",
+                    seeds_mean_sd(&greedy, |r| r.velocity_mps).0,
+                ),
+                ("greedy_return_u_mean", greedy_u),
+                ("greedy_return_u_sd", greedy_u_sd),
             ],
             &[("n_seeds", s.by_seed.len() as i64)],
         );
@@ -281,10 +335,30 @@ pub fn table4(records: &[EpisodeRecord], config: &ExperimentConfig) -> Result<Da
     rows.into_frame("phase")
 }
 
-/// Episodes to steady state per (method, scenario, phase): mean and SD over seeds.
-pub fn steady_state(records: &[EpisodeRecord], config: &ExperimentConfig) -> Result<DataFrame> {
+/// Training episodes of a phase before its greedy evaluations settle: the greedy returns (one per
+/// evaluation, in order; `episodes[j]` the training episode evaluation `j` followed) stay within
+/// `tolerance` (relative) of the phase's last one from the first evaluation counted on.
+///
+/// ```
+/// use snakegait::report::tables::greedy_episodes_to_steady;
+/// let returns = [0.3, 0.6, 0.5, 0.5];
+/// assert_eq!(greedy_episodes_to_steady(&returns, &[149, 199, 249, 299], 100, 0.02), 150);
+/// ```
+pub fn greedy_episodes_to_steady(
+    returns: &[f64],
+    episodes: &[u32],
+    phase_start: u32,
+    tolerance: f64,
+) -> u32 {
+    let settled = episodes_to_steady(returns, 1, tolerance);
+    episodes.get(settled).map_or(0, |&e| e + 1 - phase_start)
+}
+
+/// Episodes to steady state per (method, scenario, phase): mean and SD over seeds, from the
+/// training returns and (`greedy_*`, null without evaluations) from the greedy evaluations.
+pub fn steady_state(records: &RunRecords, config: &ExperimentConfig) -> Result<DataFrame> {
     let mut rows = Rows::default();
-    for (s, phase) in series_phases(records, config) {
+    for (s, phase) in series_phases(&records.episodes, config) {
         let counts: Vec<f64> = s
             .by_seed
             .iter()
@@ -301,6 +375,27 @@ pub fn steady_state(records: &[EpisodeRecord], config: &ExperimentConfig) -> Res
             })
             .collect();
         let (mean, sd) = mean_sd(&counts);
+        let greedy = greedy_of(&records.greedy, config, &s, phase.start..phase.end);
+        let (greedy_mean, greedy_sd) = if greedy.iter().any(|seed| seed.is_empty()) {
+            (None, None)
+        } else {
+            let counts: Vec<f64> = greedy
+                .iter()
+                .map(|seed| {
+                    let returns: Vec<f64> = seed.iter().map(|r| r.return_u).collect();
+                    let episodes: Vec<u32> = seed.iter().map(|r| r.episode).collect();
+                    let tolerance = config.report.steady_tolerance;
+                    f64::from(greedy_episodes_to_steady(
+                        &returns,
+                        &episodes,
+                        phase.start,
+                        tolerance,
+                    ))
+                })
+                .collect();
+            let (mean, sd) = mean_sd(&counts);
+            (Some(mean), sd)
+        };
         rows.push(
             s.method,
             s.scenario,
@@ -308,6 +403,8 @@ pub fn steady_state(records: &[EpisodeRecord], config: &ExperimentConfig) -> Res
             &[
                 ("episodes_to_steady_mean", Some(mean)),
                 ("episodes_to_steady_sd", sd),
+                ("greedy_episodes_to_steady_mean", greedy_mean),
+                ("greedy_episodes_to_steady_sd", greedy_sd),
             ],
             &[],
         );
@@ -416,16 +513,17 @@ pub fn format_table4(table4: &DataFrame) -> Result<String> {
         number("return_u_mean")?,
         number("return_u_sd")?,
     );
+    let greedy_u = number("greedy_return_u_mean")?;
     let sd = |x: Option<f64>, scale: f64, digits: usize| {
         x.map_or("-".to_string(), |x| format!("{:.digits$}", x * scale))
     };
     let mut out = format!(
-        "{:<8} {:<12} {:<7} {:>4} {:>18} {:>20} {:>16}\n",
-        "method", "scenario", "phase", "w", "power (mW)", "velocity (m/s)", "return U"
+        "{:<8} {:<12} {:<7} {:>4} {:>18} {:>20} {:>16} {:>8}\n",
+        "method", "scenario", "phase", "w", "power (mW)", "velocity (m/s)", "return U", "greedy U"
     );
     for i in 0..method.len() {
         out += &format!(
-            "{:<8} {:<12} {:<7} {:>4.2} {:>10.1} +- {:<5} {:>8.4} +- {:<7} {:>7.4} +- {:<6}\n",
+            "{:<8} {:<12} {:<7} {:>4.2} {:>10.1} +- {:<5} {:>8.4} +- {:<7} {:>7.4} +- {:<6} {:>8}\n",
             method[i],
             scenario[i],
             phase[i],
@@ -436,6 +534,7 @@ pub fn format_table4(table4: &DataFrame) -> Result<String> {
             sd(v_sd[i], 1.0, 4),
             u[i].unwrap_or(f64::NAN),
             sd(u_sd[i], 1.0, 4),
+            sd(greedy_u[i], 1.0, 4),
         );
     }
     Ok(out)
