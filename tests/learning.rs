@@ -133,10 +133,21 @@ fn fi_morl_recovers_faster_than_fi_sorl_after_a_change_to_w_09() {
         TABULAR,
     ]);
     let experiment = experiment(&config);
-    let records = experiment
-        .run(&indicatif::ProgressBar::hidden())
-        .unwrap()
-        .episodes;
+    let best_constant = (0..config.gait.actions_deg.len())
+        .map(|a| policy_return(&experiment, &mut Constant(a), 0.9, 1, 0))
+        .fold(f64::NEG_INFINITY, f64::max);
+    let runs = experiment.run(&indicatif::ProgressBar::hidden()).unwrap();
+    // the greedy policy at the first evaluation after the change (10 episodes in)
+    let first_greedy = |method: Method| {
+        mean(by_seed(&runs.greedy, method, 0).iter().map(|evaluations| {
+            evaluations
+                .iter()
+                .find(|r| r.episode >= 300)
+                .unwrap()
+                .return_u
+        }))
+    };
+    let records = runs.episodes;
     let after = |method: Method| {
         let by_seed = by_seed(&records, method, 0);
         let to_steady = mean(by_seed.iter().map(|episodes| {
@@ -151,10 +162,18 @@ fn fi_morl_recovers_faster_than_fi_sorl_after_a_change_to_w_09() {
         (to_steady, steady)
     };
     let (morl, sorl) = (after(Method::FiMorl), after(Method::FiSorl));
-    let summary = format!("episodes to steady, steady return after the change: FI-MORL {morl:.4?}, FI-SORL {sorl:.4?}");
+    let greedy = (first_greedy(Method::FiMorl), first_greedy(Method::FiSorl));
+    let summary = format!(
+        "episodes to steady, steady return after the change: FI-MORL {morl:.4?}, FI-SORL {sorl:.4?}; \
+         greedy 10 episodes after the change: {greedy:.4?}, best constant action {best_constant:.4}"
+    );
     println!("{summary}");
     assert!(morl.0 < sorl.0, "{summary}");
     assert!(morl.1 >= sorl.1, "{summary}");
+    // FI-MORL's tables already rank the actions for the new weight (full run: 0.900 vs 0.856 of
+    // 0.901 fifty episodes after the change)
+    assert!(greedy.0 > greedy.1, "{summary}");
+    assert!(greedy.0 > 0.85 * best_constant, "{summary}");
 }
 
 #[test]
