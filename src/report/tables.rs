@@ -518,7 +518,7 @@ pub fn format_table4(table4: &DataFrame) -> Result<String> {
         x.map_or("-".to_string(), |x| format!("{:.digits$}", x * scale))
     };
     let mut out = format!(
-        "{:<8} {:<12} {:<7} {:>4} {:>18} {:>20} {:>16} {:>8}\n",
+        "{:<8} {:<12} {:<7} {:>4} {:>18} {:>20} {:>16} {:>9}\n",
         "method", "scenario", "phase", "w", "power (mW)", "velocity (m/s)", "return U", "greedy U"
     );
     for i in 0..method.len() {
