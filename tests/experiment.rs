@@ -210,7 +210,8 @@ fn results_folder_has_the_documented_schema() {
     let read_csv = |name: &str| std::fs::read_to_string(out.join(name)).unwrap();
     assert!(read_csv("steady_state.csv").starts_with(
         "method,scenario,phase,episodes_to_steady_mean,episodes_to_steady_sd,\
-         greedy_episodes_to_steady_mean,greedy_episodes_to_steady_sd\n"
+         episodes_to_steady_median,greedy_episodes_to_steady_mean,greedy_episodes_to_steady_sd,\
+         greedy_episodes_to_steady_median\n"
     ));
     assert_eq!(read_csv("steady_state.csv").lines().count(), 1 + 24);
     assert!(read_csv("curves.csv")

@@ -48,6 +48,22 @@ pub fn mean_sd(values: &[f64]) -> (f64, Option<f64>) {
     (mean, sd)
 }
 
+/// Median of `values` (the mean of the middle two for an even count; NaN for none).
+///
+/// ```
+/// use snakegait::report::tables::median;
+/// assert_eq!(median(&[50.0, 2350.0, 50.0, 150.0]), 100.0);
+/// ```
+pub fn median(values: &[f64]) -> f64 {
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    match sorted.len() {
+        0 => f64::NAN,
+        n if n % 2 == 1 => sorted[n / 2],
+        n => (sorted[n / 2 - 1] + sorted[n / 2]) / 2.0,
+    }
+}
+
 /// Episodes from the start of a phase until the moving average of `return_u` (window `window`,
 /// restricted to the phase) stays within `tolerance` (relative) of its final value.
 ///
@@ -354,8 +370,9 @@ pub fn greedy_episodes_to_steady(
     episodes.get(settled).map_or(0, |&e| e + 1 - phase_start)
 }
 
-/// Episodes to steady state per (method, scenario, phase): mean and SD over seeds, from the
-/// training returns and (`greedy_*`, null without evaluations) from the greedy evaluations.
+/// Episodes to steady state per (method, scenario, phase): mean, SD and median over seeds (one
+/// seed's late dip moves the mean by hundreds of episodes, the median not), from the training
+/// returns and (`greedy_*`, null without evaluations) from the greedy evaluations.
 pub fn steady_state(records: &RunRecords, config: &ExperimentConfig) -> Result<DataFrame> {
     let mut rows = Rows::default();
     for (s, phase) in series_phases(&records.episodes, config) {
@@ -376,8 +393,8 @@ pub fn steady_state(records: &RunRecords, config: &ExperimentConfig) -> Result<D
             .collect();
         let (mean, sd) = mean_sd(&counts);
         let greedy = greedy_of(&records.greedy, config, &s, phase.start..phase.end);
-        let (greedy_mean, greedy_sd) = if greedy.iter().any(|seed| seed.is_empty()) {
-            (None, None)
+        let (greedy_mean, greedy_sd, greedy_median) = if greedy.iter().any(|seed| seed.is_empty()) {
+            (None, None, None)
         } else {
             let counts: Vec<f64> = greedy
                 .iter()
@@ -394,7 +411,7 @@ pub fn steady_state(records: &RunRecords, config: &ExperimentConfig) -> Result<D
                 })
                 .collect();
             let (mean, sd) = mean_sd(&counts);
-            (Some(mean), sd)
+            (Some(mean), sd, Some(median(&counts)))
         };
         rows.push(
             s.method,
@@ -403,8 +420,10 @@ pub fn steady_state(records: &RunRecords, config: &ExperimentConfig) -> Result<D
             &[
                 ("episodes_to_steady_mean", Some(mean)),
                 ("episodes_to_steady_sd", sd),
+                ("episodes_to_steady_median", Some(median(&counts))),
                 ("greedy_episodes_to_steady_mean", greedy_mean),
                 ("greedy_episodes_to_steady_sd", greedy_sd),
+                ("greedy_episodes_to_steady_median", greedy_median),
             ],
             &[],
         );
