@@ -260,27 +260,36 @@ impl Rows {
     }
 }
 
-/// Per seed of `s`, its greedy evaluations that followed training episodes in `episodes`.
+/// Per seed of `s`, the greedy evaluations (`greedy`, grouped by [`series`]) that followed its
+/// training episodes in `episodes`; a seed without any gets an empty list.
 fn greedy_of<'a>(
-    greedy: &'a [EpisodeRecord],
-    config: &ExperimentConfig,
+    greedy: &[MethodScenario<'a>],
     s: &MethodScenario<'_>,
     episodes: Range<u32>,
 ) -> Vec<Vec<&'a EpisodeRecord>> {
+    let evaluated = greedy
+        .iter()
+        .find(|g| g.method == s.method && g.scenario == s.scenario);
     s.by_seed
         .iter()
         .map(|seed| {
-            greedy
-                .iter()
-                .filter(|r| {
-                    r.method.name() == s.method
-                        && config.scenarios[r.scenario].name == s.scenario
-                        && r.seed == seed[0].seed
-                        && episodes.contains(&r.episode)
+            evaluated
+                .and_then(|g| g.by_seed.iter().find(|e| e[0].seed == seed[0].seed))
+                .map(|e| {
+                    e.iter()
+                        .copied()
+                        .filter(|r| episodes.contains(&r.episode))
+                        .collect()
                 })
-                .collect()
+                .unwrap_or_default()
         })
         .collect()
+}
+
+/// Mean, sample SD and median of per-seed counts.
+fn spread(counts: &[f64]) -> (Option<f64>, Option<f64>, Option<f64>) {
+    let (mean, sd) = mean_sd(counts);
+    (Some(mean), sd, Some(median(counts)))
 }
 
 /// Mean and SD over seeds of each seed's mean of `f`; `None` if a seed has no records.
@@ -304,6 +313,7 @@ fn seeds_mean_sd(
 /// evaluations in that window (null when there are none).
 pub fn table4(records: &RunRecords, config: &ExperimentConfig) -> Result<DataFrame> {
     let window = config.report.steady_window as usize;
+    let greedy_series = series(&records.greedy, config);
     let mut rows = Rows::default();
     for (s, phase) in series_phases(&records.episodes, config) {
         let per_seed = |f: fn(&EpisodeRecord) -> f64| -> Vec<f64> {
@@ -320,7 +330,7 @@ pub fn table4(records: &RunRecords, config: &ExperimentConfig) -> Result<DataFra
         let (v, v_sd) = mean_sd(&per_seed(|r| r.velocity_mps));
         let (u, u_sd) = mean_sd(&per_seed(|r| r.return_u));
         let tail_start = phase.end.saturating_sub(window as u32).max(phase.start);
-        let greedy = greedy_of(&records.greedy, config, &s, tail_start..phase.end);
+        let greedy = greedy_of(&greedy_series, &s, tail_start..phase.end);
         let (greedy_u, greedy_u_sd) = seeds_mean_sd(&greedy, |r| r.return_u);
         rows.push(
             s.method,
@@ -374,6 +384,7 @@ pub fn greedy_episodes_to_steady(
 /// seed's late dip moves the mean by hundreds of episodes, the median not), from the training
 /// returns and (`greedy_*`, null without evaluations) from the greedy evaluations.
 pub fn steady_state(records: &RunRecords, config: &ExperimentConfig) -> Result<DataFrame> {
+    let greedy_series = series(&records.greedy, config);
     let mut rows = Rows::default();
     for (s, phase) in series_phases(&records.episodes, config) {
         let counts: Vec<f64> = s
@@ -391,8 +402,8 @@ pub fn steady_state(records: &RunRecords, config: &ExperimentConfig) -> Result<D
                 ) as f64
             })
             .collect();
-        let (mean, sd) = mean_sd(&counts);
-        let greedy = greedy_of(&records.greedy, config, &s, phase.start..phase.end);
+        let (mean, sd, median) = spread(&counts);
+        let greedy = greedy_of(&greedy_series, &s, phase.start..phase.end);
         let (greedy_mean, greedy_sd, greedy_median) = if greedy.iter().any(|seed| seed.is_empty()) {
             (None, None, None)
         } else {
@@ -410,17 +421,16 @@ pub fn steady_state(records: &RunRecords, config: &ExperimentConfig) -> Result<D
                     ))
                 })
                 .collect();
-            let (mean, sd) = mean_sd(&counts);
-            (Some(mean), sd, Some(median(&counts)))
+            spread(&counts)
         };
         rows.push(
             s.method,
             s.scenario,
             &phase.name,
             &[
-                ("episodes_to_steady_mean", Some(mean)),
+                ("episodes_to_steady_mean", mean),
                 ("episodes_to_steady_sd", sd),
-                ("episodes_to_steady_median", Some(median(&counts))),
+                ("episodes_to_steady_median", median),
                 ("greedy_episodes_to_steady_mean", greedy_mean),
                 ("greedy_episodes_to_steady_sd", greedy_sd),
                 ("greedy_episodes_to_steady_median", greedy_median),
