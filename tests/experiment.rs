@@ -338,6 +338,11 @@ fn bad_configs_are_rejected_with_key_and_value() {
     );
     assert_rejected(GOOD, &["--set", "tabular.epsilonn=0.2"], &["epsilonn"]);
     assert_rejected(GOOD, &["--set", "tabular.alpha=0"], &["tabular.alpha", "0"]);
+    assert_rejected(
+        GOOD,
+        &["--set", "seeds=2", "--set", "report.greedy_every=-1"],
+        &["report.greedy_every=-1", "u32"],
+    );
     assert_rejected("name = ", &[], &["line 1"]);
 }
 

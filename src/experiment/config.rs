@@ -327,28 +327,20 @@ impl ExperimentConfig {
         let text = std::fs::read_to_string(path).map_err(|err| Error::io(path, err))?;
         let mut table: toml::Table =
             toml::from_str(&text).map_err(|err| parse_error(path, &text, &err))?;
+        let base = table.clone();
         for assignment in overrides {
             apply_override(path, &mut table, assignment)?;
-        }
-        merge_scenario_tables(&mut table);
-        for (section, defaults) in [
-            ("ppo", OnPolicyConfig::ppo()),
-            ("ac", OnPolicyConfig::ac()),
-            ("vpg", OnPolicyConfig::vpg()),
-        ] {
-            fill_section_defaults(&mut table, section, &defaults);
         }
         if overrides.is_empty() {
             // Deserialising the text itself keeps spans, so schema errors get a line number.
             toml::from_str::<ExperimentConfig>(&text)
                 .map_err(|err| parse_error(path, &text, &err))?;
         }
-        let config = ExperimentConfig::deserialize(toml::Value::Table(table)).map_err(|err| {
-            Error::Config {
-                file: path.to_path_buf(),
-                key: "with --set overrides".into(),
-                message: one_line(err.message()),
-            }
+        let config = from_table(table).map_err(|err| Error::Config {
+            file: path.to_path_buf(),
+            key: blame_override(path, base, overrides)
+                .unwrap_or_else(|| "with --set overrides".into()),
+            message: one_line(err.message()),
         })?;
         config.validate(path)?;
         Ok(config)
@@ -794,6 +786,33 @@ fn parse_error(path: &Path, text: &str, err: &toml::de::Error) -> Error {
 /// Applies one `KEY=VALUE`: the value is parsed as TOML (a bare word falls back to a string) and
 /// written at the dotted path, creating tables as needed. Unknown keys are caught by
 /// `deny_unknown_fields` afterwards.
+/// The config of a parsed (and overridden) table: scenario tables merged, the on-policy sections'
+/// per-algorithm defaults filled in.
+fn from_table(mut table: toml::Table) -> std::result::Result<ExperimentConfig, toml::de::Error> {
+    merge_scenario_tables(&mut table);
+    for (section, defaults) in [
+        ("ppo", OnPolicyConfig::ppo()),
+        ("ac", OnPolicyConfig::ac()),
+        ("vpg", OnPolicyConfig::vpg()),
+    ] {
+        fill_section_defaults(&mut table, section, &defaults);
+    }
+    ExperimentConfig::deserialize(toml::Value::Table(table))
+}
+
+/// The first `--set` assignment after which the config no longer deserialises (a type error in an
+/// override has no span to name it otherwise); `None` if the file alone already fails.
+fn blame_override(path: &Path, mut table: toml::Table, overrides: &[String]) -> Option<String> {
+    from_table(table.clone()).ok()?;
+    overrides
+        .iter()
+        .find(|assignment| {
+            apply_override(path, &mut table, assignment).is_err()
+                || from_table(table.clone()).is_err()
+        })
+        .map(|assignment| format!("--set {assignment}"))
+}
+
 fn apply_override(path: &Path, table: &mut toml::Table, assignment: &str) -> Result<()> {
     let invalid = |message: String| Error::Config {
         file: path.to_path_buf(),
