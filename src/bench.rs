@@ -1,10 +1,10 @@
-//! `snakegait bench`: how fast the environment runs next to the bare physics (SPEC 8).
+//! `snakegait bench`: how fast the environment runs next to the bare physics (README, "Command
+//! line"; results in BENCHMARKS.md).
 
 use crate::env::{EnvConfig, SnakeEnv};
 use crate::error::Result;
 use crate::mujoco::{Data, Model};
-use crate::robot::gait::GaitClock;
-use crate::robot::{N_JOINTS, PAPER_ACTIONS_DEG};
+use crate::robot::PAPER_ACTIONS_DEG;
 use rand::{Rng, SeedableRng};
 use std::sync::Arc;
 use std::time::Instant;
@@ -74,18 +74,14 @@ pub fn run(model: &Arc<Model>, steps: usize, seed: u64) -> Result<BenchReport> {
     }
     let env_s = started.elapsed().as_secs_f64();
 
-    // The same control sequence, precomputed so the timed loop is nothing but ctrl writes and mj_step.
+    // The same control sequence, precomputed by the env's own gait stage (no physics), so the
+    // timed loop is nothing but ctrl writes and mj_step.
     let mut sequence = Vec::with_capacity(slots * config.control_steps_per_slot);
-    let mut clock = GaitClock::new(config.phase);
+    env.reset()?;
     for &action in &actions {
         for _ in 0..config.control_steps_per_slot {
-            let mut targets = [0.0; N_JOINTS];
-            config.gait.targets_rad(clock.tick(action), &mut targets);
-            sequence.push(targets.map(|_| 0.0));
-            let ctrl = sequence.last_mut().expect("just pushed");
-            for (joint, target) in targets.iter().enumerate() {
-                ctrl[env.layout().joint_actuator[joint]] = *target;
-            }
+            env.apply_gait(action);
+            sequence.push(env.data().ctrl().to_vec());
         }
     }
     let mut data = Data::new(model)?;
@@ -138,11 +134,9 @@ pub struct AgentTiming {
 /// Runs `episodes` episodes of every method of the config at its first scenario's first weight,
 /// on one thread, timing agent and environment separately.
 pub fn agents(config_path: &std::path::Path, episodes: usize) -> Result<Vec<AgentTiming>> {
-    use crate::experiment::{calibration, config::ExperimentConfig, runner};
+    use crate::experiment::{config::ExperimentConfig, prepare, runner};
     let config = ExperimentConfig::load(config_path, &[])?;
-    let model = Model::from_xml(&config.model)?;
-    let (_, normalization) = calibration::calibrate(&config, config_path, &model)?;
-    let experiment = runner::Experiment::new(&config, model, normalization)?;
+    let (experiment, _) = prepare(&config, config_path)?;
     let weight = config.scenarios[0].schedule[0].w;
     config
         .methods()

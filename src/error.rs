@@ -87,16 +87,27 @@ pub enum Error {
         message: String,
     },
     /// A configuration value is out of range or inconsistent.
-    #[error("{}: {key} = {value}: {reason}", file.display())]
+    #[error("{}: {}{key} = {value}: {reason}", file.display(), origin.as_ref().map_or(String::new(), |o| format!("{o}: ")))]
     ConfigValue {
         /// The config file.
         file: PathBuf,
+        /// The `--set` assignment that set the value, when one did.
+        origin: Option<String>,
         /// Dotted key path, e.g. `scenarios[0].schedule[1].w`.
         key: String,
         /// The offending value.
         value: String,
         /// Why it is rejected.
         reason: String,
+    },
+    /// A results folder or one of its files is not what snakegait wrote (missing file, column or
+    /// manifest key, wrong type).
+    #[error("{}: {message}", path.display())]
+    Results {
+        /// The folder or file.
+        path: PathBuf,
+        /// What is wrong, one line.
+        message: String,
     },
     /// Building or writing a results table failed.
     #[error("results table: {0}")]
@@ -120,6 +131,7 @@ impl Error {
         match self {
             Error::InvalidValue { key, value, reason } => Error::ConfigValue {
                 file: file.to_path_buf(),
+                origin: None,
                 key,
                 value,
                 reason,
@@ -135,4 +147,13 @@ impl Error {
             source,
         }
     }
+}
+
+/// A multi-line message (TOML, polars) folded into one line.
+///
+/// ```
+/// assert_eq!(snakegait::error::one_line("a\n  b \n"), "a b");
+/// ```
+pub fn one_line(message: &str) -> String {
+    message.split_whitespace().collect::<Vec<_>>().join(" ")
 }

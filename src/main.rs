@@ -1,6 +1,7 @@
-//! The `snakegait` command line (SPEC 8). Parsing and printing only; the work lives in the library.
+//! The `snakegait` command line (README, "Command line"). Parsing and printing only; the work lives
+//! in the library.
 
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
 use snakegait::env::{EnvConfig, SnakeEnv};
 use snakegait::experiment::RunOptions;
 use snakegait::mujoco::{self, Model, ObjectKind};
@@ -22,6 +23,14 @@ const DEFAULT_MODEL: &str = "models/snake8.xml";
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
+    /// `snakegait CONFIG ...` is `snakegait run CONFIG ...`.
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+/// Running an experiment config.
+#[derive(Args)]
+struct RunArgs {
     /// Experiment config (TOML) to run.
     #[arg(required = true)]
     config: Option<PathBuf>,
@@ -41,6 +50,13 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run an experiment config (the same as `snakegait CONFIG ...`).
+    Run(RunArgs),
+    /// Recompute every derived table of a results folder from its records (no simulation).
+    Report {
+        /// A results folder written by `snakegait run`.
+        results_dir: PathBuf,
+    },
     /// Run one constant gait and write its per-slot CSV.
     Rollout {
         /// MJCF model file.
@@ -89,7 +105,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Some(command) => run(command),
-        None => experiment(&cli),
+        None => experiment(&cli.run),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -102,6 +118,12 @@ fn main() -> ExitCode {
 
 fn run(command: Command) -> Result<()> {
     match command {
+        Command::Run(args) => experiment(&args),
+        Command::Report { results_dir } => {
+            report::rewrite(&results_dir)?;
+            eprintln!("tables rewritten in {}", results_dir.display());
+            Ok(())
+        }
         Command::Rollout {
             model,
             freq_deg,
@@ -109,7 +131,13 @@ fn run(command: Command) -> Result<()> {
             phase_deg,
             slots,
             out,
-        } => rollout(model, freq_deg, amp_deg, phase_deg, slots, out),
+        } => rollout(
+            model,
+            Serpenoid::new(amp_deg, amp_deg, phase_deg, phase_deg),
+            freq_deg,
+            slots,
+            out,
+        ),
         Command::Bench {
             model,
             steps,
@@ -140,7 +168,7 @@ fn run(command: Command) -> Result<()> {
     }
 }
 
-fn experiment(cli: &Cli) -> Result<()> {
+fn experiment(cli: &RunArgs) -> Result<()> {
     let config = cli
         .config
         .as_deref()
@@ -164,9 +192,8 @@ fn experiment(cli: &Cli) -> Result<()> {
 
 fn rollout(
     model: PathBuf,
+    gait: Serpenoid,
     freq_deg: f64,
-    amp_deg: f64,
-    phase_deg: f64,
     slots: usize,
     out: Option<PathBuf>,
 ) -> Result<()> {
@@ -179,7 +206,7 @@ fn rollout(
     }
     let model = Model::from_xml(model)?;
     let config = EnvConfig {
-        gait: Serpenoid::new(amp_deg, amp_deg, phase_deg, phase_deg),
+        gait,
         max_slots: slots.max(1),
         ..EnvConfig::default()
     };
@@ -187,7 +214,7 @@ fn rollout(
     let reports = (0..slots)
         .map(|_| env.step_slot(freq_deg))
         .collect::<Result<Vec<_>>>()?;
-    let csv = report::rollout::to_csv(&reports);
+    let csv = snakegait::env::rollout::to_csv(&reports);
     match out {
         Some(path) => report::write_atomically(&path, csv.as_bytes()),
         None => {

@@ -1,4 +1,5 @@
-//! The `snakegait` binary's contract (SPEC 8): outputs, exit codes and one-line errors.
+//! The `snakegait` binary's contract (README, "Command line"): outputs, exit codes and one-line
+//! errors.
 
 mod common;
 

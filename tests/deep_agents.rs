@@ -171,7 +171,7 @@ fn every_deep_agent_solves_a_short_chain() {
 
 #[test]
 fn every_deep_agent_beats_a_random_policy_on_the_robot() {
-    use snakegait::experiment::config::Method;
+    use snakegait::records::Method;
     let path = "experiments/smoke.toml";
     let config = common::load_config(
         path,

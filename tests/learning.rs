@@ -7,8 +7,9 @@ use common::{policy_return, Constant, Uniform};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use snakegait::agents::{Agent, Observation, Transition};
-use snakegait::experiment::config::{ExperimentConfig, Method};
-use snakegait::experiment::runner::{EpisodeRecord, Experiment};
+use snakegait::experiment::config::ExperimentConfig;
+use snakegait::experiment::runner::Experiment;
+use snakegait::records::{EpisodeRecord, Method};
 
 const CONFIG: &str = "experiments/smoke.toml";
 

@@ -242,7 +242,7 @@ fn identical_inputs_give_identical_rollouts_across_threads() {
     let model = model();
     let csv = |freq: f64| {
         let (_, reports) = constant_rollout(&model, freq, 20);
-        snakegait::report::rollout::to_csv(&reports)
+        snakegait::env::rollout::to_csv(&reports)
     };
     let sequential = [csv(12.0), csv(31.0)];
     assert_eq!(sequential[0], csv(12.0));

@@ -1,6 +1,6 @@
-//! Deep single-objective baselines on the 24-value continuous state (SPEC 6), reward U:
-//! DQN, and the on-policy family PPO, advantage actor-critic (AC) and REINFORCE with a value
-//! baseline (VPG), which share one rollout buffer and differ in their update.
+//! Deep single-objective baselines on the 24-value continuous state (docs/DESIGN.md, "Objectives
+//! and observations"), reward U: DQN, and the on-policy family PPO, advantage actor-critic (AC) and
+//! REINFORCE with a value baseline (VPG), which share one rollout buffer and differ in their update.
 //!
 //! Defaults follow Stable-Baselines3 (v2) where it has the algorithm, rescaled where our runs are
 //! far shorter than SB3's intended millions of steps; every deviation is noted on its field.
@@ -147,14 +147,14 @@ impl Agent for Dqn {
         if rng.random::<f64>() < self.epsilon() {
             rng.random_range(0..self.q.outputs())
         } else {
-            super::argmax(self.q.forward(&observation.continuous).iter().copied())
+            crate::math::argmax(self.q.forward(&observation.continuous).iter().copied())
         }
     }
 
     /// Evaluation only: copies the network to run a forward pass without touching its buffers.
     fn greedy_action(&self, observation: &Observation, _weight: f64) -> usize {
         let mut q = self.q.clone();
-        super::argmax(q.forward(&observation.continuous).iter().copied())
+        crate::math::argmax(q.forward(&observation.continuous).iter().copied())
     }
 
     fn learn(&mut self, t: &Transition<'_>, _weight: f64, rng: &mut ChaCha8Rng) {
@@ -459,7 +459,7 @@ impl Agent for OnPolicy {
     /// Evaluation only: copies the network to run a forward pass without touching its buffers.
     fn greedy_action(&self, observation: &Observation, _weight: f64) -> usize {
         let mut policy = self.policy.clone();
-        super::argmax(policy.forward(&observation.continuous).iter().copied())
+        crate::math::argmax(policy.forward(&observation.continuous).iter().copied())
     }
 
     fn learn(&mut self, t: &Transition<'_>, _weight: f64, rng: &mut ChaCha8Rng) {

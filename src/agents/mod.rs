@@ -16,7 +16,7 @@ use rand_chacha::ChaCha8Rng;
 pub struct Observation {
     /// Fuzzy state of eq. (20), `0..81`.
     pub state: usize,
-    /// Scaled continuous joint state (SPEC 6).
+    /// Scaled continuous joint state (docs/DESIGN.md, "Objectives and observations").
     pub continuous: [f64; OBSERVATION_LEN],
 }
 
@@ -71,15 +71,4 @@ impl Clone for Box<dyn Agent> {
     fn clone(&self) -> Self {
         self.boxed_clone()
     }
-}
-
-/// Index of the largest value; ties go to the lowest index.
-pub(crate) fn argmax(values: impl IntoIterator<Item = f64>) -> usize {
-    let mut best = (0, f64::NEG_INFINITY);
-    for (index, value) in values.into_iter().enumerate() {
-        if value > best.1 {
-            best = (index, value);
-        }
-    }
-    best.0
 }

@@ -1,8 +1,9 @@
 //! FI-MORL (two Q-tables, eq. 21) and FI-SORL (one Q-table, eq. 16 with reward eq. 22) on the 81
 //! fuzzy states.
 
-use super::{argmax, Agent, Observation, Transition};
+use super::{Agent, Observation, Transition};
 use crate::fuzzy::N_STATES;
+use crate::math::argmax;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};

@@ -11,6 +11,7 @@
 
 pub mod layout;
 pub mod objectives;
+pub mod rollout;
 
 pub use layout::SnakeLayout;
 pub use objectives::{scalarize, Normalization};
@@ -21,7 +22,7 @@ use crate::robot::gait::{GaitClock, PhaseMode};
 use crate::robot::{Serpenoid, N_JOINTS, N_MODULES};
 use std::sync::Arc;
 
-/// Length of the continuous observation (SPEC 6): per joint, slot-mean torque, slot-mean angular
+/// Length of the continuous observation (docs/DESIGN.md, "Objectives and observations"): per joint, slot-mean torque, slot-mean angular
 /// velocity and angle at the slot's end.
 pub const OBSERVATION_LEN: usize = 3 * N_JOINTS;
 
@@ -29,7 +30,7 @@ pub const OBSERVATION_LEN: usize = 3 * N_JOINTS;
 /// `30 deg x 31 deg / 50 ms`, is about 5.7 rad/s).
 pub const OBS_ANGVEL_SCALE: f64 = 10.0;
 
-/// Time structure and episode limits (SPEC 3 and 4).
+/// Time structure and episode limits (README, `[env]`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct EnvConfig {
     /// Eq. (5) shape parameters.
@@ -44,6 +45,45 @@ pub struct EnvConfig {
     pub goal_distance_m: f64,
     /// Slot cap that truncates an episode.
     pub max_slots: usize,
+}
+
+impl EnvConfig {
+    /// The rules every environment configuration must meet (checked by config validation, with
+    /// the config's keys, and by [`SnakeEnv::new`]); the control step's fit to the model's
+    /// timestep needs the model and is checked by [`SnakeEnv::new`] alone.
+    pub fn validate(&self) -> Result<()> {
+        self.gait.validate()?;
+        let invalid = |key: &str, value: String, reason: &str| {
+            Err(Error::InvalidValue {
+                key: key.into(),
+                value,
+                reason: reason.into(),
+            })
+        };
+        if !(self.control_dt_s.is_finite() && self.control_dt_s > 0.0) {
+            return invalid(
+                "env.control_dt_s",
+                self.control_dt_s.to_string(),
+                "must be positive",
+            );
+        }
+        for (key, value) in [
+            ("env.control_steps_per_slot", self.control_steps_per_slot),
+            ("env.max_slots", self.max_slots),
+        ] {
+            if value == 0 {
+                return invalid(key, "0".into(), "must be at least 1");
+            }
+        }
+        if !(self.goal_distance_m.is_finite() && self.goal_distance_m > 0.0) {
+            return invalid(
+                "env.goal_distance_m",
+                self.goal_distance_m.to_string(),
+                "must be a positive distance in metres",
+            );
+        }
+        Ok(())
+    }
 }
 
 impl Default for EnvConfig {
@@ -78,7 +118,7 @@ pub struct SlotReport {
     pub head: [f64; 3],
     /// Forward (x) progress of the head since the episode start, metres.
     pub progress_m: f64,
-    /// Continuous state for the deep learners (SPEC 6), scaled to about [-1, 1].
+    /// Continuous state for the deep learners, scaled to about [-1, 1] (docs/DESIGN.md).
     pub observation: [f64; OBSERVATION_LEN],
     /// Mean number of contacts per physics step over the slot.
     pub mean_contacts: f64,
@@ -135,22 +175,8 @@ pub struct SnakeEnv {
 impl SnakeEnv {
     /// Builds the environment on a loaded model and resets it to the episode start.
     pub fn new(model: &Arc<Model>, config: EnvConfig) -> Result<SnakeEnv> {
-        config.gait.validate()?;
+        config.validate()?;
         let physics_steps_per_control = physics_steps_per_control(model, &config)?;
-        if config.control_steps_per_slot == 0 || config.max_slots == 0 {
-            return Err(Error::InvalidValue {
-                key: "env.control_steps_per_slot / env.max_slots".into(),
-                value: format!("{} / {}", config.control_steps_per_slot, config.max_slots),
-                reason: "must be positive".into(),
-            });
-        }
-        if config.goal_distance_m.is_nan() || config.goal_distance_m <= 0.0 {
-            return Err(Error::InvalidValue {
-                key: "env.goal_distance_m".into(),
-                value: config.goal_distance_m.to_string(),
-                reason: "must be a positive distance in metres".into(),
-            });
-        }
         let mut env = SnakeEnv {
             data: Data::new(model)?,
             layout: SnakeLayout::resolve(model)?,

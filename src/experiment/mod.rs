@@ -1,4 +1,4 @@
-//! Experiments: config -> calibration -> parallel runner -> results folder.
+//! Experiments: config -> calibration -> parallel runner -> records, handed to the report.
 
 pub mod calibration;
 pub mod config;
@@ -6,8 +6,8 @@ pub mod runner;
 
 use crate::error::{Error, Result};
 use crate::mujoco::Model;
-use crate::report::files::ResultFiles;
-use crate::report::tables;
+use crate::report::{self, files, OutputFile};
+use calibration::ActionSummary;
 use config::ExperimentConfig;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use polars::prelude::DataFrame;
@@ -62,10 +62,8 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         .num_threads(threads)
         .build()
         .map_err(|err| Error::io("rayon thread pool", std::io::Error::other(err.to_string())))?;
-    let model = Model::from_xml(&config.model)?;
     let (summaries, records, normalization) = pool.install(|| -> Result<_> {
-        let (summaries, normalization) = calibration::calibrate(&config, config_path, &model)?;
-        let experiment = runner::Experiment::new(&config, model.clone(), normalization)?;
+        let (experiment, summaries) = prepare(&config, config_path)?;
         let progress = if options.progress {
             ProgressBar::with_draw_target(
                 Some(experiment.simulated_episodes()),
@@ -82,26 +80,43 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         );
         let records = experiment.run(&progress)?;
         progress.finish_and_clear();
-        Ok((summaries, records, normalization))
+        Ok((summaries, records, *experiment.normalization()))
     })?;
-    let table4 = tables::table4(&records, &config)?;
+    let run = config.describe();
+    let settings = config.report.settings();
+    let derived = report::derive(&run, &settings, &records)?;
     let wall_s = started.elapsed().as_secs_f64();
-    let files = ResultFiles {
-        episodes: tables::episodes(&records.episodes, &config)?,
-        greedy: tables::episodes(&records.greedy, &config)?,
-        table4: table4.clone(),
-        steady_state: tables::steady_state(&records, &config)?,
-        curves: tables::curves(&records.episodes, &config)?,
-        normalization: tables::normalization(&normalization)?,
-        manifest: manifest(&config, config_path, options, threads, wall_s, &summaries),
-    };
-    files.write(&out_dir)?;
+    let mut manifest = manifest(&config, config_path, options, threads, wall_s, &summaries);
+    manifest[report::MANIFEST_RECORDS] = serde_json::json!(run);
+    manifest[report::MANIFEST_SETTINGS] = serde_json::json!(settings);
+    let mut output = report::record_files(&run, &records)?;
+    output.extend(derived.files);
+    output.push(OutputFile::csv(
+        "normalization",
+        &mut calibration::normalization_frame(&normalization)?,
+    )?);
+    output.push(files::manifest_file(&manifest)?);
+    files::write_folder(&out_dir, &output)?;
     Ok(RunSummary {
         out_dir,
-        table4,
+        table4: derived.table4,
         wall_s,
         threads,
     })
+}
+
+/// Loads the config's model, calibrates the eq. (14) bounds and binds both into an experiment;
+/// also returns the calibration's per-action summaries (for the manifest).
+pub fn prepare<'a>(
+    config: &'a ExperimentConfig,
+    config_path: &Path,
+) -> Result<(runner::Experiment<'a>, Vec<ActionSummary>)> {
+    let model = Model::from_xml(&config.model)?;
+    let (summaries, normalization) = calibration::calibrate(config, config_path, &model)?;
+    Ok((
+        runner::Experiment::new(config, model, normalization)?,
+        summaries,
+    ))
 }
 
 fn manifest(
@@ -110,7 +125,7 @@ fn manifest(
     options: &RunOptions,
     threads: usize,
     wall_s: f64,
-    summaries: &[calibration::ActionSummary],
+    summaries: &[ActionSummary],
 ) -> serde_json::Value {
     let git_commit = std::process::Command::new("git")
         .args(["rev-parse", "HEAD"])

@@ -1,5 +1,5 @@
 //! The parallel runner: one learner per (method, seed) and scenario group, with shared schedule
-//! prefixes run once and forked (SPEC 7), on a rayon pool.
+//! prefixes run once and forked (docs/DESIGN.md, "Forking"), on a rayon pool.
 //!
 //! Determinism: a learner's random stream is seeded from (experiment seed, method, seed) only, and
 //! every learner owns its environment, agent and RNG, so results do not depend on the thread count
@@ -7,7 +7,7 @@
 //! run on its own.
 
 use super::calibration::objective_velocity;
-use super::config::{ExperimentConfig, Method, ScenarioConfig, VelocityMeasure};
+use super::config::{ExperimentConfig, ScenarioConfig, VelocityMeasure};
 use crate::agents::deep::{Dqn, OnPolicy};
 use crate::agents::tabular::{FiMorl, FiSorl, TabularConfig};
 use crate::agents::{Agent, Observation, Transition};
@@ -15,49 +15,13 @@ use crate::env::{scalarize, EnvConfig, Normalization, SnakeEnv};
 use crate::error::Result;
 use crate::fuzzy::StateEncoder;
 use crate::mujoco::Model;
+use crate::records::{EpisodeRecord, Method, RunRecords};
 use indicatif::ProgressBar;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use std::sync::Arc;
 use std::time::Instant;
-
-/// One row of `episodes.parquet` (SPEC 9).
-#[derive(Debug, Clone, PartialEq)]
-pub struct EpisodeRecord {
-    /// Learner.
-    pub method: Method,
-    /// Index into the config's scenarios.
-    pub scenario: usize,
-    /// Seed index.
-    pub seed: u32,
-    /// Episode index, from 0.
-    pub episode: u32,
-    /// Weight `w` in force.
-    pub weight: f64,
-    /// Slots run.
-    pub slots: u32,
-    /// Simulated duration, seconds.
-    pub sim_time_s: f64,
-    /// Mean robot power over the slots (Table 4 "power"), watts.
-    pub power_w: f64,
-    /// Mean forward velocity over the slots (eq. 11 with forward slot velocities), m/s.
-    pub velocity_mps: f64,
-    /// Mean eq. (10) speed over the slots, m/s.
-    pub speed_eq10_mps: f64,
-    /// Energy: sum of slot power x slot duration, joules.
-    pub energy_j: f64,
-    /// Forward progress of the head, metres.
-    pub distance_m: f64,
-    /// Mean scalarised reward U over the slots (Table 4 "average return").
-    pub return_u: f64,
-    /// Mean f_p over the slots.
-    pub f_p: f64,
-    /// Mean f_v over the slots.
-    pub f_v: f64,
-    /// The episode reached the goal distance (else it was truncated at the slot cap).
-    pub terminated: bool,
-}
 
 /// Everything a learner needs that does not change between tasks.
 pub struct Experiment<'a> {
@@ -80,24 +44,6 @@ struct Learner {
 struct SharedRecords {
     scenarios: Vec<usize>,
     records: RunRecords,
-}
-
-/// Everything a run records, sorted by method, scenario, seed and episode.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct RunRecords {
-    /// One record per training episode (`episodes.parquet`).
-    pub episodes: Vec<EpisodeRecord>,
-    /// One record per greedy evaluation (`greedy.parquet`); its `episode` is the training episode
-    /// after which the learner was evaluated.
-    pub greedy: Vec<EpisodeRecord>,
-}
-
-impl RunRecords {
-    fn sort(&mut self) {
-        for records in [&mut self.episodes, &mut self.greedy] {
-            records.sort_by_key(|r| (r.method, r.scenario, r.seed, r.episode));
-        }
-    }
 }
 
 /// What plays an episode: a learner (exploring and learning) or a frozen greedy policy.
@@ -316,12 +262,7 @@ impl<'a> Experiment<'a> {
     /// policy exactly, and the learner's own state and random stream are untouched.
     pub fn evaluate_greedy(&self, agent: &dyn Agent, weight: f64) -> Result<EpisodeRecord> {
         let mut env = self.new_env()?;
-        self.episode(
-            &mut env,
-            Policy::Greedy(agent),
-            weight,
-            &mut SlotTimes::default(),
-        )
+        self.episode(&mut env, Policy::Greedy(agent), weight, None)
     }
 
     /// A fresh environment with this experiment's model and time structure.
@@ -343,11 +284,12 @@ impl<'a> Experiment<'a> {
         rng: &mut ChaCha8Rng,
         weight: f64,
     ) -> Result<EpisodeRecord> {
-        self.run_episode_timed(env, agent, rng, weight, &mut SlotTimes::default())
+        self.episode(env, Policy::Learning(agent, rng), weight, None)
     }
 
     /// [`Experiment::run_episode`], adding the wall time spent in the environment (physics) and in
-    /// the agent (acting and learning) to `times`.
+    /// the agent (acting and learning) to `times`. Only `bench` asks; an untimed episode reads no
+    /// clock.
     pub fn run_episode_timed(
         &self,
         env: &mut SnakeEnv,
@@ -356,7 +298,7 @@ impl<'a> Experiment<'a> {
         weight: f64,
         times: &mut SlotTimes,
     ) -> Result<EpisodeRecord> {
-        self.episode(env, Policy::Learning(agent, rng), weight, times)
+        self.episode(env, Policy::Learning(agent, rng), weight, Some(times))
     }
 
     fn episode(
@@ -364,21 +306,21 @@ impl<'a> Experiment<'a> {
         env: &mut SnakeEnv,
         mut policy: Policy<'_>,
         weight: f64,
-        times: &mut SlotTimes,
+        mut times: Option<&mut SlotTimes>,
     ) -> Result<EpisodeRecord> {
         env.reset()?;
         let measure: VelocityMeasure = self.config.velocity;
         let mut observation = Observation::initial();
         let mut sums = EpisodeSums::default();
         let last = loop {
-            let started = Instant::now();
+            let started = times.as_ref().map(|_| Instant::now());
             let action = match &mut policy {
                 Policy::Learning(agent, rng) => agent.act(&observation, weight, rng),
                 Policy::Greedy(agent) => agent.greedy_action(&observation, weight),
             };
-            let acted = Instant::now();
+            let acted = started.map(|_| Instant::now());
             let report = env.step_slot(self.config.gait.actions_deg[action])?;
-            let stepped = Instant::now();
+            let stepped = started.map(|_| Instant::now());
             let objectives = self
                 .normalization
                 .objectives(report.power_w, objective_velocity(measure, &report));
@@ -402,10 +344,11 @@ impl<'a> Experiment<'a> {
                     rng,
                 );
             }
-            let learned = Instant::now();
-            times.slots += 1;
-            times.env_s += (stepped - acted).as_secs_f64();
-            times.agent_s += (acted - started).as_secs_f64() + (learned - stepped).as_secs_f64();
+            if let (Some(times), Some(started), Some(acted), Some(stepped)) =
+                (times.as_deref_mut(), started, acted, stepped)
+            {
+                times.add(started, acted, stepped, Instant::now());
+            }
             sums.add(
                 report.power_w,
                 report.velocity_mps,
@@ -453,6 +396,16 @@ pub struct SlotTimes {
     pub env_s: f64,
     /// Seconds in `Agent::act` and `Agent::learn`.
     pub agent_s: f64,
+}
+
+impl SlotTimes {
+    /// One slot: acting from `started` to `acted`, the environment to `stepped`, learning to
+    /// `learned`.
+    fn add(&mut self, started: Instant, acted: Instant, stepped: Instant, learned: Instant) {
+        self.slots += 1;
+        self.env_s += (stepped - acted).as_secs_f64();
+        self.agent_s += (acted - started).as_secs_f64() + (learned - stepped).as_secs_f64();
+    }
 }
 
 #[derive(Default)]

@@ -222,26 +222,12 @@ impl ModuleFis {
 
     /// Eqs. (18)-(19): the consequent of the strongest fired rule; ties go to the earlier rule.
     pub fn infer(&self, male_w: f64, female_w: f64) -> Label {
-        let strengths = self.firing_strengths(male_w, female_w);
-        let mut best = 0;
-        for (index, strength) in strengths.iter().enumerate() {
-            if *strength > strengths[best] {
-                best = index;
-            }
-        }
-        self.rules[best].output
+        self.rules[self.winning_rule(male_w, female_w)].output
     }
 
     /// Index of the rule that decides the label (for diagnostics and tests).
     pub fn winning_rule(&self, male_w: f64, female_w: f64) -> usize {
-        let strengths = self.firing_strengths(male_w, female_w);
-        (0..strengths.len()).fold(0, |best, i| {
-            if strengths[i] > strengths[best] {
-                i
-            } else {
-                best
-            }
-        })
+        crate::math::argmax(self.firing_strengths(male_w, female_w))
     }
 }
 

@@ -1,13 +1,167 @@
-//! Everything written to disk, atomically: the rollout CSV, the experiment tables (polars) and the
-//! results folder.
+//! Everything derived from a run's records, and the files that hold it: Table 4, steady state,
+//! learning curves (polars), the rollout CSV, and the results folder itself.
+//!
+//! The report reads nothing but [`crate::records`] and its own [`Settings`]: a run produces its
+//! tables through [`derive`], and `snakegait report RESULTS_DIR` ([`rewrite`]) produces the same
+//! bytes from the folder's Parquet files and manifest, with no simulation.
 
 pub mod files;
-pub mod rollout;
 pub mod tables;
 
 use crate::error::{Error, Result};
+use crate::records::io::{episodes_frame, read_episodes};
+use crate::records::{RunDescription, RunRecords};
+use files::{csv_bytes, parquet_bytes};
+use polars::prelude::DataFrame;
+use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::Path;
+
+/// How the records are aggregated (`[report]` in a config, `report_settings` in a manifest).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Settings {
+    /// Episodes at the end of a phase averaged for Table 4, and the moving-average window of the
+    /// steady-state detection.
+    pub steady_window: u32,
+    /// Relative tolerance of the steady-state detection.
+    pub steady_tolerance: f64,
+    /// Episodes per block of `curves.csv`.
+    pub curve_block: u32,
+}
+
+/// Manifest key of the [`RunDescription`].
+pub const MANIFEST_RECORDS: &str = "records";
+/// Manifest key of the report [`Settings`].
+pub const MANIFEST_SETTINGS: &str = "report_settings";
+
+/// A file of a results folder, by name, with its bytes.
+pub struct OutputFile {
+    /// File name inside the results folder.
+    pub name: String,
+    /// Contents.
+    pub bytes: Vec<u8>,
+}
+
+/// The derived tables of a run, encoded.
+pub struct Derived {
+    /// Table 4 (for the terminal).
+    pub table4: DataFrame,
+    /// `table4.parquet`, `table4.csv`, `steady_state.csv`, `curves.csv`.
+    pub files: Vec<OutputFile>,
+}
+
+impl OutputFile {
+    /// `<stem>.parquet` and `<stem>.csv` of one frame.
+    pub fn parquet_and_csv(stem: &str, frame: &mut DataFrame) -> Result<[OutputFile; 2]> {
+        Ok([
+            OutputFile {
+                name: format!("{stem}.parquet"),
+                bytes: parquet_bytes(frame)?,
+            },
+            OutputFile::csv(stem, frame)?,
+        ])
+    }
+
+    /// `<stem>.csv` of one frame.
+    pub fn csv(stem: &str, frame: &mut DataFrame) -> Result<OutputFile> {
+        Ok(OutputFile {
+            name: format!("{stem}.csv"),
+            bytes: csv_bytes(frame)?,
+        })
+    }
+}
+
+/// The record tables of a run, encoded: `episodes` and `greedy`, Parquet and CSV.
+pub fn record_files(run: &RunDescription, records: &RunRecords) -> Result<Vec<OutputFile>> {
+    let [episodes_parquet, episodes_csv] =
+        OutputFile::parquet_and_csv("episodes", &mut episodes_frame(&records.episodes, run)?)?;
+    let [greedy_parquet, greedy_csv] =
+        OutputFile::parquet_and_csv("greedy", &mut episodes_frame(&records.greedy, run)?)?;
+    Ok(vec![
+        episodes_parquet,
+        episodes_csv,
+        greedy_parquet,
+        greedy_csv,
+    ])
+}
+
+/// Every derived table of `records`.
+pub fn derive(run: &RunDescription, settings: &Settings, records: &RunRecords) -> Result<Derived> {
+    let mut table4 = tables::table4(run, settings, records)?;
+    let mut files: Vec<OutputFile> = OutputFile::parquet_and_csv("table4", &mut table4)?.into();
+    files.push(OutputFile::csv(
+        "steady_state",
+        &mut tables::steady_state(run, settings, records)?,
+    )?);
+    files.push(OutputFile::csv(
+        "curves",
+        &mut tables::curves(run, settings, &records.episodes)?,
+    )?);
+    Ok(Derived { table4, files })
+}
+
+/// What a results folder holds: its description, report settings and records.
+pub struct ResultsFolder {
+    /// The run's description (manifest key `records`).
+    pub run: RunDescription,
+    /// The report settings the run used (manifest key `report_settings`).
+    pub settings: Settings,
+    /// `episodes.parquet` and `greedy.parquet`.
+    pub records: RunRecords,
+}
+
+impl ResultsFolder {
+    /// Reads a results folder; an error names the file (and the column or key) that is wrong.
+    pub fn read(dir: &Path) -> Result<ResultsFolder> {
+        let manifest_path = dir.join("manifest.json");
+        if !manifest_path.is_file() {
+            return Err(Error::Results {
+                path: dir.to_path_buf(),
+                message: "not a snakegait results folder (no manifest.json)".into(),
+            });
+        }
+        let text = std::fs::read_to_string(&manifest_path)
+            .map_err(|err| Error::io(&manifest_path, err))?;
+        let invalid = |message: String| Error::Results {
+            path: manifest_path.clone(),
+            message,
+        };
+        let manifest: serde_json::Value =
+            serde_json::from_str(&text).map_err(|err| invalid(err.to_string()))?;
+        let key = |name: &str| {
+            manifest
+                .get(name)
+                .cloned()
+                .ok_or_else(|| invalid(format!("missing key '{name}'")))
+        };
+        let run: RunDescription = serde_json::from_value(key(MANIFEST_RECORDS)?)
+            .map_err(|err| invalid(format!("key '{MANIFEST_RECORDS}': {err}")))?;
+        let settings: Settings = serde_json::from_value(key(MANIFEST_SETTINGS)?)
+            .map_err(|err| invalid(format!("key '{MANIFEST_SETTINGS}': {err}")))?;
+        let records = RunRecords {
+            episodes: read_episodes(&dir.join("episodes.parquet"), &run)?,
+            greedy: read_episodes(&dir.join("greedy.parquet"), &run)?,
+        };
+        Ok(ResultsFolder {
+            run,
+            settings,
+            records,
+        })
+    }
+}
+
+/// `snakegait report RESULTS_DIR`: recomputes every derived table of the folder from its records
+/// and rewrites them (each file atomically). Everything is read and computed before the first
+/// write, so a folder that cannot be read is left unchanged.
+pub fn rewrite(dir: &Path) -> Result<Derived> {
+    let folder = ResultsFolder::read(dir)?;
+    let derived = derive(&folder.run, &folder.settings, &folder.records)?;
+    for file in &derived.files {
+        write_atomically(&dir.join(&file.name), &file.bytes)?;
+    }
+    Ok(derived)
+}
 
 /// Writes `contents` to `path` through a temporary sibling file and a rename, so that a failure never
 /// leaves a half-written file behind.

@@ -1,43 +1,12 @@
-//! Table 4, steady-state episodes and learning curves (SPEC 9), aggregated in plain Rust from the
-//! episode records, and the polars frames that hold them.
+//! Table 4, steady-state episodes and learning curves (README, "Results folder"), aggregated in
+//! plain Rust from the episode records, and the polars frames that hold them.
 
-use crate::error::{Error, Result};
-use crate::experiment::config::ExperimentConfig;
-use crate::experiment::runner::{EpisodeRecord, RunRecords};
+use super::Settings;
+use crate::error::Result;
+use crate::records::io::{frame, polars_error};
+use crate::records::{phases, EpisodeRecord, Phase, RunDescription, RunRecords};
 use polars::prelude::*;
 use std::ops::Range;
-
-/// A contiguous run of episodes with one weight.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Phase {
-    /// `before` (the first), `after` (the last) or `phase_k` in between.
-    pub name: String,
-    /// Weight in force.
-    pub weight: f64,
-    /// First episode.
-    pub start: u32,
-    /// One past the last episode.
-    pub end: u32,
-}
-
-/// The phases of a schedule over `episodes` episodes.
-pub fn phases(schedule: &[crate::experiment::config::WeightChange], episodes: u32) -> Vec<Phase> {
-    let count = schedule.len();
-    schedule
-        .iter()
-        .enumerate()
-        .map(|(k, change)| Phase {
-            name: match k {
-                0 => "before".into(),
-                k if k + 1 == count => "after".into(),
-                k => format!("phase_{}", k + 1),
-            },
-            weight: change.w,
-            start: change.episode,
-            end: schedule.get(k + 1).map_or(episodes, |next| next.episode),
-        })
-        .collect()
-}
 
 /// Sample mean and standard deviation (`None` for fewer than two values).
 pub fn mean_sd(values: &[f64]) -> (f64, Option<f64>) {
@@ -95,15 +64,12 @@ struct MethodScenario<'a> {
     by_seed: Vec<Vec<&'a EpisodeRecord>>,
 }
 
-fn series<'a>(
-    records: &'a [EpisodeRecord],
-    config: &'a ExperimentConfig,
-) -> Vec<MethodScenario<'a>> {
+fn series<'a>(records: &'a [EpisodeRecord], run: &'a RunDescription) -> Vec<MethodScenario<'a>> {
     let mut out: Vec<MethodScenario<'a>> = Vec::new();
     for record in records {
         let (method, scenario) = (
             record.method.name(),
-            config.scenarios[record.scenario].name.as_str(),
+            run.scenarios[record.scenario].name.as_str(),
         );
         if out
             .last()
@@ -135,69 +101,20 @@ fn series<'a>(
 /// Every (method, scenario) series with each phase of its scenario's schedule.
 fn series_phases<'a>(
     records: &'a [EpisodeRecord],
-    config: &'a ExperimentConfig,
+    run: &'a RunDescription,
 ) -> Vec<(MethodScenario<'a>, Phase)> {
     let mut out = Vec::new();
-    for s in series(records, config) {
-        let scenario = config
+    for s in series(records, run) {
+        let scenario = run
             .scenarios
             .iter()
             .find(|c| c.name == s.scenario)
             .expect("known scenario");
-        for phase in phases(&scenario.schedule, config.episodes) {
+        for phase in phases(&scenario.schedule, run.episodes) {
             out.push((s.clone(), phase));
         }
     }
     out
-}
-
-fn frame(columns: Vec<Column>) -> Result<DataFrame> {
-    DataFrame::new_infer_height(columns).map_err(polars_error)
-}
-
-/// A polars error as our error.
-pub fn polars_error(err: PolarsError) -> Error {
-    Error::Table(err.to_string())
-}
-
-/// The `episodes` table: one row per (method, scenario, seed, episode).
-pub fn episodes(records: &[EpisodeRecord], config: &ExperimentConfig) -> Result<DataFrame> {
-    let col_f64 = |name: &str, f: fn(&EpisodeRecord) -> f64| {
-        Column::new(name.into(), records.iter().map(f).collect::<Vec<f64>>())
-    };
-    let col_i64 = |name: &str, f: fn(&EpisodeRecord) -> i64| {
-        Column::new(name.into(), records.iter().map(f).collect::<Vec<i64>>())
-    };
-    frame(vec![
-        Column::new(
-            "method".into(),
-            records.iter().map(|r| r.method.name()).collect::<Vec<_>>(),
-        ),
-        Column::new(
-            "scenario".into(),
-            records
-                .iter()
-                .map(|r| config.scenarios[r.scenario].name.as_str())
-                .collect::<Vec<_>>(),
-        ),
-        col_i64("seed", |r| i64::from(r.seed)),
-        col_i64("episode", |r| i64::from(r.episode)),
-        col_f64("weight", |r| r.weight),
-        col_i64("slots", |r| i64::from(r.slots)),
-        col_f64("sim_time_s", |r| r.sim_time_s),
-        col_f64("power_w", |r| r.power_w),
-        col_f64("velocity_mps", |r| r.velocity_mps),
-        col_f64("speed_eq10_mps", |r| r.speed_eq10_mps),
-        col_f64("energy_j", |r| r.energy_j),
-        col_f64("distance_m", |r| r.distance_m),
-        col_f64("return_u", |r| r.return_u),
-        col_f64("f_p", |r| r.f_p),
-        col_f64("f_v", |r| r.f_v),
-        Column::new(
-            "terminated".into(),
-            records.iter().map(|r| r.terminated).collect::<Vec<bool>>(),
-        ),
-    ])
 }
 
 /// Accumulates rows of string keys and float statistics.
@@ -311,11 +228,15 @@ fn seeds_mean_sd(
 /// Table 4: per (method, scenario, phase), means over the last `steady_window` episodes of the
 /// phase, then mean and sample SD over seeds; the `greedy_*` columns do the same over the greedy
 /// evaluations in that window (null when there are none).
-pub fn table4(records: &RunRecords, config: &ExperimentConfig) -> Result<DataFrame> {
-    let window = config.report.steady_window as usize;
-    let greedy_series = series(&records.greedy, config);
+pub fn table4(
+    run: &RunDescription,
+    settings: &Settings,
+    records: &RunRecords,
+) -> Result<DataFrame> {
+    let window = settings.steady_window as usize;
+    let greedy_series = series(&records.greedy, run);
     let mut rows = Rows::default();
-    for (s, phase) in series_phases(&records.episodes, config) {
+    for (s, phase) in series_phases(&records.episodes, run) {
         let per_seed = |f: fn(&EpisodeRecord) -> f64| -> Vec<f64> {
             s.by_seed
                 .iter()
@@ -383,10 +304,14 @@ pub fn greedy_episodes_to_steady(
 /// Episodes to steady state per (method, scenario, phase): mean, SD and median over seeds (one
 /// seed's late dip moves the mean by hundreds of episodes, the median not), from the training
 /// returns and (`greedy_*`, null without evaluations) from the greedy evaluations.
-pub fn steady_state(records: &RunRecords, config: &ExperimentConfig) -> Result<DataFrame> {
-    let greedy_series = series(&records.greedy, config);
+pub fn steady_state(
+    run: &RunDescription,
+    settings: &Settings,
+    records: &RunRecords,
+) -> Result<DataFrame> {
+    let greedy_series = series(&records.greedy, run);
     let mut rows = Rows::default();
-    for (s, phase) in series_phases(&records.episodes, config) {
+    for (s, phase) in series_phases(&records.episodes, run) {
         let counts: Vec<f64> = s
             .by_seed
             .iter()
@@ -397,8 +322,8 @@ pub fn steady_state(records: &RunRecords, config: &ExperimentConfig) -> Result<D
                     .collect();
                 episodes_to_steady(
                     &returns,
-                    config.report.steady_window as usize,
-                    config.report.steady_tolerance,
+                    settings.steady_window as usize,
+                    settings.steady_tolerance,
                 ) as f64
             })
             .collect();
@@ -412,7 +337,7 @@ pub fn steady_state(records: &RunRecords, config: &ExperimentConfig) -> Result<D
                 .map(|seed| {
                     let returns: Vec<f64> = seed.iter().map(|r| r.return_u).collect();
                     let episodes: Vec<u32> = seed.iter().map(|r| r.episode).collect();
-                    let tolerance = config.report.steady_tolerance;
+                    let tolerance = settings.steady_tolerance;
                     f64::from(greedy_episodes_to_steady(
                         &returns,
                         &episodes,
@@ -443,12 +368,16 @@ pub fn steady_state(records: &RunRecords, config: &ExperimentConfig) -> Result<D
 
 /// Learning curves: per (method, scenario, block of `curve_block` episodes), means over the block
 /// and the seeds, and the SD over seeds of the block's mean return.
-pub fn curves(records: &[EpisodeRecord], config: &ExperimentConfig) -> Result<DataFrame> {
-    let block = config.report.curve_block as usize;
+pub fn curves(
+    run: &RunDescription,
+    settings: &Settings,
+    records: &[EpisodeRecord],
+) -> Result<DataFrame> {
+    let block = settings.curve_block as usize;
     let (mut method, mut scenario) = (Vec::new(), Vec::new());
     let mut ints: [Vec<i64>; 3] = Default::default();
     let mut floats: [Vec<Option<f64>>; 5] = Default::default();
-    for s in series(records, config) {
+    for s in series(records, run) {
         let episodes = s.by_seed[0].len();
         for (index, start) in (0..episodes).step_by(block).enumerate() {
             let end = (start + block).min(episodes);
@@ -497,17 +426,6 @@ pub fn curves(records: &[EpisodeRecord], config: &ExperimentConfig) -> Result<Da
         Column::new("return_u_sd".into(), u_sd),
         Column::new("power_w_mean".into(), p),
         Column::new("velocity_mps_mean".into(), v),
-    ])
-}
-
-/// The one-row normalisation table.
-pub fn normalization(n: &crate::env::Normalization) -> Result<DataFrame> {
-    frame(vec![
-        Column::new("p_min_w".into(), [n.p_min_w]),
-        Column::new("p_max_w".into(), [n.p_max_w]),
-        Column::new("v_min_mps".into(), [n.v_min_mps]),
-        Column::new("v_max_mps".into(), [n.v_max_mps]),
-        Column::new("joint_p_max_w".into(), [n.joint_p_max_w]),
     ])
 }
 
@@ -572,27 +490,6 @@ pub fn format_table4(table4: &DataFrame) -> Result<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::experiment::config::WeightChange;
-
-    #[test]
-    fn phases_split_the_schedule() {
-        let schedule = [
-            WeightChange { episode: 0, w: 0.5 },
-            WeightChange {
-                episode: 30,
-                w: 0.9,
-            },
-        ];
-        let p = phases(&schedule, 100);
-        assert_eq!(
-            (p[0].name.as_str(), p[0].start, p[0].end, p[0].weight),
-            ("before", 0, 30, 0.5)
-        );
-        assert_eq!(
-            (p[1].name.as_str(), p[1].start, p[1].end, p[1].weight),
-            ("after", 30, 100, 0.9)
-        );
-    }
 
     #[test]
     fn steady_state_waits_for_the_moving_average_to_settle() {

@@ -6,9 +6,10 @@ use serde::{Deserialize, Serialize};
 
 /// Shape parameters of eq. (5); the frequency `F` is the learner's action and is passed per call.
 ///
-/// Conventions (SPEC 3): `t` is the control-step index since the episode start, `F` is in degrees per
-/// control step, amplitudes and phases are in degrees, joints are numbered `i = 1..8` in model order
-/// from the head; odd joints (male) follow the sine, even joints (female) the cosine.
+/// Conventions (docs/DESIGN.md, "Gait and time"): `t` is the control-step index since the episode
+/// start, `F` is in degrees per control step, amplitudes and phases are in degrees, joints are
+/// numbered `i = 1..8` in model order from the head; odd joints (male) follow the sine, even joints
+/// (female) the cosine.
 ///
 /// ```
 /// use snakegait::robot::Serpenoid;
@@ -176,7 +177,7 @@ impl GaitClock {
 /// the experiment's gait of Section V.
 ///
 /// Table 2 names side-winding and rolling gaits for a robot whose module joints are perpendicular;
-/// on this model all joints pitch (SPEC 2), so those presets produce planar motions only.
+/// on this model all joints pitch (models/README.md), so those presets produce planar motions only.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum GaitPreset {
     /// Section V: `A_m = A_f = 30`, `delta = 180` (the learning experiments' gait).

@@ -5,7 +5,6 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use snakegait::agents::{Agent, Observation, Transition};
-use snakegait::experiment::calibration::calibrate;
 use snakegait::experiment::config::ExperimentConfig;
 use snakegait::experiment::runner::Experiment;
 use std::path::{Path, PathBuf};
@@ -69,9 +68,9 @@ pub fn load_config(path: &str, overrides: &[&str]) -> ExperimentConfig {
 
 /// The experiment of `config` (loaded from `path`), calibrated.
 pub fn experiment<'a>(config: &'a ExperimentConfig, path: &str) -> Experiment<'a> {
-    let model = snakegait::mujoco::Model::from_xml(&config.model).unwrap();
-    let (_, normalization) = calibrate(config, Path::new(path), &model).unwrap();
-    Experiment::new(config, model, normalization).unwrap()
+    snakegait::experiment::prepare(config, Path::new(path))
+        .unwrap()
+        .0
 }
 
 /// Mean `return_u` of `episodes` episodes of `agent` at weight `w`.

@@ -1,6 +1,6 @@
-//! The per-slot CSV of `snakegait rollout` (SPEC 8).
+//! The per-slot CSV of `snakegait rollout` (README, "Rollout CSV columns").
 
-use crate::env::SlotReport;
+use super::SlotReport;
 use crate::robot::N_JOINTS;
 use std::fmt::Write;
 
@@ -19,7 +19,7 @@ pub fn header() -> String {
 /// byte-identical files.
 ///
 /// ```
-/// let csv = snakegait::report::rollout::to_csv(&[]);
+/// let csv = snakegait::env::rollout::to_csv(&[]);
 /// assert!(csv.starts_with("slot,t_end_s,power_w"));
 /// ```
 pub fn to_csv(reports: &[SlotReport]) -> String {

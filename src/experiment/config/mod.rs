@@ -1,0 +1,340 @@
+//! Experiment configuration (README, "Experiment configs"): the schema, as serde types with their
+//! defaults. [`validate`] holds every rule a value must meet and [`overrides`] the `--set`
+//! machinery; every error names the file, the key (or the override) and the bad value.
+
+pub mod overrides;
+pub mod validate;
+
+use crate::agents::deep::{DqnConfig, OnPolicyConfig};
+use crate::agents::tabular::TabularConfig;
+use crate::env::EnvConfig;
+use crate::error::{Error, Result};
+use crate::fuzzy::FuzzyConfig;
+use crate::records::Method;
+pub use crate::records::WeightChange;
+use crate::records::{weight_at, RunDescription, Scenario};
+use crate::robot::gait::PhaseMode;
+use crate::robot::{GaitPreset, Serpenoid, PAPER_ACTIONS_DEG};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Which velocity is the second objective (README, `velocity`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum VelocityMeasure {
+    /// Forward (x) head velocity, the default.
+    #[default]
+    Forward,
+    /// The paper's eq. (10): Euclidean (x, y) head speed.
+    Eq10,
+}
+
+/// A named weight schedule, optionally with its own tabular hyperparameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioConfig {
+    /// Scenario name, used in outputs.
+    pub name: String,
+    /// Weight changes, starting at episode 0.
+    pub schedule: Vec<WeightChange>,
+    /// Tabular hyperparameters for this scenario; keys not given here come from the top-level
+    /// `[tabular]` table (merged when the file is loaded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tabular: Option<TabularConfig>,
+}
+
+impl ScenarioConfig {
+    /// The weight in force at `episode`.
+    pub fn weight_at(&self, episode: u32) -> f64 {
+        weight_at(&self.schedule, episode)
+    }
+}
+
+/// `[gait]`: the eq. (5) shape and the action set.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GaitConfig {
+    /// A preset of `GaitPreset` (`paper`, `fig2`, Table 2 names).
+    pub preset: String,
+    /// Overrides of the preset's parameters (degrees).
+    pub amp_male_deg: Option<f64>,
+    /// Female amplitude override.
+    pub amp_female_deg: Option<f64>,
+    /// Male phase override.
+    pub phase_male_deg: Option<f64>,
+    /// Female phase override.
+    pub phase_female_deg: Option<f64>,
+    /// Actions: gait frequencies `F`, degrees per control step.
+    pub actions_deg: Vec<f64>,
+    /// How eq. (5)'s phase follows a change of action: `continuous` (default) or `literal`.
+    pub phase: PhaseMode,
+}
+
+impl Default for GaitConfig {
+    fn default() -> Self {
+        GaitConfig {
+            preset: GaitPreset::Paper.name().into(),
+            amp_male_deg: None,
+            amp_female_deg: None,
+            phase_male_deg: None,
+            phase_female_deg: None,
+            actions_deg: PAPER_ACTIONS_DEG.to_vec(),
+            phase: PhaseMode::default(),
+        }
+    }
+}
+
+impl GaitConfig {
+    /// The resolved eq. (5) parameters.
+    pub fn serpenoid(&self) -> Result<Serpenoid> {
+        let base = GaitPreset::from_name(&self.preset)?.gait();
+        Ok(Serpenoid {
+            amp_male_deg: self.amp_male_deg.unwrap_or(base.amp_male_deg),
+            amp_female_deg: self.amp_female_deg.unwrap_or(base.amp_female_deg),
+            phase_male_deg: self.phase_male_deg.unwrap_or(base.phase_male_deg),
+            phase_female_deg: self.phase_female_deg.unwrap_or(base.phase_female_deg),
+        })
+    }
+}
+
+/// `[env]`: time structure and episode limits.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EnvSection {
+    /// Control step, seconds.
+    pub control_dt_s: f64,
+    /// Control steps per time slot.
+    pub control_steps_per_slot: usize,
+    /// Head progress that ends an episode, metres.
+    pub goal_distance_m: f64,
+    /// Slot cap per episode.
+    pub max_slots: usize,
+}
+
+impl Default for EnvSection {
+    fn default() -> Self {
+        let env = EnvConfig::default();
+        EnvSection {
+            control_dt_s: env.control_dt_s,
+            control_steps_per_slot: env.control_steps_per_slot,
+            goal_distance_m: env.goal_distance_m,
+            max_slots: env.max_slots,
+        }
+    }
+}
+
+/// Which calibration statistics become the eq. (14) bounds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Bounds {
+    /// Min and max over actions of each action's slot mean (default): the five actions span
+    /// `[0, 1]` on both objectives; single slots outside are clipped.
+    #[default]
+    ActionMeans,
+    /// Min and max over all calibration slots of all actions (eqs. 12-13 read per slot): little
+    /// clipping, but the wide per-slot velocity swing compresses `f_v`.
+    SlotExtremes,
+}
+
+/// `[calibration]`: how the eq. (14) bounds are found, or their fixed values.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CalibrationConfig {
+    /// Slots of each constant action from rest.
+    pub slots: usize,
+    /// Which statistics become the bounds.
+    pub bounds: Bounds,
+    /// Fixed `P_min` (W) instead of the calibrated one.
+    pub p_min_w: Option<f64>,
+    /// Fixed `P_max` (W).
+    pub p_max_w: Option<f64>,
+    /// Fixed `v_min` (m/s).
+    pub v_min_mps: Option<f64>,
+    /// Fixed `v_max` (m/s).
+    pub v_max_mps: Option<f64>,
+    /// Fixed power scale of the fuzzy memberships (W).
+    pub joint_p_max_w: Option<f64>,
+}
+
+impl Default for CalibrationConfig {
+    fn default() -> Self {
+        CalibrationConfig {
+            slots: 40,
+            bounds: Bounds::default(),
+            p_min_w: None,
+            p_max_w: None,
+            v_min_mps: None,
+            v_max_mps: None,
+            joint_p_max_w: None,
+        }
+    }
+}
+
+/// `[report]`: the report's settings and the greedy evaluations' schedule.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ReportConfig {
+    /// Episodes at the end of a phase averaged for Table 4, and the moving-average window of the
+    /// steady-state detection.
+    pub steady_window: u32,
+    /// Relative tolerance of the steady-state detection.
+    pub steady_tolerance: f64,
+    /// Episodes per block of `curves.csv`.
+    pub curve_block: u32,
+    /// After every `greedy_every`-th training episode (and the last), each learner runs one
+    /// greedy episode (no exploration, no learning) into `greedy.parquet`; 0 turns this off.
+    pub greedy_every: u32,
+}
+
+impl Default for ReportConfig {
+    fn default() -> Self {
+        ReportConfig {
+            steady_window: 100,
+            steady_tolerance: 0.02,
+            curve_block: 100,
+            greedy_every: 50,
+        }
+    }
+}
+
+fn default_seeds() -> u32 {
+    10
+}
+
+fn default_output_dir() -> PathBuf {
+    PathBuf::from("results")
+}
+
+/// A whole experiment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentConfig {
+    /// Experiment name; results go to `<output_dir>/<name>/`.
+    pub name: String,
+    /// MJCF model file (relative paths are relative to the working directory).
+    pub model: PathBuf,
+    /// Number of seeds: seeds `0..seeds`.
+    #[serde(default = "default_seeds")]
+    pub seeds: u32,
+    /// Episodes per (method, scenario, seed).
+    pub episodes: u32,
+    /// Method names.
+    pub methods: Vec<String>,
+    /// Weight schedules.
+    pub scenarios: Vec<ScenarioConfig>,
+    /// Root of every task's random stream.
+    #[serde(default)]
+    pub experiment_seed: u64,
+    /// Parent folder of the results folder.
+    #[serde(default = "default_output_dir")]
+    pub output_dir: PathBuf,
+    /// The second objective's velocity.
+    #[serde(default)]
+    pub velocity: VelocityMeasure,
+    /// Whether reaching the goal distance is a terminal state for the learners (no bootstrapping
+    /// past it). Default `false`: the goal only ends the episode of a continuing locomotion task,
+    /// like a time limit, so a fast gait is not penalised for collecting fewer slot rewards.
+    #[serde(default)]
+    pub terminal_at_goal: bool,
+    /// Gait and actions.
+    #[serde(default)]
+    pub gait: GaitConfig,
+    /// Time structure.
+    #[serde(default)]
+    pub env: EnvSection,
+    /// Normalisation bounds.
+    #[serde(default)]
+    pub calibration: CalibrationConfig,
+    /// Fuzzy membership breakpoints.
+    #[serde(default)]
+    pub fuzzy: FuzzyConfig,
+    /// Tabular learners' hyperparameters.
+    #[serde(default)]
+    pub tabular: TabularConfig,
+    /// DQN's hyperparameters.
+    #[serde(default)]
+    pub dqn: DqnConfig,
+    /// PPO's hyperparameters.
+    #[serde(default = "OnPolicyConfig::ppo")]
+    pub ppo: OnPolicyConfig,
+    /// AC's hyperparameters.
+    #[serde(default = "OnPolicyConfig::ac")]
+    pub ac: OnPolicyConfig,
+    /// VPG's hyperparameters.
+    #[serde(default = "OnPolicyConfig::vpg")]
+    pub vpg: OnPolicyConfig,
+    /// Output settings.
+    #[serde(default)]
+    pub report: ReportConfig,
+}
+
+impl ReportConfig {
+    /// The settings the report aggregates with.
+    pub fn settings(&self) -> crate::report::Settings {
+        crate::report::Settings {
+            steady_window: self.steady_window,
+            steady_tolerance: self.steady_tolerance,
+            curve_block: self.curve_block,
+        }
+    }
+}
+
+impl ExperimentConfig {
+    /// Reads `path`, applies `--set KEY=VALUE` overrides, merges scenario tables and validates;
+    /// an error names the file and the key, and the override when one set the bad value.
+    pub fn load(path: &Path, overrides: &[String]) -> Result<ExperimentConfig> {
+        let text = std::fs::read_to_string(path).map_err(|err| Error::io(path, err))?;
+        let config = overrides::resolve(path, &text, overrides)?;
+        config
+            .validate()
+            .map_err(|err| overrides::attribute(err, path, overrides))?;
+        Ok(config)
+    }
+
+    /// The parsed methods (validated by [`ExperimentConfig::validate`]).
+    pub fn methods(&self) -> Vec<Method> {
+        self.methods
+            .iter()
+            .filter_map(|name| Method::from_name(name))
+            .collect()
+    }
+
+    /// The environment configuration.
+    pub fn env_config(&self) -> Result<EnvConfig> {
+        Ok(EnvConfig {
+            gait: self.gait.serpenoid()?,
+            phase: self.gait.phase,
+            control_dt_s: self.env.control_dt_s,
+            control_steps_per_slot: self.env.control_steps_per_slot,
+            goal_distance_m: self.env.goal_distance_m,
+            max_slots: self.env.max_slots,
+        })
+    }
+
+    /// Tabular hyperparameters of a scenario (its own, or the top-level ones).
+    pub fn tabular_for(&self, scenario: &ScenarioConfig) -> TabularConfig {
+        scenario
+            .tabular
+            .clone()
+            .unwrap_or_else(|| self.tabular.clone())
+    }
+
+    /// What the run's records are about, for the report (manifest key `records`).
+    pub fn describe(&self) -> RunDescription {
+        RunDescription {
+            name: self.name.clone(),
+            methods: self.methods(),
+            seeds: self.seeds,
+            episodes: self.episodes,
+            scenarios: self
+                .scenarios
+                .iter()
+                .map(|s| Scenario {
+                    name: s.name.clone(),
+                    schedule: s.schedule.clone(),
+                })
+                .collect(),
+            experiment_seed: self.experiment_seed,
+        }
+    }
+}

@@ -1,0 +1,246 @@
+//! `--set KEY=VALUE` overrides and the attribution of errors to them: an error caused by an
+//! override names the override (`--set seeds=0`), not only the file.
+
+use super::ExperimentConfig;
+use crate::agents::deep::OnPolicyConfig;
+use crate::error::{one_line, Error, Result};
+use serde::Deserialize;
+use std::path::Path;
+
+/// The config of `text` (read from `path`) with `overrides` applied, deserialised but not yet
+/// validated.
+pub fn resolve(path: &Path, text: &str, overrides: &[String]) -> Result<ExperimentConfig> {
+    let mut table: toml::Table =
+        toml::from_str(text).map_err(|err| parse_error(path, text, &err))?;
+    if overrides.is_empty() {
+        // Deserialising the text itself keeps spans, so schema errors get a line number.
+        toml::from_str::<ExperimentConfig>(text).map_err(|err| parse_error(path, text, &err))?;
+    }
+    let base = table.clone();
+    for assignment in overrides {
+        apply(path, &mut table, assignment)?;
+    }
+    from_table(table).map_err(|err| Error::Config {
+        file: path.to_path_buf(),
+        key: blame(path, base, overrides).unwrap_or_else(|| "with --set overrides".into()),
+        message: one_line(err.message()),
+    })
+}
+
+/// A value error from validation, attributed to `file` and to the last override whose key is the
+/// bad key or one of its parents (later overrides win, so the last one set the value).
+///
+/// ```
+/// use snakegait::error::Error;
+/// use snakegait::experiment::config::overrides::attribute;
+/// let err = Error::InvalidValue { key: "tabular.alpha".into(), value: "0".into(), reason: "must be in (0, 1]".into() };
+/// let set = ["seeds=2".to_string(), "tabular.alpha=0".to_string()];
+/// assert_eq!(
+///     attribute(err, "x.toml".as_ref(), &set).to_string(),
+///     "x.toml: --set tabular.alpha=0: tabular.alpha = 0: must be in (0, 1]"
+/// );
+/// ```
+pub fn attribute(err: Error, file: &Path, overrides: &[String]) -> Error {
+    match err.in_config(file) {
+        Error::ConfigValue {
+            file,
+            origin: None,
+            key,
+            value,
+            reason,
+        } => {
+            let path = key.replace('[', ".").replace(']', "");
+            let origin = overrides
+                .iter()
+                .rev()
+                .find(|assignment| {
+                    let set = assignment.split_once('=').map_or("", |(k, _)| k.trim());
+                    !set.is_empty()
+                        && (path == set
+                            || path.starts_with(&format!("{set}."))
+                            || key.split(" / ").any(|part| part == set))
+                })
+                .map(|assignment| format!("--set {assignment}"));
+            Error::ConfigValue {
+                file,
+                origin,
+                key,
+                value,
+                reason,
+            }
+        }
+        other => other,
+    }
+}
+
+/// A TOML syntax or schema error as one line with the line number, when the source text is known.
+fn parse_error(path: &Path, text: &str, err: &toml::de::Error) -> Error {
+    let line = err
+        .span()
+        .filter(|_| !text.is_empty())
+        .map(|span| text[..span.start.min(text.len())].matches('\n').count() + 1);
+    Error::Config {
+        file: path.to_path_buf(),
+        key: line.map_or_else(String::new, |l| format!("line {l}")),
+        message: one_line(err.message()),
+    }
+}
+
+/// The config of a parsed (and overridden) table: scenario tables merged, the on-policy sections'
+/// per-algorithm defaults filled in.
+fn from_table(mut table: toml::Table) -> std::result::Result<ExperimentConfig, toml::de::Error> {
+    merge_scenario_tables(&mut table);
+    for (section, defaults) in [
+        ("ppo", OnPolicyConfig::ppo()),
+        ("ac", OnPolicyConfig::ac()),
+        ("vpg", OnPolicyConfig::vpg()),
+    ] {
+        fill_section_defaults(&mut table, section, &defaults);
+    }
+    ExperimentConfig::deserialize(toml::Value::Table(table))
+}
+
+/// The first `--set` assignment after which the config no longer deserialises (a type error in an
+/// override has no span to name it otherwise); `None` if the file alone already fails.
+fn blame(path: &Path, mut table: toml::Table, overrides: &[String]) -> Option<String> {
+    from_table(table.clone()).ok()?;
+    overrides
+        .iter()
+        .find(|assignment| {
+            apply(path, &mut table, assignment).is_err() || from_table(table.clone()).is_err()
+        })
+        .map(|assignment| format!("--set {assignment}"))
+}
+
+/// Applies one `KEY=VALUE`: the value is parsed as TOML (a bare word falls back to a string) and
+/// written at the dotted path, creating tables as needed. Unknown keys are caught by
+/// `deny_unknown_fields` afterwards.
+pub fn apply(path: &Path, table: &mut toml::Table, assignment: &str) -> Result<()> {
+    let invalid = |message: String| Error::Config {
+        file: path.to_path_buf(),
+        key: format!("--set {assignment}"),
+        message,
+    };
+    let (key, raw) = assignment
+        .split_once('=')
+        .ok_or_else(|| invalid("expected KEY=VALUE".into()))?;
+    let value = match format!("v = {raw}").parse::<toml::Table>() {
+        Ok(mut parsed) => parsed.remove("v").expect("parsed key"),
+        Err(_) => toml::Value::String(raw.trim().to_string()),
+    };
+    let mut parts: Vec<&str> = key.trim().split('.').collect();
+    let last = parts
+        .pop()
+        .filter(|k| !k.is_empty())
+        .ok_or_else(|| invalid("empty key".into()))?;
+    let mut node = table;
+    for part in parts {
+        let entry = node
+            .entry(part.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        node = entry
+            .as_table_mut()
+            .ok_or_else(|| invalid(format!("'{part}' is not a table")))?;
+    }
+    node.insert(last.to_string(), value);
+    Ok(())
+}
+
+/// Fills the keys a `[section]` table does not set with that algorithm's defaults (the three
+/// on-policy learners share one struct but not its defaults).
+fn fill_section_defaults(table: &mut toml::Table, section: &str, defaults: &OnPolicyConfig) {
+    let Some(own) = table.get_mut(section).and_then(|v| v.as_table_mut()) else {
+        return;
+    };
+    let defaults = toml::Table::try_from(defaults).expect("plain struct serialises");
+    for (key, value) in defaults {
+        own.entry(key).or_insert(value);
+    }
+}
+
+/// Fills each scenario's `tabular` table with the top-level `[tabular]` keys it does not set.
+fn merge_scenario_tables(table: &mut toml::Table) {
+    let global = table
+        .get("tabular")
+        .and_then(|v| v.as_table())
+        .cloned()
+        .unwrap_or_default();
+    let Some(scenarios) = table.get_mut("scenarios").and_then(|v| v.as_array_mut()) else {
+        return;
+    };
+    for scenario in scenarios {
+        if let Some(own) = scenario.get_mut("tabular").and_then(|v| v.as_table_mut()) {
+            for (key, value) in &global {
+                own.entry(key.clone()).or_insert_with(|| value.clone());
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table(text: &str) -> toml::Table {
+        toml::from_str(text).unwrap()
+    }
+
+    #[test]
+    fn an_override_writes_its_value_at_the_dotted_path() {
+        let mut t = table("seeds = 3\n[tabular]\nalpha = 0.1\n");
+        let path = Path::new("x.toml");
+        apply(path, &mut t, "tabular.epsilon=0.2").unwrap();
+        apply(path, &mut t, "seeds=5").unwrap();
+        apply(path, &mut t, "report.curve_block=7").unwrap();
+        apply(path, &mut t, "name=bare words").unwrap();
+        assert_eq!(t["tabular"]["epsilon"].as_float(), Some(0.2));
+        assert_eq!(t["tabular"]["alpha"].as_float(), Some(0.1));
+        assert_eq!(t["seeds"].as_integer(), Some(5));
+        assert_eq!(t["report"]["curve_block"].as_integer(), Some(7));
+        assert_eq!(t["name"].as_str(), Some("bare words"));
+    }
+
+    #[test]
+    fn malformed_overrides_name_themselves() {
+        let mut t = table("seeds = 3\n");
+        let path = Path::new("x.toml");
+        for (assignment, needle) in [
+            ("seeds", "expected KEY=VALUE"),
+            ("=3", "empty key"),
+            ("seeds.inner=1", "'seeds' is not a table"),
+        ] {
+            let message = apply(path, &mut t, assignment).unwrap_err().to_string();
+            assert!(
+                message.contains(&format!("--set {assignment}")) && message.contains(needle),
+                "{message}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_value_error_blames_the_last_override_of_its_key_or_a_parent() {
+        let err = |key: &str| Error::InvalidValue {
+            key: key.into(),
+            value: "v".into(),
+            reason: "r".into(),
+        };
+        let set: Vec<String> = ["seeds=0", "scenarios=[]", "tabular.alpha=2", "seeds=1"]
+            .map(String::from)
+            .to_vec();
+        let origin = |key: &str| match attribute(err(key), Path::new("f.toml"), &set) {
+            Error::ConfigValue { origin, .. } => origin,
+            other => panic!("{other}"),
+        };
+        assert_eq!(origin("seeds").as_deref(), Some("--set seeds=1"));
+        assert_eq!(
+            origin("scenarios[0].schedule[1].w").as_deref(),
+            Some("--set scenarios=[]")
+        );
+        assert_eq!(
+            origin("tabular.alpha").as_deref(),
+            Some("--set tabular.alpha=2")
+        );
+        assert_eq!(origin("tabular.gamma"), None);
+        assert_eq!(origin("seedsx"), None);
+    }
+}

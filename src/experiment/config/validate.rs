@@ -1,0 +1,534 @@
+//! Every rule a config value must meet, in one place. Rules are data where they repeat
+//! ([`Rule`] lists checked by [`first_violation`]); a violation is an `Error::InvalidValue` naming
+//! the dotted key and the value, which loading attributes to the file and any `--set` override.
+//! The environment's own rules ([`crate::env::EnvConfig::validate`]) and the gait's and fuzzy
+//! memberships' are theirs, called from here rather than repeated.
+
+use super::{ExperimentConfig, ScenarioConfig};
+use crate::agents::deep::{DqnConfig, OnPolicyConfig};
+use crate::agents::nn::MAX_ACTIONS;
+use crate::agents::tabular::TabularConfig;
+use crate::error::{Error, Result};
+use crate::records::Method;
+
+/// One condition on one value.
+struct Rule {
+    key: String,
+    value: String,
+    ok: bool,
+    reason: String,
+}
+
+fn rule(key: impl Into<String>, value: impl ToString, ok: bool, reason: impl Into<String>) -> Rule {
+    Rule {
+        key: key.into(),
+        value: value.to_string(),
+        ok,
+        reason: reason.into(),
+    }
+}
+
+fn violation(key: impl Into<String>, value: impl ToString, reason: impl Into<String>) -> Error {
+    Error::InvalidValue {
+        key: key.into(),
+        value: value.to_string(),
+        reason: reason.into(),
+    }
+}
+
+/// The first rule that fails, as an error.
+fn first_violation(rules: impl IntoIterator<Item = Rule>) -> Result<()> {
+    match rules.into_iter().find(|r| !r.ok) {
+        Some(r) => Err(violation(r.key, r.value, r.reason)),
+        None => Ok(()),
+    }
+}
+
+fn positive(v: f64) -> bool {
+    v.is_finite() && v > 0.0
+}
+
+fn unit_interval(v: f64) -> bool {
+    (0.0..=1.0).contains(&v)
+}
+
+fn discount(v: f64) -> bool {
+    (0.0..1.0).contains(&v)
+}
+
+/// A plain folder name: no separators, no leading dot, no control characters.
+fn plain_name(name: &str) -> bool {
+    !name.is_empty()
+        && !name.contains(['/', '\\'])
+        && !name.starts_with('.')
+        && !name.chars().any(char::is_control)
+}
+
+impl ExperimentConfig {
+    /// Checks every value; the first problem is an `Error::InvalidValue` naming key and value.
+    pub fn validate(&self) -> Result<()> {
+        let model_problem = if self.model.is_dir() {
+            Some("is a folder, not a model file")
+        } else if !self.model.is_file() {
+            Some("model file not found")
+        } else {
+            None
+        };
+        first_violation([
+            rule(
+                "name",
+                format!("{:?}", self.name),
+                plain_name(&self.name),
+                "must be a plain folder name (no '/', '\\', leading '.', or control characters)",
+            ),
+            rule(
+                "model",
+                format!("{:?}", self.model.display().to_string()),
+                model_problem.is_none(),
+                model_problem.unwrap_or_default(),
+            ),
+            rule("seeds", self.seeds, self.seeds >= 1, "must be at least 1"),
+            rule(
+                "episodes",
+                self.episodes,
+                self.episodes >= 1,
+                "must be at least 1",
+            ),
+            rule(
+                "methods",
+                "[]",
+                !self.methods.is_empty(),
+                "name at least one method",
+            ),
+        ])?;
+        self.validate_methods()?;
+        if self.scenarios.is_empty() {
+            return Err(violation(
+                "scenarios",
+                "[]",
+                "define at least one [[scenarios]]",
+            ));
+        }
+        validate_tabular(&self.tabular, "tabular")?;
+        for (index, scenario) in self.scenarios.iter().enumerate() {
+            self.validate_scenario(index, scenario)?;
+            if let Some(own) = &scenario.tabular {
+                validate_tabular(own, &format!("scenarios[{index}].tabular"))?;
+            }
+        }
+        validate_dqn(&self.dqn)?;
+        for (section, config) in [("ppo", &self.ppo), ("ac", &self.ac), ("vpg", &self.vpg)] {
+            validate_on_policy(config, section)?;
+        }
+        self.validate_actions()?;
+        self.env_config()?.validate()?;
+        self.validate_calibration()?;
+        self.fuzzy.validate()?;
+        let report = &self.report;
+        first_violation([
+            rule(
+                "report.steady_window",
+                report.steady_window,
+                report.steady_window >= 1,
+                "must be at least 1",
+            ),
+            rule(
+                "report.curve_block",
+                report.curve_block,
+                report.curve_block >= 1,
+                "must be at least 1",
+            ),
+            rule(
+                "report.steady_tolerance",
+                report.steady_tolerance,
+                report.steady_tolerance > 0.0 && report.steady_tolerance < 1.0,
+                "must be in (0, 1)",
+            ),
+        ])
+    }
+
+    fn validate_methods(&self) -> Result<()> {
+        for (index, name) in self.methods.iter().enumerate() {
+            let key = format!("methods[{index}]");
+            if Method::from_name(name).is_none() {
+                let known: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+                return Err(violation(
+                    key,
+                    format!("{name:?}"),
+                    format!("unknown method; known: {}", known.join(", ")),
+                ));
+            }
+            if self.methods[..index].contains(name) {
+                return Err(violation(key, format!("{name:?}"), "listed twice"));
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_scenario(&self, index: usize, scenario: &ScenarioConfig) -> Result<()> {
+        let key = |field: &str| format!("scenarios[{index}].{field}");
+        let name = format!("{:?}", scenario.name);
+        first_violation([
+            rule(
+                key("name"),
+                &name,
+                !scenario.name.is_empty()
+                    && !scenario.name.contains([',', '"'])
+                    && !scenario.name.chars().any(char::is_control),
+                "must be non-empty, without commas, quotes or control characters",
+            ),
+            rule(
+                key("name"),
+                &name,
+                !self.scenarios[..index]
+                    .iter()
+                    .any(|s| s.name == scenario.name),
+                "scenario names must be unique",
+            ),
+        ])?;
+        let Some(first) = scenario.schedule.first() else {
+            return Err(violation(
+                key("schedule"),
+                "[]",
+                "needs at least one { episode, w }",
+            ));
+        };
+        if first.episode != 0 {
+            return Err(violation(
+                key("schedule[0].episode"),
+                first.episode,
+                "the first weight must start at episode 0",
+            ));
+        }
+        for (step, change) in scenario.schedule.iter().enumerate() {
+            let entry = |field: &str| key(&format!("schedule[{step}].{field}"));
+            first_violation([
+                rule(
+                    entry("w"),
+                    change.w,
+                    change.w > 0.0 && change.w < 1.0,
+                    "w must be in (0, 1)",
+                ),
+                rule(
+                    entry("episode"),
+                    change.episode,
+                    change.episode < self.episodes,
+                    format!("must be below episodes = {}", self.episodes),
+                ),
+                rule(
+                    entry("episode"),
+                    change.episode,
+                    step == 0 || change.episode > scenario.schedule[step - 1].episode,
+                    "schedule episodes must be strictly increasing",
+                ),
+            ])?;
+        }
+        Ok(())
+    }
+
+    fn validate_actions(&self) -> Result<()> {
+        let actions = &self.gait.actions_deg;
+        first_violation([
+            rule(
+                "gait.actions_deg",
+                "[]",
+                !actions.is_empty(),
+                "name at least one frequency",
+            ),
+            rule(
+                "gait.actions_deg",
+                format!("{} actions", actions.len()),
+                actions.len() <= MAX_ACTIONS,
+                format!("at most {MAX_ACTIONS} actions"),
+            ),
+        ])?;
+        first_violation(actions.iter().enumerate().map(|(index, &freq)| {
+            rule(
+                format!("gait.actions_deg[{index}]"),
+                freq,
+                positive(freq),
+                "must be a positive frequency",
+            )
+        }))
+    }
+
+    fn validate_calibration(&self) -> Result<()> {
+        let cal = &self.calibration;
+        let fixed = [
+            ("calibration.p_min_w", cal.p_min_w),
+            ("calibration.p_max_w", cal.p_max_w),
+            ("calibration.v_min_mps", cal.v_min_mps),
+            ("calibration.v_max_mps", cal.v_max_mps),
+            ("calibration.joint_p_max_w", cal.joint_p_max_w),
+        ];
+        first_violation(
+            [rule(
+                "calibration.slots",
+                cal.slots,
+                cal.slots >= 1,
+                "must be at least 1",
+            )]
+            .into_iter()
+            .chain(fixed.into_iter().map(|(key, value)| {
+                rule(
+                    key,
+                    format!("{value:?}"),
+                    value.is_none_or(f64::is_finite),
+                    "must be finite",
+                )
+            }))
+            .chain([rule(
+                "calibration.joint_p_max_w",
+                format!("{:?}", cal.joint_p_max_w),
+                cal.joint_p_max_w.is_none_or(|v| v > 0.0),
+                "must be positive",
+            )]),
+        )
+    }
+}
+
+fn validate_tabular(c: &TabularConfig, prefix: &str) -> Result<()> {
+    let key = |field: &str| format!("{prefix}.{field}");
+    first_violation([
+        rule(
+            key("alpha"),
+            c.alpha,
+            c.alpha > 0.0 && c.alpha <= 1.0,
+            "must be in (0, 1]",
+        ),
+        rule(
+            key("gamma"),
+            c.gamma,
+            discount(c.gamma),
+            "must be in [0, 1)",
+        ),
+        rule(
+            key("epsilon"),
+            c.epsilon,
+            unit_interval(c.epsilon),
+            "must be in [0, 1]",
+        ),
+        rule(
+            key("init_scale"),
+            c.init_scale,
+            c.init_scale >= 0.0 && c.init_scale.is_finite(),
+            "must be >= 0",
+        ),
+    ])
+}
+
+/// The rules every deep learner's section shares.
+fn optimiser_rules(section: &str, learning_rate: f64, gamma: f64, max_grad_norm: f64) -> [Rule; 3] {
+    [
+        rule(
+            format!("{section}.learning_rate"),
+            learning_rate,
+            positive(learning_rate),
+            "must be positive",
+        ),
+        rule(
+            format!("{section}.gamma"),
+            gamma,
+            discount(gamma),
+            "must be in [0, 1)",
+        ),
+        rule(
+            format!("{section}.max_grad_norm"),
+            max_grad_norm,
+            positive(max_grad_norm),
+            "must be positive",
+        ),
+    ]
+}
+
+fn validate_dqn(c: &DqnConfig) -> Result<()> {
+    first_violation(optimiser_rules(
+        "dqn",
+        c.learning_rate,
+        c.gamma,
+        c.max_grad_norm,
+    ))?;
+    first_violation([
+        rule(
+            "dqn.batch_size",
+            c.batch_size,
+            c.batch_size >= 1 && c.batch_size <= c.buffer_size,
+            "must be in 1..=buffer_size",
+        ),
+        rule(
+            "dqn.train_freq",
+            c.train_freq,
+            c.train_freq >= 1,
+            "must be at least 1",
+        ),
+        rule(
+            "dqn.target_update_interval",
+            c.target_update_interval,
+            c.target_update_interval >= 1,
+            "must be at least 1",
+        ),
+        rule(
+            "dqn.exploration_initial_eps",
+            c.exploration_initial_eps,
+            unit_interval(c.exploration_initial_eps),
+            "must be in [0, 1]",
+        ),
+        rule(
+            "dqn.exploration_final_eps",
+            c.exploration_final_eps,
+            unit_interval(c.exploration_final_eps),
+            "must be in [0, 1]",
+        ),
+    ])
+}
+
+fn validate_on_policy(c: &OnPolicyConfig, section: &str) -> Result<()> {
+    let key = |field: &str| format!("{section}.{field}");
+    first_violation(optimiser_rules(
+        section,
+        c.learning_rate,
+        c.gamma,
+        c.max_grad_norm,
+    ))?;
+    first_violation([
+        rule(
+            key("value_learning_rate"),
+            c.value_learning_rate,
+            positive(c.value_learning_rate),
+            "must be positive",
+        ),
+        rule(
+            key("gae_lambda"),
+            c.gae_lambda,
+            unit_interval(c.gae_lambda),
+            "must be in [0, 1]",
+        ),
+        rule(
+            key("clip_range"),
+            c.clip_range,
+            c.clip_range >= 0.0 && c.clip_range < 1.0,
+            "must be in [0, 1)",
+        ),
+        rule(
+            key("n_epochs"),
+            c.n_epochs,
+            c.n_epochs >= 1,
+            "must be at least 1",
+        ),
+        rule(
+            key("ent_coef"),
+            c.ent_coef,
+            c.ent_coef >= 0.0 && c.ent_coef.is_finite(),
+            "must be >= 0",
+        ),
+    ])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    /// The shipped smoke config (unit tests run in the crate root).
+    fn smoke() -> String {
+        std::fs::read_to_string("experiments/smoke.toml").unwrap()
+    }
+
+    fn config(overrides: &[&str]) -> Result<ExperimentConfig> {
+        let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+        let path = Path::new("unit.toml");
+        let config = super::super::overrides::resolve(path, &smoke(), &overrides)?;
+        config
+            .validate()
+            .map_err(|err| super::super::overrides::attribute(err, path, &overrides))?;
+        Ok(config)
+    }
+
+    /// The key and value of a rejected config.
+    fn rejected(overrides: &[&str]) -> (String, String, String) {
+        match config(overrides) {
+            Err(Error::ConfigValue {
+                key, value, origin, ..
+            }) => (key, value, origin.unwrap_or_default()),
+            Err(other) => panic!("not a value error: {other}"),
+            Ok(_) => panic!("accepted: {overrides:?}"),
+        }
+    }
+
+    #[test]
+    fn the_good_config_passes() {
+        assert!(config(&[]).is_ok());
+    }
+
+    #[test]
+    fn each_rule_names_its_key_and_value() {
+        let cases: &[(&[&str], &str, &str)] = &[
+            (&["name=a/b"], "name", "\"a/b\""),
+            (&["name=\"a\\nb\""], "name", "\"a\\nb\""),
+            (&["model=models"], "model", "\"models\""),
+            (&["seeds=0"], "seeds", "0"),
+            (&["episodes=0"], "episodes", "0"),
+            (&["methods=[]"], "methods", "[]"),
+            (
+                &[r#"methods=["FI-MORL", "FI-MORL"]"#],
+                "methods[1]",
+                "\"FI-MORL\"",
+            ),
+            (&["scenarios=[]"], "scenarios", "[]"),
+            (
+                &[r#"scenarios=[{ name = "s", schedule = [{ episode = 3, w = 0.5 }] }]"#],
+                "scenarios[0].schedule[0].episode",
+                "3",
+            ),
+            (
+                &[
+                    r#"scenarios=[{ name = "s", schedule = [{ episode = 0, w = 0.5 }, { episode = 50, w = 0.5 }] }]"#,
+                ],
+                "scenarios[0].schedule[1].episode",
+                "50",
+            ),
+            (&["tabular.gamma=1"], "tabular.gamma", "1"),
+            (&["tabular.epsilon=1.5"], "tabular.epsilon", "1.5"),
+            (&["dqn.batch_size=0"], "dqn.batch_size", "0"),
+            (&["ppo.clip_range=1"], "ppo.clip_range", "1"),
+            (&["vpg.learning_rate=0"], "vpg.learning_rate", "0"),
+            (&["gait.actions_deg=[10, -2]"], "gait.actions_deg[1]", "-2"),
+            (&["gait.amp_male_deg=120"], "gait.amp_male_deg", "120"),
+            (&["env.goal_distance_m=0"], "env.goal_distance_m", "0"),
+            (&["env.max_slots=0"], "env.max_slots", "0"),
+            (&["calibration.slots=0"], "calibration.slots", "0"),
+            (
+                &["calibration.joint_p_max_w=-1"],
+                "calibration.joint_p_max_w",
+                "Some(-1.0)",
+            ),
+            (
+                &["report.steady_tolerance=0"],
+                "report.steady_tolerance",
+                "0",
+            ),
+            (&["report.curve_block=0"], "report.curve_block", "0"),
+        ];
+        for (overrides, key, value) in cases {
+            let (k, v, origin) = rejected(overrides);
+            assert_eq!((k.as_str(), v.as_str()), (*key, *value), "{overrides:?}");
+            assert_eq!(origin, format!("--set {}", overrides[0]), "{overrides:?}");
+        }
+    }
+
+    #[test]
+    fn a_bad_value_in_the_file_blames_no_override() {
+        let overrides = ["seeds=2".to_string()];
+        let path = Path::new("unit.toml");
+        let text = smoke().replacen("w = 0.9", "w = 1.5", 1);
+        let err = super::super::overrides::resolve(path, &text, &overrides)
+            .unwrap()
+            .validate()
+            .map_err(|err| super::super::overrides::attribute(err, path, &overrides))
+            .unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "unit.toml: scenarios[0].schedule[1].w = 1.5: w must be in (0, 1)"
+        );
+    }
+}

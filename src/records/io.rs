@@ -1,0 +1,220 @@
+//! Records as polars frames and back: the `episodes` / `greedy` tables of a results folder.
+
+use super::{EpisodeRecord, Method, RunDescription};
+use crate::error::{Error, Result};
+use polars::prelude::*;
+use std::path::Path;
+
+/// A polars error as ours.
+pub fn polars_error(err: PolarsError) -> Error {
+    Error::Table(err.to_string())
+}
+
+/// A frame from columns of equal length.
+pub fn frame(columns: Vec<Column>) -> Result<DataFrame> {
+    DataFrame::new_infer_height(columns).map_err(polars_error)
+}
+
+/// The `episodes` (or `greedy`) table: one row per record, columns as in the README.
+pub fn episodes_frame(records: &[EpisodeRecord], run: &RunDescription) -> Result<DataFrame> {
+    let col_f64 = |name: &str, f: fn(&EpisodeRecord) -> f64| {
+        Column::new(name.into(), records.iter().map(f).collect::<Vec<f64>>())
+    };
+    let col_i64 = |name: &str, f: fn(&EpisodeRecord) -> i64| {
+        Column::new(name.into(), records.iter().map(f).collect::<Vec<i64>>())
+    };
+    frame(vec![
+        Column::new(
+            "method".into(),
+            records.iter().map(|r| r.method.name()).collect::<Vec<_>>(),
+        ),
+        Column::new(
+            "scenario".into(),
+            records
+                .iter()
+                .map(|r| run.scenarios[r.scenario].name.as_str())
+                .collect::<Vec<_>>(),
+        ),
+        col_i64("seed", |r| i64::from(r.seed)),
+        col_i64("episode", |r| i64::from(r.episode)),
+        col_f64("weight", |r| r.weight),
+        col_i64("slots", |r| i64::from(r.slots)),
+        col_f64("sim_time_s", |r| r.sim_time_s),
+        col_f64("power_w", |r| r.power_w),
+        col_f64("velocity_mps", |r| r.velocity_mps),
+        col_f64("speed_eq10_mps", |r| r.speed_eq10_mps),
+        col_f64("energy_j", |r| r.energy_j),
+        col_f64("distance_m", |r| r.distance_m),
+        col_f64("return_u", |r| r.return_u),
+        col_f64("f_p", |r| r.f_p),
+        col_f64("f_v", |r| r.f_v),
+        Column::new(
+            "terminated".into(),
+            records.iter().map(|r| r.terminated).collect::<Vec<bool>>(),
+        ),
+    ])
+}
+
+/// Reads a Parquet file, failing with its path.
+pub fn read_parquet(path: &Path) -> Result<DataFrame> {
+    let file = std::fs::File::open(path).map_err(|err| Error::io(path, err))?;
+    ParquetReader::new(file)
+        .finish()
+        .map_err(|err| Error::Results {
+            path: path.to_path_buf(),
+            message: crate::error::one_line(&err.to_string()),
+        })
+}
+
+/// Typed access to one frame's columns, every error naming the file and the column.
+pub struct Columns<'a> {
+    path: &'a Path,
+    frame: &'a DataFrame,
+}
+
+impl<'a> Columns<'a> {
+    /// Columns of `frame`, read from `path`.
+    pub fn new(path: &'a Path, frame: &'a DataFrame) -> Self {
+        Columns { path, frame }
+    }
+
+    fn error(&self, column: &str, message: String) -> Error {
+        Error::Results {
+            path: self.path.to_path_buf(),
+            message: format!("column '{column}': {message}"),
+        }
+    }
+
+    fn column(&self, name: &str) -> Result<&'a Column> {
+        self.frame
+            .column(name)
+            .map_err(|_| self.error(name, "missing".into()))
+    }
+
+    /// The non-null values of column `name`, read by `typed` (polars' typed view, which fails
+    /// for another type).
+    fn typed<T>(
+        &self,
+        name: &str,
+        expected: &str,
+        typed: impl Fn(&'a Column) -> PolarsResult<Vec<Option<T>>>,
+    ) -> Result<Vec<T>> {
+        let column = self.column(name)?;
+        let values = typed(column).map_err(|_| {
+            self.error(
+                name,
+                format!("expected {expected}, found {}", column.dtype()),
+            )
+        })?;
+        values
+            .into_iter()
+            .enumerate()
+            .map(|(row, v)| v.ok_or_else(|| self.error(name, format!("null in row {row}"))))
+            .collect()
+    }
+
+    /// A Float64 column without nulls.
+    pub fn f64(&self, name: &str) -> Result<Vec<f64>> {
+        self.typed(name, "Float64", |c| Ok(c.f64()?.iter().collect()))
+    }
+
+    /// An Int64 column without nulls.
+    pub fn i64(&self, name: &str) -> Result<Vec<i64>> {
+        self.typed(name, "Int64", |c| Ok(c.i64()?.iter().collect()))
+    }
+
+    /// A Boolean column without nulls.
+    pub fn bool(&self, name: &str) -> Result<Vec<bool>> {
+        self.typed(name, "Boolean", |c| Ok(c.bool()?.iter().collect()))
+    }
+
+    /// A String column without nulls.
+    pub fn str(&self, name: &str) -> Result<Vec<String>> {
+        self.typed(name, "String", |c| {
+            Ok(c.str()?.iter().map(|v| v.map(str::to_string)).collect())
+        })
+    }
+
+    /// An Int64 column whose values fit `u32`.
+    pub fn u32(&self, name: &str) -> Result<Vec<u32>> {
+        self.i64(name)?
+            .into_iter()
+            .map(|v| {
+                u32::try_from(v).map_err(|_| self.error(name, format!("value {v} out of range")))
+            })
+            .collect()
+    }
+}
+
+/// The records of an `episodes` / `greedy` Parquet file written by [`episodes_frame`].
+pub fn read_episodes(path: &Path, run: &RunDescription) -> Result<Vec<EpisodeRecord>> {
+    let frame = read_parquet(path)?;
+    let columns = Columns::new(path, &frame);
+    let methods = columns
+        .str("method")?
+        .into_iter()
+        .map(|name| {
+            Method::from_name(&name)
+                .ok_or_else(|| columns.error("method", format!("unknown method {name:?}")))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let scenarios = columns
+        .str("scenario")?
+        .into_iter()
+        .map(|name| {
+            run.scenario_index(&name).ok_or_else(|| {
+                columns.error("scenario", format!("{name:?} is not in the manifest"))
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let (seed, episode, slots) = (
+        columns.u32("seed")?,
+        columns.u32("episode")?,
+        columns.u32("slots")?,
+    );
+    let floats = [
+        "weight",
+        "sim_time_s",
+        "power_w",
+        "velocity_mps",
+        "speed_eq10_mps",
+        "energy_j",
+        "distance_m",
+        "return_u",
+        "f_p",
+        "f_v",
+    ]
+    .map(|name| columns.f64(name));
+    let [weight, sim_time_s, power_w, velocity_mps, speed_eq10_mps, energy_j, distance_m, return_u, f_p, f_v] =
+        floats;
+    let (weight, sim_time_s, power_w, velocity_mps, speed_eq10_mps) = (
+        weight?,
+        sim_time_s?,
+        power_w?,
+        velocity_mps?,
+        speed_eq10_mps?,
+    );
+    let (energy_j, distance_m, return_u, f_p, f_v) =
+        (energy_j?, distance_m?, return_u?, f_p?, f_v?);
+    let terminated = columns.bool("terminated")?;
+    Ok((0..frame.height())
+        .map(|i| EpisodeRecord {
+            method: methods[i],
+            scenario: scenarios[i],
+            seed: seed[i],
+            episode: episode[i],
+            weight: weight[i],
+            slots: slots[i],
+            sim_time_s: sim_time_s[i],
+            power_w: power_w[i],
+            velocity_mps: velocity_mps[i],
+            speed_eq10_mps: speed_eq10_mps[i],
+            energy_j: energy_j[i],
+            distance_m: distance_m[i],
+            return_u: return_u[i],
+            f_p: f_p[i],
+            f_v: f_v[i],
+            terminated: terminated[i],
+        })
+        .collect())
+}

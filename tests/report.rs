@@ -1,0 +1,150 @@
+//! `snakegait report RESULTS_DIR` through the binary: it reproduces a run's derived tables byte
+//! for byte from the records alone, and refuses a folder it cannot read without changing it.
+
+mod common;
+
+use common::{scratch, snakegait};
+use polars::prelude::*;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Every file of a folder with its bytes.
+fn snapshot(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|entry| {
+            let path = entry.unwrap().path();
+            (
+                path.file_name().unwrap().to_string_lossy().into_owned(),
+                std::fs::read(&path).unwrap(),
+            )
+        })
+        .collect()
+}
+
+fn run(args: &[&str]) -> String {
+    let output = snakegait(args);
+    let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+    assert!(output.status.success(), "{args:?}: {stderr}");
+    stderr
+}
+
+/// Non-zero exit with one line that names every needle, and the folder unchanged.
+fn assert_refused(dir: &Path, needles: &[&str]) {
+    let before = snapshot(dir);
+    let output = snakegait(&["report", dir.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "accepted {}", dir.display());
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+    for needle in needles {
+        assert!(stderr.contains(needle), "'{needle}' missing from: {stderr}");
+    }
+    assert_eq!(snapshot(dir), before, "the folder changed");
+}
+
+/// The reduced smoke run, through `run` (`subcommand`) or the bare form.
+fn smoke_with(dir: &Path, subcommand: bool) {
+    let mut args = vec![
+        "experiments/smoke.toml",
+        "--quiet",
+        "--set",
+        "episodes=24",
+        "--set",
+        "report.greedy_every=4",
+        "--out",
+        dir.to_str().unwrap(),
+    ];
+    if subcommand {
+        args.insert(0, "run");
+    }
+    run(&args);
+}
+
+fn smoke(dir: &Path) {
+    smoke_with(dir, true);
+}
+
+#[test]
+fn report_rewrites_every_table_byte_for_byte() {
+    let dir = scratch("report-same").join("r");
+    smoke(&dir);
+    let written = snapshot(&dir);
+    for derived in [
+        "table4.parquet",
+        "table4.csv",
+        "steady_state.csv",
+        "curves.csv",
+    ] {
+        std::fs::remove_file(dir.join(derived)).unwrap();
+    }
+    run(&["report", dir.to_str().unwrap()]);
+    let rewritten = snapshot(&dir);
+    assert_eq!(
+        written.keys().collect::<Vec<_>>(),
+        rewritten.keys().collect::<Vec<_>>()
+    );
+    for (name, bytes) in &written {
+        assert!(bytes == &rewritten[name], "{name} differs after report");
+    }
+}
+
+#[test]
+fn the_bare_form_and_run_give_the_same_results() {
+    let dir = scratch("report-run");
+    let (bare, sub) = (dir.join("bare"), dir.join("sub"));
+    smoke_with(&bare, false);
+    smoke_with(&sub, true);
+    let (a, b) = (snapshot(&bare), snapshot(&sub));
+    for (name, bytes) in &a {
+        if name != "manifest.json" {
+            assert!(bytes == &b[name], "{name} differs between the two forms");
+        }
+    }
+}
+
+#[test]
+fn a_folder_it_cannot_read_is_refused_and_left_unchanged() {
+    let root = scratch("report-bad");
+    let good = root.join("good");
+    smoke(&good);
+    let copy = |name: &str| {
+        let dir = root.join(name);
+        std::fs::create_dir_all(&dir).unwrap();
+        for (file, bytes) in snapshot(&good) {
+            std::fs::write(dir.join(file), bytes).unwrap();
+        }
+        dir
+    };
+
+    let plain = root.join("plain");
+    std::fs::create_dir_all(&plain).unwrap();
+    std::fs::write(plain.join("notes.txt"), "mine").unwrap();
+    assert_refused(
+        &plain,
+        &[plain.to_str().unwrap(), "not a snakegait results folder"],
+    );
+
+    let missing = copy("missing");
+    std::fs::remove_file(missing.join("episodes.parquet")).unwrap();
+    assert_refused(&missing, &["episodes.parquet"]);
+
+    let dropped = copy("dropped");
+    let path = dropped.join("episodes.parquet");
+    let mut frame = ParquetReader::new(std::fs::File::open(&path).unwrap())
+        .finish()
+        .unwrap()
+        .drop("power_w")
+        .unwrap();
+    ParquetWriter::new(std::fs::File::create(&path).unwrap())
+        .finish(&mut frame)
+        .unwrap();
+    assert_refused(&dropped, &["episodes.parquet", "power_w", "missing"]);
+
+    let manifest = copy("manifest");
+    let path = manifest.join("manifest.json");
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    json.as_object_mut().unwrap().remove("records");
+    std::fs::write(&path, serde_json::to_string(&json).unwrap()).unwrap();
+    assert_refused(&manifest, &["manifest.json", "records"]);
+}
