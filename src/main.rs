@@ -74,6 +74,9 @@ enum Command {
         /// Number of 0.5 s time slots.
         #[arg(long, default_value_t = 40)]
         slots: usize,
+        /// Where `velocity_mps` is measured: `com` (the robot's centre of mass) or `head`.
+        #[arg(long, default_value = "com", allow_hyphen_values = true)]
+        velocity_point: String,
         /// Output CSV file (default: stdout).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -130,12 +133,14 @@ fn run(command: Command) -> Result<()> {
             amp_deg,
             phase_deg,
             slots,
+            velocity_point,
             out,
         } => rollout(
             model,
             Serpenoid::new(amp_deg, amp_deg, phase_deg, phase_deg),
             freq_deg,
             slots,
+            &velocity_point,
             out,
         ),
         Command::Bench {
@@ -195,8 +200,16 @@ fn rollout(
     gait: Serpenoid,
     freq_deg: f64,
     slots: usize,
+    velocity_point: &str,
     out: Option<PathBuf>,
 ) -> Result<()> {
+    let velocity_point = velocity_point
+        .parse()
+        .map_err(|reason| Error::InvalidValue {
+            key: "--velocity-point".into(),
+            value: velocity_point.into(),
+            reason,
+        })?;
     if !(freq_deg.is_finite() && freq_deg > 0.0) {
         return Err(Error::InvalidValue {
             key: "--freq-deg".into(),
@@ -207,6 +220,7 @@ fn rollout(
     let model = Model::from_xml(model)?;
     let config = EnvConfig {
         gait,
+        velocity_point,
         max_slots: slots.max(1),
         ..EnvConfig::default()
     };

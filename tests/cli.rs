@@ -50,6 +50,7 @@ fn rollout_writes_the_documented_csv_reproducibly() {
             .split(',')
             .map(String::from)
             .chain((1..=8).map(|j| format!("joint_power_w_{j}")))
+            .chain(["com_x", "head_velocity_mps", "com_velocity_mps"].map(String::from))
             .collect();
     assert_eq!(header, expected.join(","));
     let rows: Vec<Vec<f64>> = lines
@@ -58,6 +59,32 @@ fn rollout_writes_the_documented_csv_reproducibly() {
     assert_eq!(rows.len(), 12);
     assert_eq!(rows[11][0], 12.0);
     assert!(rows[11][5] > 0.0, "head moved forward");
+    // velocity_mps is the centre of mass's by default: its x displacement over the 0.5 s slot
+    for k in 1..rows.len() {
+        let (com_dx, head_dx) = (rows[k][16] - rows[k - 1][16], rows[k][5] - rows[k - 1][5]);
+        assert!((rows[k][3] - com_dx / 0.5).abs() < 1e-9, "slot {k}");
+        assert_eq!(rows[k][3], rows[k][18]);
+        assert!((rows[k][17] - head_dx / 0.5).abs() < 1e-9, "slot {k}");
+    }
+    // --velocity-point head: the head's velocity, everything else unchanged
+    let head = snakegait(&[
+        "rollout",
+        "--freq-deg",
+        "22",
+        "--slots",
+        "12",
+        "--velocity-point",
+        "head",
+    ]);
+    let head_rows: Vec<Vec<f64>> = String::from_utf8_lossy(&head.stdout)
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    for (h, c) in head_rows.iter().zip(&rows) {
+        assert_eq!(h[3], h[17], "velocity_mps is the head's");
+        assert_eq!((&h[..3], &h[4..]), (&c[..3], &c[4..]));
+    }
     let stdout = snakegait(&["rollout", "--freq-deg", "22", "--slots", "12"]);
     assert_eq!(
         String::from_utf8_lossy(&stdout.stdout),

@@ -23,6 +23,32 @@ fn run_smoke(out: &Path, extra: &[&str]) {
     );
 }
 
+/// A cell as text, strings without quotes.
+fn text(value: AnyValue<'_>) -> String {
+    match value {
+        AnyValue::String(s) => s.to_string(),
+        other => other.to_string(),
+    }
+}
+
+/// The data rows of a CSV file as strings (no quoted commas in the fields read).
+fn read_parquet_csv(path: &Path) -> Vec<Vec<String>> {
+    let frame = CsvReadOptions::default()
+        .try_into_reader_with_file_path(Some(path.to_path_buf()))
+        .unwrap()
+        .finish()
+        .unwrap();
+    (0..frame.height())
+        .map(|i| {
+            frame
+                .columns()
+                .iter()
+                .map(|c| text(c.get(i).unwrap()))
+                .collect()
+        })
+        .collect()
+}
+
 fn read_parquet(path: &Path) -> DataFrame {
     ParquetReader::new(std::fs::File::open(path).unwrap())
         .finish()
@@ -35,7 +61,7 @@ fn thread_count_does_not_change_results() {
     let (one, two) = (dir.join("one"), dir.join("two"));
     run_smoke(&one, &["--threads", "1"]);
     run_smoke(&two, &["--threads", "2"]);
-    for table in ["episodes.parquet", "greedy.parquet"] {
+    for table in ["episodes.parquet", "greedy.parquet", "front.parquet"] {
         let (a, b) = (
             read_parquet(&one.join(table)),
             read_parquet(&two.join(table)),
@@ -49,9 +75,13 @@ fn thread_count_does_not_change_results() {
     for file in [
         "episodes.csv",
         "greedy.csv",
+        "oracle.csv",
+        "front.csv",
         "table4.csv",
         "steady_state.csv",
         "curves.csv",
+        "hypervolume.csv",
+        "claims.csv",
         "normalization.csv",
     ] {
         assert_eq!(
@@ -113,6 +143,36 @@ fn forked_scenario_equals_the_scenario_run_alone() {
     assert_ne!(return_of("to_0.9", 25), return_of("to_0.1", 25));
 }
 
+/// `<metric>_mean, _sd, _ci_low, _ci_high, _iqm`.
+fn summary(metric: &str) -> Vec<String> {
+    ["mean", "sd", "ci_low", "ci_high", "iqm"]
+        .iter()
+        .map(|s| format!("{metric}_{s}"))
+        .collect()
+}
+
+/// Table 4's documented columns.
+fn table4_columns() -> Vec<String> {
+    let metrics = ["power_w", "velocity_mps", "return_u"];
+    ["method", "scenario", "phase", "weight"]
+        .iter()
+        .map(|n| n.to_string())
+        .chain(metrics.iter().flat_map(|m| summary(m)))
+        .chain(metrics.iter().flat_map(|m| summary(&format!("greedy_{m}"))))
+        .chain(["n_seeds".to_string()])
+        .collect()
+}
+
+/// The header line of a CSV file.
+fn header(path: &Path) -> String {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .next()
+        .unwrap()
+        .to_string()
+}
+
 #[test]
 fn results_folder_has_the_documented_schema() {
     let dir = scratch("schema");
@@ -168,26 +228,7 @@ fn results_folder_has_the_documented_schema() {
         .iter()
         .map(|n| n.to_string())
         .collect();
-    assert_eq!(
-        names,
-        [
-            "method",
-            "scenario",
-            "phase",
-            "weight",
-            "power_w_mean",
-            "power_w_sd",
-            "velocity_mps_mean",
-            "velocity_mps_sd",
-            "return_u_mean",
-            "return_u_sd",
-            "greedy_power_w_mean",
-            "greedy_velocity_mps_mean",
-            "greedy_return_u_mean",
-            "greedy_return_u_sd",
-            "n_seeds"
-        ]
-    );
+    assert_eq!(names, table4_columns());
     // 6 methods x 2 scenarios x (before, after)
     assert_eq!(table4.height(), 24);
     let methods: Vec<&str> = table4
@@ -208,11 +249,28 @@ fn results_folder_has_the_documented_schema() {
         .into_no_null_iter()
         .all(|n| n == 2));
     let read_csv = |name: &str| std::fs::read_to_string(out.join(name)).unwrap();
-    assert!(read_csv("steady_state.csv").starts_with(
-        "method,scenario,phase,episodes_to_steady_mean,episodes_to_steady_sd,\
-         episodes_to_steady_median,greedy_episodes_to_steady_mean,greedy_episodes_to_steady_sd,\
-         greedy_episodes_to_steady_median\n"
-    ));
+    let steady_state = read_csv("steady_state.csv");
+    let steady_columns: Vec<String> =
+        ["method", "scenario", "phase", "oracle_u", "oracle_freq_deg"]
+            .iter()
+            .map(|n| n.to_string())
+            .chain(
+                [
+                    "episodes_to_steady",
+                    "greedy_episodes_to_steady",
+                    "episodes_to_oracle",
+                ]
+                .iter()
+                .flat_map(|m| summary(m).into_iter().chain([format!("{m}_median")])),
+            )
+            .chain(summary("regret"))
+            .chain(summary("regret_500"))
+            .chain(["episodes_to_oracle_censored".into(), "n_seeds".into()])
+            .collect();
+    assert_eq!(
+        steady_state.lines().next().unwrap(),
+        steady_columns.join(",")
+    );
     assert_eq!(read_csv("steady_state.csv").lines().count(), 1 + 24);
     assert!(read_csv("curves.csv")
         .starts_with("method,scenario,block,episode_start,episode_end,weight,return_u_mean"));
@@ -223,6 +281,47 @@ fn results_folder_has_the_documented_schema() {
     let manifest: serde_json::Value = serde_json::from_str(&read_csv("manifest.json")).unwrap();
     assert_eq!(manifest["versions"]["mujoco"], "2.2.2");
     assert_eq!(manifest["config"]["episodes"], 40);
+    assert_eq!(
+        header(&out.join("oracle.csv")),
+        "weight,freq_deg,return_u,power_w,velocity_mps,f_p,f_v"
+    );
+    // three weights (0.1, 0.5, 0.9) x five actions
+    assert_eq!(read_parquet(&out.join("oracle.parquet")).height(), 15);
+    assert_eq!(
+        header(&out.join("front.csv")),
+        "method,scenario,seed,phase,episode,w_trained,w_eval,power_w,velocity_mps,f_p,f_v,return_u"
+    );
+    // 6 methods x 2 scenarios x 2 seeds x 2 phase ends x 5 front weights
+    assert_eq!(
+        read_parquet(&out.join("front.parquet")).height(),
+        6 * 2 * 2 * 2 * 5
+    );
+    assert_eq!(
+        header(&out.join("hypervolume.csv")),
+        ["method,scenario,phase,w_trained".to_string()]
+            .into_iter()
+            .chain(summary("hypervolume"))
+            .chain(["n_seeds".to_string()])
+            .collect::<Vec<_>>()
+            .join(",")
+    );
+    assert_eq!(read_csv("hypervolume.csv").lines().count(), 1 + 24 + 1);
+    assert_eq!(
+        header(&out.join("claims.csv")),
+        "claim,scenario,metric,method_a,method_b,paper_value,a_mean,a_ci_low,a_ci_high,b_mean,\
+         b_ci_low,b_ci_high,diff_mean,diff_ci_low,diff_ci_high,prob_improvement,n_seeds,verdict,note"
+    );
+    // every claim has a row, and every verdict is one of the documented words
+    let claims = read_parquet_csv(&out.join("claims.csv"));
+    for claim in ["C1", "C2", "C3", "C4", "C5", "C6"] {
+        assert!(claims.iter().any(|row| row[0] == claim), "{claim} missing");
+    }
+    for row in &claims {
+        assert!(
+            ["holds", "fails", "inconclusive", "skipped"].contains(&row[17].as_str()),
+            "{row:?}"
+        );
+    }
     // every episode either reached the goal or hit the cap, and energy is power x time
     let terminated = episodes.column("terminated").unwrap().bool().unwrap();
     let slots = episodes.column("slots").unwrap().i64().unwrap();
@@ -369,4 +468,80 @@ fn set_overrides_reach_the_run() {
         serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
     assert_eq!(manifest["config"]["methods"][0], "FI-SORL");
     assert_eq!(manifest["overrides"].as_array().unwrap().len(), 4);
+}
+
+/// Rows of a frame as (key columns as strings, float columns).
+fn rows(frame: &DataFrame, keys: &[&str], floats: &[&str]) -> Vec<(Vec<String>, Vec<f64>)> {
+    (0..frame.height())
+        .map(|i| {
+            let key = keys
+                .iter()
+                .map(|k| text(frame.column(k).unwrap().get(i).unwrap()))
+                .collect();
+            let values = floats
+                .iter()
+                .map(|f| frame.column(f).unwrap().f64().unwrap().get(i).unwrap())
+                .collect();
+            (key, values)
+        })
+        .collect()
+}
+
+#[test]
+fn the_front_is_read_off_the_greedy_policies_without_touching_training() {
+    let dir = scratch("front");
+    let (with, without) = (dir.join("with"), dir.join("without"));
+    let methods = r#"methods=["FI-MORL", "FI-SORL", "DQN"]"#;
+    run_smoke(&with, &["--set", methods]);
+    run_smoke(
+        &without,
+        &["--set", methods, "--set", "report.front_weights=[]"],
+    );
+    for table in ["episodes.parquet", "greedy.parquet"] {
+        assert!(
+            read_parquet(&with.join(table)).equals_missing(&read_parquet(&without.join(table))),
+            "{table} depends on the front"
+        );
+    }
+    assert_eq!(read_parquet(&without.join("front.parquet")).height(), 0);
+    let objectives = ["power_w", "velocity_mps", "f_p", "f_v", "return_u"];
+    let front = rows(
+        &read_parquet(&with.join("front.parquet")),
+        &["method", "scenario", "seed", "episode"],
+        &[
+            "w_trained",
+            "w_eval",
+            "power_w",
+            "velocity_mps",
+            "f_p",
+            "f_v",
+            "return_u",
+        ],
+    );
+    let greedy = rows(
+        &read_parquet(&with.join("greedy.parquet")),
+        &["method", "scenario", "seed", "episode"],
+        &objectives,
+    );
+    let mut checked = 0;
+    for (key, values) in &front {
+        let (w_trained, w_eval) = (values[0], values[1]);
+        if key[0] == "FI-MORL" && w_eval == w_trained {
+            // the front's point at the trained weight is the greedy evaluation after that episode
+            let (_, evaluation) = greedy.iter().find(|(k, _)| k == key).expect("evaluated");
+            assert_eq!(&values[2..], &evaluation[..], "{key:?}");
+            checked += 1;
+        }
+        if key[0] != "FI-MORL" {
+            // a single-objective policy ignores w_eval: one point, its return recomputed at w_eval
+            let same: Vec<_> = front.iter().filter(|(k, _)| k == key).collect();
+            for (_, other) in same {
+                assert_eq!(&other[2..6], &values[2..6], "{key:?}");
+            }
+            let u = w_eval * values[4] + (1.0 - w_eval) * values[5];
+            assert!((values[6] - u).abs() < 1e-12, "{key:?}");
+        }
+    }
+    // 2 scenarios x 2 seeds x 2 phase ends
+    assert_eq!(checked, 8);
 }

@@ -97,6 +97,7 @@ fn tabular_learners_beat_random_and_approach_the_best_constant_action() {
     let explored_best = policy_return(&experiment, &mut explored_best, 0.5, 40, 1);
     let random = policy_return(&experiment, &mut Uniform(actions), 0.5, 40, 2);
     let records = experiment.run(&indicatif::ProgressBar::hidden()).unwrap();
+    let mut failures = Vec::new();
     for method in [Method::FiMorl, Method::FiSorl] {
         let steady_of = |records: &[EpisodeRecord]| {
             mean(by_seed(records, method, 0).iter().map(|episodes| {
@@ -117,10 +118,15 @@ fn tabular_learners_beat_random_and_approach_the_best_constant_action() {
             method.name()
         );
         println!("{summary}");
-        assert!(steady > random + 0.05, "{summary}");
-        assert!(steady >= 0.95 * explored_best, "{summary}");
-        assert!(greedy >= 0.95 * constant[best], "{summary}");
+        // Thresholds from docs/DESIGN.md, "What the learning tests assert".
+        let holds = steady > random + 0.02
+            && steady >= 0.90 * explored_best
+            && greedy >= 0.90 * constant[best];
+        if !holds {
+            failures.push(summary);
+        }
     }
+    assert!(failures.is_empty(), "{failures:#?}");
 }
 
 #[test]

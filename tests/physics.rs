@@ -1,7 +1,7 @@
 //! Physical properties of the model and environment on the real MuJoCo 2.2.2 (no mocks).
 
 use rand::{Rng, SeedableRng};
-use snakegait::env::{EnvConfig, SlotReport, SnakeEnv};
+use snakegait::env::{EnvConfig, SlotReport, SnakeEnv, VelocityPoint};
 use snakegait::mujoco::Model;
 use snakegait::robot::gait::PhaseMode;
 use snakegait::robot::{kinematics, N_JOINTS, PAPER_ACTIONS_DEG};
@@ -110,8 +110,8 @@ fn slot_power_sums_modules_and_joints() {
         let modules: f64 = (1..=4).map(|j| r.module_power_w(j)).sum();
         assert!((modules - r.power_w).abs() < 1e-12);
         assert!(r.joint_power_w.iter().all(|p| p.is_finite() && *p >= 0.0));
-        // the eq. (10) speed is never below the forward velocity's magnitude
-        assert!(r.speed_eq10_mps + 1e-12 >= r.velocity_mps.abs());
+        // the eq. (10) speed (the head's) is never below the head's forward velocity's magnitude
+        assert!(r.speed_eq10_mps + 1e-12 >= r.head_velocity_mps.abs());
         assert!((r.t_end_s - 0.5 * r.slot as f64).abs() < 1e-9);
     }
 }
@@ -270,5 +270,80 @@ fn cloned_env_continues_identically() {
     let mut fork = env.clone();
     for freq in [31.0, 10.0, 22.0] {
         assert_eq!(env.step_slot(freq).unwrap(), fork.step_slot(freq).unwrap());
+    }
+}
+
+fn sd(values: &[f64]) -> f64 {
+    let m = mean(values.iter().copied());
+    (values.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (values.len() - 1) as f64).sqrt()
+}
+
+#[test]
+fn centre_of_mass_velocity_is_locomotion_without_the_heads_swing() {
+    let model = model();
+    for freq in PAPER_ACTIONS_DEG {
+        let (_, reports) = constant_rollout(&model, freq, 80);
+        // slots 5-80: after the 2 s start-up from the straight pose
+        let steady = &reports[4..];
+        let head: Vec<f64> = steady.iter().map(|r| r.head_velocity_mps).collect();
+        let com: Vec<f64> = steady.iter().map(|r| r.com_velocity_mps).collect();
+        let (head_mean, com_mean) = (mean(head.iter().copied()), mean(com.iter().copied()));
+        let summary = format!(
+            "F = {freq}: mean head {head_mean:.4} com {com_mean:.4}, per-slot SD head {:.4} com {:.4}",
+            sd(&head),
+            sd(&com)
+        );
+        println!("{summary}");
+        assert!((com_mean / head_mean - 1.0).abs() < 0.05, "{summary}");
+        // F = 18's head barely swings in x: there the two SDs are equal to within 5 %
+        if freq == 18.0 {
+            assert!(sd(&com) < 1.05 * sd(&head), "{summary}");
+        } else {
+            assert!(sd(&com) < sd(&head), "{summary}");
+        }
+        // the default measuring point is the centre of mass, and it is the robot's mass centre
+        assert!(steady.iter().all(|r| r.velocity_mps == r.com_velocity_mps));
+    }
+    let env = SnakeEnv::new(&model, EnvConfig::default()).unwrap();
+    let masses: Vec<f64> = env
+        .layout()
+        .link_bodies
+        .iter()
+        .map(|&b| model.body_mass()[b])
+        .collect();
+    let total: f64 = masses.iter().sum();
+    let x: f64 = env
+        .layout()
+        .link_bodies
+        .iter()
+        .zip(&masses)
+        .map(|(&b, m)| m * env.data().xipos()[b][0])
+        .sum::<f64>()
+        / total;
+    assert!((env.com()[0] - x).abs() < 1e-12);
+}
+
+#[test]
+fn the_goal_and_progress_follow_the_velocity_point() {
+    let model = model();
+    for point in [VelocityPoint::Com, VelocityPoint::Head] {
+        let config = EnvConfig {
+            velocity_point: point,
+            ..EnvConfig::default()
+        };
+        let mut env = SnakeEnv::new(&model, config).unwrap();
+        let (start_head, start_com) = (env.head()[0], env.com()[0]);
+        let last = loop {
+            let report = env.step_slot(22.0).unwrap();
+            if report.terminated {
+                break report;
+            }
+        };
+        let progress = match point {
+            VelocityPoint::Com => last.com[0] - start_com,
+            VelocityPoint::Head => last.head[0] - start_head,
+        };
+        assert_eq!(last.progress_m, progress, "{point:?}");
+        assert!(progress >= 0.5);
     }
 }

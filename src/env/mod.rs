@@ -7,7 +7,7 @@
 //!    accumulates joint power, torque and angular velocity in the same pass (no allocation);
 //! 3. [`SnakeEnv::finish_slot`] turns the accumulators into a [`SlotReport`] and checks MuJoCo's
 //!    warning counters and the state for non-finite values; body positions are brought up to date
-//!    with `mj_kinematics` so that the head position is the one at the slot's end.
+//!    with `mj_kinematics` so that head and centre of mass are the ones at the slot's end.
 
 pub mod layout;
 pub mod objectives;
@@ -20,6 +20,7 @@ use crate::error::{Error, Result};
 use crate::mujoco::{Data, Model};
 use crate::robot::gait::{GaitClock, PhaseMode};
 use crate::robot::{Serpenoid, N_JOINTS, N_MODULES};
+use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
 /// Length of the continuous observation (docs/DESIGN.md, "Objectives and observations"): per joint, slot-mean torque, slot-mean angular
@@ -29,6 +30,31 @@ pub const OBSERVATION_LEN: usize = 3 * N_JOINTS;
 /// Angular velocity that maps to 1.0 in the observation, rad/s (the fastest action's target speed,
 /// `30 deg x 31 deg / 50 ms`, is about 5.7 rad/s).
 pub const OBS_ANGVEL_SCALE: f64 = 10.0;
+
+/// The point whose forward motion is the robot's velocity, goal distance and `distance_m`
+/// (docs/DESIGN.md, "Velocity at the centre of mass").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VelocityPoint {
+    /// The whole robot's centre of mass (mass-weighted link centres), the default.
+    #[default]
+    Com,
+    /// The head link's centre of mass (the paper's literal choice).
+    Head,
+}
+
+impl std::str::FromStr for VelocityPoint {
+    type Err = String;
+
+    /// `com` or `head`, as in configs.
+    fn from_str(name: &str) -> std::result::Result<Self, String> {
+        match name {
+            "com" => Ok(VelocityPoint::Com),
+            "head" => Ok(VelocityPoint::Head),
+            other => Err(format!("unknown velocity point {other:?} (com or head)")),
+        }
+    }
+}
 
 /// Time structure and episode limits (README, `[env]`).
 #[derive(Debug, Clone, PartialEq)]
@@ -41,8 +67,10 @@ pub struct EnvConfig {
     pub control_dt_s: f64,
     /// Control steps per time slot (one learning step).
     pub control_steps_per_slot: usize,
-    /// Forward head progress that terminates an episode, metres.
+    /// Forward progress of the measuring point that terminates an episode, metres.
     pub goal_distance_m: f64,
+    /// The measuring point of velocity and progress.
+    pub velocity_point: VelocityPoint,
     /// Slot cap that truncates an episode.
     pub max_slots: usize,
 }
@@ -94,6 +122,7 @@ impl Default for EnvConfig {
             control_dt_s: 0.05,
             control_steps_per_slot: 10,
             goal_distance_m: 0.5,
+            velocity_point: VelocityPoint::default(),
             max_slots: 400,
         }
     }
@@ -110,19 +139,26 @@ pub struct SlotReport {
     pub joint_power_w: [f64; N_JOINTS],
     /// Eq. (8): robot power, the sum of the joint powers, watts.
     pub power_w: f64,
-    /// Forward velocity: x displacement of the head's centre of mass over the slot / slot time.
+    /// Forward velocity of the measuring point ([`EnvConfig::velocity_point`]): its x
+    /// displacement over the slot / slot time.
     pub velocity_mps: f64,
+    /// Forward velocity of the head link's centre of mass, m/s.
+    pub head_velocity_mps: f64,
+    /// Forward velocity of the robot's centre of mass, m/s.
+    pub com_velocity_mps: f64,
     /// Eq. (10): Euclidean (x, y) displacement of the head over the slot / slot time.
     pub speed_eq10_mps: f64,
     /// Head centre of mass at the slot's end, world metres.
     pub head: [f64; 3],
-    /// Forward (x) progress of the head since the episode start, metres.
+    /// The robot's centre of mass at the slot's end, world metres.
+    pub com: [f64; 3],
+    /// Forward (x) progress of the measuring point since the episode start, metres.
     pub progress_m: f64,
     /// Continuous state for the deep learners, scaled to about [-1, 1] (docs/DESIGN.md).
     pub observation: [f64; OBSERVATION_LEN],
     /// Mean number of contacts per physics step over the slot.
     pub mean_contacts: f64,
-    /// The head has progressed the goal distance.
+    /// The measuring point has progressed the goal distance.
     pub terminated: bool,
     /// The slot cap is reached without termination.
     pub truncated: bool,
@@ -167,9 +203,17 @@ pub struct SnakeEnv {
     physics_steps_per_control: usize,
     clock: GaitClock,
     slot: usize,
-    head_start: [f64; 3],
-    head_prev: [f64; 3],
+    /// Head and centre of mass at the episode start and at the previous slot's end.
+    start: Points,
+    prev: Points,
     accumulator: SlotAccumulator,
+}
+
+/// The two measuring points, world metres.
+#[derive(Debug, Clone, Copy, Default)]
+struct Points {
+    head: [f64; 3],
+    com: [f64; 3],
 }
 
 impl SnakeEnv {
@@ -184,8 +228,8 @@ impl SnakeEnv {
             physics_steps_per_control,
             clock: GaitClock::new(PhaseMode::default()),
             slot: 0,
-            head_start: [0.0; 3],
-            head_prev: [0.0; 3],
+            start: Points::default(),
+            prev: Points::default(),
             accumulator: SlotAccumulator::default(),
         };
         env.reset()?;
@@ -198,8 +242,8 @@ impl SnakeEnv {
         self.data.forward()?;
         self.clock = GaitClock::new(self.config.phase);
         self.slot = 0;
-        self.head_start = self.head();
-        self.head_prev = self.head_start;
+        self.start = self.points();
+        self.prev = self.start;
         Ok(())
     }
 
@@ -267,8 +311,17 @@ impl SnakeEnv {
         let steps = acc.steps.max(1) as f64;
         let slot_s = steps * self.data.model().timestep();
         let joint_power_w = acc.power.map(|sum| sum / steps);
-        let head = self.head();
-        let (dx, dy) = (head[0] - self.head_prev[0], head[1] - self.head_prev[1]);
+        let now = self.points();
+        let (dx, dy) = (
+            now.head[0] - self.prev.head[0],
+            now.head[1] - self.prev.head[1],
+        );
+        let com_dx = now.com[0] - self.prev.com[0];
+        let (head_velocity_mps, com_velocity_mps) = (dx / slot_s, com_dx / slot_s);
+        let (velocity_mps, progress_m) = match self.config.velocity_point {
+            VelocityPoint::Com => (com_velocity_mps, now.com[0] - self.start.com[0]),
+            VelocityPoint::Head => (head_velocity_mps, now.head[0] - self.start.head[0]),
+        };
         let mut observation = [0.0; OBSERVATION_LEN];
         let qpos = self.data.qpos();
         for joint in 0..N_JOINTS {
@@ -277,23 +330,25 @@ impl SnakeEnv {
             observation[2 * N_JOINTS + joint] =
                 qpos[self.layout.joint_qpos[joint]] / std::f64::consts::FRAC_PI_2;
         }
-        let progress_m = head[0] - self.head_start[0];
         let terminated = progress_m >= self.config.goal_distance_m;
         let report = SlotReport {
             slot: self.slot,
             t_end_s: time_s,
             joint_power_w,
             power_w: joint_power_w.iter().sum(),
-            velocity_mps: dx / slot_s,
+            velocity_mps,
+            head_velocity_mps,
+            com_velocity_mps,
             speed_eq10_mps: dx.hypot(dy) / slot_s,
-            head,
+            head: now.head,
+            com: now.com,
             progress_m,
             observation,
             mean_contacts: acc.contacts as f64 / steps,
             terminated,
             truncated: !terminated && self.slot >= self.config.max_slots,
         };
-        self.head_prev = head;
+        self.prev = now;
         Ok(report)
     }
 
@@ -311,6 +366,27 @@ impl SnakeEnv {
     /// Head link's centre of mass, world metres.
     pub fn head(&self) -> [f64; 3] {
         self.data.xipos()[self.layout.link_bodies[0]]
+    }
+
+    /// The robot's centre of mass: the link centres weighted by the links' masses, world metres.
+    pub fn com(&self) -> [f64; 3] {
+        let (xipos, mass) = (self.data.xipos(), self.data.model().body_mass());
+        let mut weighted = [0.0; 3];
+        let mut total = 0.0;
+        for &body in &self.layout.link_bodies {
+            for (sum, x) in weighted.iter_mut().zip(xipos[body]) {
+                *sum += mass[body] * x;
+            }
+            total += mass[body];
+        }
+        weighted.map(|sum| sum / total)
+    }
+
+    fn points(&self) -> Points {
+        Points {
+            head: self.head(),
+            com: self.com(),
+        }
     }
 
     /// Control steps since the episode start (`t` of eq. 5).

@@ -10,7 +10,7 @@ pub fn header() -> String {
         .map(|j| format!("joint_power_w_{j}"))
         .collect();
     format!(
-        "slot,t_end_s,power_w,velocity_mps,speed_eq10_mps,head_x,head_y,head_z,{}",
+        "slot,t_end_s,power_w,velocity_mps,speed_eq10_mps,head_x,head_y,head_z,{},com_x,head_velocity_mps,com_velocity_mps",
         joints.join(",")
     )
 }
@@ -41,7 +41,11 @@ pub fn to_csv(reports: &[SlotReport]) -> String {
         for power in r.joint_power_w {
             let _ = write!(csv, ",{power}");
         }
-        csv.push('\n');
+        let _ = writeln!(
+            csv,
+            ",{},{},{}",
+            r.com[0], r.head_velocity_mps, r.com_velocity_mps
+        );
     }
     csv
 }

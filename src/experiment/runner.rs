@@ -15,7 +15,7 @@ use crate::env::{scalarize, EnvConfig, Normalization, SnakeEnv};
 use crate::error::Result;
 use crate::fuzzy::StateEncoder;
 use crate::mujoco::Model;
-use crate::records::{EpisodeRecord, Method, RunRecords};
+use crate::records::{EpisodeRecord, FrontRecord, Method, OracleRecord, RunRecords};
 use indicatif::ProgressBar;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -46,10 +46,12 @@ struct SharedRecords {
     records: RunRecords,
 }
 
-/// What plays an episode: a learner (exploring and learning) or a frozen greedy policy.
+/// What plays an episode: a learner (exploring and learning), a frozen greedy policy, or one
+/// constant action (the oracle).
 enum Policy<'p> {
     Learning(&'p mut dyn Agent, &'p mut ChaCha8Rng),
     Greedy(&'p dyn Agent),
+    Constant(usize),
 }
 
 impl<'a> Experiment<'a> {
@@ -98,7 +100,10 @@ impl<'a> Experiment<'a> {
                 self.run_node(method, seed, group.clone(), 0, learner, progress)
             })
             .collect::<Result<_>>()?;
-        let mut out = RunRecords::default();
+        let mut out = RunRecords {
+            oracle: self.oracle()?,
+            ..RunRecords::default()
+        };
         for SharedRecords { scenarios, records } in shared.into_iter().flatten() {
             for scenario in scenarios {
                 let with_scenario = |r: &EpisodeRecord| EpisodeRecord {
@@ -108,10 +113,48 @@ impl<'a> Experiment<'a> {
                 out.episodes
                     .extend(records.episodes.iter().map(with_scenario));
                 out.greedy.extend(records.greedy.iter().map(with_scenario));
+                out.front.extend(records.front.iter().map(|r| FrontRecord {
+                    scenario,
+                    ..r.clone()
+                }));
             }
         }
         out.sort();
         Ok(out)
+    }
+
+    /// The oracle: every constant action's episode from rest at every weight the schedules use,
+    /// ordered by weight, then action.
+    pub fn oracle(&self) -> Result<Vec<OracleRecord>> {
+        let mut weights: Vec<f64> = self
+            .config
+            .scenarios
+            .iter()
+            .flat_map(|s| s.schedule.iter().map(|change| change.w))
+            .collect();
+        weights.sort_by(f64::total_cmp);
+        weights.dedup();
+        let actions = &self.config.gait.actions_deg;
+        let cases: Vec<(f64, usize)> = weights
+            .iter()
+            .flat_map(|&w| (0..actions.len()).map(move |a| (w, a)))
+            .collect();
+        cases
+            .par_iter()
+            .map(|&(weight, action)| {
+                let record =
+                    self.episode(&mut self.new_env()?, Policy::Constant(action), weight, None)?;
+                Ok(OracleRecord {
+                    weight,
+                    freq_deg: actions[action],
+                    return_u: record.return_u,
+                    power_w: record.power_w,
+                    velocity_mps: record.velocity_mps,
+                    f_p: record.f_p,
+                    f_v: record.f_v,
+                })
+            })
+            .collect()
     }
 
     /// Scenarios that can share computation: equal learner hyperparameters.
@@ -227,6 +270,24 @@ impl<'a> Experiment<'a> {
                 let record = self.evaluate_greedy(agent.as_ref(), weight)?;
                 records.greedy.push(label(record, episode));
             }
+            if self.phase_ends_after(scenario, episode) {
+                for &w_eval in &self.config.report.front_weights {
+                    let record = self.evaluate_greedy(agent.as_ref(), w_eval)?;
+                    records.front.push(FrontRecord {
+                        method,
+                        scenario: 0,
+                        seed,
+                        episode,
+                        w_trained: weight,
+                        w_eval,
+                        power_w: record.power_w,
+                        velocity_mps: record.velocity_mps,
+                        f_p: record.f_p,
+                        f_v: record.f_v,
+                        return_u: record.return_u,
+                    });
+                }
+            }
             progress.inc(1);
         }
         let mut out = vec![SharedRecords {
@@ -249,6 +310,15 @@ impl<'a> Experiment<'a> {
             out.extend(forks.into_iter().flatten());
         }
         Ok(out)
+    }
+
+    /// Whether training episode `episode` is the last of a phase of `scenario` (the front is
+    /// evaluated there).
+    fn phase_ends_after(&self, scenario: &ScenarioConfig, episode: u32) -> bool {
+        episode + 1 == self.config.episodes
+            || scenario.schedule[1..]
+                .iter()
+                .any(|change| change.episode == episode + 1)
     }
 
     /// Whether a greedy evaluation follows training episode `episode` (`report.greedy_every`).
@@ -317,6 +387,7 @@ impl<'a> Experiment<'a> {
             let action = match &mut policy {
                 Policy::Learning(agent, rng) => agent.act(&observation, weight, rng),
                 Policy::Greedy(agent) => agent.greedy_action(&observation, weight),
+                Policy::Constant(action) => *action,
             };
             let acted = started.map(|_| Instant::now());
             let report = env.step_slot(self.config.gait.actions_deg[action])?;

@@ -1,6 +1,6 @@
 //! Records as polars frames and back: the `episodes` / `greedy` tables of a results folder.
 
-use super::{EpisodeRecord, Method, RunDescription};
+use super::{EpisodeRecord, FrontRecord, Method, OracleRecord, RunDescription};
 use crate::error::{Error, Result};
 use polars::prelude::*;
 use std::path::Path;
@@ -15,6 +15,27 @@ pub fn frame(columns: Vec<Column>) -> Result<DataFrame> {
     DataFrame::new_infer_height(columns).map_err(polars_error)
 }
 
+/// The `method` and `scenario` columns of a learner's records, by name.
+fn key_columns<R>(
+    records: &[R],
+    key: fn(&R) -> (Method, usize),
+    run: &RunDescription,
+) -> [Column; 2] {
+    [
+        Column::new(
+            "method".into(),
+            records.iter().map(|r| key(r).0.name()).collect::<Vec<_>>(),
+        ),
+        Column::new(
+            "scenario".into(),
+            records
+                .iter()
+                .map(|r| run.scenarios[key(r).1].name.as_str())
+                .collect::<Vec<_>>(),
+        ),
+    ]
+}
+
 /// The `episodes` (or `greedy`) table: one row per record, columns as in the README.
 pub fn episodes_frame(records: &[EpisodeRecord], run: &RunDescription) -> Result<DataFrame> {
     let col_f64 = |name: &str, f: fn(&EpisodeRecord) -> f64| {
@@ -23,18 +44,10 @@ pub fn episodes_frame(records: &[EpisodeRecord], run: &RunDescription) -> Result
     let col_i64 = |name: &str, f: fn(&EpisodeRecord) -> i64| {
         Column::new(name.into(), records.iter().map(f).collect::<Vec<i64>>())
     };
+    let [method, scenario] = key_columns(records, |r| (r.method, r.scenario), run);
     frame(vec![
-        Column::new(
-            "method".into(),
-            records.iter().map(|r| r.method.name()).collect::<Vec<_>>(),
-        ),
-        Column::new(
-            "scenario".into(),
-            records
-                .iter()
-                .map(|r| run.scenarios[r.scenario].name.as_str())
-                .collect::<Vec<_>>(),
-        ),
+        method,
+        scenario,
         col_i64("seed", |r| i64::from(r.seed)),
         col_i64("episode", |r| i64::from(r.episode)),
         col_f64("weight", |r| r.weight),
@@ -150,23 +163,7 @@ impl<'a> Columns<'a> {
 pub fn read_episodes(path: &Path, run: &RunDescription) -> Result<Vec<EpisodeRecord>> {
     let frame = read_parquet(path)?;
     let columns = Columns::new(path, &frame);
-    let methods = columns
-        .str("method")?
-        .into_iter()
-        .map(|name| {
-            Method::from_name(&name)
-                .ok_or_else(|| columns.error("method", format!("unknown method {name:?}")))
-        })
-        .collect::<Result<Vec<_>>>()?;
-    let scenarios = columns
-        .str("scenario")?
-        .into_iter()
-        .map(|name| {
-            run.scenario_index(&name).ok_or_else(|| {
-                columns.error("scenario", format!("{name:?} is not in the manifest"))
-            })
-        })
-        .collect::<Result<Vec<_>>>()?;
+    let keys = Keys::read(&columns, run)?;
     let (seed, episode, slots) = (
         columns.u32("seed")?,
         columns.u32("episode")?,
@@ -199,8 +196,8 @@ pub fn read_episodes(path: &Path, run: &RunDescription) -> Result<Vec<EpisodeRec
     let terminated = columns.bool("terminated")?;
     Ok((0..frame.height())
         .map(|i| EpisodeRecord {
-            method: methods[i],
-            scenario: scenarios[i],
+            method: keys.methods[i],
+            scenario: keys.scenarios[i],
             seed: seed[i],
             episode: episode[i],
             weight: weight[i],
@@ -217,4 +214,158 @@ pub fn read_episodes(path: &Path, run: &RunDescription) -> Result<Vec<EpisodeRec
             terminated: terminated[i],
         })
         .collect())
+}
+
+/// The `oracle` table: `weight, freq_deg, return_u, power_w, velocity_mps, f_p, f_v`.
+pub fn oracle_frame(records: &[OracleRecord]) -> Result<DataFrame> {
+    let col = |name: &str, f: fn(&OracleRecord) -> f64| {
+        Column::new(name.into(), records.iter().map(f).collect::<Vec<f64>>())
+    };
+    frame(vec![
+        col("weight", |r| r.weight),
+        col("freq_deg", |r| r.freq_deg),
+        col("return_u", |r| r.return_u),
+        col("power_w", |r| r.power_w),
+        col("velocity_mps", |r| r.velocity_mps),
+        col("f_p", |r| r.f_p),
+        col("f_v", |r| r.f_v),
+    ])
+}
+
+/// The records of an `oracle` Parquet file written by [`oracle_frame`].
+pub fn read_oracle(path: &Path) -> Result<Vec<OracleRecord>> {
+    let frame = read_parquet(path)?;
+    let columns = Columns::new(path, &frame);
+    let [weight, freq_deg, return_u, power_w, velocity_mps, f_p, f_v] = [
+        "weight",
+        "freq_deg",
+        "return_u",
+        "power_w",
+        "velocity_mps",
+        "f_p",
+        "f_v",
+    ]
+    .map(|name| columns.f64(name));
+    let (weight, freq_deg, return_u, power_w) = (weight?, freq_deg?, return_u?, power_w?);
+    let (velocity_mps, f_p, f_v) = (velocity_mps?, f_p?, f_v?);
+    Ok((0..frame.height())
+        .map(|i| OracleRecord {
+            weight: weight[i],
+            freq_deg: freq_deg[i],
+            return_u: return_u[i],
+            power_w: power_w[i],
+            velocity_mps: velocity_mps[i],
+            f_p: f_p[i],
+            f_v: f_v[i],
+        })
+        .collect())
+}
+
+/// The `front` table: `method, scenario, seed, phase, episode, w_trained, w_eval, power_w,
+/// velocity_mps, f_p, f_v, return_u`.
+pub fn front_frame(records: &[FrontRecord], run: &RunDescription) -> Result<DataFrame> {
+    let col = |name: &str, f: fn(&FrontRecord) -> f64| {
+        Column::new(name.into(), records.iter().map(f).collect::<Vec<f64>>())
+    };
+    let [method, scenario] = key_columns(records, |r| (r.method, r.scenario), run);
+    frame(vec![
+        method,
+        scenario,
+        Column::new(
+            "seed".into(),
+            records
+                .iter()
+                .map(|r| i64::from(r.seed))
+                .collect::<Vec<_>>(),
+        ),
+        Column::new(
+            "phase".into(),
+            records
+                .iter()
+                .map(|r| {
+                    run.scenarios[r.scenario]
+                        .phase_of(r.episode, run.episodes)
+                        .name
+                })
+                .collect::<Vec<_>>(),
+        ),
+        Column::new(
+            "episode".into(),
+            records
+                .iter()
+                .map(|r| i64::from(r.episode))
+                .collect::<Vec<_>>(),
+        ),
+        col("w_trained", |r| r.w_trained),
+        col("w_eval", |r| r.w_eval),
+        col("power_w", |r| r.power_w),
+        col("velocity_mps", |r| r.velocity_mps),
+        col("f_p", |r| r.f_p),
+        col("f_v", |r| r.f_v),
+        col("return_u", |r| r.return_u),
+    ])
+}
+
+/// The records of a `front` Parquet file written by [`front_frame`].
+pub fn read_front(path: &Path, run: &RunDescription) -> Result<Vec<FrontRecord>> {
+    let frame = read_parquet(path)?;
+    let columns = Columns::new(path, &frame);
+    let keys = Keys::read(&columns, run)?;
+    let (seed, episode) = (columns.u32("seed")?, columns.u32("episode")?);
+    let [w_trained, w_eval, power_w, velocity_mps, f_p, f_v, return_u] = [
+        "w_trained",
+        "w_eval",
+        "power_w",
+        "velocity_mps",
+        "f_p",
+        "f_v",
+        "return_u",
+    ]
+    .map(|name| columns.f64(name));
+    let (w_trained, w_eval, power_w, velocity_mps) = (w_trained?, w_eval?, power_w?, velocity_mps?);
+    let (f_p, f_v, return_u) = (f_p?, f_v?, return_u?);
+    Ok((0..frame.height())
+        .map(|i| FrontRecord {
+            method: keys.methods[i],
+            scenario: keys.scenarios[i],
+            seed: seed[i],
+            episode: episode[i],
+            w_trained: w_trained[i],
+            w_eval: w_eval[i],
+            power_w: power_w[i],
+            velocity_mps: velocity_mps[i],
+            f_p: f_p[i],
+            f_v: f_v[i],
+            return_u: return_u[i],
+        })
+        .collect())
+}
+
+/// The `method` and `scenario` columns of a learner's table, resolved against the description.
+struct Keys {
+    methods: Vec<Method>,
+    scenarios: Vec<usize>,
+}
+
+impl Keys {
+    fn read(columns: &Columns<'_>, run: &RunDescription) -> Result<Keys> {
+        let methods = columns
+            .str("method")?
+            .into_iter()
+            .map(|name| {
+                Method::from_name(&name)
+                    .ok_or_else(|| columns.error("method", format!("unknown method {name:?}")))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let scenarios = columns
+            .str("scenario")?
+            .into_iter()
+            .map(|name| {
+                run.scenario_index(&name).ok_or_else(|| {
+                    columns.error("scenario", format!("{name:?} is not in the manifest"))
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Keys { methods, scenarios })
+    }
 }

@@ -93,6 +93,24 @@ pub struct Scenario {
     pub name: String,
     /// Weight changes, the first at episode 0, episodes strictly increasing.
     pub schedule: Vec<WeightChange>,
+    /// The tabular learners' exploration rate in this scenario (the epsilon sweep's variable).
+    pub epsilon: f64,
+}
+
+impl Scenario {
+    /// The phases of this scenario over `episodes` episodes.
+    pub fn phases(&self, episodes: u32) -> Vec<Phase> {
+        phases(&self.schedule, episodes)
+    }
+
+    /// The phase that contains `episode`.
+    pub fn phase_of(&self, episode: u32, episodes: u32) -> Phase {
+        self.phases(episodes)
+            .into_iter()
+            .rev()
+            .find(|p| p.start <= episode)
+            .expect("schedules start at episode 0")
+    }
 }
 
 /// The weight in force at `episode` under `schedule`.
@@ -219,13 +237,90 @@ pub struct RunRecords {
     /// One record per greedy evaluation (`greedy.parquet`); its `episode` is the training episode
     /// after which the learner was evaluated.
     pub greedy: Vec<EpisodeRecord>,
+    /// Every constant action's episode from rest at every weight of the schedules
+    /// (`oracle.parquet`), by weight then action.
+    pub oracle: Vec<OracleRecord>,
+    /// The greedy policies at the end of every phase, at every front weight (`front.parquet`).
+    pub front: Vec<FrontRecord>,
 }
 
 impl RunRecords {
-    /// Sorts both lists by (method, scenario, seed, episode), the order of every table.
+    /// Sorts the learners' lists by (method, scenario, seed, episode), the order of every table;
+    /// the front keeps its evaluation weights in the configured order.
     pub fn sort(&mut self) {
         for records in [&mut self.episodes, &mut self.greedy] {
             records.sort_by_key(|r| (r.method, r.scenario, r.seed, r.episode));
         }
+        self.front
+            .sort_by_key(|r| (r.method, r.scenario, r.seed, r.episode));
     }
+}
+
+/// One constant action's episode from rest at one weight (`oracle.parquet`): the yardstick of
+/// re-convergence (docs/DESIGN.md, "Oracle").
+#[derive(Debug, Clone, PartialEq)]
+pub struct OracleRecord {
+    /// Weight `w` of the episode's return.
+    pub weight: f64,
+    /// The constant action's frequency, degrees per control step.
+    pub freq_deg: f64,
+    /// Mean scalarised reward U over the slots.
+    pub return_u: f64,
+    /// Mean robot power, watts.
+    pub power_w: f64,
+    /// Mean forward velocity of the measuring point, m/s.
+    pub velocity_mps: f64,
+    /// Mean f_p over the slots.
+    pub f_p: f64,
+    /// Mean f_v over the slots.
+    pub f_v: f64,
+}
+
+/// The best constant action at `weight`: its return `oracle_u(w)` and frequency; `None` when the
+/// oracle has no episode at that weight.
+///
+/// ```
+/// use snakegait::records::{oracle_at, OracleRecord};
+/// let row = |freq_deg, return_u| OracleRecord { weight: 0.5, freq_deg, return_u, power_w: 0.0, velocity_mps: 0.0, f_p: 0.0, f_v: 0.0 };
+/// assert_eq!(oracle_at(&[row(10.0, 0.6), row(31.0, 0.7)], 0.5), Some((0.7, 31.0)));
+/// assert_eq!(oracle_at(&[row(10.0, 0.6)], 0.9), None);
+/// ```
+pub fn oracle_at(oracle: &[OracleRecord], weight: f64) -> Option<(f64, f64)> {
+    oracle
+        .iter()
+        .filter(|r| r.weight == weight)
+        .fold(None, |best: Option<&OracleRecord>, r| match best {
+            Some(b) if b.return_u >= r.return_u => Some(b),
+            _ => Some(r),
+        })
+        .map(|r| (r.return_u, r.freq_deg))
+}
+
+/// One greedy evaluation of a learner at the end of a phase, at one evaluation weight
+/// (`front.parquet`): FI-MORL's choice of action follows `w_eval`, a single-objective learner's
+/// does not.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrontRecord {
+    /// Learner.
+    pub method: Method,
+    /// Index into [`RunDescription::scenarios`].
+    pub scenario: usize,
+    /// Seed index.
+    pub seed: u32,
+    /// The phase's last training episode, after which the policy was evaluated.
+    pub episode: u32,
+    /// Weight the learner was trained at in that phase.
+    pub w_trained: f64,
+    /// Weight the greedy policy was evaluated (and its return computed) at.
+    pub w_eval: f64,
+    /// Mean robot power, watts.
+    pub power_w: f64,
+    /// Mean forward velocity, m/s.
+    pub velocity_mps: f64,
+    /// Mean f_p over the slots.
+    pub f_p: f64,
+    /// Mean f_v over the slots.
+    pub f_v: f64,
+    /// Mean U at `w_eval` over the slots.
+    pub return_u: f64,
 }

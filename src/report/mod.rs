@@ -5,11 +5,16 @@
 //! tables through [`derive`], and `snakegait report RESULTS_DIR` ([`rewrite`]) produces the same
 //! bytes from the folder's Parquet files and manifest, with no simulation.
 
+pub mod claims;
 pub mod files;
+pub mod front;
+pub mod stats;
 pub mod tables;
 
 use crate::error::{Error, Result};
-use crate::records::io::{episodes_frame, read_episodes};
+use crate::records::io::{
+    episodes_frame, front_frame, oracle_frame, read_episodes, read_front, read_oracle,
+};
 use crate::records::{RunDescription, RunRecords};
 use files::{csv_bytes, parquet_bytes};
 use polars::prelude::DataFrame;
@@ -28,6 +33,12 @@ pub struct Settings {
     pub steady_tolerance: f64,
     /// Episodes per block of `curves.csv`.
     pub curve_block: u32,
+    /// Re-convergence: greedy returns within this much of `oracle_u(w)` count as there.
+    pub oracle_tolerance: f64,
+    /// Re-convergence: consecutive greedy evaluations whose mean must be there.
+    pub hold_evaluations: u32,
+    /// Resamples of every bootstrap interval.
+    pub bootstrap_resamples: u32,
 }
 
 /// Manifest key of the [`RunDescription`].
@@ -47,7 +58,8 @@ pub struct OutputFile {
 pub struct Derived {
     /// Table 4 (for the terminal).
     pub table4: DataFrame,
-    /// `table4.parquet`, `table4.csv`, `steady_state.csv`, `curves.csv`.
+    /// `table4.parquet`, `table4.csv`, `steady_state.csv`, `curves.csv`, `hypervolume.csv`,
+    /// `claims.csv`.
     pub files: Vec<OutputFile>,
 }
 
@@ -72,18 +84,19 @@ impl OutputFile {
     }
 }
 
-/// The record tables of a run, encoded: `episodes` and `greedy`, Parquet and CSV.
+/// The record tables of a run, encoded: `episodes`, `greedy`, `oracle` and `front`, Parquet
+/// and CSV.
 pub fn record_files(run: &RunDescription, records: &RunRecords) -> Result<Vec<OutputFile>> {
-    let [episodes_parquet, episodes_csv] =
-        OutputFile::parquet_and_csv("episodes", &mut episodes_frame(&records.episodes, run)?)?;
-    let [greedy_parquet, greedy_csv] =
-        OutputFile::parquet_and_csv("greedy", &mut episodes_frame(&records.greedy, run)?)?;
-    Ok(vec![
-        episodes_parquet,
-        episodes_csv,
-        greedy_parquet,
-        greedy_csv,
-    ])
+    let mut files = Vec::new();
+    for (stem, mut frame) in [
+        ("episodes", episodes_frame(&records.episodes, run)?),
+        ("greedy", episodes_frame(&records.greedy, run)?),
+        ("oracle", oracle_frame(&records.oracle)?),
+        ("front", front_frame(&records.front, run)?),
+    ] {
+        files.extend(OutputFile::parquet_and_csv(stem, &mut frame)?);
+    }
+    Ok(files)
 }
 
 /// Every derived table of `records`.
@@ -97,6 +110,14 @@ pub fn derive(run: &RunDescription, settings: &Settings, records: &RunRecords) -
     files.push(OutputFile::csv(
         "curves",
         &mut tables::curves(run, settings, &records.episodes)?,
+    )?);
+    files.push(OutputFile::csv(
+        "hypervolume",
+        &mut front::hypervolume_table(run, settings, records)?,
+    )?);
+    files.push(OutputFile::csv(
+        "claims",
+        &mut claims::claims_table(run, settings, records)?,
     )?);
     Ok(Derived { table4, files })
 }
@@ -142,6 +163,8 @@ impl ResultsFolder {
         let records = RunRecords {
             episodes: read_episodes(&dir.join("episodes.parquet"), &run)?,
             greedy: read_episodes(&dir.join("greedy.parquet"), &run)?,
+            oracle: read_oracle(&dir.join("oracle.parquet"))?,
+            front: read_front(&dir.join("front.parquet"), &run)?,
         };
         Ok(ResultsFolder {
             run,

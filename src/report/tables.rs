@@ -1,12 +1,12 @@
-//! Table 4, steady-state episodes and learning curves (README, "Results folder"), aggregated in
-//! plain Rust from the episode records, and the polars frames that hold them.
+//! Table 4, steady state and re-convergence, and learning curves (README, "Results folder"),
+//! aggregated in plain Rust from the records, with the bootstrap intervals of [`super::stats`].
 
+use super::stats::{self, Evaluation};
 use super::Settings;
 use crate::error::Result;
 use crate::records::io::{frame, polars_error};
-use crate::records::{phases, EpisodeRecord, Phase, RunDescription, RunRecords};
+use crate::records::{oracle_at, EpisodeRecord, Method, Phase, RunDescription, RunRecords};
 use polars::prelude::*;
-use std::ops::Range;
 
 /// Sample mean and standard deviation (`None` for fewer than two values).
 pub fn mean_sd(values: &[f64]) -> (f64, Option<f64>) {
@@ -56,24 +56,52 @@ pub fn episodes_to_steady(returns: &[f64], window: usize, tolerance: f64) -> usi
         .map_or(0, |outside| outside + 1)
 }
 
+/// Training episodes of a phase before its greedy evaluations settle: the greedy returns stay
+/// within `tolerance` (relative) of the phase's last one from that evaluation on.
+///
+/// ```
+/// use snakegait::report::stats::Evaluation;
+/// use snakegait::report::tables::greedy_episodes_to_steady;
+/// let evals: Vec<Evaluation> = [0.3, 0.6, 0.5, 0.5]
+///     .iter()
+///     .zip([50, 100, 150, 200])
+///     .map(|(&return_u, episodes)| Evaluation { episodes, return_u })
+///     .collect();
+/// assert_eq!(greedy_episodes_to_steady(&evals, 0.02), 150);
+/// ```
+pub fn greedy_episodes_to_steady(evaluations: &[Evaluation], tolerance: f64) -> u32 {
+    let returns: Vec<f64> = evaluations.iter().map(|e| e.return_u).collect();
+    let settled = episodes_to_steady(&returns, 1, tolerance);
+    evaluations.get(settled).map_or(0, |e| e.episodes)
+}
+
+/// A numeric field of an episode record.
+pub type Field = fn(&EpisodeRecord) -> f64;
+
+/// Table 4's three quantities.
+pub const TABLE4_METRICS: [(&str, Field); 3] = [
+    ("power_w", |r| r.power_w),
+    ("velocity_mps", |r| r.velocity_mps),
+    ("return_u", |r| r.return_u),
+];
+
 /// Records of one (method, scenario), grouped by seed and ordered by episode.
-#[derive(Clone)]
 struct MethodScenario<'a> {
-    method: &'static str,
-    scenario: &'a str,
+    method: Method,
+    scenario: usize,
     by_seed: Vec<Vec<&'a EpisodeRecord>>,
 }
 
-fn series<'a>(records: &'a [EpisodeRecord], run: &'a RunDescription) -> Vec<MethodScenario<'a>> {
-    let mut out: Vec<MethodScenario<'a>> = Vec::new();
-    for record in records {
-        let (method, scenario) = (
-            record.method.name(),
-            run.scenarios[record.scenario].name.as_str(),
-        );
+/// Sorted records grouped by (method, scenario), then by seed.
+fn series(records: &[EpisodeRecord]) -> Vec<MethodScenario<'_>> {
+    let mut out: Vec<MethodScenario<'_>> = Vec::new();
+    for seed in
+        records.chunk_by(|a, b| (a.method, a.scenario, a.seed) == (b.method, b.scenario, b.seed))
+    {
+        let (method, scenario) = (seed[0].method, seed[0].scenario);
         if out
             .last()
-            .is_none_or(|s| s.method != method || s.scenario != scenario)
+            .is_none_or(|s| (s.method, s.scenario) != (method, scenario))
         {
             out.push(MethodScenario {
                 method,
@@ -81,73 +109,167 @@ fn series<'a>(records: &'a [EpisodeRecord], run: &'a RunDescription) -> Vec<Meth
                 by_seed: Vec::new(),
             });
         }
-        let current = out.last_mut().expect("just pushed");
-        if current
-            .by_seed
-            .last()
-            .is_none_or(|seed: &Vec<&EpisodeRecord>| seed[0].seed != record.seed)
-        {
-            current.by_seed.push(Vec::new());
-        }
-        current
-            .by_seed
-            .last_mut()
+        out.last_mut()
             .expect("just pushed")
-            .push(record);
+            .by_seed
+            .push(seed.iter().collect());
     }
     out
 }
 
-/// Every (method, scenario) series with each phase of its scenario's schedule.
-fn series_phases<'a>(
-    records: &'a [EpisodeRecord],
-    run: &'a RunDescription,
-) -> Vec<(MethodScenario<'a>, Phase)> {
-    let mut out = Vec::new();
-    for s in series(records, run) {
-        let scenario = run
-            .scenarios
+/// One seed's records within one phase.
+pub struct SeedPhase<'a> {
+    /// The phase's training episodes, in order.
+    pub episodes: Vec<&'a EpisodeRecord>,
+    /// The greedy evaluations that followed them, in order.
+    pub greedy: Vec<&'a EpisodeRecord>,
+}
+
+/// The records of one (method, scenario, phase), seed by seed.
+pub struct PhaseSeries<'a> {
+    /// Learner.
+    pub method: Method,
+    /// Index into the description's scenarios.
+    pub scenario: usize,
+    /// The phase.
+    pub phase: Phase,
+    /// One entry per seed, in seed order.
+    pub seeds: Vec<SeedPhase<'a>>,
+}
+
+impl PhaseSeries<'_> {
+    /// Per seed, the mean of `f` over the phase's last `window` training episodes.
+    pub fn tail_means(&self, window: usize, f: Field) -> Vec<f64> {
+        self.seeds
             .iter()
-            .find(|c| c.name == s.scenario)
-            .expect("known scenario");
-        for phase in phases(&scenario.schedule, run.episodes) {
-            out.push((s.clone(), phase));
+            .map(|seed| {
+                let tail = &seed.episodes[seed.episodes.len().saturating_sub(window)..];
+                tail.iter().map(|r| f(r)).sum::<f64>() / tail.len() as f64
+            })
+            .collect()
+    }
+
+    /// Per seed, the mean of `f` over the greedy evaluations that followed the phase's last
+    /// `window` training episodes; `None` if a seed has none.
+    pub fn greedy_tail_means(&self, window: u32, f: Field) -> Option<Vec<f64>> {
+        let from = self.phase.end.saturating_sub(window).max(self.phase.start);
+        self.seeds
+            .iter()
+            .map(|seed| {
+                let tail: Vec<f64> = seed
+                    .greedy
+                    .iter()
+                    .filter(|r| r.episode >= from)
+                    .map(|r| f(r))
+                    .collect();
+                (!tail.is_empty()).then(|| stats::mean(&tail))
+            })
+            .collect()
+    }
+
+    /// Per seed, the greedy evaluations as (training episodes of the phase so far, return);
+    /// `None` if a seed has none.
+    pub fn evaluations(&self) -> Option<Vec<Vec<Evaluation>>> {
+        self.seeds
+            .iter()
+            .map(|seed| {
+                (!seed.greedy.is_empty()).then(|| {
+                    seed.greedy
+                        .iter()
+                        .map(|r| Evaluation {
+                            episodes: r.episode + 1 - self.phase.start,
+                            return_u: r.return_u,
+                        })
+                        .collect()
+                })
+            })
+            .collect()
+    }
+
+    /// `scenario/phase` with the method, for labels.
+    fn label(&self, run: &RunDescription) -> String {
+        format!(
+            "{}/{}/{}",
+            self.method.name(),
+            run.scenarios[self.scenario].name,
+            self.phase.name
+        )
+    }
+}
+
+/// Every (method, scenario, phase) of the records, in table order.
+pub fn phase_series<'a>(run: &RunDescription, records: &'a RunRecords) -> Vec<PhaseSeries<'a>> {
+    let greedy = series(&records.greedy);
+    let mut out = Vec::new();
+    for s in series(&records.episodes) {
+        let evaluated = greedy
+            .iter()
+            .find(|g| (g.method, g.scenario) == (s.method, s.scenario));
+        for phase in run.scenarios[s.scenario].phases(run.episodes) {
+            let range = phase.start..phase.end;
+            let seeds = s
+                .by_seed
+                .iter()
+                .map(|episodes| SeedPhase {
+                    episodes: episodes
+                        .iter()
+                        .copied()
+                        .filter(|r| range.contains(&r.episode))
+                        .collect(),
+                    greedy: evaluated
+                        .and_then(|g| g.by_seed.iter().find(|e| e[0].seed == episodes[0].seed))
+                        .map(|e| {
+                            e.iter()
+                                .copied()
+                                .filter(|r| range.contains(&r.episode))
+                                .collect()
+                        })
+                        .unwrap_or_default(),
+                })
+                .collect();
+            out.push(PhaseSeries {
+                method: s.method,
+                scenario: s.scenario,
+                phase,
+                seeds,
+            });
         }
     }
     out
 }
 
-/// Accumulates rows of string keys and float statistics.
+/// Rows of string keys and float (nullable) and integer columns, in the order first pushed.
 #[derive(Default)]
-struct Rows {
-    method: Vec<&'static str>,
-    scenario: Vec<String>,
-    phase: Vec<String>,
+pub struct Rows {
+    keys: Vec<(String, Vec<String>)>,
     floats: Vec<(String, Vec<Option<f64>>)>,
-    counts: Vec<(String, Vec<i64>)>,
+    counts: Vec<(String, Vec<Option<i64>>)>,
 }
 
 impl Rows {
-    fn push(
+    /// Appends one row; every row must name the same columns in the same order.
+    pub fn push(
         &mut self,
-        method: &'static str,
-        scenario: &str,
-        phase: &str,
-        floats: &[(&str, Option<f64>)],
-        counts: &[(&str, i64)],
+        keys: &[(&str, String)],
+        floats: &[(String, Option<f64>)],
+        counts: &[(&str, Option<i64>)],
     ) {
-        self.method.push(method);
-        self.scenario.push(scenario.to_string());
-        self.phase.push(phase.to_string());
-        if self.floats.is_empty() {
+        if self.keys.is_empty() {
+            self.keys = keys
+                .iter()
+                .map(|(n, _)| (n.to_string(), Vec::new()))
+                .collect();
             self.floats = floats
                 .iter()
-                .map(|(name, _)| (name.to_string(), Vec::new()))
+                .map(|(n, _)| (n.clone(), Vec::new()))
                 .collect();
             self.counts = counts
                 .iter()
-                .map(|(name, _)| (name.to_string(), Vec::new()))
+                .map(|(n, _)| (n.to_string(), Vec::new()))
                 .collect();
+        }
+        for ((_, column), (_, value)) in self.keys.iter_mut().zip(keys) {
+            column.push(value.clone());
         }
         for ((_, column), (_, value)) in self.floats.iter_mut().zip(floats) {
             column.push(*value);
@@ -157,169 +279,111 @@ impl Rows {
         }
     }
 
-    fn into_frame(self, phase_column: &str) -> Result<DataFrame> {
-        let mut columns = vec![
-            Column::new("method".into(), self.method),
-            Column::new("scenario".into(), self.scenario),
-            Column::new(phase_column.into(), self.phase),
-        ];
-        columns.extend(
-            self.floats
-                .into_iter()
-                .map(|(name, values)| Column::new(name.into(), values)),
-        );
-        columns.extend(
-            self.counts
-                .into_iter()
-                .map(|(name, values)| Column::new(name.into(), values)),
-        );
-        frame(columns)
+    /// The frame: keys, then floats, then counts.
+    pub fn into_frame(self) -> Result<DataFrame> {
+        let keys = self
+            .keys
+            .into_iter()
+            .map(|(name, values)| Column::new(name.into(), values));
+        let floats = self
+            .floats
+            .into_iter()
+            .map(|(name, values)| Column::new(name.into(), values));
+        let counts = self
+            .counts
+            .into_iter()
+            .map(|(name, values)| Column::new(name.into(), values));
+        frame(keys.chain(floats).chain(counts).collect())
     }
 }
 
-/// Per seed of `s`, the greedy evaluations (`greedy`, grouped by [`series`]) that followed its
-/// training episodes in `episodes`; a seed without any gets an empty list.
-fn greedy_of<'a>(
-    greedy: &[MethodScenario<'a>],
-    s: &MethodScenario<'_>,
-    episodes: Range<u32>,
-) -> Vec<Vec<&'a EpisodeRecord>> {
-    let evaluated = greedy
-        .iter()
-        .find(|g| g.method == s.method && g.scenario == s.scenario);
-    s.by_seed
-        .iter()
-        .map(|seed| {
-            evaluated
-                .and_then(|g| g.by_seed.iter().find(|e| e[0].seed == seed[0].seed))
-                .map(|e| {
-                    e.iter()
-                        .copied()
-                        .filter(|r| episodes.contains(&r.episode))
-                        .collect()
-                })
-                .unwrap_or_default()
-        })
-        .collect()
+/// The columns `<name>_mean, _sd, _ci_low, _ci_high, _iqm` of per-seed `values` (null without
+/// values, SD null for one seed); the interval's stream is named by `label`.
+pub fn summary_columns(
+    name: &str,
+    values: Option<&[f64]>,
+    run: &RunDescription,
+    settings: &Settings,
+    label: &str,
+) -> Vec<(String, Option<f64>)> {
+    let mut rng = stats::stream(run.experiment_seed, &format!("{label}/{name}"));
+    let summary = values.and_then(|v| stats::summarize(v, settings.bootstrap_resamples, &mut rng));
+    let sd = values.and_then(|v| mean_sd(v).1);
+    [
+        ("mean", summary.map(|s| s.mean)),
+        ("sd", sd),
+        ("ci_low", summary.map(|s| s.ci_low)),
+        ("ci_high", summary.map(|s| s.ci_high)),
+        ("iqm", summary.map(|s| s.iqm)),
+    ]
+    .into_iter()
+    .map(|(suffix, value)| (format!("{name}_{suffix}"), value))
+    .collect()
 }
 
-/// Mean, sample SD and median of per-seed counts.
-fn spread(counts: &[f64]) -> (Option<f64>, Option<f64>, Option<f64>) {
-    let (mean, sd) = mean_sd(counts);
-    (Some(mean), sd, Some(median(counts)))
+fn keys(run: &RunDescription, p: &PhaseSeries<'_>) -> [(&'static str, String); 3] {
+    [
+        ("method", p.method.name().to_string()),
+        ("scenario", run.scenarios[p.scenario].name.clone()),
+        ("phase", p.phase.name.clone()),
+    ]
 }
 
-/// Mean and SD over seeds of each seed's mean of `f`; `None` if a seed has no records.
-fn seeds_mean_sd(
-    by_seed: &[Vec<&EpisodeRecord>],
-    f: fn(&EpisodeRecord) -> f64,
-) -> (Option<f64>, Option<f64>) {
-    if by_seed.is_empty() || by_seed.iter().any(|seed| seed.is_empty()) {
-        return (None, None);
-    }
-    let means: Vec<f64> = by_seed
-        .iter()
-        .map(|seed| seed.iter().map(|r| f(r)).sum::<f64>() / seed.len() as f64)
-        .collect();
-    let (mean, sd) = mean_sd(&means);
-    (Some(mean), sd)
-}
-
-/// Table 4: per (method, scenario, phase), means over the last `steady_window` episodes of the
-/// phase, then mean and sample SD over seeds; the `greedy_*` columns do the same over the greedy
-/// evaluations in that window (null when there are none).
+/// Table 4: per (method, scenario, phase), each seed's mean over the last `steady_window`
+/// episodes of the phase, then over seeds the mean, sample SD, 95 % bootstrap interval and IQM;
+/// the `greedy_*` columns do the same over the greedy evaluations in that window (null when
+/// there are none).
 pub fn table4(
     run: &RunDescription,
     settings: &Settings,
     records: &RunRecords,
 ) -> Result<DataFrame> {
-    let window = settings.steady_window as usize;
-    let greedy_series = series(&records.greedy, run);
+    let window = settings.steady_window;
     let mut rows = Rows::default();
-    for (s, phase) in series_phases(&records.episodes, run) {
-        let per_seed = |f: fn(&EpisodeRecord) -> f64| -> Vec<f64> {
-            s.by_seed
-                .iter()
-                .map(|episodes| {
-                    let in_phase = &episodes[phase.start as usize..phase.end as usize];
-                    let tail = &in_phase[in_phase.len().saturating_sub(window)..];
-                    tail.iter().map(|r| f(r)).sum::<f64>() / tail.len() as f64
-                })
-                .collect()
-        };
-        let (p, p_sd) = mean_sd(&per_seed(|r| r.power_w));
-        let (v, v_sd) = mean_sd(&per_seed(|r| r.velocity_mps));
-        let (u, u_sd) = mean_sd(&per_seed(|r| r.return_u));
-        let tail_start = phase.end.saturating_sub(window as u32).max(phase.start);
-        let greedy = greedy_of(&greedy_series, &s, tail_start..phase.end);
-        let (greedy_u, greedy_u_sd) = seeds_mean_sd(&greedy, |r| r.return_u);
+    let metrics = TABLE4_METRICS;
+    for p in phase_series(run, records) {
+        let label = format!("table4/{}", p.label(run));
+        let mut floats = vec![("weight".to_string(), Some(p.phase.weight))];
+        for (name, f) in metrics {
+            let values = p.tail_means(window as usize, f);
+            floats.extend(summary_columns(name, Some(&values), run, settings, &label));
+        }
+        for (name, f) in metrics {
+            let values = p.greedy_tail_means(window, f);
+            floats.extend(summary_columns(
+                &format!("greedy_{name}"),
+                values.as_deref(),
+                run,
+                settings,
+                &label,
+            ));
+        }
         rows.push(
-            s.method,
-            s.scenario,
-            &phase.name,
-            &[
-                ("weight", Some(phase.weight)),
-                ("power_w_mean", Some(p)),
-                ("power_w_sd", p_sd),
-                ("velocity_mps_mean", Some(v)),
-                ("velocity_mps_sd", v_sd),
-                ("return_u_mean", Some(u)),
-                ("return_u_sd", u_sd),
-                (
-                    "greedy_power_w_mean",
-                    seeds_mean_sd(&greedy, |r| r.power_w).0,
-                ),
-                (
-                    "greedy_velocity_mps_mean",
-                    seeds_mean_sd(&greedy, |r| r.velocity_mps).0,
-                ),
-                ("greedy_return_u_mean", greedy_u),
-                ("greedy_return_u_sd", greedy_u_sd),
-            ],
-            &[("n_seeds", s.by_seed.len() as i64)],
+            &keys(run, &p),
+            &floats,
+            &[("n_seeds", Some(p.seeds.len() as i64))],
         );
     }
-    rows.into_frame("phase")
+    rows.into_frame()
 }
 
-/// Training episodes of a phase before its greedy evaluations settle: the greedy returns (one per
-/// evaluation, in order; `episodes[j]` the training episode evaluation `j` followed) stay within
-/// `tolerance` (relative) of the phase's last one from the first evaluation counted on.
-///
-/// ```
-/// use snakegait::report::tables::greedy_episodes_to_steady;
-/// let returns = [0.3, 0.6, 0.5, 0.5];
-/// assert_eq!(greedy_episodes_to_steady(&returns, &[149, 199, 249, 299], 100, 0.02), 150);
-/// ```
-pub fn greedy_episodes_to_steady(
-    returns: &[f64],
-    episodes: &[u32],
-    phase_start: u32,
-    tolerance: f64,
-) -> u32 {
-    let settled = episodes_to_steady(returns, 1, tolerance);
-    episodes.get(settled).map_or(0, |&e| e + 1 - phase_start)
-}
-
-/// Episodes to steady state per (method, scenario, phase): mean, SD and median over seeds (one
-/// seed's late dip moves the mean by hundreds of episodes, the median not), from the training
-/// returns and (`greedy_*`, null without evaluations) from the greedy evaluations.
+/// Steady state and re-convergence per (method, scenario, phase) (docs/DESIGN.md,
+/// "Statistics"): the moving-average counts of the training and greedy returns (mean, SD,
+/// median, interval), and, against the oracle of the phase's weight, `episodes_to_oracle` (with
+/// the number of censored seeds), `regret` and `regret_500`.
 pub fn steady_state(
     run: &RunDescription,
     settings: &Settings,
     records: &RunRecords,
 ) -> Result<DataFrame> {
-    let greedy_series = series(&records.greedy, run);
     let mut rows = Rows::default();
-    for (s, phase) in series_phases(&records.episodes, run) {
-        let counts: Vec<f64> = s
-            .by_seed
+    for p in phase_series(run, records) {
+        let label = format!("steady_state/{}", p.label(run));
+        let counts: Vec<f64> = p
+            .seeds
             .iter()
-            .map(|episodes| {
-                let returns: Vec<f64> = episodes[phase.start as usize..phase.end as usize]
-                    .iter()
-                    .map(|r| r.return_u)
-                    .collect();
+            .map(|seed| {
+                let returns: Vec<f64> = seed.episodes.iter().map(|r| r.return_u).collect();
                 episodes_to_steady(
                     &returns,
                     settings.steady_window as usize,
@@ -327,43 +391,86 @@ pub fn steady_state(
                 ) as f64
             })
             .collect();
-        let (mean, sd, median) = spread(&counts);
-        let greedy = greedy_of(&greedy_series, &s, phase.start..phase.end);
-        let (greedy_mean, greedy_sd, greedy_median) = if greedy.iter().any(|seed| seed.is_empty()) {
-            (None, None, None)
-        } else {
-            let counts: Vec<f64> = greedy
+        let evaluations = p.evaluations();
+        let greedy_counts: Option<Vec<f64>> = evaluations.as_ref().map(|seeds| {
+            seeds
                 .iter()
-                .map(|seed| {
-                    let returns: Vec<f64> = seed.iter().map(|r| r.return_u).collect();
-                    let episodes: Vec<u32> = seed.iter().map(|r| r.episode).collect();
-                    let tolerance = settings.steady_tolerance;
-                    f64::from(greedy_episodes_to_steady(
-                        &returns,
-                        &episodes,
-                        phase.start,
-                        tolerance,
-                    ))
-                })
-                .collect();
-            spread(&counts)
+                .map(|evals| f64::from(greedy_episodes_to_steady(evals, settings.steady_tolerance)))
+                .collect()
+        });
+        let oracle = oracle_at(&records.oracle, p.phase.weight);
+        let to_oracle = oracle
+            .zip(evaluations.as_ref())
+            .map(|((oracle_u, _), seeds)| {
+                seeds
+                    .iter()
+                    .map(|evals| {
+                        stats::episodes_to_oracle(
+                            evals,
+                            oracle_u,
+                            settings.oracle_tolerance,
+                            settings.hold_evaluations as usize,
+                            p.phase.end - p.phase.start,
+                        )
+                    })
+                    .collect::<Vec<_>>()
+            });
+        let regrets = |within: Option<u32>| -> Option<Vec<f64>> {
+            let (oracle_u, _) = oracle?;
+            evaluations
+                .as_ref()?
+                .iter()
+                .map(|evals| stats::regret(evals, oracle_u, within))
+                .collect()
         };
+        let mut floats = vec![
+            ("oracle_u".to_string(), oracle.map(|o| o.0)),
+            ("oracle_freq_deg".to_string(), oracle.map(|o| o.1)),
+        ];
+        let with_median = |name: &str, values: Option<&[f64]>| {
+            let mut columns = summary_columns(name, values, run, settings, &label);
+            columns.push((format!("{name}_median"), values.map(median)));
+            columns
+        };
+        floats.extend(with_median("episodes_to_steady", Some(&counts)));
+        floats.extend(with_median(
+            "greedy_episodes_to_steady",
+            greedy_counts.as_deref(),
+        ));
+        let oracle_episodes: Option<Vec<f64>> = to_oracle
+            .as_ref()
+            .map(|seeds| seeds.iter().map(|t| f64::from(t.episodes)).collect());
+        floats.extend(with_median(
+            "episodes_to_oracle",
+            oracle_episodes.as_deref(),
+        ));
+        floats.extend(summary_columns(
+            "regret",
+            regrets(None).as_deref(),
+            run,
+            settings,
+            &label,
+        ));
+        floats.extend(summary_columns(
+            "regret_500",
+            regrets(Some(500)).as_deref(),
+            run,
+            settings,
+            &label,
+        ));
+        let censored = to_oracle
+            .as_ref()
+            .map(|seeds| seeds.iter().filter(|t| t.censored).count() as i64);
         rows.push(
-            s.method,
-            s.scenario,
-            &phase.name,
+            &keys(run, &p),
+            &floats,
             &[
-                ("episodes_to_steady_mean", mean),
-                ("episodes_to_steady_sd", sd),
-                ("episodes_to_steady_median", median),
-                ("greedy_episodes_to_steady_mean", greedy_mean),
-                ("greedy_episodes_to_steady_sd", greedy_sd),
-                ("greedy_episodes_to_steady_median", greedy_median),
+                ("episodes_to_oracle_censored", censored),
+                ("n_seeds", Some(p.seeds.len() as i64)),
             ],
-            &[],
         );
     }
-    rows.into_frame("phase")
+    rows.into_frame()
 }
 
 /// Learning curves: per (method, scenario, block of `curve_block` episodes), means over the block
@@ -377,7 +484,7 @@ pub fn curves(
     let (mut method, mut scenario) = (Vec::new(), Vec::new());
     let mut ints: [Vec<i64>; 3] = Default::default();
     let mut floats: [Vec<Option<f64>>; 5] = Default::default();
-    for s in series(records, run) {
+    for s in series(records) {
         let episodes = s.by_seed[0].len();
         for (index, start) in (0..episodes).step_by(block).enumerate() {
             let end = (start + block).min(episodes);
@@ -393,8 +500,8 @@ pub fn curves(
                 )
             };
             let (u, u_sd) = seeds_mean(|r| r.return_u);
-            method.push(s.method);
-            scenario.push(s.scenario.to_string());
+            method.push(s.method.name());
+            scenario.push(run.scenarios[s.scenario].name.clone());
             for (column, value) in ints
                 .iter_mut()
                 .zip([index as i64, start as i64, end as i64 - 1])

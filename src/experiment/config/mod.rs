@@ -7,7 +7,7 @@ pub mod validate;
 
 use crate::agents::deep::{DqnConfig, OnPolicyConfig};
 use crate::agents::tabular::TabularConfig;
-use crate::env::EnvConfig;
+use crate::env::{EnvConfig, VelocityPoint};
 use crate::error::{Error, Result};
 use crate::fuzzy::FuzzyConfig;
 use crate::records::Method;
@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum VelocityMeasure {
-    /// Forward (x) head velocity, the default.
+    /// Forward (x) velocity of the measuring point (`velocity_point`), the default.
     #[default]
     Forward,
     /// The paper's eq. (10): Euclidean (x, y) head speed.
@@ -170,7 +170,7 @@ impl Default for CalibrationConfig {
     }
 }
 
-/// `[report]`: the report's settings and the greedy evaluations' schedule.
+/// `[report]`: the report's settings, and the greedy evaluations the runner records for it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ReportConfig {
@@ -184,6 +184,15 @@ pub struct ReportConfig {
     /// After every `greedy_every`-th training episode (and the last), each learner runs one
     /// greedy episode (no exploration, no learning) into `greedy.parquet`; 0 turns this off.
     pub greedy_every: u32,
+    /// Re-convergence: greedy returns within this much of `oracle_u(w)` count as there.
+    pub oracle_tolerance: f64,
+    /// Re-convergence: consecutive greedy evaluations whose mean must be there.
+    pub hold_evaluations: u32,
+    /// Resamples of every bootstrap interval.
+    pub bootstrap_resamples: u32,
+    /// Weights at which each learner's greedy policy is evaluated at the end of every phase
+    /// (`front.parquet`); empty turns the front off.
+    pub front_weights: Vec<f64>,
 }
 
 impl Default for ReportConfig {
@@ -193,6 +202,24 @@ impl Default for ReportConfig {
             steady_tolerance: 0.02,
             curve_block: 100,
             greedy_every: 50,
+            oracle_tolerance: 0.02,
+            hold_evaluations: 5,
+            bootstrap_resamples: 10_000,
+            front_weights: (0..=20).map(|k| f64::from(k) / 20.0).collect(),
+        }
+    }
+}
+
+impl ReportConfig {
+    /// The settings the report aggregates with.
+    pub fn settings(&self) -> crate::report::Settings {
+        crate::report::Settings {
+            steady_window: self.steady_window,
+            steady_tolerance: self.steady_tolerance,
+            curve_block: self.curve_block,
+            oracle_tolerance: self.oracle_tolerance,
+            hold_evaluations: self.hold_evaluations,
+            bootstrap_resamples: self.bootstrap_resamples,
         }
     }
 }
@@ -231,6 +258,9 @@ pub struct ExperimentConfig {
     /// The second objective's velocity.
     #[serde(default)]
     pub velocity: VelocityMeasure,
+    /// Where velocity, goal distance and `distance_m` are measured: `com` (default) or `head`.
+    #[serde(default)]
+    pub velocity_point: VelocityPoint,
     /// Whether reaching the goal distance is a terminal state for the learners (no bootstrapping
     /// past it). Default `false`: the goal only ends the episode of a continuing locomotion task,
     /// like a time limit, so a fast gait is not penalised for collecting fewer slot rewards.
@@ -268,17 +298,6 @@ pub struct ExperimentConfig {
     pub report: ReportConfig,
 }
 
-impl ReportConfig {
-    /// The settings the report aggregates with.
-    pub fn settings(&self) -> crate::report::Settings {
-        crate::report::Settings {
-            steady_window: self.steady_window,
-            steady_tolerance: self.steady_tolerance,
-            curve_block: self.curve_block,
-        }
-    }
-}
-
 impl ExperimentConfig {
     /// Reads `path`, applies `--set KEY=VALUE` overrides, merges scenario tables and validates;
     /// an error names the file and the key, and the override when one set the bad value.
@@ -307,6 +326,7 @@ impl ExperimentConfig {
             control_dt_s: self.env.control_dt_s,
             control_steps_per_slot: self.env.control_steps_per_slot,
             goal_distance_m: self.env.goal_distance_m,
+            velocity_point: self.velocity_point,
             max_slots: self.env.max_slots,
         })
     }
@@ -332,6 +352,7 @@ impl ExperimentConfig {
                 .map(|s| Scenario {
                     name: s.name.clone(),
                     schedule: s.schedule.clone(),
+                    epsilon: self.tabular_for(s).epsilon,
                 })
                 .collect(),
             experiment_seed: self.experiment_seed,

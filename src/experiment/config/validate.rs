@@ -144,7 +144,33 @@ impl ExperimentConfig {
                 report.steady_tolerance > 0.0 && report.steady_tolerance < 1.0,
                 "must be in (0, 1)",
             ),
-        ])
+            rule(
+                "report.oracle_tolerance",
+                report.oracle_tolerance,
+                report.oracle_tolerance.is_finite() && report.oracle_tolerance >= 0.0,
+                "must be >= 0",
+            ),
+            rule(
+                "report.hold_evaluations",
+                report.hold_evaluations,
+                report.hold_evaluations >= 1,
+                "must be at least 1",
+            ),
+            rule(
+                "report.bootstrap_resamples",
+                report.bootstrap_resamples,
+                report.bootstrap_resamples >= 1,
+                "must be at least 1",
+            ),
+        ])?;
+        first_violation(report.front_weights.iter().enumerate().map(|(index, &w)| {
+            rule(
+                format!("report.front_weights[{index}]"),
+                w,
+                unit_interval(w),
+                "must be in [0, 1]",
+            )
+        }))
     }
 
     fn validate_methods(&self) -> Result<()> {
@@ -508,6 +534,21 @@ mod tests {
                 "0",
             ),
             (&["report.curve_block=0"], "report.curve_block", "0"),
+            (
+                &["report.hold_evaluations=0"],
+                "report.hold_evaluations",
+                "0",
+            ),
+            (
+                &["report.bootstrap_resamples=0"],
+                "report.bootstrap_resamples",
+                "0",
+            ),
+            (
+                &["report.front_weights=[0.5, 1.5]"],
+                "report.front_weights[1]",
+                "1.5",
+            ),
         ];
         for (overrides, key, value) in cases {
             let (k, v, origin) = rejected(overrides);

@@ -1,0 +1,489 @@
+//! `claims.csv`: the paper's claims C1-C6 (Section V), each answered from the records with
+//! bootstrap intervals over seeds and a verdict (docs/DESIGN.md, "Claims"). A claim the run's data
+//! cannot answer is a row with the verdict `skipped` and the reason in `note`.
+
+use super::stats::{self, Better, Verdict};
+use super::tables::{phase_series, Field, PhaseSeries};
+use super::Settings;
+use crate::error::Result;
+use crate::records::io::frame;
+use crate::records::{oracle_at, EpisodeRecord, Method, RunDescription, RunRecords};
+use polars::prelude::{Column, DataFrame};
+
+/// The deep single-objective baselines.
+const DEEP: [Method; 4] = [Method::Dqn, Method::Ppo, Method::Ac, Method::Vpg];
+
+/// One row of `claims.csv`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClaimRow {
+    /// `C1` .. `C6`.
+    pub claim: &'static str,
+    /// Scenario the numbers come from (empty when skipped).
+    pub scenario: String,
+    /// The compared quantity (`episodes_to_oracle`, `return_u`, `power_w`, `velocity_mps`).
+    pub metric: String,
+    /// The method the claim is about.
+    pub method_a: String,
+    /// What it is compared with.
+    pub method_b: String,
+    /// The paper's statement, with its number.
+    pub paper_value: String,
+    /// A's and B's means and intervals, the oriented difference (positive favours A; for C6 the
+    /// relative change), the probability of improvement, seeds, verdict and a note.
+    pub numbers: Option<ClaimNumbers>,
+    /// `holds`, `fails`, `inconclusive` or `skipped`.
+    pub verdict: &'static str,
+    /// Why a claim was skipped, or what was compared.
+    pub note: String,
+}
+
+/// The numbers behind a verdict.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClaimNumbers {
+    /// A's mean and 95 % interval.
+    pub a: stats::Summary,
+    /// B's mean and 95 % interval.
+    pub b: stats::Summary,
+    /// Difference (or relative change) and its interval.
+    pub diff: (f64, f64, f64),
+    /// P(A better than B); `None` for a bound.
+    pub prob_improvement: Option<f64>,
+    /// Seeds per method.
+    pub n_seeds: usize,
+}
+
+struct Context<'a> {
+    run: &'a RunDescription,
+    settings: &'a Settings,
+    records: &'a RunRecords,
+    series: Vec<PhaseSeries<'a>>,
+}
+
+impl<'a> Context<'a> {
+    fn phase(&self, method: Method, scenario: usize, phase: &str) -> Option<&PhaseSeries<'a>> {
+        self.series
+            .iter()
+            .find(|p| p.method == method && p.scenario == scenario && p.phase.name == phase)
+    }
+
+    /// Per-seed episodes to the oracle of the phase's weight; `None` without evaluations or
+    /// oracle.
+    fn to_oracle(&self, p: &PhaseSeries<'_>) -> Option<Vec<f64>> {
+        let (oracle_u, _) = oracle_at(&self.records.oracle, p.phase.weight)?;
+        let seeds = p.evaluations()?;
+        Some(
+            seeds
+                .iter()
+                .map(|evals| {
+                    f64::from(
+                        stats::episodes_to_oracle(
+                            evals,
+                            oracle_u,
+                            self.settings.oracle_tolerance,
+                            self.settings.hold_evaluations as usize,
+                            p.phase.end - p.phase.start,
+                        )
+                        .episodes,
+                    )
+                })
+                .collect(),
+        )
+    }
+
+    fn resamples(&self) -> u32 {
+        self.settings.bootstrap_resamples
+    }
+
+    fn rng(&self, label: &str) -> rand_chacha::ChaCha8Rng {
+        stats::stream(self.run.experiment_seed, &format!("claims/{label}"))
+    }
+
+    /// "A better than B" on per-seed values.
+    fn compare(&self, label: &str, a: &[f64], b: &[f64], better: Better) -> Option<ClaimNumbers> {
+        let mut rng = self.rng(label);
+        let sa = stats::summarize(a, self.resamples(), &mut rng)?;
+        let sb = stats::summarize(b, self.resamples(), &mut rng)?;
+        let c = stats::compare(a, b, better, self.resamples(), &mut rng)?;
+        Some(ClaimNumbers {
+            a: sa,
+            b: sb,
+            diff: (c.diff_mean, c.diff_ci_low, c.diff_ci_high),
+            prob_improvement: Some(c.prob_improvement),
+            n_seeds: a.len().min(b.len()),
+        })
+    }
+}
+
+fn skipped(claim: &'static str, paper_value: &str, note: &str) -> ClaimRow {
+    ClaimRow {
+        claim,
+        scenario: String::new(),
+        metric: String::new(),
+        method_a: String::new(),
+        method_b: String::new(),
+        paper_value: paper_value.into(),
+        numbers: None,
+        verdict: "skipped",
+        note: note.into(),
+    }
+}
+
+/// A compared claim's row, its verdict from the interval of the oriented difference.
+fn compared(
+    claim: &'static str,
+    scenario: &str,
+    metric: &str,
+    (method_a, method_b): (&str, &str),
+    paper_value: &str,
+    numbers: Option<ClaimNumbers>,
+    note: String,
+) -> ClaimRow {
+    let verdict = numbers.map_or("skipped", |n| {
+        Verdict::of_difference(n.diff.1, n.diff.2).name()
+    });
+    ClaimRow {
+        claim,
+        scenario: scenario.into(),
+        metric: metric.into(),
+        method_a: method_a.into(),
+        method_b: method_b.into(),
+        paper_value: paper_value.into(),
+        numbers,
+        verdict,
+        note: if numbers.is_none() {
+            format!("{note}; no greedy evaluations or no oracle for this phase")
+        } else {
+            note
+        },
+    }
+}
+
+/// Every weight change of the run: (scenario, phase name, old w, new w).
+fn changes(run: &RunDescription) -> Vec<(usize, String, f64, f64)> {
+    let mut out = Vec::new();
+    for (index, scenario) in run.scenarios.iter().enumerate() {
+        let phases = scenario.phases(run.episodes);
+        for pair in phases.windows(2) {
+            out.push((index, pair[1].name.clone(), pair[0].weight, pair[1].weight));
+        }
+    }
+    out
+}
+
+/// C1 / C2 / C3: re-convergence after each change in `direction` (`1.0` up, `-1.0` down, `0.0`
+/// both), FI-MORL against each of `rivals`.
+fn reconvergence(
+    cx: &Context<'_>,
+    claim: &'static str,
+    direction: f64,
+    rivals: &[Method],
+    paper_value: &str,
+) -> Vec<ClaimRow> {
+    let mut rows = Vec::new();
+    let present = |m: Method| cx.run.methods.contains(&m);
+    let wanted: Vec<_> = changes(cx.run)
+        .into_iter()
+        .filter(|(_, _, old, new)| direction == 0.0 || (new - old) * direction > 0.0)
+        .collect();
+    let rivals: Vec<Method> = rivals.iter().copied().filter(|&m| present(m)).collect();
+    if !present(Method::FiMorl) || rivals.is_empty() {
+        return vec![skipped(
+            claim,
+            paper_value,
+            "needs FI-MORL and its rivals in `methods`",
+        )];
+    }
+    if wanted.is_empty() {
+        return vec![skipped(
+            claim,
+            paper_value,
+            "needs a scenario whose schedule changes w in this direction",
+        )];
+    }
+    for (scenario, phase, old, new) in wanted {
+        let name = &cx.run.scenarios[scenario].name;
+        let a = cx
+            .phase(Method::FiMorl, scenario, &phase)
+            .and_then(|p| cx.to_oracle(p));
+        for &rival in &rivals {
+            let b = cx
+                .phase(rival, scenario, &phase)
+                .and_then(|p| cx.to_oracle(p));
+            let label = format!("{claim}/{name}/{phase}/{}", rival.name());
+            let numbers = a
+                .as_ref()
+                .zip(b.as_ref())
+                .and_then(|(a, b)| cx.compare(&label, a, b, Better::Lower));
+            rows.push(compared(
+                claim,
+                name,
+                "episodes_to_oracle",
+                (Method::FiMorl.name(), rival.name()),
+                paper_value,
+                numbers,
+                format!("after w {old} -> {new}; fewer episodes is better"),
+            ));
+        }
+    }
+    rows
+}
+
+/// C4 / C5: steady values at w = 0.5 (the first scenario's first phase with that weight).
+fn steady_at_half(
+    cx: &Context<'_>,
+    claim: &'static str,
+    metric: (&str, Field, Better),
+    rivals: &[(Method, &str)],
+) -> Vec<ClaimRow> {
+    let found = cx.run.scenarios.iter().enumerate().find_map(|(index, s)| {
+        s.phases(cx.run.episodes)
+            .into_iter()
+            .find(|p| p.weight == 0.5)
+            .map(|p| (index, p.name))
+    });
+    let Some((scenario, phase)) = found else {
+        return vec![skipped(claim, rivals[0].1, "needs a phase at w = 0.5")];
+    };
+    let (name, f, better) = metric;
+    let window = cx.settings.steady_window as usize;
+    let values = |m: Method| {
+        cx.phase(m, scenario, &phase)
+            .map(|p| p.tail_means(window, f))
+    };
+    let Some(a) = values(Method::FiMorl) else {
+        return vec![skipped(claim, rivals[0].1, "needs FI-MORL in `methods`")];
+    };
+    let scenario_name = &cx.run.scenarios[scenario].name;
+    let rows: Vec<ClaimRow> = rivals
+        .iter()
+        .filter_map(|&(rival, paper_value)| {
+            let b = values(rival)?;
+            let label = format!("{claim}/{scenario_name}/{name}/{}", rival.name());
+            Some(compared(
+                claim,
+                scenario_name,
+                name,
+                (Method::FiMorl.name(), rival.name()),
+                paper_value,
+                cx.compare(&label, &a, &b, better),
+                format!(
+                    "last {window} training episodes of phase {phase} (w = 0.5); {} is better",
+                    match better {
+                        Better::Higher => "higher",
+                        Better::Lower => "lower",
+                    }
+                ),
+            ))
+        })
+        .collect();
+    if rows.is_empty() {
+        vec![skipped(
+            claim,
+            rivals[0].1,
+            "needs the compared methods in `methods`",
+        )]
+    } else {
+        rows
+    }
+}
+
+/// C6: the epsilon sweep, each epsilon in (0.1, 0.5] against 0.1, for every tabular method.
+fn epsilon_sweep(cx: &Context<'_>) -> Vec<ClaimRow> {
+    const PAPER: &str = "power changes < 3 %, velocity < 5 % for epsilon in [0.1, 0.5] against 0.1";
+    let single: Vec<usize> = (0..cx.run.scenarios.len())
+        .filter(|&i| cx.run.scenarios[i].schedule.len() == 1)
+        .collect();
+    let Some(&baseline) = single.iter().find(|&&i| cx.run.scenarios[i].epsilon == 0.1) else {
+        return vec![skipped(
+            "C6",
+            PAPER,
+            "needs one-weight scenarios that differ in tabular.epsilon, one of them 0.1",
+        )];
+    };
+    let base = &cx.run.scenarios[baseline];
+    let others: Vec<usize> = single
+        .iter()
+        .copied()
+        .filter(|&i| {
+            let s = &cx.run.scenarios[i];
+            s.epsilon > 0.1 && s.epsilon <= 0.5 && s.schedule[0].w == base.schedule[0].w
+        })
+        .collect();
+    if others.is_empty() {
+        return vec![skipped(
+            "C6",
+            PAPER,
+            "needs scenarios with epsilon in (0.1, 0.5] at the baseline's weight",
+        )];
+    }
+    let window = cx.settings.steady_window as usize;
+    let mut rows = Vec::new();
+    for method in [Method::FiMorl, Method::FiSorl] {
+        let tails = |scenario: usize, f: Field| {
+            cx.phase(method, scenario, "before")
+                .map(|p| p.tail_means(window, f))
+        };
+        for &other in &others {
+            let metrics: [(&str, Field, f64); 2] = [
+                ("power_w", |r| r.power_w, 0.03),
+                ("velocity_mps", |r| r.velocity_mps, 0.05),
+            ];
+            for (metric, f, bound) in metrics {
+                let (Some(a), Some(b)) = (tails(other, f), tails(baseline, f)) else {
+                    continue;
+                };
+                let scenario = &cx.run.scenarios[other].name;
+                let mut rng = cx.rng(&format!("C6/{}/{scenario}/{metric}", method.name()));
+                let numbers = (|| {
+                    Some(ClaimNumbers {
+                        a: stats::summarize(&a, cx.resamples(), &mut rng)?,
+                        b: stats::summarize(&b, cx.resamples(), &mut rng)?,
+                        diff: stats::relative_change(&a, &b, cx.resamples(), &mut rng)?,
+                        prob_improvement: None,
+                        n_seeds: a.len().min(b.len()),
+                    })
+                })();
+                rows.push(ClaimRow {
+                    claim: "C6",
+                    scenario: scenario.clone(),
+                    metric: metric.into(),
+                    method_a: method.name().into(),
+                    method_b: method.name().into(),
+                    paper_value: PAPER.into(),
+                    verdict: numbers
+                        .map_or("skipped", |n| Verdict::of_bound(n.diff.1, n.diff.2, bound).name()),
+                    numbers,
+                    note: format!(
+                        "epsilon {} against {} (scenario {}); diff is the relative change, bound {}",
+                        cx.run.scenarios[other].epsilon, base.epsilon, base.name, bound
+                    ),
+                });
+            }
+        }
+    }
+    if rows.is_empty() {
+        vec![skipped(
+            "C6",
+            PAPER,
+            "needs FI-MORL or FI-SORL in `methods`",
+        )]
+    } else {
+        rows
+    }
+}
+
+/// Every claim's rows, C1 to C6.
+pub fn claims(run: &RunDescription, settings: &Settings, records: &RunRecords) -> Vec<ClaimRow> {
+    let cx = Context {
+        run,
+        settings,
+        records,
+        series: phase_series(run, records),
+    };
+    let mut rows = reconvergence(
+        &cx,
+        "C1",
+        1.0,
+        &[Method::FiSorl],
+        "after 0.5 -> 0.9 FI-SORL needs about 1000 episodes; FI-MORL is faster",
+    );
+    rows.extend(reconvergence(
+        &cx,
+        "C2",
+        -1.0,
+        &[Method::FiSorl],
+        "after 0.5 -> 0.1 FI-SORL needs about 2000 episodes; FI-MORL is faster",
+    ));
+    rows.extend(reconvergence(
+        &cx,
+        "C3",
+        0.0,
+        &DEEP,
+        "after a weight change FI-MORL reaches the best weighted sum faster than the deep learners",
+    ));
+    rows.extend(steady_at_half(
+        &cx,
+        "C4",
+        ("return_u", |r| r.return_u, Better::Higher),
+        &[
+            (Method::Dqn, "FI-MORL's return 14 % above DQN, PPO, VPG"),
+            (Method::Ppo, "FI-MORL's return 14 % above DQN, PPO, VPG"),
+            (Method::Vpg, "FI-MORL's return 14 % above DQN, PPO, VPG"),
+            (Method::Ac, "FI-MORL's return 1 % above AC and FI-SORL"),
+            (Method::FiSorl, "FI-MORL's return 1 % above AC and FI-SORL"),
+        ],
+    ));
+    for (metric, f, better, paper) in [
+        (
+            "power_w",
+            (|r: &EpisodeRecord| r.power_w) as Field,
+            Better::Lower,
+            "FI-MORL uses 14 % less power than DQN, PPO, VPG",
+        ),
+        (
+            "velocity_mps",
+            |r: &EpisodeRecord| r.velocity_mps,
+            Better::Higher,
+            "FI-MORL is 11 % faster than DQN, PPO, VPG",
+        ),
+    ] {
+        rows.extend(steady_at_half(
+            &cx,
+            "C5",
+            (metric, f, better),
+            &[
+                (Method::Dqn, paper),
+                (Method::Ppo, paper),
+                (Method::Vpg, paper),
+            ],
+        ));
+    }
+    rows.extend(epsilon_sweep(&cx));
+    rows
+}
+
+/// `claims.csv` (columns in the README).
+pub fn claims_table(
+    run: &RunDescription,
+    settings: &Settings,
+    records: &RunRecords,
+) -> Result<DataFrame> {
+    let rows = claims(run, settings, records);
+    let text = |name: &str, f: fn(&ClaimRow) -> String| {
+        Column::new(name.into(), rows.iter().map(f).collect::<Vec<String>>())
+    };
+    let number = |name: &str, f: fn(&ClaimNumbers) -> Option<f64>| {
+        Column::new(
+            name.into(),
+            rows.iter()
+                .map(|r| r.numbers.as_ref().and_then(f))
+                .collect::<Vec<Option<f64>>>(),
+        )
+    };
+    frame(vec![
+        text("claim", |r| r.claim.into()),
+        text("scenario", |r| r.scenario.clone()),
+        text("metric", |r| r.metric.clone()),
+        text("method_a", |r| r.method_a.clone()),
+        text("method_b", |r| r.method_b.clone()),
+        text("paper_value", |r| r.paper_value.clone()),
+        number("a_mean", |n| Some(n.a.mean)),
+        number("a_ci_low", |n| Some(n.a.ci_low)),
+        number("a_ci_high", |n| Some(n.a.ci_high)),
+        number("b_mean", |n| Some(n.b.mean)),
+        number("b_ci_low", |n| Some(n.b.ci_low)),
+        number("b_ci_high", |n| Some(n.b.ci_high)),
+        number("diff_mean", |n| Some(n.diff.0)),
+        number("diff_ci_low", |n| Some(n.diff.1)),
+        number("diff_ci_high", |n| Some(n.diff.2)),
+        number("prob_improvement", |n| n.prob_improvement),
+        Column::new(
+            "n_seeds".into(),
+            rows.iter()
+                .map(|r| r.numbers.map(|n| n.n_seeds as i64))
+                .collect::<Vec<Option<i64>>>(),
+        ),
+        text("verdict", |r| r.verdict.into()),
+        text("note", |r| r.note.clone()),
+    ])
+}

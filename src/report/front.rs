@@ -1,0 +1,105 @@
+//! The front from one run (README, "Results folder", `front` and `hypervolume.csv`): each
+//! learner's greedy policy at the end of a phase, evaluated at every front weight, and the
+//! hypervolume of those points in (f_p, f_v) against the constant actions'.
+
+use super::stats::hypervolume;
+use super::tables::{summary_columns, Rows};
+use super::Settings;
+use crate::error::Result;
+use crate::records::{FrontRecord, OracleRecord, RunDescription, RunRecords};
+use polars::prelude::DataFrame;
+
+/// Method name of the constant actions' row.
+pub const CONSTANT_ACTIONS: &str = "constant actions";
+
+/// The `(f_p, f_v)` points of the constant actions (one per action; the oracle holds each action
+/// once per weight, with the same objectives).
+pub fn constant_action_points(oracle: &[OracleRecord]) -> Vec<(f64, f64, f64)> {
+    let Some(first) = oracle.first() else {
+        return Vec::new();
+    };
+    oracle
+        .iter()
+        .filter(|r| r.weight == first.weight)
+        .map(|r| (r.freq_deg, r.f_p, r.f_v))
+        .collect()
+}
+
+/// Front records grouped by (method, scenario, phase-end episode), then by seed.
+pub fn front_groups(front: &[FrontRecord]) -> Vec<Vec<&[FrontRecord]>> {
+    let mut out: Vec<Vec<&[FrontRecord]>> = Vec::new();
+    for seed in front.chunk_by(|a, b| {
+        (a.method, a.scenario, a.seed, a.episode) == (b.method, b.scenario, b.seed, b.episode)
+    }) {
+        let key = |r: &FrontRecord| (r.method, r.scenario, r.episode);
+        match out.iter_mut().find(|g| key(&g[0][0]) == key(&seed[0])) {
+            Some(group) => group.push(seed),
+            None => out.push(vec![seed]),
+        }
+    }
+    out
+}
+
+/// `hypervolume.csv`: per (method, scenario, phase), the hypervolume of each seed's front (mean,
+/// SD, 95 % bootstrap interval and IQM over seeds), and one row for the constant actions.
+pub fn hypervolume_table(
+    run: &RunDescription,
+    settings: &Settings,
+    records: &RunRecords,
+) -> Result<DataFrame> {
+    let mut rows = Rows::default();
+    for group in front_groups(&records.front) {
+        let first = &group[0][0];
+        let scenario = &run.scenarios[first.scenario];
+        let phase = scenario.phase_of(first.episode, run.episodes);
+        let values: Vec<f64> = group
+            .iter()
+            .map(|seed| hypervolume(&seed.iter().map(|r| (r.f_p, r.f_v)).collect::<Vec<_>>()))
+            .collect();
+        let label = format!(
+            "hypervolume/{}/{}/{}",
+            first.method.name(),
+            scenario.name,
+            phase.name
+        );
+        let mut floats = vec![("w_trained".to_string(), Some(first.w_trained))];
+        floats.extend(summary_columns(
+            "hypervolume",
+            Some(&values),
+            run,
+            settings,
+            &label,
+        ));
+        rows.push(
+            &[
+                ("method", first.method.name().to_string()),
+                ("scenario", scenario.name.clone()),
+                ("phase", phase.name),
+            ],
+            &floats,
+            &[("n_seeds", Some(group.len() as i64))],
+        );
+    }
+    let constant = constant_action_points(&records.oracle);
+    if !constant.is_empty() {
+        let points: Vec<(f64, f64)> = constant.iter().map(|&(_, p, v)| (p, v)).collect();
+        let mut floats = vec![("w_trained".to_string(), None)];
+        floats.extend(summary_columns(
+            "hypervolume",
+            Some(&[hypervolume(&points)]),
+            run,
+            settings,
+            "hypervolume/constant",
+        ));
+        rows.push(
+            &[
+                ("method", CONSTANT_ACTIONS.to_string()),
+                ("scenario", String::new()),
+                ("phase", String::new()),
+            ],
+            &floats,
+            &[("n_seeds", None)],
+        );
+    }
+    rows.into_frame()
+}
