@@ -8,18 +8,21 @@ use polars::prelude::*;
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// Every file of a folder with its bytes.
+/// Every file of a folder (and its subfolders, as `sub/name`) with its bytes.
 fn snapshot(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    std::fs::read_dir(dir)
-        .unwrap()
-        .map(|entry| {
-            let path = entry.unwrap().path();
-            (
-                path.file_name().unwrap().to_string_lossy().into_owned(),
-                std::fs::read(&path).unwrap(),
-            )
-        })
-        .collect()
+    let mut files = BTreeMap::new();
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        if path.is_dir() {
+            for (inner, bytes) in snapshot(&path) {
+                files.insert(format!("{name}/{inner}"), bytes);
+            }
+        } else {
+            files.insert(name, std::fs::read(&path).unwrap());
+        }
+    }
+    files
 }
 
 fn run(args: &[&str]) -> String {
@@ -74,9 +77,13 @@ fn report_rewrites_every_table_byte_for_byte() {
         "table4.csv",
         "steady_state.csv",
         "curves.csv",
+        "hypervolume.csv",
+        "claims.csv",
+        "report.html",
     ] {
         std::fs::remove_file(dir.join(derived)).unwrap();
     }
+    std::fs::remove_dir_all(dir.join("figures")).unwrap();
     run(&["report", dir.to_str().unwrap()]);
     let rewritten = snapshot(&dir);
     assert_eq!(
@@ -96,7 +103,8 @@ fn the_bare_form_and_run_give_the_same_results() {
     smoke_with(&sub, true);
     let (a, b) = (snapshot(&bare), snapshot(&sub));
     for (name, bytes) in &a {
-        if name != "manifest.json" {
+        // the manifest (and the page that summarises it) records wall time and the command
+        if name != "manifest.json" && name != "report.html" {
             assert!(bytes == &b[name], "{name} differs between the two forms");
         }
     }
@@ -111,7 +119,9 @@ fn a_folder_it_cannot_read_is_refused_and_left_unchanged() {
         let dir = root.join(name);
         std::fs::create_dir_all(&dir).unwrap();
         for (file, bytes) in snapshot(&good) {
-            std::fs::write(dir.join(file), bytes).unwrap();
+            let path = dir.join(file);
+            std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+            std::fs::write(path, bytes).unwrap();
         }
         dir
     };

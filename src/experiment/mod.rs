@@ -82,13 +82,13 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         progress.finish_and_clear();
         Ok((summaries, records, *experiment.normalization()))
     })?;
-    let run = config.describe();
+    let run = config.describe(normalization.joint_p_max_w)?;
     let settings = config.report.settings();
-    let derived = report::derive(&run, &settings, &records)?;
     let wall_s = started.elapsed().as_secs_f64();
     let mut manifest = manifest(&config, config_path, options, threads, wall_s, &summaries);
     manifest[report::MANIFEST_RECORDS] = serde_json::json!(run);
     manifest[report::MANIFEST_SETTINGS] = serde_json::json!(settings);
+    let derived = report::derive(&run, &settings, &records, &manifest)?;
     let mut output = report::record_files(&run, &records)?;
     output.extend(derived.files);
     output.push(OutputFile::csv(

@@ -183,6 +183,23 @@ pub struct RunDescription {
     pub scenarios: Vec<Scenario>,
     /// Root of every learner's random stream (and of the report's bootstrap stream).
     pub experiment_seed: u64,
+    /// What the figures of the gait and the fuzzy state draw.
+    pub setup: Setup,
+}
+
+/// The gait and fuzzy set-up of a run, as the figures need it (Figs. 2 and 3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Setup {
+    /// Eq. (5) shape parameters.
+    pub gait: crate::robot::Serpenoid,
+    /// The actions: frequencies `F`, degrees per control step.
+    pub actions_deg: Vec<f64>,
+    /// Control step, seconds.
+    pub control_dt_s: f64,
+    /// Membership breakpoints, as fractions of `joint_p_max_w`.
+    pub fuzzy: crate::fuzzy::FuzzyConfig,
+    /// The calibrated power scale of the memberships, watts.
+    pub joint_p_max_w: f64,
 }
 
 impl RunDescription {

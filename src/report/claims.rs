@@ -442,13 +442,8 @@ pub fn claims(run: &RunDescription, settings: &Settings, records: &RunRecords) -
     rows
 }
 
-/// `claims.csv` (columns in the README).
-pub fn claims_table(
-    run: &RunDescription,
-    settings: &Settings,
-    records: &RunRecords,
-) -> Result<DataFrame> {
-    let rows = claims(run, settings, records);
+/// `claims.csv` (columns in the README) of [`claims`]' rows.
+pub fn claims_frame(rows: &[ClaimRow]) -> Result<DataFrame> {
     let text = |name: &str, f: fn(&ClaimRow) -> String| {
         Column::new(name.into(), rows.iter().map(f).collect::<Vec<String>>())
     };

@@ -39,6 +39,9 @@ pub fn manifest_file(manifest: &serde_json::Value) -> Result<OutputFile> {
 fn write_into(dir: &Path, files: &[OutputFile]) -> Result<()> {
     for file in files {
         let path = dir.join(&file.name);
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent).map_err(|err| Error::io(parent, err))?;
+        }
         std::fs::write(&path, &file.bytes).map_err(|err| Error::io(&path, err))?;
     }
     Ok(())

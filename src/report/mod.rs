@@ -6,8 +6,10 @@
 //! bytes from the folder's Parquet files and manifest, with no simulation.
 
 pub mod claims;
+pub mod figures;
 pub mod files;
 pub mod front;
+pub mod page;
 pub mod stats;
 pub mod tables;
 
@@ -59,7 +61,7 @@ pub struct Derived {
     /// Table 4 (for the terminal).
     pub table4: DataFrame,
     /// `table4.parquet`, `table4.csv`, `steady_state.csv`, `curves.csv`, `hypervolume.csv`,
-    /// `claims.csv`.
+    /// `claims.csv`, `figures/*.svg` and `*.png`, `report.html`.
     pub files: Vec<OutputFile>,
 }
 
@@ -99,14 +101,28 @@ pub fn record_files(run: &RunDescription, records: &RunRecords) -> Result<Vec<Ou
     Ok(files)
 }
 
-/// Every derived table of `records`.
-pub fn derive(run: &RunDescription, settings: &Settings, records: &RunRecords) -> Result<Derived> {
+/// Every derived table, figure and the page of `records`; `manifest` is the run's
+/// `manifest.json`, summarised on the page.
+pub fn derive(
+    run: &RunDescription,
+    settings: &Settings,
+    records: &RunRecords,
+    manifest: &serde_json::Value,
+) -> Result<Derived> {
     let mut table4 = tables::table4(run, settings, records)?;
+    let mut steady_state = tables::steady_state(run, settings, records)?;
+    let claims = claims::claims(run, settings, records);
+    let (figures, skipped) = figures::figures(run, settings, records)?;
+    let html = page::page(&page::PageInputs {
+        manifest,
+        table4: &table4,
+        steady_state: &steady_state,
+        claims: &claims,
+        figures: &figures,
+        skipped_figures: &skipped,
+    });
     let mut files: Vec<OutputFile> = OutputFile::parquet_and_csv("table4", &mut table4)?.into();
-    files.push(OutputFile::csv(
-        "steady_state",
-        &mut tables::steady_state(run, settings, records)?,
-    )?);
+    files.push(OutputFile::csv("steady_state", &mut steady_state)?);
     files.push(OutputFile::csv(
         "curves",
         &mut tables::curves(run, settings, &records.episodes)?,
@@ -117,13 +133,22 @@ pub fn derive(run: &RunDescription, settings: &Settings, records: &RunRecords) -
     )?);
     files.push(OutputFile::csv(
         "claims",
-        &mut claims::claims_table(run, settings, records)?,
+        &mut claims::claims_frame(&claims)?,
     )?);
+    for figure in figures {
+        files.extend(figure.files);
+    }
+    files.push(OutputFile {
+        name: "report.html".into(),
+        bytes: html.into_bytes(),
+    });
     Ok(Derived { table4, files })
 }
 
-/// What a results folder holds: its description, report settings and records.
+/// What a results folder holds: its manifest, description, report settings and records.
 pub struct ResultsFolder {
+    /// `manifest.json`.
+    pub manifest: serde_json::Value,
     /// The run's description (manifest key `records`).
     pub run: RunDescription,
     /// The report settings the run used (manifest key `report_settings`).
@@ -167,6 +192,7 @@ impl ResultsFolder {
             front: read_front(&dir.join("front.parquet"), &run)?,
         };
         Ok(ResultsFolder {
+            manifest,
             run,
             settings,
             records,
@@ -179,9 +205,18 @@ impl ResultsFolder {
 /// write, so a folder that cannot be read is left unchanged.
 pub fn rewrite(dir: &Path) -> Result<Derived> {
     let folder = ResultsFolder::read(dir)?;
-    let derived = derive(&folder.run, &folder.settings, &folder.records)?;
+    let derived = derive(
+        &folder.run,
+        &folder.settings,
+        &folder.records,
+        &folder.manifest,
+    )?;
     for file in &derived.files {
-        write_atomically(&dir.join(&file.name), &file.bytes)?;
+        let path = dir.join(&file.name);
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent).map_err(|err| Error::io(parent, err))?;
+        }
+        write_atomically(&path, &file.bytes)?;
     }
     Ok(derived)
 }

@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 /// // joint 2 (female, cosine) at t = 0: 30 cos(0 + 360 deg) = 30 deg
 /// assert!((gait.joint_angle_deg(2, 0, 10.0) - 30.0).abs() < 1e-12);
 /// ```
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Serpenoid {
     /// Amplitude of the male (odd) joints, `A_m`, degrees.
     pub amp_male_deg: f64,

@@ -12,7 +12,7 @@ use crate::error::{Error, Result};
 use crate::fuzzy::FuzzyConfig;
 use crate::records::Method;
 pub use crate::records::WeightChange;
-use crate::records::{weight_at, RunDescription, Scenario};
+use crate::records::{weight_at, RunDescription, Scenario, Setup};
 use crate::robot::gait::PhaseMode;
 use crate::robot::{GaitPreset, Serpenoid, PAPER_ACTIONS_DEG};
 use serde::{Deserialize, Serialize};
@@ -339,9 +339,10 @@ impl ExperimentConfig {
             .unwrap_or_else(|| self.tabular.clone())
     }
 
-    /// What the run's records are about, for the report (manifest key `records`).
-    pub fn describe(&self) -> RunDescription {
-        RunDescription {
+    /// What the run's records are about, for the report (manifest key `records`), with the
+    /// calibrated membership scale `joint_p_max_w`.
+    pub fn describe(&self, joint_p_max_w: f64) -> Result<RunDescription> {
+        Ok(RunDescription {
             name: self.name.clone(),
             methods: self.methods(),
             seeds: self.seeds,
@@ -356,6 +357,13 @@ impl ExperimentConfig {
                 })
                 .collect(),
             experiment_seed: self.experiment_seed,
-        }
+            setup: Setup {
+                gait: self.gait.serpenoid()?,
+                actions_deg: self.gait.actions_deg.clone(),
+                control_dt_s: self.env.control_dt_s,
+                fuzzy: self.fuzzy.clone(),
+                joint_p_max_w,
+            },
+        })
     }
 }

@@ -1,0 +1,985 @@
+//! Figures (README, "Figures"), drawn with plotters from the records alone, each as SVG and PNG
+//! into `figures/`: the paper's Figs. 2, 3, 7, 8, 9, 10 and the front. Text uses the bundled DejaVu
+//! Sans (`assets/fonts`), so a PNG has its glyphs on any machine; colours are the Okabe-Ito
+//! palette (colour-blind safe), and every series also differs by its legend entry.
+
+use super::stats;
+use super::tables::{phase_series, Field, PhaseSeries};
+use super::{OutputFile, Settings};
+use crate::error::{Error, Result};
+use crate::records::{oracle_at, EpisodeRecord, Method, RunDescription, RunRecords};
+use crate::robot::N_JOINTS;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::fmt::Display;
+
+/// Okabe-Ito colours, one per method in Table 4 order.
+const METHOD_COLOURS: [RGBColor; 6] = [
+    RGBColor(0xD5, 0x5E, 0x00),
+    RGBColor(0x00, 0x72, 0xB2),
+    RGBColor(0x00, 0x9E, 0x73),
+    RGBColor(0xE6, 0x9F, 0x00),
+    RGBColor(0x56, 0xB4, 0xE9),
+    RGBColor(0xCC, 0x79, 0xA7),
+];
+
+/// Eight distinguishable colours for the joints of Fig. 2 (Okabe-Ito and black).
+const SERIES_COLOURS: [RGBColor; 8] = [
+    RGBColor(0xD5, 0x5E, 0x00),
+    RGBColor(0x00, 0x72, 0xB2),
+    RGBColor(0x00, 0x9E, 0x73),
+    RGBColor(0xE6, 0x9F, 0x00),
+    RGBColor(0x56, 0xB4, 0xE9),
+    RGBColor(0xCC, 0x79, 0xA7),
+    RGBColor(0x00, 0x00, 0x00),
+    RGBColor(0x99, 0x99, 0x99),
+];
+
+/// Most scatter points per method and panel in Fig. 7: every k-th episode, k the smallest step
+/// that keeps the count at or below this.
+pub const SCATTER_POINTS: usize = 1000;
+
+fn colour(method: Method) -> RGBColor {
+    METHOD_COLOURS[Method::ALL
+        .iter()
+        .position(|&m| m == method)
+        .expect("every method is in ALL")]
+}
+
+const FONT: &str = "sans-serif";
+
+fn register_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        plotters::style::register_font(
+            FONT,
+            FontStyle::Normal,
+            include_bytes!("../../assets/fonts/DejaVuSans.ttf"),
+        )
+        .unwrap_or_else(|_| panic!("the bundled font parses"));
+    });
+}
+
+type Drawn = std::result::Result<(), String>;
+
+fn err(e: impl Display) -> String {
+    e.to_string()
+}
+
+/// A figure: its file stem, caption, size and drawing (the same for both backends).
+trait Figure {
+    fn stem(&self) -> &'static str;
+    fn size(&self) -> (u32, u32);
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn;
+}
+
+/// One drawn figure: its files and caption.
+pub struct FigureFiles {
+    /// File stem, e.g. `fig8_learning_curves`.
+    pub stem: &'static str,
+    /// One line for the report page.
+    pub caption: String,
+    /// The SVG text.
+    pub svg: String,
+    /// `figures/<stem>.svg` and `figures/<stem>.png`.
+    pub files: [OutputFile; 2],
+}
+
+fn render(figure: &impl Figure, caption: String) -> Result<FigureFiles> {
+    register_font();
+    let (w, h) = figure.size();
+    let failed = |e: String| Error::Table(format!("figure {}: {e}", figure.stem()));
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(err).map_err(failed)?;
+        figure.draw(&root).map_err(failed)?;
+        root.present().map_err(err).map_err(failed)?;
+    }
+    let mut rgb = vec![0u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(err).map_err(failed)?;
+        figure.draw(&root).map_err(failed)?;
+        root.present().map_err(err).map_err(failed)?;
+    }
+    let mut png_bytes = Vec::new();
+    {
+        let mut encoder = png::Encoder::new(&mut png_bytes, w, h);
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        encoder.set_compression(png::Compression::Best);
+        encoder.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+        let mut writer = encoder.write_header().map_err(err).map_err(failed)?;
+        writer.write_image_data(&rgb).map_err(err).map_err(failed)?;
+    }
+    let stem = figure.stem();
+    Ok(FigureFiles {
+        stem,
+        caption,
+        files: [
+            OutputFile {
+                name: format!("figures/{stem}.svg"),
+                bytes: svg.clone().into_bytes(),
+            },
+            OutputFile {
+                name: format!("figures/{stem}.png"),
+                bytes: png_bytes,
+            },
+        ],
+        svg,
+    })
+}
+
+/// A figure that was not drawn: its stem and why.
+pub type Skipped = (&'static str, String);
+
+/// A block curve point: (episode at the block's middle, mean over seeds, CI low, CI high).
+type BlockPoint = (f64, f64, f64, f64);
+
+/// Every figure the records support, and (stem, reason) for each one they do not.
+pub fn figures(
+    run: &RunDescription,
+    settings: &Settings,
+    records: &RunRecords,
+) -> Result<(Vec<FigureFiles>, Vec<Skipped>)> {
+    let series = phase_series(run, records);
+    let mut drawn = Vec::new();
+    let mut skipped = Vec::new();
+    let freq = run.setup.actions_deg[0];
+    drawn.push(render(
+        &JointAngles { run, freq_deg: freq },
+        format!("Fig. 2: eq. (5) joint angles of the experiment's gait over two cycles at F = {freq} deg per control step."),
+    )?);
+    drawn.push(render(
+        &Memberships { run },
+        "Fig. 3: the fuzzy membership functions of a joint's slot power as configured, and Table 3's rules (a module's label).".into(),
+    )?);
+    let panels = phase_panels(run, &series);
+    if series
+        .iter()
+        .any(|p| matches!(p.method, Method::FiMorl | Method::FiSorl))
+    {
+        drawn.push(render(
+            &Scatter { run, series: &series, panels: &panels },
+            format!("Fig. 7: per-episode (f_v, f_p) of FI-MORL and FI-SORL, one panel per phase (at most {SCATTER_POINTS} episodes per method and panel, evenly spaced)."),
+        )?);
+    } else {
+        skipped.push(("fig7_scatter", "needs FI-MORL or FI-SORL".to_string()));
+    }
+    drawn.push(render(
+        &Curves { run, settings, records, series: &series },
+        format!("Fig. 8: learning curves ({}-episode means over seeds, 95 % bootstrap band; dashed: oracle_u; grey: weight change), and below them the greedy evaluations.", settings.curve_block),
+    )?);
+    if let Some(phase) = half_phase(run) {
+        drawn.push(render(
+            &Boxplots { run, settings, series: &series, phase },
+            format!("Fig. 9: power and velocity per method at w = 0.5, the last {} episodes of every seed.", settings.steady_window),
+        )?);
+    } else {
+        skipped.push(("fig9_boxplots", "needs a phase at w = 0.5".to_string()));
+    }
+    let sweep = epsilon_sweep(run);
+    if sweep.len() > 1 {
+        drawn.push(render(
+            &EpsilonSweep {
+                run,
+                settings,
+                series: &series,
+                scenarios: sweep,
+            },
+            "Fig. 10: FI-MORL's power and velocity per epsilon (block means over seeds).".into(),
+        )?);
+    } else {
+        skipped.push((
+            "fig10_epsilon",
+            "the run is not an epsilon sweep (one-weight scenarios that differ in tabular.epsilon)"
+                .to_string(),
+        ));
+    }
+    if records.front.is_empty() {
+        skipped.push(("front", "report.front_weights is empty".to_string()));
+    } else {
+        drawn.push(render(
+            &Front { run, settings, records, panels: &panels },
+            "The front from one run: each method's greedy policy at every front weight (mean over seeds, 95 % interval whiskers) against the constant actions; hypervolume in the legend.".into(),
+        )?);
+    }
+    Ok((drawn, skipped))
+}
+
+/// The distinct (scenario, phase) panels: every phase, the shared first phase once.
+fn phase_panels(run: &RunDescription, series: &[PhaseSeries<'_>]) -> Vec<(usize, String)> {
+    let mut panels: Vec<(usize, String)> = Vec::new();
+    for p in series {
+        let shared_first = p.phase.start == 0
+            && panels.iter().any(|(s, name)| {
+                name == &p.phase.name
+                    && run.scenarios[*s].schedule[0] == run.scenarios[p.scenario].schedule[0]
+                    && run.scenarios[*s].epsilon == run.scenarios[p.scenario].epsilon
+            });
+        if !shared_first && !panels.contains(&(p.scenario, p.phase.name.clone())) {
+            panels.push((p.scenario, p.phase.name.clone()));
+        }
+    }
+    panels
+}
+
+fn panel_title(run: &RunDescription, (scenario, phase): &(usize, String)) -> String {
+    let s = &run.scenarios[*scenario];
+    let w = s
+        .phases(run.episodes)
+        .into_iter()
+        .find(|p| &p.name == phase)
+        .map_or(f64::NAN, |p| p.weight);
+    if phase == "before" && s.schedule.len() > 1 {
+        format!("w = {w} (before the change)")
+    } else {
+        format!("{}: w = {w} ({phase})", s.name)
+    }
+}
+
+/// The first scenario's first phase at w = 0.5.
+fn half_phase(run: &RunDescription) -> Option<(usize, String)> {
+    run.scenarios.iter().enumerate().find_map(|(i, s)| {
+        s.phases(run.episodes)
+            .into_iter()
+            .find(|p| p.weight == 0.5)
+            .map(|p| (i, p.name))
+    })
+}
+
+/// One-weight scenarios at the first one's weight, if their epsilons differ.
+fn epsilon_sweep(run: &RunDescription) -> Vec<usize> {
+    let single: Vec<usize> = (0..run.scenarios.len())
+        .filter(|&i| run.scenarios[i].schedule.len() == 1)
+        .collect();
+    let Some(&first) = single.first() else {
+        return Vec::new();
+    };
+    let w = run.scenarios[first].schedule[0].w;
+    let same: Vec<usize> = single
+        .into_iter()
+        .filter(|&i| run.scenarios[i].schedule[0].w == w)
+        .collect();
+    let distinct = same
+        .iter()
+        .any(|&i| run.scenarios[i].epsilon != run.scenarios[first].epsilon);
+    if distinct {
+        same
+    } else {
+        Vec::new()
+    }
+}
+
+fn range(values: impl Iterator<Item = f64>, pad: f64) -> std::ops::Range<f64> {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+    if !lo.is_finite() {
+        return 0.0..1.0;
+    }
+    let span = (hi - lo).max(1e-9);
+    (lo - pad * span)..(hi + pad * span)
+}
+
+fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+) -> Drawn {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font((FONT, 13))
+        .draw()
+        .map_err(err)
+}
+
+struct JointAngles<'a> {
+    run: &'a RunDescription,
+    freq_deg: f64,
+}
+
+impl Figure for JointAngles<'_> {
+    fn stem(&self) -> &'static str {
+        "fig2_joint_angles"
+    }
+    fn size(&self) -> (u32, u32) {
+        (900, 500)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
+        let setup = &self.run.setup;
+        let steps = (2.0 * 360.0 / self.freq_deg).ceil() as u64;
+        let dt = setup.control_dt_s;
+        let amplitude = setup
+            .gait
+            .amp_male_deg
+            .max(setup.gait.amp_female_deg)
+            .max(1.0);
+        let mut chart = ChartBuilder::on(root)
+            .caption(
+                format!(
+                    "Fig. 2: joint angles of eq. (5), F = {} deg/step",
+                    self.freq_deg
+                ),
+                (FONT, 20),
+            )
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..steps as f64 * dt, -1.25 * amplitude..1.25 * amplitude)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("time (s)")
+            .y_desc("joint angle (deg)")
+            .label_style((FONT, 13))
+            .draw()
+            .map_err(err)?;
+        for joint in 1..=N_JOINTS {
+            let c = SERIES_COLOURS[joint - 1];
+            let kind = if joint % 2 == 1 { "male" } else { "female" };
+            chart
+                .draw_series(LineSeries::new(
+                    (0..=steps).map(|t| {
+                        (
+                            t as f64 * dt,
+                            setup.gait.joint_angle_deg(joint, t, self.freq_deg),
+                        )
+                    }),
+                    c.stroke_width(2),
+                ))
+                .map_err(err)?
+                .label(format!("joint {joint} ({kind})"))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                });
+        }
+        legend(&mut chart, SeriesLabelPosition::UpperRight)
+    }
+}
+
+struct Memberships<'a> {
+    run: &'a RunDescription,
+}
+
+impl Figure for Memberships<'_> {
+    fn stem(&self) -> &'static str {
+        "fig3_memberships"
+    }
+    fn size(&self) -> (u32, u32) {
+        (1100, 480)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
+        let setup = &self.run.setup;
+        let (left, right) = root.split_horizontally(700);
+        let scale = setup.joint_p_max_w;
+        let variable = setup.fuzzy.variable(scale);
+        let mut chart = ChartBuilder::on(&left)
+            .caption("Fig. 3: memberships of a joint's slot power", (FONT, 20))
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(50)
+            .build_cartesian_2d(0.0..1.1 * scale, 0.0..1.1)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("joint power P_i,k (W)")
+            .y_desc("degree of membership")
+            .label_style((FONT, 13))
+            .draw()
+            .map_err(err)?;
+        for (index, name) in ["Low", "Medium", "High"].iter().enumerate() {
+            let c = SERIES_COLOURS[index];
+            let set = variable.sets[index];
+            chart
+                .draw_series(LineSeries::new(
+                    (0..=400).map(|k| {
+                        let x = 1.1 * scale * f64::from(k) / 400.0;
+                        (x, set.degree(x))
+                    }),
+                    c.stroke_width(3),
+                ))
+                .map_err(err)?
+                .label(*name)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(3))
+                });
+        }
+        legend(&mut chart, SeriesLabelPosition::MiddleRight)?;
+        let mut rules = ChartBuilder::on(&right)
+            .caption("Table 3: module label", (FONT, 20))
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..3.0, 0.0..3.0)
+            .map_err(err)?;
+        rules
+            .configure_mesh()
+            .disable_mesh()
+            .x_labels(0)
+            .y_labels(0)
+            .x_desc("male joint (odd): Low | Medium | High")
+            .y_desc("female joint (even): Low | Medium | High")
+            .label_style((FONT, 13))
+            .draw()
+            .map_err(err)?;
+        for rule in crate::fuzzy::TABLE3_RULES {
+            let (x, y) = (rule.male as usize as f64, rule.female as usize as f64);
+            let shade = SERIES_COLOURS[rule.output as usize].mix(0.35);
+            rules
+                .draw_series([Rectangle::new([(x, y), (x + 1.0, y + 1.0)], shade.filled())])
+                .map_err(err)?;
+            rules
+                .draw_series([Text::new(
+                    format!("{:?}", rule.output),
+                    (x + 0.2, y + 0.6),
+                    (FONT, 16),
+                )])
+                .map_err(err)?;
+        }
+        Ok(())
+    }
+}
+
+struct Scatter<'a> {
+    run: &'a RunDescription,
+    series: &'a [PhaseSeries<'a>],
+    panels: &'a [(usize, String)],
+}
+
+/// Every k-th of `records`, k the smallest step that keeps at most [`SCATTER_POINTS`].
+pub fn subsample<'a>(records: &[&'a EpisodeRecord]) -> Vec<&'a EpisodeRecord> {
+    let step = records.len().div_ceil(SCATTER_POINTS).max(1);
+    records.iter().step_by(step).copied().collect()
+}
+
+impl Figure for Scatter<'_> {
+    fn stem(&self) -> &'static str {
+        "fig7_scatter"
+    }
+    fn size(&self) -> (u32, u32) {
+        (420 * self.panels.len().max(1) as u32, 460)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
+        let areas = root.split_evenly((1, self.panels.len().max(1)));
+        for (area, panel) in areas.iter().zip(self.panels) {
+            let mut chart = ChartBuilder::on(area)
+                .caption(
+                    format!("Fig. 7: {}", panel_title(self.run, panel)),
+                    (FONT, 15),
+                )
+                .margin(10)
+                .x_label_area_size(45)
+                .y_label_area_size(50)
+                .build_cartesian_2d(0.0..1.0, 0.0..1.0)
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc("f_v (velocity objective)")
+                .y_desc("f_p (power objective)")
+                .label_style((FONT, 12))
+                .draw()
+                .map_err(err)?;
+            for method in [Method::FiMorl, Method::FiSorl] {
+                let Some(p) = self.series.iter().find(|p| {
+                    p.method == method && p.scenario == panel.0 && p.phase.name == panel.1
+                }) else {
+                    continue;
+                };
+                let all: Vec<&EpisodeRecord> = p
+                    .seeds
+                    .iter()
+                    .flat_map(|s| s.episodes.iter().copied())
+                    .collect();
+                let c = colour(method);
+                chart
+                    .draw_series(
+                        subsample(&all)
+                            .into_iter()
+                            .map(|r| Circle::new((r.f_v, r.f_p), 2, c.mix(0.5).filled())),
+                    )
+                    .map_err(err)?
+                    .label(method.name())
+                    .legend(move |(x, y)| Circle::new((x + 8, y), 4, c.filled()));
+            }
+            legend(&mut chart, SeriesLabelPosition::LowerRight)?;
+        }
+        Ok(())
+    }
+}
+
+/// Block means of one field over seeds: (block start, mean, CI low, CI high).
+fn block_curve(
+    p: &PhaseSeries<'_>,
+    block: usize,
+    f: Field,
+    settings: &Settings,
+    rng: &mut rand_chacha::ChaCha8Rng,
+) -> Vec<BlockPoint> {
+    let len = p.seeds.iter().map(|s| s.episodes.len()).min().unwrap_or(0);
+    (0..len)
+        .step_by(block.max(1))
+        .map(|start| {
+            let end = (start + block).min(len);
+            let means: Vec<f64> = p
+                .seeds
+                .iter()
+                .map(|s| {
+                    stats::mean(
+                        &s.episodes[start..end]
+                            .iter()
+                            .map(|r| f(r))
+                            .collect::<Vec<_>>(),
+                    )
+                })
+                .collect();
+            let (lo, hi) = stats::bootstrap_ci(&means, settings.bootstrap_resamples, rng)
+                .unwrap_or((f64::NAN, f64::NAN));
+            (
+                f64::from(p.phase.start) + start as f64 + (end - start) as f64 / 2.0,
+                stats::mean(&means),
+                lo,
+                hi,
+            )
+        })
+        .collect()
+}
+
+struct Curves<'a> {
+    run: &'a RunDescription,
+    settings: &'a Settings,
+    records: &'a RunRecords,
+    series: &'a [PhaseSeries<'a>],
+}
+
+impl Figure for Curves<'_> {
+    fn stem(&self) -> &'static str {
+        "fig8_learning_curves"
+    }
+    fn size(&self) -> (u32, u32) {
+        (620 * self.run.scenarios.len() as u32, 900)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
+        let columns = self.run.scenarios.len();
+        let areas = root.split_evenly((2, columns));
+        let episodes = f64::from(self.run.episodes);
+        for (index, scenario) in self.run.scenarios.iter().enumerate() {
+            let phases = scenario.phases(self.run.episodes);
+            for (row, greedy) in [(0, false), (1, true)] {
+                let area = &areas[row * columns + index];
+                let title = if greedy {
+                    format!("Fig. 8: {}, greedy evaluations", scenario.name)
+                } else {
+                    format!("Fig. 8: {}, training return", scenario.name)
+                };
+                let mut chart = ChartBuilder::on(area)
+                    .caption(title, (FONT, 16))
+                    .margin(10)
+                    .x_label_area_size(45)
+                    .y_label_area_size(55)
+                    .build_cartesian_2d(0.0..episodes, 0.0..1.0)
+                    .map_err(err)?;
+                chart
+                    .configure_mesh()
+                    .x_desc("episode")
+                    .y_desc("return U (mean over seeds)")
+                    .label_style((FONT, 12))
+                    .draw()
+                    .map_err(err)?;
+                for change in &scenario.schedule[1..] {
+                    let x = f64::from(change.episode);
+                    chart
+                        .draw_series(LineSeries::new(
+                            [(x, 0.0), (x, 1.0)],
+                            RGBColor(0x99, 0x99, 0x99).stroke_width(2),
+                        ))
+                        .map_err(err)?;
+                }
+                let mut oracle_labelled = false;
+                for phase in &phases {
+                    if let Some((oracle_u, _)) = oracle_at(&self.records.oracle, phase.weight) {
+                        let series = chart
+                            .draw_series(DashedLineSeries::new(
+                                [
+                                    (f64::from(phase.start), oracle_u),
+                                    (f64::from(phase.end), oracle_u),
+                                ],
+                                6,
+                                4,
+                                BLACK.stroke_width(2),
+                            ))
+                            .map_err(err)?;
+                        if !oracle_labelled {
+                            series
+                                .label("oracle_u (best constant action)")
+                                .legend(|(x, y)| {
+                                    PathElement::new(
+                                        vec![(x, y), (x + 18, y)],
+                                        BLACK.stroke_width(2),
+                                    )
+                                });
+                            oracle_labelled = true;
+                        }
+                    }
+                }
+                for &method in &self.run.methods {
+                    let c = colour(method);
+                    let mut points: Vec<(f64, f64)> = Vec::new();
+                    let mut band: Vec<(f64, f64, f64)> = Vec::new();
+                    for p in self
+                        .series
+                        .iter()
+                        .filter(|p| p.method == method && p.scenario == index)
+                    {
+                        if greedy {
+                            let Some(evals) = p.evaluations() else {
+                                continue;
+                            };
+                            let count = evals.iter().map(Vec::len).min().unwrap_or(0);
+                            for k in 0..count {
+                                let returns: Vec<f64> =
+                                    evals.iter().map(|e| e[k].return_u).collect();
+                                let x = f64::from(p.phase.start + evals[0][k].episodes);
+                                points.push((x, stats::mean(&returns)));
+                            }
+                        } else {
+                            let mut rng = stats::stream(
+                                self.run.experiment_seed,
+                                &format!(
+                                    "fig8/{}/{}/{}",
+                                    method.name(),
+                                    scenario.name,
+                                    p.phase.name
+                                ),
+                            );
+                            for (x, mean, lo, hi) in block_curve(
+                                p,
+                                self.settings.curve_block as usize,
+                                |r| r.return_u,
+                                self.settings,
+                                &mut rng,
+                            ) {
+                                points.push((x, mean));
+                                band.push((x, lo, hi));
+                            }
+                        }
+                    }
+                    if !band.is_empty() {
+                        let polygon: Vec<(f64, f64)> = band
+                            .iter()
+                            .map(|&(x, lo, _)| (x, lo))
+                            .chain(band.iter().rev().map(|&(x, _, hi)| (x, hi)))
+                            .collect();
+                        chart
+                            .draw_series([Polygon::new(polygon, c.mix(0.18).filled())])
+                            .map_err(err)?;
+                    }
+                    chart
+                        .draw_series(LineSeries::new(points, c.stroke_width(2)))
+                        .map_err(err)?
+                        .label(method.name())
+                        .legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                        });
+                }
+                legend(&mut chart, SeriesLabelPosition::LowerRight)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+struct Boxplots<'a> {
+    run: &'a RunDescription,
+    settings: &'a Settings,
+    series: &'a [PhaseSeries<'a>],
+    phase: (usize, String),
+}
+
+impl Figure for Boxplots<'_> {
+    fn stem(&self) -> &'static str {
+        "fig9_boxplots"
+    }
+    fn size(&self) -> (u32, u32) {
+        (1100, 480)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
+        let methods = &self.run.methods;
+        let names: Vec<&str> = methods.iter().map(|m| m.name()).collect();
+        let window = self.settings.steady_window as usize;
+        let panels: [(&str, &str, Field); 2] = [
+            ("Fig. 9: power at w = 0.5", "power (W)", |r| r.power_w),
+            ("Fig. 9: velocity at w = 0.5", "velocity (m/s)", |r| {
+                r.velocity_mps
+            }),
+        ];
+        let areas = root.split_evenly((1, 2));
+        for (area, (title, unit, f)) in areas.iter().zip(panels) {
+            let values: Vec<Vec<f64>> = methods
+                .iter()
+                .map(|&m| {
+                    self.series
+                        .iter()
+                        .find(|p| {
+                            p.method == m
+                                && p.scenario == self.phase.0
+                                && p.phase.name == self.phase.1
+                        })
+                        .map(|p| {
+                            p.seeds
+                                .iter()
+                                .flat_map(|s| {
+                                    s.episodes[s.episodes.len().saturating_sub(window)..]
+                                        .iter()
+                                        .map(|r| f(r))
+                                })
+                                .collect()
+                        })
+                        .unwrap_or_default()
+                })
+                .collect();
+            let y = range(values.iter().flatten().copied(), 0.05);
+            let mut chart = ChartBuilder::on(area)
+                .caption(title, (FONT, 18))
+                .margin(12)
+                .x_label_area_size(45)
+                .y_label_area_size(60)
+                .build_cartesian_2d(
+                    (0..methods.len() as i32).into_segmented(),
+                    (y.start as f32)..(y.end as f32),
+                )
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .disable_x_mesh()
+                .x_desc("method")
+                .y_desc(unit)
+                .x_label_formatter(&|v| match v {
+                    SegmentValue::CenterOf(i) => names
+                        .get(*i as usize)
+                        .map_or(String::new(), |s| s.to_string()),
+                    _ => String::new(),
+                })
+                .label_style((FONT, 13))
+                .draw()
+                .map_err(err)?;
+            for (index, (method, values)) in methods.iter().zip(&values).enumerate() {
+                if values.is_empty() {
+                    continue;
+                }
+                let c = colour(*method);
+                chart
+                    .draw_series([Boxplot::new_vertical(
+                        SegmentValue::CenterOf(index as i32),
+                        &Quartiles::new(values),
+                    )
+                    .width(30)
+                    .style(c.stroke_width(2))])
+                    .map_err(err)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+struct EpsilonSweep<'a> {
+    run: &'a RunDescription,
+    settings: &'a Settings,
+    series: &'a [PhaseSeries<'a>],
+    scenarios: Vec<usize>,
+}
+
+impl Figure for EpsilonSweep<'_> {
+    fn stem(&self) -> &'static str {
+        "fig10_epsilon"
+    }
+    fn size(&self) -> (u32, u32) {
+        (1100, 480)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
+        let panels: [(&str, &str, Field); 2] = [
+            ("Fig. 10(a): power per epsilon", "power (W)", |r| r.power_w),
+            ("Fig. 10(b): velocity per epsilon", "velocity (m/s)", |r| {
+                r.velocity_mps
+            }),
+        ];
+        let areas = root.split_evenly((1, 2));
+        for (area, (title, unit, f)) in areas.iter().zip(panels) {
+            let curves: Vec<(usize, Vec<BlockPoint>)> = self
+                .scenarios
+                .iter()
+                .filter_map(|&s| {
+                    let p = self
+                        .series
+                        .iter()
+                        .find(|p| p.method == Method::FiMorl && p.scenario == s)?;
+                    let mut rng = stats::stream(
+                        self.run.experiment_seed,
+                        &format!("fig10/{}/{unit}", self.run.scenarios[s].name),
+                    );
+                    Some((
+                        s,
+                        block_curve(
+                            p,
+                            self.settings.curve_block as usize,
+                            f,
+                            self.settings,
+                            &mut rng,
+                        ),
+                    ))
+                })
+                .collect();
+            let y = range(curves.iter().flat_map(|(_, c)| c.iter().map(|p| p.1)), 0.1);
+            let mut chart = ChartBuilder::on(area)
+                .caption(title, (FONT, 18))
+                .margin(12)
+                .x_label_area_size(45)
+                .y_label_area_size(65)
+                .build_cartesian_2d(0.0..f64::from(self.run.episodes), y)
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc("episode")
+                .y_desc(unit)
+                .label_style((FONT, 13))
+                .draw()
+                .map_err(err)?;
+            for (k, (s, curve)) in curves.into_iter().enumerate() {
+                let c = SERIES_COLOURS[k % SERIES_COLOURS.len()];
+                chart
+                    .draw_series(LineSeries::new(
+                        curve.iter().map(|p| (p.0, p.1)),
+                        c.stroke_width(2),
+                    ))
+                    .map_err(err)?
+                    .label(format!("epsilon = {}", self.run.scenarios[s].epsilon))
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                    });
+            }
+            legend(&mut chart, SeriesLabelPosition::LowerRight)?;
+        }
+        Ok(())
+    }
+}
+
+struct Front<'a> {
+    run: &'a RunDescription,
+    settings: &'a Settings,
+    records: &'a RunRecords,
+    panels: &'a [(usize, String)],
+}
+
+impl Figure for Front<'_> {
+    fn stem(&self) -> &'static str {
+        "front"
+    }
+    fn size(&self) -> (u32, u32) {
+        (460 * self.panels.len().max(1) as u32, 500)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
+        let areas = root.split_evenly((1, self.panels.len().max(1)));
+        let constant = super::front::constant_action_points(&self.records.oracle);
+        let constant_hv =
+            stats::hypervolume(&constant.iter().map(|&(_, p, v)| (p, v)).collect::<Vec<_>>());
+        let groups = super::front::front_groups(&self.records.front);
+        for (area, panel) in areas.iter().zip(self.panels) {
+            let mut chart = ChartBuilder::on(area)
+                .caption(
+                    format!("Front: {}", panel_title(self.run, panel)),
+                    (FONT, 15),
+                )
+                .margin(10)
+                .x_label_area_size(45)
+                .y_label_area_size(50)
+                .build_cartesian_2d(0.0..1.05, 0.0..1.05)
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc("f_v (velocity objective)")
+                .y_desc("f_p (power objective)")
+                .label_style((FONT, 12))
+                .draw()
+                .map_err(err)?;
+            chart
+                .draw_series(
+                    constant
+                        .iter()
+                        .map(|&(_, p, v)| Cross::new((v, p), 6, BLACK.stroke_width(2))),
+                )
+                .map_err(err)?
+                .label(format!("constant actions (HV {constant_hv:.3})"))
+                .legend(|(x, y)| Cross::new((x + 8, y), 5, BLACK.stroke_width(2)));
+            for group in &groups {
+                let first = &group[0][0];
+                let phase =
+                    self.run.scenarios[first.scenario].phase_of(first.episode, self.run.episodes);
+                if first.scenario != panel.0 || phase.name != panel.1 {
+                    continue;
+                }
+                let c = colour(first.method);
+                let weights: Vec<f64> = group[0].iter().map(|r| r.w_eval).collect();
+                let mut rng = stats::stream(
+                    self.run.experiment_seed,
+                    &format!("front/{}/{}/{}", first.method.name(), panel.0, panel.1),
+                );
+                let mut points = Vec::new();
+                for (k, _) in weights.iter().enumerate() {
+                    let fp: Vec<f64> = group
+                        .iter()
+                        .filter_map(|s| s.get(k))
+                        .map(|r| r.f_p)
+                        .collect();
+                    let fv: Vec<f64> = group
+                        .iter()
+                        .filter_map(|s| s.get(k))
+                        .map(|r| r.f_v)
+                        .collect();
+                    let ci = |v: &[f64], rng: &mut rand_chacha::ChaCha8Rng| {
+                        stats::bootstrap_ci(v, self.settings.bootstrap_resamples, rng)
+                            .unwrap_or((f64::NAN, f64::NAN))
+                    };
+                    let (p_ci, v_ci) = (ci(&fp, &mut rng), ci(&fv, &mut rng));
+                    points.push((stats::mean(&fv), stats::mean(&fp), v_ci, p_ci));
+                }
+                let hv: Vec<f64> = group
+                    .iter()
+                    .map(|s| {
+                        stats::hypervolume(&s.iter().map(|r| (r.f_p, r.f_v)).collect::<Vec<_>>())
+                    })
+                    .collect();
+                chart
+                    .draw_series(points.iter().map(|&(v, p, _, (lo, hi))| {
+                        ErrorBar::new_vertical(v, lo, p, hi, c.stroke_width(1), 6)
+                    }))
+                    .map_err(err)?;
+                chart
+                    .draw_series(points.iter().map(|&(v, p, (lo, hi), _)| {
+                        ErrorBar::new_horizontal(p, lo, v, hi, c.stroke_width(1), 6)
+                    }))
+                    .map_err(err)?;
+                chart
+                    .draw_series(LineSeries::new(
+                        points.iter().map(|p| (p.0, p.1)),
+                        c.stroke_width(2),
+                    ))
+                    .map_err(err)?
+                    .label(format!(
+                        "{} (HV {:.3})",
+                        first.method.name(),
+                        stats::mean(&hv)
+                    ))
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                    });
+            }
+            legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+        }
+        Ok(())
+    }
+}
