@@ -49,11 +49,13 @@ pub enum Error {
         message: String,
     },
     /// The simulation raised a warning (bad qacc, auto-reset, contact overflow...); the rollout is void.
-    #[error("MuJoCo simulation warning at t = {time_s:.3} s: {warning} ({message})")]
+    #[error("{}: MuJoCo simulation warning {warning} ({message}; detected at the end of the slot, t = {time_s:.3} s)", model.display())]
     SimulationWarning {
+        /// The model file.
+        model: PathBuf,
         /// Warning kind, named after `mjtWarning`.
         warning: &'static str,
-        /// Simulated time when it was detected.
+        /// Simulated time when it was detected (MuJoCo's message gives the time it occurred).
         time_s: f64,
         /// MuJoCo's message, if it sent one.
         message: String,

@@ -46,6 +46,12 @@ struct RunArgs {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+    /// Continue an interrupted run of the same resolved config (finished tasks are kept).
+    #[arg(long)]
+    resume: bool,
+    /// Run only shard I of N (0-based) of the tasks into the partial folder --out.
+    #[arg(long, value_name = "I/N")]
+    shard: Option<String>,
 }
 
 #[derive(Subcommand)]
@@ -57,13 +63,21 @@ enum Command {
         /// A results folder written by `snakegait run`.
         results_dir: PathBuf,
     },
+    /// Join the partial folders of `run --shard I/N` into one results folder.
+    Merge {
+        /// The results folder to write.
+        out: PathBuf,
+        /// The shards' partial folders.
+        #[arg(required = true)]
+        partials: Vec<PathBuf>,
+    },
     /// Run one constant gait and write its per-slot CSV.
     Rollout {
         /// MJCF model file.
         #[arg(long, default_value = DEFAULT_MODEL)]
         model: PathBuf,
         /// Gait frequency F, degrees per control step.
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         freq_deg: f64,
         /// Amplitude A_m = A_f, degrees.
         #[arg(long, default_value_t = 30.0)]
@@ -122,6 +136,19 @@ fn main() -> ExitCode {
 fn run(command: Command) -> Result<()> {
     match command {
         Command::Run(args) => experiment(&args),
+        Command::Merge { out, partials } => {
+            let summary = snakegait::experiment::merge(&out, &partials)?;
+            if let Some(table4) = &summary.table4 {
+                print!("{}", report::tables::format_table4(table4)?);
+            }
+            eprintln!(
+                "results in {} ({} tasks from {} partial folders)",
+                summary.out_dir.display(),
+                summary.tasks_resumed,
+                partials.len()
+            );
+            Ok(())
+        }
         Command::Report { results_dir } => {
             report::rewrite(&results_dir)?;
             eprintln!("tables rewritten in {}", results_dir.display());
@@ -149,6 +176,13 @@ fn run(command: Command) -> Result<()> {
             agents,
             agent_episodes,
         } => {
+            if steps == 0 {
+                return Err(Error::InvalidValue {
+                    key: "--steps".into(),
+                    value: "0".into(),
+                    reason: "must be at least 1".into(),
+                });
+            }
             let model = Model::from_xml(model)?;
             print!(
                 "{}",
@@ -178,21 +212,54 @@ fn experiment(cli: &RunArgs) -> Result<()> {
         .config
         .as_deref()
         .expect("clap requires CONFIG without a subcommand");
+    let shard = cli.shard.as_deref().map(parse_shard).transpose()?;
+    if shard.is_some() && cli.out.is_none() {
+        return Err(Error::InvalidValue {
+            key: "--shard".into(),
+            value: cli.shard.clone().unwrap_or_default(),
+            reason: "needs --out PARTIAL_FOLDER".into(),
+        });
+    }
     let options = RunOptions {
         overrides: cli.set.clone(),
         out: cli.out.clone(),
         threads: cli.threads,
         progress: !cli.quiet,
+        resume: cli.resume,
+        shard,
     };
     let summary = snakegait::experiment::run(config, &options)?;
-    print!("{}", report::tables::format_table4(&summary.table4)?);
+    if let Some(table4) = &summary.table4 {
+        print!("{}", report::tables::format_table4(table4)?);
+    }
     eprintln!(
-        "results in {} ({:.1} s, {} threads)",
+        "{} in {} ({:.1} s, {} threads, {} tasks run, {} resumed)",
+        if shard.is_some() { "shard" } else { "results" },
         summary.out_dir.display(),
         summary.wall_s,
-        summary.threads
+        summary.threads,
+        summary.tasks_run,
+        summary.tasks_resumed
     );
     Ok(())
+}
+
+/// `I/N` of `--shard`.
+fn parse_shard(text: &str) -> Result<(usize, usize)> {
+    let invalid = || Error::InvalidValue {
+        key: "--shard".into(),
+        value: text.into(),
+        reason: "expected I/N with 0 <= I < N, e.g. 0/2".into(),
+    };
+    let (i, n) = text.split_once('/').ok_or_else(invalid)?;
+    let (i, n): (usize, usize) = (
+        i.trim().parse().map_err(|_| invalid())?,
+        n.trim().parse().map_err(|_| invalid())?,
+    );
+    if n == 0 || i >= n {
+        return Err(invalid());
+    }
+    Ok((i, n))
 }
 
 fn rollout(

@@ -2,15 +2,19 @@
 
 pub mod calibration;
 pub mod config;
+pub mod partial;
 pub mod runner;
 
 use crate::error::{Error, Result};
 use crate::mujoco::Model;
+use crate::records::RunRecords;
 use crate::report::{self, files, OutputFile};
 use calibration::ActionSummary;
 use config::ExperimentConfig;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use partial::Partial;
 use polars::prelude::DataFrame;
+use runner::Task;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -25,21 +29,102 @@ pub struct RunOptions {
     pub threads: Option<usize>,
     /// Draw the progress bar on stderr.
     pub progress: bool,
+    /// Continue an interrupted run of the same resolved config.
+    pub resume: bool,
+    /// Run only shard `(index, count)` of the tasks into a partial folder.
+    pub shard: Option<(usize, usize)>,
 }
+
+/// The most worker threads a run accepts (more than this many cores is a typo, not a machine).
+pub const MAX_THREADS: usize = 256;
 
 /// What a finished run reports.
 pub struct RunSummary {
-    /// The results folder.
+    /// The results folder (a shard: its partial folder).
     pub out_dir: PathBuf,
-    /// Table 4, as written.
-    pub table4: DataFrame,
+    /// Table 4, as written (none for a shard).
+    pub table4: Option<DataFrame>,
     /// Wall time of the whole run, seconds.
     pub wall_s: f64,
     /// Threads used.
     pub threads: usize,
+    /// Tasks computed by this process, and tasks found finished (resumed).
+    pub tasks_run: usize,
+    /// Tasks a resumed run found finished.
+    pub tasks_resumed: usize,
 }
 
-/// Runs the experiment in `config_path` and writes its results folder.
+fn threads(requested: Option<usize>) -> Result<usize> {
+    match requested {
+        Some(n) if n == 0 || n > MAX_THREADS => Err(Error::InvalidValue {
+            key: "--threads".into(),
+            value: n.to_string(),
+            reason: format!("must be in 1..={MAX_THREADS}"),
+        }),
+        Some(n) => Ok(n),
+        None => Ok(std::thread::available_parallelism().map_or(1, |n| n.get())),
+    }
+}
+
+/// Refuses an output location that is a file or a folder snakegait did not write (it is left
+/// untouched); an empty folder, a results folder (replaced at the end) or, for a shard, a partial
+/// folder are fine.
+fn check_output(out_dir: &Path, shard: bool) -> Result<()> {
+    let refuse = |message: &str| {
+        Err(Error::Results {
+            path: out_dir.to_path_buf(),
+            message: message.into(),
+        })
+    };
+    if !out_dir.exists() {
+        return Ok(());
+    }
+    if !out_dir.is_dir() {
+        return refuse(
+            "exists and is not a folder; snakegait leaves it alone (choose another --out)",
+        );
+    }
+    let empty = std::fs::read_dir(out_dir)
+        .map_err(|err| Error::io(out_dir, err))?
+        .next()
+        .is_none();
+    let results = report::ResultsFolder::is_results_folder(out_dir);
+    let partial = out_dir.join("run.json").is_file();
+    if empty || (!shard && results) || (shard && partial) {
+        Ok(())
+    } else if shard {
+        refuse("exists and is not a snakegait partial folder; snakegait leaves it alone (choose another --out)")
+    } else {
+        refuse("exists and is not a snakegait results folder (no manifest.json); snakegait leaves it alone (choose another --out)")
+    }
+}
+
+/// What a run is, for `--resume` and `merge`: the resolved config and the shard.
+fn identity(config: &ExperimentConfig, shard: Option<(usize, usize)>) -> serde_json::Value {
+    serde_json::json!({
+        "config": config,
+        "shard": shard.map(|(index, count)| serde_json::json!({"index": index, "count": count})),
+    })
+}
+
+fn progress_bar(show: bool, episodes: u64) -> ProgressBar {
+    let progress = if show {
+        ProgressBar::with_draw_target(Some(episodes), ProgressDrawTarget::stderr())
+    } else {
+        ProgressBar::hidden()
+    };
+    progress.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} episodes, ETA {eta}",
+        )
+        .expect("static template"),
+    );
+    progress
+}
+
+/// Runs the experiment in `config_path` and writes its results folder (or, with a shard, its
+/// partial folder). The output location is checked and locked before any simulation; every
+/// finished task is saved at once, so a killed run continues with `--resume`.
 pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
     let started = Instant::now();
     let config = ExperimentConfig::load(config_path, &options.overrides)?;
@@ -47,61 +132,227 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         .out
         .clone()
         .unwrap_or_else(|| config.output_dir.join(&config.name));
-    let threads = match options.threads {
-        Some(0) => {
+    let threads = threads(options.threads)?;
+    if let Some((index, count)) = options.shard {
+        if count == 0 || index >= count {
             return Err(Error::InvalidValue {
-                key: "--threads".into(),
-                value: "0".into(),
-                reason: "must be at least 1".into(),
-            })
+                key: "--shard".into(),
+                value: format!("{index}/{count}"),
+                reason: "must be I/N with 0 <= I < N".into(),
+            });
         }
-        Some(n) => n,
-        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    }
+    check_output(&out_dir, options.shard.is_some())?;
+    let partial_dir = match options.shard {
+        Some(_) => out_dir.clone(),
+        None => partial::beside(&out_dir)?,
     };
+    let partial = Partial::open(&partial_dir)?;
+    partial.claim(&identity(&config, options.shard), options.resume)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .map_err(|err| Error::io("rayon thread pool", std::io::Error::other(err.to_string())))?;
-    let (summaries, records, normalization) = pool.install(|| -> Result<_> {
-        let (experiment, summaries) = prepare(&config, config_path)?;
-        let progress = if options.progress {
-            ProgressBar::with_draw_target(
-                Some(experiment.simulated_episodes()),
-                ProgressDrawTarget::stderr(),
-            )
-        } else {
-            ProgressBar::hidden()
-        };
-        progress.set_style(
-            ProgressStyle::with_template(
-                "{elapsed_precise} [{bar:40}] {pos}/{len} episodes, ETA {eta}",
-            )
-            .expect("static template"),
-        );
-        let records = experiment.run(&progress)?;
-        progress.finish_and_clear();
-        Ok((summaries, records, *experiment.normalization()))
+    let (experiment, summaries) = pool.install(|| prepare(&config, config_path))?;
+    let normalization = *experiment.normalization();
+    let run = config.describe(normalization.joint_p_max_w)?;
+    let all = runner::tasks(&config);
+    let mine = match options.shard {
+        Some((index, count)) => partial::shard_of(&all, index, count),
+        None => all,
+    };
+    let finished = partial.finished(&run)?;
+    let done_ids: Vec<&String> = finished.iter().map(|(id, _)| id).collect();
+    let todo: Vec<Task> = mine
+        .iter()
+        .filter(|t| !done_ids.contains(&&t.id(&config)))
+        .cloned()
+        .collect();
+    let progress = progress_bar(
+        options.progress,
+        todo.iter().map(|t| experiment.task_episodes(t)).sum(),
+    );
+    let (computed, oracle) = pool.install(|| -> Result<_> {
+        let computed = experiment.run_tasks(&todo, &progress, &|task, records| {
+            partial.save_task(&task.id(&config), &run, records)
+        })?;
+        Ok((computed, experiment.oracle()?))
     })?;
+    progress.finish_and_clear();
+    let (tasks_run, tasks_resumed) = (computed.len(), finished.len());
+    let mut records = RunRecords {
+        oracle,
+        ..RunRecords::default()
+    };
+    for (_, r) in finished {
+        records.extend(r);
+    }
+    for (_, r) in computed {
+        records.extend(r);
+    }
+    records.sort();
+    let calibration = calibration_json(&summaries, &normalization);
+    let wall_s = started.elapsed().as_secs_f64();
+    let info = serde_json::json!({
+        "config_file": config_path.display().to_string(),
+        "overrides": options.overrides,
+        "calibration": calibration,
+    });
+    if options.shard.is_some() {
+        partial.save_oracle(&records)?;
+        let path = partial.dir().join("info.json");
+        report::write_atomically(&path, format!("{info:#}\n").as_bytes())?;
+        return Ok(RunSummary {
+            out_dir,
+            table4: None,
+            wall_s,
+            threads,
+            tasks_run,
+            tasks_resumed,
+        });
+    }
+    let manifest = manifest(&config, &info, threads, wall_s);
+    let table4 = finish(&out_dir, partial, &config, &records, manifest)?;
+    Ok(RunSummary {
+        out_dir,
+        table4: Some(table4),
+        wall_s,
+        threads,
+        tasks_run,
+        tasks_resumed,
+    })
+}
+
+/// Derives every table, figure and the page, writes the results folder through the partial
+/// folder's staging area, renames it into place (replacing an earlier results folder) and removes
+/// the partial folder.
+fn finish(
+    out_dir: &Path,
+    partial: Partial,
+    config: &ExperimentConfig,
+    records: &RunRecords,
+    mut manifest: serde_json::Value,
+) -> Result<DataFrame> {
+    let normalization: crate::env::Normalization =
+        serde_json::from_value(manifest["calibration"]["normalization"].clone())
+            .map_err(|err| Error::Table(err.to_string()))?;
     let run = config.describe(normalization.joint_p_max_w)?;
     let settings = config.report.settings();
-    let wall_s = started.elapsed().as_secs_f64();
-    let mut manifest = manifest(&config, config_path, options, threads, wall_s, &summaries);
     manifest[report::MANIFEST_RECORDS] = serde_json::json!(run);
     manifest[report::MANIFEST_SETTINGS] = serde_json::json!(settings);
-    let derived = report::derive(&run, &settings, &records, &manifest)?;
-    let mut output = report::record_files(&run, &records)?;
+    let derived = report::derive(&run, &settings, records, &manifest)?;
+    let mut output = report::record_files(&run, records)?;
     output.extend(derived.files);
     output.push(OutputFile::csv(
         "normalization",
         &mut calibration::normalization_frame(&normalization)?,
     )?);
     output.push(files::manifest_file(&manifest)?);
-    files::write_folder(&out_dir, &output)?;
+    files::write_folder(out_dir, &partial.staging(), &output)?;
+    partial.remove()?;
+    Ok(derived.table4)
+}
+
+/// `snakegait merge OUT PARTIAL...`: checks that the partial folders come from the same config and
+/// shard count and hold every task exactly once, then writes the results folder `out`.
+pub fn merge(out_dir: &Path, partials: &[PathBuf]) -> Result<RunSummary> {
+    let started = Instant::now();
+    let Some(first) = partials.first() else {
+        return Err(Error::InvalidValue {
+            key: "PARTIAL".into(),
+            value: "none".into(),
+            reason: "name the shards' partial folders".into(),
+        });
+    };
+    let identity = Partial::identity_of(first)?;
+    let config: ExperimentConfig =
+        serde_json::from_value(identity["config"].clone()).map_err(|err| Error::Results {
+            path: first.join("run.json"),
+            message: err.to_string(),
+        })?;
+    let info_path = first.join("info.json");
+    let info: serde_json::Value = std::fs::read_to_string(&info_path)
+        .ok()
+        .and_then(|text| serde_json::from_str(&text).ok())
+        .ok_or_else(|| Error::Results {
+            path: first.clone(),
+            message: "the shard has not finished (no info.json)".into(),
+        })?;
+    let normalization: crate::env::Normalization =
+        serde_json::from_value(info["calibration"]["normalization"].clone()).map_err(|err| {
+            Error::Results {
+                path: info_path.clone(),
+                message: err.to_string(),
+            }
+        })?;
+    let run = config.describe(normalization.joint_p_max_w)?;
+    let expected = partial::ids(&runner::tasks(&config), &config);
+    let mut seen: Vec<(String, PathBuf)> = Vec::new();
+    let mut records = Partial::oracle_in(first)?;
+    for dir in partials {
+        let other = Partial::identity_of(dir)?;
+        if other["config"] != identity["config"]
+            || other["shard"]["count"] != identity["shard"]["count"]
+        {
+            let mut keys = partial::differing_keys(&identity, &other);
+            keys.retain(|k| k != "shard" || other["shard"]["count"] != identity["shard"]["count"]);
+            return Err(Error::Results {
+                path: dir.clone(),
+                message: format!(
+                    "comes from a different run than {} ({} differ)",
+                    first.display(),
+                    keys.join(", ")
+                ),
+            });
+        }
+        for (id, task) in Partial::tasks_in(dir, &run)? {
+            if let Some((_, earlier)) = seen.iter().find(|(seen_id, _)| *seen_id == id) {
+                return Err(Error::Results {
+                    path: dir.clone(),
+                    message: format!("task {id} is also in {}", earlier.display()),
+                });
+            }
+            seen.push((id, dir.clone()));
+            records.extend(task);
+        }
+    }
+    let found: Vec<String> = seen.into_iter().map(|(id, _)| id).collect();
+    let (missing, foreign) = partial::missing_and_foreign(&expected, &found);
+    if let Some(id) = foreign.first() {
+        return Err(Error::Results {
+            path: first.clone(),
+            message: format!("task {id} does not belong to this config"),
+        });
+    }
+    if !missing.is_empty() {
+        return Err(Error::Results {
+            path: out_dir.to_path_buf(),
+            message: format!(
+                "the partial folders miss {} task(s), e.g. {} (a shard missing or unfinished)",
+                missing.len(),
+                missing[0]
+            ),
+        });
+    }
+    records.sort();
+    check_output(out_dir, false)?;
+    let partial = Partial::open(&partial::beside(out_dir)?)?;
+    partial.claim(&identity, false)?;
+    let mut info = info;
+    info["merged_from"] = serde_json::json!(partials
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect::<Vec<_>>());
+    let wall_s = started.elapsed().as_secs_f64();
+    let manifest = manifest(&config, &info, 0, wall_s);
+    let table4 = finish(out_dir, partial, &config, &records, manifest)?;
     Ok(RunSummary {
-        out_dir,
-        table4: derived.table4,
+        out_dir: out_dir.to_path_buf(),
+        table4: Some(table4),
         wall_s,
-        threads,
+        threads: 0,
+        tasks_run: 0,
+        tasks_resumed: found.len(),
     })
 }
 
@@ -119,21 +370,12 @@ pub fn prepare<'a>(
     ))
 }
 
-fn manifest(
-    config: &ExperimentConfig,
-    config_path: &Path,
-    options: &RunOptions,
-    threads: usize,
-    wall_s: f64,
+/// The calibration's per-action means and the bounds in use, for the manifest.
+fn calibration_json(
     summaries: &[ActionSummary],
+    normalization: &crate::env::Normalization,
 ) -> serde_json::Value {
-    let git_commit = std::process::Command::new("git")
-        .args(["rev-parse", "HEAD"])
-        .output()
-        .ok()
-        .filter(|out| out.status.success())
-        .map(|out| String::from_utf8_lossy(&out.stdout).trim().to_string());
-    let calibration: Vec<serde_json::Value> = summaries
+    let actions: Vec<serde_json::Value> = summaries
         .iter()
         .map(|s| {
             serde_json::json!({
@@ -144,17 +386,31 @@ fn manifest(
             })
         })
         .collect();
-    serde_json::json!({
-        "config_file": config_path.display().to_string(),
-        "overrides": options.overrides,
-        "config": config,
-        "versions": {
-            "snakegait": env!("CARGO_PKG_VERSION"),
-            "mujoco": crate::mujoco::version_string(),
-        },
-        "threads": threads,
-        "wall_time_s": wall_s,
-        "git_commit": git_commit,
-        "calibration_actions": calibration,
-    })
+    serde_json::json!({"actions": actions, "normalization": normalization})
+}
+
+/// `manifest.json`: `info` (config file, overrides, calibration; `merged_from` for a merge) with
+/// the resolved config, versions, threads, wall time and git commit.
+fn manifest(
+    config: &ExperimentConfig,
+    info: &serde_json::Value,
+    threads: usize,
+    wall_s: f64,
+) -> serde_json::Value {
+    let git_commit = std::process::Command::new("git")
+        .args(["rev-parse", "HEAD"])
+        .output()
+        .ok()
+        .filter(|out| out.status.success())
+        .map(|out| String::from_utf8_lossy(&out.stdout).trim().to_string());
+    let mut manifest = info.clone();
+    manifest["config"] = serde_json::json!(config);
+    manifest["versions"] = serde_json::json!({
+        "snakegait": env!("CARGO_PKG_VERSION"),
+        "mujoco": crate::mujoco::version_string(),
+    });
+    manifest["threads"] = serde_json::json!(threads);
+    manifest["wall_time_s"] = serde_json::json!(wall_s);
+    manifest["git_commit"] = serde_json::json!(git_commit);
+    manifest
 }

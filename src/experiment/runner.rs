@@ -54,6 +54,62 @@ enum Policy<'p> {
     Constant(usize),
 }
 
+/// One unit of work: a learner of `method` and `seed` through the scenarios of `group` (those
+/// with equal learner settings, whose shared schedule prefixes run once). Tasks are what a
+/// resumed run skips, what shards divide, and what `merge` checks.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Task {
+    /// Learner.
+    pub method: Method,
+    /// Seed index.
+    pub seed: u32,
+    /// Indices of the scenarios the learner runs through.
+    pub group: Vec<usize>,
+}
+
+impl Task {
+    /// A stable name, e.g. `FI-MORL_seed3_group0` (the group's index among the config's groups).
+    pub fn id(&self, config: &ExperimentConfig) -> String {
+        let index = scenario_groups(config)
+            .iter()
+            .position(|g| *g == self.group)
+            .expect("a task's group is one of the config's");
+        format!("{}_seed{}_group{index}", self.method.name(), self.seed)
+    }
+}
+
+/// Scenarios that can share computation: equal learner hyperparameters, in config order.
+pub fn scenario_groups(config: &ExperimentConfig) -> Vec<Vec<usize>> {
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    for (index, scenario) in config.scenarios.iter().enumerate() {
+        let tabular = config.tabular_for(scenario);
+        match groups
+            .iter_mut()
+            .find(|g| config.tabular_for(&config.scenarios[g[0]]) == tabular)
+        {
+            Some(group) => group.push(index),
+            None => groups.push(vec![index]),
+        }
+    }
+    groups
+}
+
+/// Every task of a config, in a fixed order (method, seed, group): the order shards divide.
+pub fn tasks(config: &ExperimentConfig) -> Vec<Task> {
+    let groups = scenario_groups(config);
+    let mut out = Vec::new();
+    for method in config.methods() {
+        for seed in 0..config.seeds {
+            out.extend(groups.iter().map(|group| Task {
+                method,
+                seed,
+                group: group.clone(),
+            }));
+        }
+    }
+    out
+}
+
 impl<'a> Experiment<'a> {
     /// Binds a validated config to its model and calibrated normalisation.
     pub fn new(
@@ -71,40 +127,71 @@ impl<'a> Experiment<'a> {
         })
     }
 
+    /// Episodes one task simulates (shared prefixes counted once), for progress.
+    pub fn task_episodes(&self, task: &Task) -> u64 {
+        self.tree_episodes(&task.group, 0)
+    }
+
     /// Episodes that will actually be simulated (shared prefixes counted once), for progress.
     pub fn simulated_episodes(&self) -> u64 {
-        let per_learner: u64 = self
-            .scenario_groups()
+        let per_learner: u64 = scenario_groups(self.config)
             .iter()
             .map(|group| self.tree_episodes(group, 0))
             .sum();
         per_learner * self.config.methods().len() as u64 * u64::from(self.config.seeds)
     }
 
-    /// Runs every (method, seed, scenario) and returns the records sorted by method, scenario,
+    /// Runs every task and returns the records (with the oracle) sorted by method, scenario,
     /// seed and episode.
     pub fn run(&self, progress: &ProgressBar) -> Result<RunRecords> {
-        let methods = self.config.methods();
-        let groups = self.scenario_groups();
-        let mut tasks: Vec<(Method, u32, &Vec<usize>)> = Vec::new();
-        for &method in &methods {
-            for seed in 0..self.config.seeds {
-                tasks.extend(groups.iter().map(|group| (method, seed, group)));
-            }
-        }
-        let shared: Vec<Vec<SharedRecords>> = tasks
-            .par_iter()
-            .map(|&(method, seed, group)| {
-                let tabular = self.config.tabular_for(&self.config.scenarios[group[0]]);
-                let learner = self.new_learner(method, seed, &tabular)?;
-                self.run_node(method, seed, group.clone(), 0, learner, progress)
-            })
-            .collect::<Result<_>>()?;
+        let tasks = tasks(self.config);
+        let done = self.run_tasks(&tasks, progress, &|_, _| Ok(()))?;
         let mut out = RunRecords {
             oracle: self.oracle()?,
             ..RunRecords::default()
         };
-        for SharedRecords { scenarios, records } in shared.into_iter().flatten() {
+        for (_, records) in done {
+            out.extend(records);
+        }
+        out.sort();
+        Ok(out)
+    }
+
+    /// Runs `tasks` in parallel; `finished` sees each task's records as soon as it completes (a
+    /// resumable run writes them to disk there).
+    pub fn run_tasks(
+        &self,
+        tasks: &[Task],
+        progress: &ProgressBar,
+        finished: &(dyn Fn(&Task, &RunRecords) -> Result<()> + Sync),
+    ) -> Result<Vec<(Task, RunRecords)>> {
+        tasks
+            .par_iter()
+            .map(|task| {
+                let records = self.run_task(task, progress)?;
+                finished(task, &records)?;
+                Ok((task.clone(), records))
+            })
+            .collect()
+    }
+
+    /// One task: a learner of one method and seed through its scenario group, forked where the
+    /// schedules diverge; the records carry their scenario.
+    pub fn run_task(&self, task: &Task, progress: &ProgressBar) -> Result<RunRecords> {
+        let tabular = self
+            .config
+            .tabular_for(&self.config.scenarios[task.group[0]]);
+        let learner = self.new_learner(task.method, task.seed, &tabular)?;
+        let shared = self.run_node(
+            task.method,
+            task.seed,
+            task.group.clone(),
+            0,
+            learner,
+            progress,
+        )?;
+        let mut out = RunRecords::default();
+        for SharedRecords { scenarios, records } in shared {
             for scenario in scenarios {
                 let with_scenario = |r: &EpisodeRecord| EpisodeRecord {
                     scenario,
@@ -155,22 +242,6 @@ impl<'a> Experiment<'a> {
                 })
             })
             .collect()
-    }
-
-    /// Scenarios that can share computation: equal learner hyperparameters.
-    fn scenario_groups(&self) -> Vec<Vec<usize>> {
-        let mut groups: Vec<Vec<usize>> = Vec::new();
-        for (index, scenario) in self.config.scenarios.iter().enumerate() {
-            let tabular = self.config.tabular_for(scenario);
-            match groups
-                .iter_mut()
-                .find(|g| self.config.tabular_for(&self.config.scenarios[g[0]]) == tabular)
-            {
-                Some(group) => group.push(index),
-                None => groups.push(vec![index]),
-            }
-        }
-        groups
     }
 
     /// First episode at or after `start` where the group's weights disagree, or the episode count.

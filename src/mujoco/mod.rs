@@ -598,6 +598,7 @@ impl Data {
         match self.raw().warning.iter().position(|w| w.number > 0) {
             None => Ok(()),
             Some(kind) => Err(Error::SimulationWarning {
+                model: self.model().path().to_path_buf(),
                 warning: WARNING_NAMES[kind],
                 time_s: self.time(),
                 message: LAST_WARNING.with(|last| std::mem::take(&mut *last.borrow_mut())),

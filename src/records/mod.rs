@@ -262,6 +262,14 @@ pub struct RunRecords {
 }
 
 impl RunRecords {
+    /// Appends another run's records (unsorted; call [`RunRecords::sort`] after the last).
+    pub fn extend(&mut self, other: RunRecords) {
+        self.episodes.extend(other.episodes);
+        self.greedy.extend(other.greedy);
+        self.oracle.extend(other.oracle);
+        self.front.extend(other.front);
+    }
+
     /// Sorts the learners' lists by (method, scenario, seed, episode), the order of every table;
     /// the front keeps its evaluation weights in the configured order.
     pub fn sort(&mut self) {

@@ -6,7 +6,7 @@ use super::OutputFile;
 use crate::error::{Error, Result};
 use crate::records::io::polars_error;
 use polars::prelude::*;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// `frame` as CSV.
 pub fn csv_bytes(frame: &mut DataFrame) -> Result<Vec<u8>> {
@@ -47,35 +47,29 @@ fn write_into(dir: &Path, files: &[OutputFile]) -> Result<()> {
     Ok(())
 }
 
-/// Writes `files` as the folder `dir` atomically, replacing an earlier folder of the same name.
-pub fn write_folder(dir: &Path, files: &[OutputFile]) -> Result<()> {
-    let parent = dir
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent).map_err(|err| Error::io(parent, err))?;
-    let name = dir
-        .file_name()
-        .ok_or_else(|| Error::io(dir, std::io::Error::other("not a folder name")))?
-        .to_string_lossy()
-        .into_owned();
-    let sibling =
-        |tag: &str| -> PathBuf { parent.join(format!(".{name}.{tag}-{}", std::process::id())) };
-    let (tmp, old) = (sibling("tmp"), sibling("old"));
-    let _ = std::fs::remove_dir_all(&tmp);
-    std::fs::create_dir(&tmp).map_err(|err| Error::io(&tmp, err))?;
-    let written = write_into(&tmp, files).and_then(|()| {
-        if dir.exists() {
-            std::fs::rename(dir, &old).map_err(|err| Error::io(dir, err))?;
-        }
-        std::fs::rename(&tmp, dir).map_err(|err| Error::io(dir, err))
-    });
-    if written.is_err() {
-        let _ = std::fs::remove_dir_all(&tmp);
-        if old.exists() && !dir.exists() {
+/// Writes `files` as the folder `dir` atomically: into `staging` (a fresh folder on the same file
+/// system), then renamed into place; an earlier folder `dir` is moved aside first and removed
+/// only once the new one is in place.
+pub fn write_folder(dir: &Path, staging: &Path, files: &[OutputFile]) -> Result<()> {
+    let _ = std::fs::remove_dir_all(staging);
+    std::fs::create_dir_all(staging).map_err(|err| Error::io(staging, err))?;
+    write_into(staging, files)?;
+    let old = staging.with_file_name(format!(
+        "{}.old",
+        staging
+            .file_name()
+            .map_or("staging".into(), |n| n.to_string_lossy())
+    ));
+    let _ = std::fs::remove_dir_all(&old);
+    if dir.exists() {
+        std::fs::rename(dir, &old).map_err(|err| Error::io(dir, err))?;
+    }
+    if let Err(err) = std::fs::rename(staging, dir) {
+        if old.exists() {
             let _ = std::fs::rename(&old, dir);
         }
+        return Err(Error::io(dir, err));
     }
     let _ = std::fs::remove_dir_all(&old);
-    written
+    Ok(())
 }

@@ -158,6 +158,14 @@ pub struct ResultsFolder {
 }
 
 impl ResultsFolder {
+    /// Whether `dir` looks like a results folder snakegait wrote (a manifest with its records).
+    pub fn is_results_folder(dir: &Path) -> bool {
+        std::fs::read_to_string(dir.join("manifest.json"))
+            .ok()
+            .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
+            .is_some_and(|m| m.get(MANIFEST_RECORDS).is_some())
+    }
+
     /// Reads a results folder; an error names the file (and the column or key) that is wrong.
     pub fn read(dir: &Path) -> Result<ResultsFolder> {
         let manifest_path = dir.join("manifest.json");

@@ -224,6 +224,29 @@ impl ReportConfig {
     }
 }
 
+/// The largest config file read (a config is a few kilobytes; this refuses `/dev/zero` and
+/// other files that are not configs before reading them).
+pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
+
+fn read_config_text(path: &Path) -> Result<String> {
+    let meta = std::fs::metadata(path).map_err(|err| Error::io(path, err))?;
+    let refuse = |message: String| Error::Config {
+        file: path.to_path_buf(),
+        key: String::new(),
+        message,
+    };
+    if !meta.is_file() {
+        return Err(refuse("not a regular file".into()));
+    }
+    if meta.len() > MAX_CONFIG_BYTES {
+        return Err(refuse(format!(
+            "{} bytes; a config is at most {MAX_CONFIG_BYTES}",
+            meta.len()
+        )));
+    }
+    std::fs::read_to_string(path).map_err(|err| Error::io(path, err))
+}
+
 fn default_seeds() -> u32 {
     10
 }
@@ -302,7 +325,7 @@ impl ExperimentConfig {
     /// Reads `path`, applies `--set KEY=VALUE` overrides, merges scenario tables and validates;
     /// an error names the file and the key, and the override when one set the bad value.
     pub fn load(path: &Path, overrides: &[String]) -> Result<ExperimentConfig> {
-        let text = std::fs::read_to_string(path).map_err(|err| Error::io(path, err))?;
+        let text = read_config_text(path)?;
         let config = overrides::resolve(path, &text, overrides)?;
         config
             .validate()

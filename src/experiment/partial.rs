@@ -1,0 +1,308 @@
+//! The partial folder of a run (README, "Long runs"): created and locked before any simulation,
+//! it records what the run is (its resolved config and shard) and collects every finished task
+//! atomically, so that a killed run resumes with `--resume` and loses at most the tasks in
+//! flight. A shard's partial folder is its output; `merge` joins them. An ordinary run keeps it
+//! next to the results folder as `.<name>.partial` and removes it once the results are in place.
+
+use super::runner::Task;
+use crate::error::{Error, Result};
+use crate::records::io::{
+    episodes_frame, front_frame, oracle_frame, read_episodes, read_front, read_oracle,
+};
+use crate::records::{RunDescription, RunRecords};
+use crate::report::files::parquet_bytes;
+use serde_json::Value;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+const LOCK: &str = "lock";
+const IDENTITY: &str = "run.json";
+const TASKS: &str = "tasks";
+const ORACLE: &str = "oracle.parquet";
+
+/// A locked partial folder.
+pub struct Partial {
+    dir: PathBuf,
+}
+
+/// Whether a process with this PID is alive (Linux: `/proc/PID`).
+fn alive(pid: u32) -> bool {
+    Path::new(&format!("/proc/{pid}")).exists()
+}
+
+fn io(path: &Path) -> impl Fn(std::io::Error) -> Error + '_ {
+    move |err| Error::io(path, err)
+}
+
+/// The partial folder beside a results folder: `<parent>/.<name>.partial`.
+pub fn beside(results: &Path) -> Result<PathBuf> {
+    let name = results
+        .file_name()
+        .ok_or_else(|| Error::Results {
+            path: results.to_path_buf(),
+            message: "not a folder name".into(),
+        })?
+        .to_string_lossy()
+        .into_owned();
+    let parent = results
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    Ok(parent.join(format!(".{name}.partial")))
+}
+
+impl Partial {
+    /// Creates `dir` (and its parents) and takes its lock; a lock held by a live process is
+    /// refused with that process's PID, a stale one (a killed run) is taken over.
+    pub fn open(dir: &Path) -> Result<Partial> {
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+        let lock = dir.join(LOCK);
+        for _ in 0..2 {
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&lock)
+            {
+                Ok(mut file) => {
+                    writeln!(file, "{}", std::process::id()).map_err(io(&lock))?;
+                    return Ok(Partial {
+                        dir: dir.to_path_buf(),
+                    });
+                }
+                Err(err) if err.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let holder = std::fs::read_to_string(&lock)
+                        .ok()
+                        .and_then(|text| text.trim().parse::<u32>().ok());
+                    match holder {
+                        Some(pid) if alive(pid) => {
+                            return Err(Error::Results {
+                                path: dir.to_path_buf(),
+                                message: format!(
+                                    "another snakegait run (PID {pid}) is writing here; wait for it or stop it"
+                                ),
+                            })
+                        }
+                        // a killed run's lock (or a half-written one): take it over
+                        _ => std::fs::remove_file(&lock).map_err(io(&lock))?,
+                    }
+                }
+                Err(err) => return Err(Error::io(&lock, err)),
+            }
+        }
+        Err(Error::Results {
+            path: dir.to_path_buf(),
+            message: "could not take the lock".into(),
+        })
+    }
+
+    /// The folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Records what this run is. A new run starts from an empty folder (a killed run's leftovers
+    /// are removed); `--resume` keeps them, but only for the same identity: otherwise it fails
+    /// naming the keys that differ.
+    pub fn claim(&self, identity: &Value, resume: bool) -> Result<()> {
+        let path = self.dir.join(IDENTITY);
+        let existing: Option<Value> = std::fs::read_to_string(&path)
+            .ok()
+            .and_then(|text| serde_json::from_str(&text).ok());
+        match existing {
+            Some(old) if resume => {
+                if &old != identity {
+                    return Err(Error::Results {
+                        path: path.clone(),
+                        message: format!(
+                            "--resume: the interrupted run had a different config ({} differ); run without --resume to start over",
+                            differing_keys(&old, identity).join(", ")
+                        ),
+                    });
+                }
+                Ok(())
+            }
+            _ => {
+                for entry in std::fs::read_dir(&self.dir).map_err(io(&self.dir))? {
+                    let entry = entry.map_err(io(&self.dir))?;
+                    if entry.file_name() != LOCK {
+                        let p = entry.path();
+                        if p.is_dir() {
+                            std::fs::remove_dir_all(&p).map_err(io(&p))?;
+                        } else {
+                            std::fs::remove_file(&p).map_err(io(&p))?;
+                        }
+                    }
+                }
+                let text = serde_json::to_string_pretty(identity)
+                    .map_err(|err| Error::Table(err.to_string()))?;
+                crate::report::write_atomically(&path, format!("{text}\n").as_bytes())
+            }
+        }
+    }
+
+    /// The identity recorded by [`Partial::claim`] in the partial folder `dir` (for `merge`).
+    pub fn identity_of(dir: &Path) -> Result<Value> {
+        let path = dir.join(IDENTITY);
+        let text = std::fs::read_to_string(&path).map_err(|_| Error::Results {
+            path: dir.to_path_buf(),
+            message: format!("not a snakegait partial folder (no {IDENTITY})"),
+        })?;
+        serde_json::from_str(&text).map_err(|err| Error::Results {
+            path,
+            message: err.to_string(),
+        })
+    }
+
+    /// Writes one finished task's records, atomically (a folder renamed into place).
+    pub fn save_task(&self, id: &str, run: &RunDescription, records: &RunRecords) -> Result<()> {
+        let tasks = self.dir.join(TASKS);
+        std::fs::create_dir_all(&tasks).map_err(io(&tasks))?;
+        let tmp = tasks.join(format!(".{id}.tmp"));
+        let _ = std::fs::remove_dir_all(&tmp);
+        std::fs::create_dir(&tmp).map_err(io(&tmp))?;
+        for (name, mut frame) in [
+            ("episodes.parquet", episodes_frame(&records.episodes, run)?),
+            ("greedy.parquet", episodes_frame(&records.greedy, run)?),
+            ("front.parquet", front_frame(&records.front, run)?),
+        ] {
+            let path = tmp.join(name);
+            std::fs::write(&path, parquet_bytes(&mut frame)?).map_err(io(&path))?;
+        }
+        let done = tasks.join(id);
+        std::fs::rename(&tmp, &done).map_err(io(&done))
+    }
+
+    /// The finished tasks found in partial folder `dir`, by id.
+    pub fn tasks_in(dir: &Path, run: &RunDescription) -> Result<Vec<(String, RunRecords)>> {
+        let tasks = dir.join(TASKS);
+        let Ok(entries) = std::fs::read_dir(&tasks) else {
+            return Ok(Vec::new());
+        };
+        let mut ids: Vec<String> = entries
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|name| !name.starts_with('.'))
+            .collect();
+        ids.sort();
+        ids.into_iter()
+            .map(|id| {
+                let folder = tasks.join(&id);
+                let records = RunRecords {
+                    episodes: read_episodes(&folder.join("episodes.parquet"), run)?,
+                    greedy: read_episodes(&folder.join("greedy.parquet"), run)?,
+                    front: read_front(&folder.join("front.parquet"), run)?,
+                    oracle: Vec::new(),
+                };
+                Ok((id, records))
+            })
+            .collect()
+    }
+
+    /// The finished tasks of this folder.
+    pub fn finished(&self, run: &RunDescription) -> Result<Vec<(String, RunRecords)>> {
+        Partial::tasks_in(&self.dir, run)
+    }
+
+    /// Saves the oracle (every shard computes it; `merge` takes the first).
+    pub fn save_oracle(&self, records: &RunRecords) -> Result<()> {
+        let path = self.dir.join(ORACLE);
+        crate::report::write_atomically(&path, &parquet_bytes(&mut oracle_frame(&records.oracle)?)?)
+    }
+
+    /// The oracle saved in partial folder `dir`.
+    pub fn oracle_in(dir: &Path) -> Result<RunRecords> {
+        Ok(RunRecords {
+            oracle: read_oracle(&dir.join(ORACLE))?,
+            ..RunRecords::default()
+        })
+    }
+
+    /// Where the results folder is staged before it is renamed into place.
+    pub fn staging(&self) -> PathBuf {
+        self.dir.join("final")
+    }
+
+    /// Removes the folder (the results are in place).
+    pub fn remove(self) -> Result<()> {
+        let dir = self.dir.clone();
+        std::fs::remove_dir_all(&dir).map_err(io(&dir))
+    }
+}
+
+impl Drop for Partial {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(self.dir.join(LOCK));
+    }
+}
+
+/// The top-level keys (and `config.<key>`s) whose values differ between two identities.
+///
+/// ```
+/// use snakegait::experiment::partial::differing_keys;
+/// let a = serde_json::json!({"config": {"seeds": 2, "episodes": 40}, "shard": null});
+/// let b = serde_json::json!({"config": {"seeds": 2, "episodes": 50}, "shard": null});
+/// assert_eq!(differing_keys(&a, &b), ["config.episodes"]);
+/// ```
+pub fn differing_keys(a: &Value, b: &Value) -> Vec<String> {
+    let empty = serde_json::Map::new();
+    let keys = |v: &Value| {
+        v.as_object()
+            .unwrap_or(&empty)
+            .keys()
+            .cloned()
+            .collect::<Vec<_>>()
+    };
+    let mut names: Vec<String> = keys(a).into_iter().chain(keys(b)).collect();
+    names.sort();
+    names.dedup();
+    let mut out = Vec::new();
+    for name in names {
+        match (&a[&name], &b[&name]) {
+            (x, y) if x == y => {}
+            (Value::Object(_), Value::Object(_)) if name == "config" => out.extend(
+                differing_keys(&a[&name], &b[&name])
+                    .into_iter()
+                    .map(|k| format!("config.{k}")),
+            ),
+            _ => out.push(name),
+        }
+    }
+    out
+}
+
+/// Task ids for a check: which of `expected` are missing from `found`, and which of `found` are
+/// not expected.
+pub fn missing_and_foreign(expected: &[String], found: &[String]) -> (Vec<String>, Vec<String>) {
+    let missing = expected
+        .iter()
+        .filter(|id| !found.contains(id))
+        .cloned()
+        .collect();
+    let foreign = found
+        .iter()
+        .filter(|id| !expected.contains(id))
+        .cloned()
+        .collect();
+    (missing, foreign)
+}
+
+/// The tasks of shard `index` of `count`: every `count`-th task from the `index`-th, in the
+/// config's task order.
+///
+/// ```
+/// use snakegait::experiment::partial::shard_of;
+/// assert_eq!(shard_of(&[0, 1, 2, 3, 4], 1, 2), [1, 3]);
+/// ```
+pub fn shard_of<T: Clone>(tasks: &[T], index: usize, count: usize) -> Vec<T> {
+    tasks
+        .iter()
+        .skip(index)
+        .step_by(count.max(1))
+        .cloned()
+        .collect()
+}
+
+/// Task ids of `tasks` (see [`Task::id`]).
+pub fn ids(tasks: &[Task], config: &super::config::ExperimentConfig) -> Vec<String> {
+    tasks.iter().map(|t| t.id(config)).collect()
+}

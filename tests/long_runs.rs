@@ -1,0 +1,432 @@
+//! Long runs through the binary (README, "Long runs"): outputs that lose nothing, resume after
+//! `kill -9`, shards and merge, and the same on a real (local) Slurm cluster.
+
+mod common;
+
+use common::{scratch, snakegait};
+use polars::prelude::*;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+const SMOKE: &str = "experiments/smoke.toml";
+
+/// Every file below `dir` (relative names) with its bytes.
+fn snapshot(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut files = BTreeMap::new();
+    if let Ok(entries) = std::fs::read_dir(dir) {
+        for entry in entries {
+            let path = entry.unwrap().path();
+            let name = path.file_name().unwrap().to_string_lossy().into_owned();
+            if path.is_dir() {
+                for (inner, bytes) in snapshot(&path) {
+                    files.insert(format!("{name}/{inner}"), bytes);
+                }
+            } else {
+                files.insert(name, std::fs::read(&path).unwrap_or_default());
+            }
+        }
+    }
+    files
+}
+
+/// Non-zero exit, one line naming every needle, no panic.
+fn assert_one_line_error(output: &Output, needles: &[&str]) {
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "accepted; stderr: {stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    for needle in needles {
+        assert!(stderr.contains(needle), "'{needle}' missing from: {stderr}");
+    }
+}
+
+fn smoke(out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["run", SMOKE, "--quiet", "--out", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    snakegait(&args)
+}
+
+fn ok(output: Output) -> Output {
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    output
+}
+
+fn read_parquet(path: &Path) -> DataFrame {
+    ParquetReader::new(std::fs::File::open(path).unwrap())
+        .finish()
+        .unwrap()
+}
+
+/// The record and table Parquet files of two results folders hold the same contents.
+fn assert_same_results(a: &Path, b: &Path) {
+    for table in [
+        "episodes.parquet",
+        "greedy.parquet",
+        "oracle.parquet",
+        "front.parquet",
+        "table4.parquet",
+    ] {
+        assert!(
+            read_parquet(&a.join(table)).equals_missing(&read_parquet(&b.join(table))),
+            "{table} differs between {} and {}",
+            a.display(),
+            b.display()
+        );
+    }
+    for csv in [
+        "steady_state.csv",
+        "claims.csv",
+        "hypervolume.csv",
+        "curves.csv",
+    ] {
+        assert_eq!(
+            std::fs::read(a.join(csv)).unwrap(),
+            std::fs::read(b.join(csv)).unwrap(),
+            "{csv}"
+        );
+    }
+}
+
+/// A folder's entries, hidden ones included.
+fn entries(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+#[test]
+fn bad_outputs_and_inputs_are_refused_at_start_and_touch_nothing() {
+    let dir = scratch("outputs");
+    // a folder of the user's
+    let mine = dir.join("mine");
+    std::fs::create_dir_all(&mine).unwrap();
+    std::fs::write(mine.join("notes.txt"), "keep me").unwrap();
+    let before = snapshot(&dir);
+    assert_one_line_error(
+        &smoke(&mine, &[]),
+        &["mine", "not a snakegait results folder"],
+    );
+    // a file
+    let file = dir.join("file.txt");
+    std::fs::write(&file, "also mine").unwrap();
+    let before_file = snapshot(&dir);
+    assert_one_line_error(&smoke(&file, &[]), &["file.txt", "not a folder"]);
+    assert_eq!(snapshot(&dir), before_file);
+    assert_eq!(
+        before.get("mine/notes.txt"),
+        snapshot(&dir).get("mine/notes.txt")
+    );
+    // a location that cannot be created fails before any simulation
+    assert_one_line_error(
+        &smoke(Path::new("/proc/snakegait/x"), &[]),
+        &["/proc/snakegait"],
+    );
+    let long = dir.join("x".repeat(250));
+    assert_one_line_error(&smoke(&long, &[]), &["xxxx"]);
+    assert_eq!(
+        entries(&dir),
+        ["file.txt", "mine"],
+        "something was left behind"
+    );
+    // inputs
+    let out = dir.join("r");
+    assert_one_line_error(
+        &smoke(&out, &["--threads", "10000"]),
+        &["--threads", "10000"],
+    );
+    assert_one_line_error(
+        &snakegait(&[
+            "run",
+            "/dev/zero",
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ]),
+        &["/dev/zero", "not a regular file"],
+    );
+    assert_one_line_error(
+        &smoke(&out, &["--set", "model=models"]),
+        &["model", "is a folder"],
+    );
+    assert_one_line_error(
+        &smoke(&out, &["--set", r#"name="two\nlines""#]),
+        &["name", "control characters"],
+    );
+    assert_one_line_error(
+        &snakegait(&["rollout", "--freq-deg", "-10"]),
+        &["--freq-deg", "-10", "positive"],
+    );
+    assert_one_line_error(&snakegait(&["bench", "--steps", "0"]), &["--steps", "0"]);
+    assert_one_line_error(&smoke(&out, &["--shard", "2/2"]), &["--shard", "2/2"]);
+    assert_eq!(
+        entries(&dir),
+        ["file.txt", "mine"],
+        "something was left behind"
+    );
+}
+
+#[test]
+fn a_contact_overflow_names_the_model_and_both_times() {
+    let dir = scratch("overflow");
+    let model = dir.join("tiny_nconmax.xml");
+    let xml = std::fs::read_to_string("models/snake8.xml")
+        .unwrap()
+        .replace("nconmax=\"100\"", "nconmax=\"1\"");
+    assert!(
+        xml.contains("nconmax=\"1\""),
+        "the shipped model sets nconmax"
+    );
+    std::fs::write(&model, xml).unwrap();
+    let output = snakegait(&[
+        "rollout",
+        "--model",
+        model.to_str().unwrap(),
+        "--freq-deg",
+        "10",
+        "--slots",
+        "2",
+    ]);
+    assert_one_line_error(
+        &output,
+        &[
+            "tiny_nconmax.xml",
+            "mjWARN_CONTACTFULL",
+            "Time = ",
+            "end of the slot, t = 0.500 s",
+        ],
+    );
+}
+
+#[test]
+fn a_second_run_into_the_same_folder_is_refused_with_the_first_ones_pid() {
+    let dir = scratch("lock");
+    let out = dir.join("r");
+    let mut first = Command::new(env!("CARGO_BIN_EXE_snakegait"))
+        .args(["run", SMOKE, "--quiet", "--set", "episodes=200", "--out"])
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let lock = dir.join(".r.partial").join("lock");
+    let started = Instant::now();
+    while !lock.exists() {
+        assert!(started.elapsed() < Duration::from_secs(60), "no lock file");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let second = smoke(&out, &["--set", "episodes=200"]);
+    assert_one_line_error(&second, &[&format!("PID {}", first.id()), ".r.partial"]);
+    first.kill().unwrap();
+    first.wait().unwrap();
+}
+
+/// Starts a run, waits until `tasks` tasks are saved, and kills it with SIGKILL.
+fn kill_after(out: &Path, extra: &[&str], tasks: usize) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_snakegait"))
+        .args(["run", SMOKE, "--quiet", "--threads", "2", "--out"])
+        .arg(out)
+        .args(extra)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let saved = out
+        .parent()
+        .unwrap()
+        .join(format!(
+            ".{}.partial",
+            out.file_name().unwrap().to_string_lossy()
+        ))
+        .join("tasks");
+    let started = Instant::now();
+    loop {
+        let done = std::fs::read_dir(&saved)
+            .map(|e| {
+                e.filter(|e| {
+                    !e.as_ref()
+                        .unwrap()
+                        .file_name()
+                        .to_string_lossy()
+                        .starts_with('.')
+                })
+                .count()
+            })
+            .unwrap_or(0);
+        if done >= tasks {
+            break;
+        }
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before it was killed"
+        );
+        assert!(
+            started.elapsed() < Duration::from_secs(300),
+            "no task finished"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    // SIGKILL: nothing runs after it
+    child.kill().unwrap();
+    child.wait().unwrap();
+}
+
+#[test]
+fn a_killed_run_resumes_to_the_uninterrupted_result() {
+    let dir = scratch("resume");
+    let (whole, resumed) = (dir.join("whole"), dir.join("resumed"));
+    let episodes = ["--set", "episodes=60"];
+    ok(smoke(&whole, &episodes));
+    kill_after(&resumed, &episodes, 3);
+    assert!(!resumed.exists(), "a killed run left a results folder");
+    // a different config is refused, naming what differs, and keeps the finished tasks
+    let changed = smoke(&resumed, &["--set", "episodes=61", "--resume"]);
+    assert_one_line_error(&changed, &["--resume", "config.episodes"]);
+    let output = ok(smoke(&resumed, &[episodes[0], episodes[1], "--resume"]));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        !stderr.contains(" 0 resumed"),
+        "nothing was resumed: {stderr}"
+    );
+    assert_same_results(&whole, &resumed);
+    assert_eq!(
+        entries(&dir),
+        ["resumed", "whole"],
+        "the partial folder was left behind"
+    );
+}
+
+#[test]
+fn a_kill_during_the_final_write_is_cleaned_up_by_the_next_run() {
+    let dir = scratch("final-write");
+    let out = dir.join("r");
+    ok(smoke(&out, &[]));
+    // the state a kill leaves inside the final write: a stale lock, finished tasks, a half
+    // staged folder and the old results moved aside
+    let partial = dir.join(".r.partial");
+    std::fs::create_dir_all(partial.join("final")).unwrap();
+    std::fs::write(partial.join("lock"), "4000000\n").unwrap();
+    std::fs::write(partial.join("final").join("episodes.parquet"), b"").unwrap();
+    ok(smoke(&out, &["--resume"]));
+    assert_eq!(entries(&dir), ["r"]);
+    std::fs::create_dir_all(partial.join("final")).unwrap();
+    std::fs::write(partial.join("lock"), "4000000\n").unwrap();
+    ok(smoke(&out, &[]));
+    assert_eq!(entries(&dir), ["r"]);
+    assert!(out.join("report.html").exists());
+}
+
+#[test]
+fn shards_cover_every_task_once_and_merge_to_the_single_run() {
+    let dir = scratch("shards");
+    let single = dir.join("single");
+    ok(smoke(&single, &[]));
+    let config =
+        snakegait::experiment::config::ExperimentConfig::load(Path::new(SMOKE), &[]).unwrap();
+    let tasks = snakegait::experiment::runner::tasks(&config);
+    let ids = snakegait::experiment::partial::ids(&tasks, &config);
+    for n in [1, 2, 3, 5, ids.len(), ids.len() + 3] {
+        let mut seen: Vec<String> = (0..n)
+            .flat_map(|i| snakegait::experiment::partial::shard_of(&ids, i, n))
+            .collect();
+        seen.sort();
+        let mut all = ids.clone();
+        all.sort();
+        assert_eq!(seen, all, "{n} shards");
+    }
+    let shard = |i: usize| -> PathBuf {
+        let out = dir.join(format!("shard_{i}"));
+        ok(smoke(&out, &["--shard", &format!("{i}/3")]));
+        out
+    };
+    let shards: Vec<PathBuf> = (0..3).map(shard).collect();
+    let merged = dir.join("merged");
+    let merge = |out: &Path, parts: &[&PathBuf]| {
+        let mut args = vec!["merge".to_string(), out.display().to_string()];
+        args.extend(parts.iter().map(|p| p.display().to_string()));
+        snakegait(&args.iter().map(String::as_str).collect::<Vec<_>>())
+    };
+    // incomplete, duplicated or foreign sets are refused and write nothing
+    assert_one_line_error(
+        &merge(&merged, &[&shards[0], &shards[1]]),
+        &["miss", "task"],
+    );
+    assert_one_line_error(
+        &merge(&merged, &[&shards[0], &shards[1], &shards[1]]),
+        &["shard_1", "also in"],
+    );
+    let foreign = dir.join("foreign");
+    ok(smoke(&foreign, &["--shard", "2/3", "--set", "seeds=1"]));
+    assert_one_line_error(
+        &merge(&merged, &[&shards[0], &shards[1], &foreign]),
+        &["foreign", "different run", "config.seeds"],
+    );
+    assert!(!merged.exists());
+    ok(merge(&merged, &[&shards[0], &shards[1], &shards[2]]));
+    assert_same_results(&single, &merged);
+}
+
+/// Whether a Slurm cluster answers (`.ci/run` starts one with scripts/slurm/local-cluster.sh).
+fn slurm_up() -> bool {
+    Command::new("sinfo")
+        .args(["-h", "-o", "%T"])
+        .output()
+        .is_ok_and(|o| o.status.success() && String::from_utf8_lossy(&o.stdout).contains("idle"))
+}
+
+#[test]
+fn a_two_shard_slurm_array_and_its_merge_equal_a_local_run() {
+    if !slurm_up() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "no Slurm cluster but CI is set: .ci/run starts one"
+        );
+        println!("skipped: no Slurm cluster (scripts/slurm/local-cluster.sh start)");
+        return;
+    }
+    let dir = scratch("slurm");
+    let local = dir.join("local");
+    ok(smoke(&local, &[]));
+    let out = dir.join("cluster");
+    let submitted = Command::new("scripts/slurm/submit.sh")
+        .args([SMOKE, "2", out.to_str().unwrap(), "1"])
+        .env("SNAKEGAIT", env!("CARGO_BIN_EXE_snakegait"))
+        .output()
+        .unwrap();
+    let ok_submit = submitted.status.success();
+    let jobs = String::from_utf8_lossy(&submitted.stdout).to_string();
+    assert!(ok_submit, "{}", String::from_utf8_lossy(&submitted.stderr));
+    let merge_job = jobs
+        .split_whitespace()
+        .nth(1)
+        .expect("array and merge job ids")
+        .to_string();
+    let started = Instant::now();
+    loop {
+        let queue = Command::new("squeue")
+            .args(["-h", "-j", &merge_job])
+            .output()
+            .unwrap();
+        if String::from_utf8_lossy(&queue.stdout).trim().is_empty() {
+            break;
+        }
+        assert!(
+            started.elapsed() < Duration::from_secs(600),
+            "the Slurm jobs did not finish"
+        );
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    assert!(
+        out.join("manifest.json").exists(),
+        "the merge job wrote no results (jobs {jobs})"
+    );
+    assert_same_results(&local, &out);
+}
