@@ -88,6 +88,9 @@ enum Command {
         /// Number of 0.5 s time slots.
         #[arg(long, default_value_t = 40)]
         slots: usize,
+        /// Also write the rollout as an animated side-view SVG.
+        #[arg(long, value_name = "FILE.svg")]
+        animate: Option<PathBuf>,
         /// Where `velocity_mps` is measured: `com` (the robot's centre of mass) or `head`.
         #[arg(long, default_value = "com", allow_hyphen_values = true)]
         velocity_point: String,
@@ -161,6 +164,7 @@ fn run(command: Command) -> Result<()> {
             phase_deg,
             slots,
             velocity_point,
+            animate,
             out,
         } => rollout(
             model,
@@ -168,6 +172,7 @@ fn run(command: Command) -> Result<()> {
             freq_deg,
             slots,
             &velocity_point,
+            animate,
             out,
         ),
         Command::Bench {
@@ -268,6 +273,7 @@ fn rollout(
     freq_deg: f64,
     slots: usize,
     velocity_point: &str,
+    animate: Option<PathBuf>,
     out: Option<PathBuf>,
 ) -> Result<()> {
     let velocity_point = velocity_point
@@ -292,9 +298,18 @@ fn rollout(
         ..EnvConfig::default()
     };
     let mut env = SnakeEnv::new(&model, config)?;
+    if animate.is_some() {
+        env.record_poses()?;
+    }
     let reports = (0..slots)
         .map(|_| env.step_slot(freq_deg))
         .collect::<Result<Vec<_>>>()?;
+    if let Some(path) = animate {
+        let frames: Vec<Vec<[f64; 2]>> = env.take_poses().iter().map(|p| p.to_vec()).collect();
+        let title = format!("constant gait F = {freq_deg} deg per control step");
+        let svg = report::animation::animated_svg(&title, &frames, env.config().control_dt_s);
+        report::write_atomically(&path, svg.as_bytes())?;
+    }
     let csv = snakegait::env::rollout::to_csv(&reports);
     match out {
         Some(path) => report::write_atomically(&path, csv.as_bytes()),

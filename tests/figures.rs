@@ -213,3 +213,67 @@ fn the_report_page_renders_in_a_real_browser() {
     assert!(dom.contains("class=\"verdict "), "no verdict cells");
     assert!(dom.contains("<ul id=\"skipped\">"));
 }
+
+/// The number of frames of an animated side view, and checks that it is one.
+fn frames(svg: &str) -> usize {
+    let document = roxmltree::Document::parse(svg).unwrap();
+    let animate = document
+        .descendants()
+        .find(|n| n.has_tag_name("animate"))
+        .expect("an <animate> element");
+    assert_eq!(animate.attribute("attributeName"), Some("points"));
+    animate.attribute("values").unwrap().split(';').count()
+}
+
+#[test]
+fn each_method_scenario_and_phase_has_a_gait_animation() {
+    use polars::prelude::{ParquetReader, SerReader};
+    let poses = std::fs::File::open(results().join("poses.parquet")).unwrap();
+    let poses = ParquetReader::new(poses).finish().unwrap();
+    for method in ["FI-MORL", "FI-SORL", "DQN", "PPO", "AC", "VPG"] {
+        for scenario in ["to_0.9", "to_0.1"] {
+            for phase in ["before", "after"] {
+                let svg = svg(&format!("anim_{method}_{scenario}_{phase}"));
+                let n = frames(&svg);
+                // one frame per control step of the recorded episode, and the start pose
+                let recorded = poses
+                    .column("method")
+                    .unwrap()
+                    .str()
+                    .unwrap()
+                    .iter()
+                    .zip(poses.column("scenario").unwrap().str().unwrap().iter())
+                    .zip(poses.column("episode").unwrap().i64().unwrap().iter())
+                    .filter(|((m, s), e)| {
+                        *m == Some(method)
+                            && *s == Some(scenario)
+                            && *e == Some(if phase == "before" { 19 } else { 39 })
+                    })
+                    .count();
+                assert_eq!(n * 9, recorded, "{method} {scenario} {phase}");
+                assert!(n > 10, "{method} {scenario} {phase}: {n} frames");
+            }
+        }
+    }
+    let page = std::fs::read_to_string(results().join("report.html")).unwrap();
+    assert!(page.contains("figures/anim_FI-MORL_to_0.9_after.svg"));
+}
+
+#[test]
+fn rollout_animates_its_gait_at_one_frame_per_control_step() {
+    let path = scratch("animate").join("f22.svg");
+    let output = snakegait(&[
+        "rollout",
+        "--freq-deg",
+        "22",
+        "--slots",
+        "4",
+        "--animate",
+        path.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let svg = std::fs::read_to_string(&path).unwrap();
+    // 4 slots x 10 control steps, and the start pose; 41 x 0.05 s
+    assert_eq!(frames(&svg), 41);
+    assert!(svg.contains("dur=\"2.050s\""));
+}

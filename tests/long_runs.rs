@@ -70,6 +70,7 @@ fn assert_same_results(a: &Path, b: &Path) {
         "greedy.parquet",
         "oracle.parquet",
         "front.parquet",
+        "poses.parquet",
         "table4.parquet",
     ] {
         assert!(

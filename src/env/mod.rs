@@ -19,7 +19,7 @@ pub use objectives::{scalarize, Normalization};
 use crate::error::{Error, Result};
 use crate::mujoco::{Data, Model};
 use crate::robot::gait::{GaitClock, PhaseMode};
-use crate::robot::{Serpenoid, N_JOINTS, N_MODULES};
+use crate::robot::{Serpenoid, N_JOINTS, N_LINKS, N_MODULES};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
@@ -207,7 +207,12 @@ pub struct SnakeEnv {
     start: Points,
     prev: Points,
     accumulator: SlotAccumulator,
+    /// Link centres in the x-z plane after every control step, when asked for (animations).
+    pose_log: Option<Vec<Pose>>,
 }
+
+/// The links' centres of mass in the x-z side view, head first, metres.
+pub type Pose = [[f64; 2]; N_LINKS];
 
 /// The two measuring points, world metres.
 #[derive(Debug, Clone, Copy, Default)]
@@ -230,6 +235,7 @@ impl SnakeEnv {
             slot: 0,
             start: Points::default(),
             prev: Points::default(),
+            pose_log: None,
             accumulator: SlotAccumulator::default(),
         };
         env.reset()?;
@@ -253,8 +259,37 @@ impl SnakeEnv {
         for _ in 0..self.config.control_steps_per_slot {
             self.apply_gait(freq_deg);
             self.integrate_control_step()?;
+            if self.pose_log.is_some() {
+                self.log_pose()?;
+            }
         }
         self.finish_slot()
+    }
+
+    /// Starts recording the links' side-view positions after every control step (and the
+    /// start pose); [`SnakeEnv::take_poses`] returns them. Costs one `mj_kinematics` per control
+    /// step, so only animations ask for it.
+    pub fn record_poses(&mut self) -> Result<()> {
+        self.pose_log = Some(Vec::new());
+        self.log_pose()
+    }
+
+    /// The recorded poses (empty when not recording), and recording stops.
+    pub fn take_poses(&mut self) -> Vec<Pose> {
+        self.pose_log.take().unwrap_or_default()
+    }
+
+    fn log_pose(&mut self) -> Result<()> {
+        self.data.kinematics()?;
+        let xipos = self.data.xipos();
+        let pose: Pose = std::array::from_fn(|k| {
+            let p = xipos[self.layout.link_bodies[k]];
+            [p[0], p[2]]
+        });
+        if let Some(log) = &mut self.pose_log {
+            log.push(pose);
+        }
+        Ok(())
     }
 
     /// Stage 1: eq. (5) targets of the current control step into `ctrl` (held for the whole step).

@@ -172,12 +172,31 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         options.progress,
         todo.iter().map(|t| experiment.task_episodes(t)).sum(),
     );
-    let (computed, oracle) = pool.install(|| -> Result<_> {
-        let computed = experiment.run_tasks(&todo, &progress, &|task, records| {
-            partial.save_task(&task.id(&config), &run, records)
-        })?;
-        Ok((computed, experiment.oracle()?))
+    // Finished tasks are written by a thread of their own: polars' writer blocking inside a rayon
+    // worker would let that worker steal a whole other task before the write completes.
+    let (sender, receiver) = std::sync::mpsc::channel::<(String, RunRecords)>();
+    let (computed, oracle, saved) = std::thread::scope(|scope| {
+        let writer = scope.spawn(|| -> Result<()> {
+            for (id, records) in receiver {
+                partial.save_task(&id, &run, &records)?;
+            }
+            Ok(())
+        });
+        let computed = pool.install(|| -> Result<_> {
+            let computed = experiment.run_tasks(&todo, &progress, &|task, records| {
+                sender
+                    .send((task.id(&config), records.clone()))
+                    .map_err(|_| Error::Table("the task writer stopped".into()))
+            })?;
+            Ok((computed, experiment.oracle()?))
+        });
+        drop(sender);
+        let saved = writer
+            .join()
+            .unwrap_or_else(|_| Err(Error::Table("the task writer panicked".into())));
+        computed.map(|(c, o)| (c, o, saved))
     })?;
+    saved?;
     progress.finish_and_clear();
     let (tasks_run, tasks_resumed) = (computed.len(), finished.len());
     let mut records = RunRecords {

@@ -7,7 +7,8 @@
 use super::runner::Task;
 use crate::error::{Error, Result};
 use crate::records::io::{
-    episodes_frame, front_frame, oracle_frame, read_episodes, read_front, read_oracle,
+    episodes_frame, front_frame, oracle_frame, poses_frame, read_episodes, read_front, read_oracle,
+    read_poses,
 };
 use crate::records::{RunDescription, RunRecords};
 use crate::report::files::parquet_bytes;
@@ -164,6 +165,7 @@ impl Partial {
             ("episodes.parquet", episodes_frame(&records.episodes, run)?),
             ("greedy.parquet", episodes_frame(&records.greedy, run)?),
             ("front.parquet", front_frame(&records.front, run)?),
+            ("poses.parquet", poses_frame(&records.poses, run)?),
         ] {
             let path = tmp.join(name);
             std::fs::write(&path, parquet_bytes(&mut frame)?).map_err(io(&path))?;
@@ -191,6 +193,7 @@ impl Partial {
                     episodes: read_episodes(&folder.join("episodes.parquet"), run)?,
                     greedy: read_episodes(&folder.join("greedy.parquet"), run)?,
                     front: read_front(&folder.join("front.parquet"), run)?,
+                    poses: read_poses(&folder.join("poses.parquet"), run)?,
                     oracle: Vec::new(),
                 };
                 Ok((id, records))

@@ -15,7 +15,7 @@ use crate::env::{scalarize, EnvConfig, Normalization, SnakeEnv};
 use crate::error::Result;
 use crate::fuzzy::StateEncoder;
 use crate::mujoco::Model;
-use crate::records::{EpisodeRecord, FrontRecord, Method, OracleRecord, RunRecords};
+use crate::records::{EpisodeRecord, FrontRecord, Method, OracleRecord, PoseRecord, RunRecords};
 use indicatif::ProgressBar;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -204,6 +204,10 @@ impl<'a> Experiment<'a> {
                     scenario,
                     ..r.clone()
                 }));
+                out.poses.extend(records.poses.iter().map(|r| PoseRecord {
+                    scenario,
+                    ..r.clone()
+                }));
             }
         }
         out.sort();
@@ -342,6 +346,14 @@ impl<'a> Experiment<'a> {
                 records.greedy.push(label(record, episode));
             }
             if self.phase_ends_after(scenario, episode) {
+                if seed == 0 {
+                    records.poses.extend(self.posed_greedy(
+                        agent.as_ref(),
+                        weight,
+                        method,
+                        episode,
+                    )?);
+                }
                 for &w_eval in &self.config.report.front_weights {
                     let record = self.evaluate_greedy(agent.as_ref(), w_eval)?;
                     records.front.push(FrontRecord {
@@ -404,6 +416,38 @@ impl<'a> Experiment<'a> {
     pub fn evaluate_greedy(&self, agent: &dyn Agent, weight: f64) -> Result<EpisodeRecord> {
         let mut env = self.new_env()?;
         self.episode(&mut env, Policy::Greedy(agent), weight, None)
+    }
+
+    /// The poses of one greedy episode (as [`Experiment::evaluate_greedy`] plays it), for the
+    /// animation of the policy at the end of a phase.
+    fn posed_greedy(
+        &self,
+        agent: &dyn Agent,
+        weight: f64,
+        method: Method,
+        episode: u32,
+    ) -> Result<Vec<PoseRecord>> {
+        let mut env = self.new_env()?;
+        env.record_poses()?;
+        self.episode(&mut env, Policy::Greedy(agent), weight, None)?;
+        Ok(env
+            .take_poses()
+            .iter()
+            .enumerate()
+            .flat_map(|(frame, pose)| {
+                pose.iter()
+                    .enumerate()
+                    .map(move |(link, &[x_m, z_m])| PoseRecord {
+                        method,
+                        scenario: 0,
+                        episode,
+                        frame: frame as u32,
+                        link: link as u32,
+                        x_m,
+                        z_m,
+                    })
+            })
+            .collect())
     }
 
     /// A fresh environment with this experiment's model and time structure.

@@ -1,6 +1,6 @@
 //! Records as polars frames and back: the `episodes` / `greedy` tables of a results folder.
 
-use super::{EpisodeRecord, FrontRecord, Method, OracleRecord, RunDescription};
+use super::{EpisodeRecord, FrontRecord, Method, OracleRecord, PoseRecord, RunDescription};
 use crate::error::{Error, Result};
 use polars::prelude::*;
 use std::path::Path;
@@ -368,4 +368,57 @@ impl Keys {
             .collect::<Result<Vec<_>>>()?;
         Ok(Keys { methods, scenarios })
     }
+}
+
+/// The `poses` table: `method, scenario, episode, frame, link, x_m, z_m`.
+pub fn poses_frame(records: &[PoseRecord], run: &RunDescription) -> Result<DataFrame> {
+    let [method, scenario] = key_columns(records, |r| (r.method, r.scenario), run);
+    let int = |name: &str, f: fn(&PoseRecord) -> u32| {
+        Column::new(
+            name.into(),
+            records
+                .iter()
+                .map(|r| i64::from(f(r)))
+                .collect::<Vec<i64>>(),
+        )
+    };
+    frame(vec![
+        method,
+        scenario,
+        int("episode", |r| r.episode),
+        int("frame", |r| r.frame),
+        int("link", |r| r.link),
+        Column::new(
+            "x_m".into(),
+            records.iter().map(|r| r.x_m).collect::<Vec<f64>>(),
+        ),
+        Column::new(
+            "z_m".into(),
+            records.iter().map(|r| r.z_m).collect::<Vec<f64>>(),
+        ),
+    ])
+}
+
+/// The records of a `poses` Parquet file written by [`poses_frame`].
+pub fn read_poses(path: &Path, run: &RunDescription) -> Result<Vec<PoseRecord>> {
+    let frame = read_parquet(path)?;
+    let columns = Columns::new(path, &frame);
+    let keys = Keys::read(&columns, run)?;
+    let (episode, index, link) = (
+        columns.u32("episode")?,
+        columns.u32("frame")?,
+        columns.u32("link")?,
+    );
+    let (x_m, z_m) = (columns.f64("x_m")?, columns.f64("z_m")?);
+    Ok((0..frame.height())
+        .map(|i| PoseRecord {
+            method: keys.methods[i],
+            scenario: keys.scenarios[i],
+            episode: episode[i],
+            frame: index[i],
+            link: link[i],
+            x_m: x_m[i],
+            z_m: z_m[i],
+        })
+        .collect())
 }

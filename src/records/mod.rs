@@ -246,6 +246,26 @@ pub struct EpisodeRecord {
     pub terminated: bool,
 }
 
+/// A recorded greedy episode of seed 0 at the end of a phase, for its animation
+/// (`poses.parquet`): the links' side-view positions after every control step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PoseRecord {
+    /// Learner.
+    pub method: Method,
+    /// Index into [`RunDescription::scenarios`].
+    pub scenario: usize,
+    /// The phase's last training episode, after which the policy was played.
+    pub episode: u32,
+    /// Control step of the episode (0 is the start pose).
+    pub frame: u32,
+    /// Link, 0 = head.
+    pub link: u32,
+    /// x of the link's centre of mass, metres.
+    pub x_m: f64,
+    /// z (height) of the link's centre of mass, metres.
+    pub z_m: f64,
+}
+
 /// Everything a run records, sorted by method, scenario, seed and episode.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct RunRecords {
@@ -259,6 +279,8 @@ pub struct RunRecords {
     pub oracle: Vec<OracleRecord>,
     /// The greedy policies at the end of every phase, at every front weight (`front.parquet`).
     pub front: Vec<FrontRecord>,
+    /// Seed 0's greedy episode at the end of every phase, pose by pose (`poses.parquet`).
+    pub poses: Vec<PoseRecord>,
 }
 
 impl RunRecords {
@@ -268,6 +290,7 @@ impl RunRecords {
         self.greedy.extend(other.greedy);
         self.oracle.extend(other.oracle);
         self.front.extend(other.front);
+        self.poses.extend(other.poses);
     }
 
     /// Sorts the learners' lists by (method, scenario, seed, episode), the order of every table;
@@ -278,6 +301,8 @@ impl RunRecords {
         }
         self.front
             .sort_by_key(|r| (r.method, r.scenario, r.seed, r.episode));
+        self.poses
+            .sort_by_key(|r| (r.method, r.scenario, r.episode, r.frame, r.link));
     }
 }
 

@@ -5,6 +5,7 @@
 //! tables through [`derive`], and `snakegait report RESULTS_DIR` ([`rewrite`]) produces the same
 //! bytes from the folder's Parquet files and manifest, with no simulation.
 
+pub mod animation;
 pub mod claims;
 pub mod figures;
 pub mod files;
@@ -15,7 +16,8 @@ pub mod tables;
 
 use crate::error::{Error, Result};
 use crate::records::io::{
-    episodes_frame, front_frame, oracle_frame, read_episodes, read_front, read_oracle,
+    episodes_frame, front_frame, oracle_frame, poses_frame, read_episodes, read_front, read_oracle,
+    read_poses,
 };
 use crate::records::{RunDescription, RunRecords};
 use files::{csv_bytes, parquet_bytes};
@@ -87,7 +89,7 @@ impl OutputFile {
 }
 
 /// The record tables of a run, encoded: `episodes`, `greedy`, `oracle` and `front`, Parquet
-/// and CSV.
+/// and CSV, and `poses` (Parquet only: only animations read it).
 pub fn record_files(run: &RunDescription, records: &RunRecords) -> Result<Vec<OutputFile>> {
     let mut files = Vec::new();
     for (stem, mut frame) in [
@@ -98,6 +100,10 @@ pub fn record_files(run: &RunDescription, records: &RunRecords) -> Result<Vec<Ou
     ] {
         files.extend(OutputFile::parquet_and_csv(stem, &mut frame)?);
     }
+    files.push(OutputFile {
+        name: "poses.parquet".into(),
+        bytes: parquet_bytes(&mut poses_frame(&records.poses, run)?)?,
+    });
     Ok(files)
 }
 
@@ -113,6 +119,7 @@ pub fn derive(
     let mut steady_state = tables::steady_state(run, settings, records)?;
     let claims = claims::claims(run, settings, records);
     let (figures, skipped) = figures::figures(run, settings, records)?;
+    let animations = animation::animations(run, &records.poses);
     let html = page::page(&page::PageInputs {
         manifest,
         table4: &table4,
@@ -120,6 +127,7 @@ pub fn derive(
         claims: &claims,
         figures: &figures,
         skipped_figures: &skipped,
+        animations: &animations,
     });
     let mut files: Vec<OutputFile> = OutputFile::parquet_and_csv("table4", &mut table4)?.into();
     files.push(OutputFile::csv("steady_state", &mut steady_state)?);
@@ -138,6 +146,7 @@ pub fn derive(
     for figure in figures {
         files.extend(figure.files);
     }
+    files.extend(animations);
     files.push(OutputFile {
         name: "report.html".into(),
         bytes: html.into_bytes(),
@@ -198,6 +207,7 @@ impl ResultsFolder {
             greedy: read_episodes(&dir.join("greedy.parquet"), &run)?,
             oracle: read_oracle(&dir.join("oracle.parquet"))?,
             front: read_front(&dir.join("front.parquet"), &run)?,
+            poses: read_poses(&dir.join("poses.parquet"), &run)?,
         };
         Ok(ResultsFolder {
             manifest,

@@ -143,6 +143,8 @@ pub struct PageInputs<'a> {
     pub figures: &'a [FigureFiles],
     /// Figures not drawn, with the reason.
     pub skipped_figures: &'a [super::figures::Skipped],
+    /// The gait animations (linked, not inlined: they are large).
+    pub animations: &'a [super::OutputFile],
 }
 
 /// The page.
@@ -226,6 +228,15 @@ pub fn page(inputs: &PageInputs<'_>) -> String {
             escape(&figure.caption)
         );
     }
+    html += "<h2>Gait animations</h2>\n<p>Seed 0's greedy policy at the end of each phase, side view at real-time speed (animated SVG, opens in any browser):</p>\n<ul id=\"animations\">";
+    for animation in inputs.animations {
+        let _ = write!(
+            html,
+            "<li><a href=\"{0}\">{0}</a></li>",
+            escape(&animation.name)
+        );
+    }
+    html += "</ul>\n";
     html += "<h2>Skipped</h2>\n<ul id=\"skipped\">";
     for (stem, reason) in inputs.skipped_figures {
         let _ = write!(html, "<li>figure {stem}: {}</li>", escape(reason));
