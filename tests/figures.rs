@@ -271,7 +271,11 @@ fn rollout_animates_its_gait_at_one_frame_per_control_step() {
         "--animate",
         path.to_str().unwrap(),
     ]);
-    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
     let svg = std::fs::read_to_string(&path).unwrap();
     // 4 slots x 10 control steps, and the start pose; 41 x 0.05 s
     assert_eq!(frames(&svg), 41);

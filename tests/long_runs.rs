@@ -3,33 +3,13 @@
 
 mod common;
 
-use common::{scratch, snakegait};
+use common::{scratch, snakegait, snapshot};
 use polars::prelude::*;
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 const SMOKE: &str = "experiments/smoke.toml";
-
-/// Every file below `dir` (relative names) with its bytes.
-fn snapshot(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    let mut files = BTreeMap::new();
-    if let Ok(entries) = std::fs::read_dir(dir) {
-        for entry in entries {
-            let path = entry.unwrap().path();
-            let name = path.file_name().unwrap().to_string_lossy().into_owned();
-            if path.is_dir() {
-                for (inner, bytes) in snapshot(&path) {
-                    files.insert(format!("{name}/{inner}"), bytes);
-                }
-            } else {
-                files.insert(name, std::fs::read(&path).unwrap_or_default());
-            }
-        }
-    }
-    files
-}
 
 /// Non-zero exit, one line naming every needle, no panic.
 fn assert_one_line_error(output: &Output, needles: &[&str]) {

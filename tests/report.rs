@@ -3,27 +3,9 @@
 
 mod common;
 
-use common::{scratch, snakegait};
+use common::{scratch, snakegait, snapshot};
 use polars::prelude::*;
-use std::collections::BTreeMap;
 use std::path::Path;
-
-/// Every file of a folder (and its subfolders, as `sub/name`) with its bytes.
-fn snapshot(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    let mut files = BTreeMap::new();
-    for entry in std::fs::read_dir(dir).unwrap() {
-        let path = entry.unwrap().path();
-        let name = path.file_name().unwrap().to_string_lossy().into_owned();
-        if path.is_dir() {
-            for (inner, bytes) in snapshot(&path) {
-                files.insert(format!("{name}/{inner}"), bytes);
-            }
-        } else {
-            files.insert(name, std::fs::read(&path).unwrap());
-        }
-    }
-    files
-}
 
 fn run(args: &[&str]) -> String {
     let output = snakegait(args);

@@ -299,6 +299,28 @@ fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
         .map_err(err)
 }
 
+/// The chart type of every line figure.
+type LineChart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// A line series with its legend entry (a short sample of the same stroke).
+fn labelled_line<'a, DB: DrawingBackend + 'a>(
+    chart: &mut LineChart<'a, DB>,
+    points: impl IntoIterator<Item = (f64, f64)>,
+    style: ShapeStyle,
+    label: impl Into<String>,
+) -> Drawn {
+    chart
+        .draw_series(LineSeries::new(points, style))
+        .map_err(err)?
+        .label(label)
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
+    Ok(())
+}
+
 struct JointAngles<'a> {
     run: &'a RunDescription,
     freq_deg: f64,
@@ -343,21 +365,17 @@ impl Figure for JointAngles<'_> {
         for joint in 1..=N_JOINTS {
             let c = SERIES_COLOURS[joint - 1];
             let kind = if joint % 2 == 1 { "male" } else { "female" };
-            chart
-                .draw_series(LineSeries::new(
-                    (0..=steps).map(|t| {
-                        (
-                            t as f64 * dt,
-                            setup.gait.joint_angle_deg(joint, t, self.freq_deg),
-                        )
-                    }),
-                    c.stroke_width(2),
-                ))
-                .map_err(err)?
-                .label(format!("joint {joint} ({kind})"))
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
-                });
+            labelled_line(
+                &mut chart,
+                (0..=steps).map(|t| {
+                    (
+                        t as f64 * dt,
+                        setup.gait.joint_angle_deg(joint, t, self.freq_deg),
+                    )
+                }),
+                c.stroke_width(2),
+                format!("joint {joint} ({kind})"),
+            )?;
         }
         legend(&mut chart, SeriesLabelPosition::UpperRight)
     }
@@ -679,13 +697,7 @@ impl Figure for Curves<'_> {
                             .draw_series([Polygon::new(polygon, c.mix(0.18).filled())])
                             .map_err(err)?;
                     }
-                    chart
-                        .draw_series(LineSeries::new(points, c.stroke_width(2)))
-                        .map_err(err)?
-                        .label(method.name())
-                        .legend(move |(x, y)| {
-                            PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
-                        });
+                    labelled_line(&mut chart, points, c.stroke_width(2), method.name())?;
                 }
                 legend(&mut chart, SeriesLabelPosition::LowerRight)?;
             }
@@ -851,16 +863,12 @@ impl Figure for EpsilonSweep<'_> {
                 .map_err(err)?;
             for (k, (s, curve)) in curves.into_iter().enumerate() {
                 let c = SERIES_COLOURS[k % SERIES_COLOURS.len()];
-                chart
-                    .draw_series(LineSeries::new(
-                        curve.iter().map(|p| (p.0, p.1)),
-                        c.stroke_width(2),
-                    ))
-                    .map_err(err)?
-                    .label(format!("epsilon = {}", self.run.scenarios[s].epsilon))
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
-                    });
+                labelled_line(
+                    &mut chart,
+                    curve.iter().map(|p| (p.0, p.1)),
+                    c.stroke_width(2),
+                    format!("epsilon = {}", self.run.scenarios[s].epsilon),
+                )?;
             }
             legend(&mut chart, SeriesLabelPosition::LowerRight)?;
         }
@@ -963,20 +971,12 @@ impl Figure for Front<'_> {
                         ErrorBar::new_horizontal(p, lo, v, hi, c.stroke_width(1), 6)
                     }))
                     .map_err(err)?;
-                chart
-                    .draw_series(LineSeries::new(
-                        points.iter().map(|p| (p.0, p.1)),
-                        c.stroke_width(2),
-                    ))
-                    .map_err(err)?
-                    .label(format!(
-                        "{} (HV {:.3})",
-                        first.method.name(),
-                        stats::mean(&hv)
-                    ))
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
-                    });
+                labelled_line(
+                    &mut chart,
+                    points.iter().map(|p| (p.0, p.1)),
+                    c.stroke_width(2),
+                    format!("{} (HV {:.3})", first.method.name(), stats::mean(&hv)),
+                )?;
             }
             legend(&mut chart, SeriesLabelPosition::UpperRight)?;
         }

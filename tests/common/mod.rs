@@ -93,3 +93,22 @@ pub fn policy_return(
         .sum();
     total / episodes as f64
 }
+
+/// Every file below `dir` (subfolders as `sub/name`) with its bytes.
+pub fn snapshot(dir: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    let mut files = std::collections::BTreeMap::new();
+    if let Ok(entries) = std::fs::read_dir(dir) {
+        for entry in entries {
+            let path = entry.unwrap().path();
+            let name = path.file_name().unwrap().to_string_lossy().into_owned();
+            if path.is_dir() {
+                for (inner, bytes) in snapshot(&path) {
+                    files.insert(format!("{name}/{inner}"), bytes);
+                }
+            } else {
+                files.insert(name, std::fs::read(&path).unwrap_or_default());
+            }
+        }
+    }
+    files
+}
