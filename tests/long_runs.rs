@@ -9,7 +9,24 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-const SMOKE: &str = "experiments/smoke.toml";
+/// `experiments/smoke.toml` cut to two methods (one tabular, one deep) and 30 episodes: these
+/// tests are about files and processes, not learning.
+fn config() -> &'static str {
+    static PATH: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    PATH.get_or_init(|| {
+        let text = std::fs::read_to_string("experiments/smoke.toml")
+            .unwrap()
+            .replace(
+                r#"methods = ["FI-MORL", "FI-SORL", "DQN", "PPO", "AC", "VPG"]"#,
+                r#"methods = ["FI-MORL", "PPO"]"#,
+            )
+            .replace("episodes = 40", "episodes = 30");
+        assert!(text.contains(r#"["FI-MORL", "PPO"]"#) && text.contains("episodes = 30"));
+        let path = scratch("config").join("long_runs.toml");
+        std::fs::write(&path, text).unwrap();
+        path.display().to_string()
+    })
+}
 
 /// Non-zero exit, one line naming every needle, no panic.
 fn assert_one_line_error(output: &Output, needles: &[&str]) {
@@ -23,7 +40,7 @@ fn assert_one_line_error(output: &Output, needles: &[&str]) {
 }
 
 fn smoke(out: &Path, extra: &[&str]) -> Output {
-    let mut args = vec!["run", SMOKE, "--quiet", "--out", out.to_str().unwrap()];
+    let mut args = vec!["run", config(), "--quiet", "--out", out.to_str().unwrap()];
     args.extend_from_slice(extra);
     snakegait(&args)
 }
@@ -192,7 +209,7 @@ fn a_second_run_into_the_same_folder_is_refused_with_the_first_ones_pid() {
     let dir = scratch("lock");
     let out = dir.join("r");
     let mut first = Command::new(env!("CARGO_BIN_EXE_snakegait"))
-        .args(["run", SMOKE, "--quiet", "--set", "episodes=200", "--out"])
+        .args(["run", config(), "--quiet", "--set", "episodes=200", "--out"])
         .arg(&out)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
@@ -213,7 +230,7 @@ fn a_second_run_into_the_same_folder_is_refused_with_the_first_ones_pid() {
 /// Starts a run, waits until `tasks` tasks are saved, and kills it with SIGKILL.
 fn kill_after(out: &Path, extra: &[&str], tasks: usize) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_snakegait"))
-        .args(["run", SMOKE, "--quiet", "--threads", "2", "--out"])
+        .args(["run", config(), "--quiet", "--threads", "2", "--out"])
         .arg(out)
         .args(extra)
         .stdout(Stdio::null())
@@ -264,12 +281,12 @@ fn kill_after(out: &Path, extra: &[&str], tasks: usize) {
 fn a_killed_run_resumes_to_the_uninterrupted_result() {
     let dir = scratch("resume");
     let (whole, resumed) = (dir.join("whole"), dir.join("resumed"));
-    let episodes = ["--set", "episodes=60"];
+    let episodes = ["--set", "episodes=80"];
     ok(smoke(&whole, &episodes));
-    kill_after(&resumed, &episodes, 3);
+    kill_after(&resumed, &episodes, 1);
     assert!(!resumed.exists(), "a killed run left a results folder");
     // a different config is refused, naming what differs, and keeps the finished tasks
-    let changed = smoke(&resumed, &["--set", "episodes=61", "--resume"]);
+    let changed = smoke(&resumed, &["--set", "episodes=81", "--resume"]);
     assert_one_line_error(&changed, &["--resume", "config.episodes"]);
     let output = ok(smoke(&resumed, &[episodes[0], episodes[1], "--resume"]));
     let stderr = String::from_utf8_lossy(&output.stderr);
@@ -310,10 +327,14 @@ fn shards_cover_every_task_once_and_merge_to_the_single_run() {
     let dir = scratch("shards");
     let single = dir.join("single");
     ok(smoke(&single, &[]));
-    let config =
-        snakegait::experiment::config::ExperimentConfig::load(Path::new(SMOKE), &[]).unwrap();
-    let tasks = snakegait::experiment::runner::tasks(&config);
-    let ids = snakegait::experiment::partial::ids(&tasks, &config);
+    // every task of the full smoke config (12) lands in exactly one shard, for several N
+    let smoke_config = snakegait::experiment::config::ExperimentConfig::load(
+        Path::new("experiments/smoke.toml"),
+        &[],
+    )
+    .unwrap();
+    let tasks = snakegait::experiment::runner::tasks(&smoke_config);
+    let ids = snakegait::experiment::partial::ids(&tasks, &smoke_config);
     for n in [1, 2, 3, 5, ids.len(), ids.len() + 3] {
         let mut seen: Vec<String> = (0..n)
             .flat_map(|i| snakegait::experiment::partial::shard_of(&ids, i, n))
@@ -378,7 +399,7 @@ fn a_two_shard_slurm_array_and_its_merge_equal_a_local_run() {
     ok(smoke(&local, &[]));
     let out = dir.join("cluster");
     let submitted = Command::new("scripts/slurm/submit.sh")
-        .args([SMOKE, "2", out.to_str().unwrap(), "1"])
+        .args([config(), "2", out.to_str().unwrap(), "1"])
         .env("SNAKEGAIT", env!("CARGO_BIN_EXE_snakegait"))
         .output()
         .unwrap();
