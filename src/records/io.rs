@@ -131,6 +131,15 @@ impl<'a> Columns<'a> {
         self.typed(name, "Float64", |c| Ok(c.f64()?.iter().collect()))
     }
 
+    /// Several Float64 columns without nulls, in the order named; the first bad one is the error.
+    pub fn f64s<const N: usize>(&self, names: [&str; N]) -> Result<[Vec<f64>; N]> {
+        let mut columns = Vec::with_capacity(N);
+        for name in names {
+            columns.push(self.f64(name)?);
+        }
+        Ok(columns.try_into().expect("one column per name"))
+    }
+
     /// An Int64 column without nulls.
     pub fn i64(&self, name: &str) -> Result<Vec<i64>> {
         self.typed(name, "Int64", |c| Ok(c.i64()?.iter().collect()))
@@ -169,30 +178,19 @@ pub fn read_episodes(path: &Path, run: &RunDescription) -> Result<Vec<EpisodeRec
         columns.u32("episode")?,
         columns.u32("slots")?,
     );
-    let floats = [
-        "weight",
-        "sim_time_s",
-        "power_w",
-        "velocity_mps",
-        "speed_eq10_mps",
-        "energy_j",
-        "distance_m",
-        "return_u",
-        "f_p",
-        "f_v",
-    ]
-    .map(|name| columns.f64(name));
     let [weight, sim_time_s, power_w, velocity_mps, speed_eq10_mps, energy_j, distance_m, return_u, f_p, f_v] =
-        floats;
-    let (weight, sim_time_s, power_w, velocity_mps, speed_eq10_mps) = (
-        weight?,
-        sim_time_s?,
-        power_w?,
-        velocity_mps?,
-        speed_eq10_mps?,
-    );
-    let (energy_j, distance_m, return_u, f_p, f_v) =
-        (energy_j?, distance_m?, return_u?, f_p?, f_v?);
+        columns.f64s([
+            "weight",
+            "sim_time_s",
+            "power_w",
+            "velocity_mps",
+            "speed_eq10_mps",
+            "energy_j",
+            "distance_m",
+            "return_u",
+            "f_p",
+            "f_v",
+        ])?;
     let terminated = columns.bool("terminated")?;
     Ok((0..frame.height())
         .map(|i| EpisodeRecord {
@@ -236,7 +234,7 @@ pub fn oracle_frame(records: &[OracleRecord]) -> Result<DataFrame> {
 pub fn read_oracle(path: &Path) -> Result<Vec<OracleRecord>> {
     let frame = read_parquet(path)?;
     let columns = Columns::new(path, &frame);
-    let [weight, freq_deg, return_u, power_w, velocity_mps, f_p, f_v] = [
+    let [weight, freq_deg, return_u, power_w, velocity_mps, f_p, f_v] = columns.f64s([
         "weight",
         "freq_deg",
         "return_u",
@@ -244,10 +242,7 @@ pub fn read_oracle(path: &Path) -> Result<Vec<OracleRecord>> {
         "velocity_mps",
         "f_p",
         "f_v",
-    ]
-    .map(|name| columns.f64(name));
-    let (weight, freq_deg, return_u, power_w) = (weight?, freq_deg?, return_u?, power_w?);
-    let (velocity_mps, f_p, f_v) = (velocity_mps?, f_p?, f_v?);
+    ])?;
     Ok((0..frame.height())
         .map(|i| OracleRecord {
             weight: weight[i],
@@ -312,7 +307,7 @@ pub fn read_front(path: &Path, run: &RunDescription) -> Result<Vec<FrontRecord>>
     let columns = Columns::new(path, &frame);
     let keys = Keys::read(&columns, run)?;
     let (seed, episode) = (columns.u32("seed")?, columns.u32("episode")?);
-    let [w_trained, w_eval, power_w, velocity_mps, f_p, f_v, return_u] = [
+    let [w_trained, w_eval, power_w, velocity_mps, f_p, f_v, return_u] = columns.f64s([
         "w_trained",
         "w_eval",
         "power_w",
@@ -320,10 +315,7 @@ pub fn read_front(path: &Path, run: &RunDescription) -> Result<Vec<FrontRecord>>
         "f_p",
         "f_v",
         "return_u",
-    ]
-    .map(|name| columns.f64(name));
-    let (w_trained, w_eval, power_w, velocity_mps) = (w_trained?, w_eval?, power_w?, velocity_mps?);
-    let (f_p, f_v, return_u) = (f_p?, f_v?, return_u?);
+    ])?;
     Ok((0..frame.height())
         .map(|i| FrontRecord {
             method: keys.methods[i],
@@ -409,7 +401,7 @@ pub fn read_poses(path: &Path, run: &RunDescription) -> Result<Vec<PoseRecord>> 
         columns.u32("frame")?,
         columns.u32("link")?,
     );
-    let (x_m, z_m) = (columns.f64("x_m")?, columns.f64("z_m")?);
+    let [x_m, z_m] = columns.f64s(["x_m", "z_m"])?;
     Ok((0..frame.height())
         .map(|i| PoseRecord {
             method: keys.methods[i],
