@@ -32,6 +32,7 @@ class PipeEnv(gym.Env):
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (OBSERVATION_LEN,), np.float32)
         self.action_space = gym.spaces.Discrete(ACTIONS)
         self.returns = []
+        self.slots = []
 
     def _line(self, kind):
         while True:
@@ -41,6 +42,7 @@ class PipeEnv(gym.Env):
             fields = line.split()
             if fields[0] == "episode":
                 self.returns.append(float(fields[1]))
+                self.slots.append(int(fields[2]))
             elif fields[0] == kind:
                 return [float(x) for x in fields[1:]]
 
