@@ -62,7 +62,10 @@ fn a_constant_policy_over_the_pipe_sees_the_runners_episodes() {
                 });
             }
             "episode" => {
-                assert!(episode_ended, "an episode record follows the episode's last step");
+                assert!(
+                    episode_ended,
+                    "an episode record follows the episode's last step"
+                );
                 let slots: usize = fields[2].parse().unwrap();
                 let mean = rewards.iter().sum::<f64>() / rewards.len() as f64;
                 assert_eq!(slots, rewards.len());
