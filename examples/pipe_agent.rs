@@ -73,11 +73,19 @@ fn main() -> ExitCode {
         eprintln!("usage: pipe_agent CONFIG W EPISODES [--set KEY=VALUE]...");
         return ExitCode::from(2);
     };
-    let overrides: Vec<String> = rest
-        .chunks(2)
-        .filter(|pair| pair[0] == "--set")
-        .filter_map(|pair| pair.get(1).cloned())
-        .collect();
+    let mut overrides = Vec::new();
+    for pair in rest.chunks(2) {
+        match pair {
+            [flag, value] if flag == "--set" => overrides.push(value.clone()),
+            _ => {
+                eprintln!(
+                    "pipe_agent: expected --set KEY=VALUE, got {:?}",
+                    pair.join(" ")
+                );
+                return ExitCode::from(2);
+            }
+        }
+    }
     let (Ok(weight), Ok(episodes)) = (weight.parse::<f64>(), episodes.parse::<u32>()) else {
         eprintln!("pipe_agent: W must be a number and EPISODES a count");
         return ExitCode::from(2);

@@ -88,7 +88,7 @@ fn a_constant_policy_over_the_pipe_sees_the_runners_episodes() {
 }
 
 #[test]
-fn a_bad_config_is_one_line_naming_the_file() {
+fn bad_arguments_are_one_line_naming_the_file_or_flag() {
     let out = Command::new(pipe_agent())
         .args(["experiments/missing.toml", "0.5", "1"])
         .output()
@@ -97,4 +97,13 @@ fn a_bad_config_is_one_line_naming_the_file() {
     let err = String::from_utf8(out.stderr).unwrap();
     assert_eq!(err.lines().count(), 1, "{err}");
     assert!(err.contains("experiments/missing.toml"), "{err}");
+
+    let out = Command::new(pipe_agent())
+        .args([CONFIG, "0.5", "1", "--sett", "seeds=2"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("--sett seeds=2"), "{err}");
 }
