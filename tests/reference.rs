@@ -4,6 +4,7 @@
 mod common;
 
 use common::{experiment, load_config, policy_return, Constant};
+use snakegait::env::OBSERVATION_LEN;
 use std::io::{BufRead, BufReader, Write};
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
@@ -35,7 +36,7 @@ fn a_constant_policy_over_the_pipe_sees_the_runners_episodes() {
     let mut input = child.stdin.take().unwrap();
     let output = BufReader::new(child.stdout.take().unwrap());
     let (mut returns, mut rewards) = (Vec::new(), Vec::new());
-    let mut expected_observation: Option<Vec<f64>> = Some(vec![0.0; 24]);
+    let mut expected_observation: Option<Vec<f64>> = Some(vec![0.0; OBSERVATION_LEN]);
     let mut episode_ended = false;
     for line in output.lines() {
         let line = line.unwrap();
@@ -51,12 +52,12 @@ fn a_constant_policy_over_the_pipe_sees_the_runners_episodes() {
             }
             "step" => {
                 let values = floats(&fields[1..]);
-                assert_eq!(values.len(), 3 + 24);
+                assert_eq!(values.len(), 3 + OBSERVATION_LEN);
                 assert_eq!(values[1], 0.0, "the goal is not terminal by default");
                 rewards.push(values[0]);
                 episode_ended = values[2] == 1.0;
                 expected_observation = Some(if episode_ended {
-                    vec![0.0; 24]
+                    vec![0.0; OBSERVATION_LEN]
                 } else {
                     values[3..].to_vec()
                 });
