@@ -285,6 +285,19 @@ fn range(values: impl Iterator<Item = f64>, pad: f64) -> std::ops::Range<f64> {
     (lo - pad * span)..(hi + pad * span)
 }
 
+/// Episode ticks as whole numbers: "2500.0" is clipped at the plot's right edge.
+fn episode_label(episode: &f64) -> String {
+    format!("{episode:.0}")
+}
+
+/// `y` lowered so that a legend of `entries` lines in a lower corner sits below every data point
+/// (about 7 % of the plot height per line plus its frame).
+fn with_legend_room_below(y: std::ops::Range<f64>, entries: usize) -> std::ops::Range<f64> {
+    let share = (0.07 * entries as f64 + 0.04).min(0.6);
+    let span = y.end - y.start;
+    (y.start - span * share / (1.0 - share))..y.end
+}
+
 fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
     chart: &mut ChartContext<'a, DB, CT>,
     position: SeriesLabelPosition,
@@ -605,6 +618,7 @@ impl Figure for Curves<'_> {
                 chart
                     .configure_mesh()
                     .x_desc("episode")
+                    .x_label_formatter(&episode_label)
                     .y_desc("return U (mean over seeds)")
                     .label_style((FONT, 12))
                     .draw()
@@ -846,7 +860,10 @@ impl Figure for EpsilonSweep<'_> {
                     ))
                 })
                 .collect();
-            let y = range(curves.iter().flat_map(|(_, c)| c.iter().map(|p| p.1)), 0.1);
+            let y = with_legend_room_below(
+                range(curves.iter().flat_map(|(_, c)| c.iter().map(|p| p.1)), 0.1),
+                curves.len(),
+            );
             let mut chart = ChartBuilder::on(area)
                 .caption(title, (FONT, 18))
                 .margin(12)
@@ -857,6 +874,7 @@ impl Figure for EpsilonSweep<'_> {
             chart
                 .configure_mesh()
                 .x_desc("episode")
+                .x_label_formatter(&episode_label)
                 .y_desc(unit)
                 .label_style((FONT, 13))
                 .draw()
@@ -981,5 +999,18 @@ impl Figure for Front<'_> {
             legend(&mut chart, SeriesLabelPosition::UpperRight)?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::with_legend_room_below;
+
+    #[test]
+    fn legend_room_leaves_the_data_in_the_upper_share() {
+        let y = with_legend_room_below(2.0..4.0, 4);
+        assert_eq!(y.end, 4.0);
+        let data_share = (4.0 - 2.0) / (y.end - y.start);
+        assert!((data_share - (1.0 - 0.32)).abs() < 1e-12, "{data_share}");
     }
 }
