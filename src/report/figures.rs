@@ -334,6 +334,26 @@ fn labelled_line<'a, DB: DrawingBackend + 'a>(
     Ok(())
 }
 
+/// The shaded 95 % interval around a curve, from (x, low, high) points; nothing when empty.
+fn confidence_band<'a, DB: DrawingBackend + 'a>(
+    chart: &mut LineChart<'a, DB>,
+    band: &[(f64, f64, f64)],
+    colour: RGBColor,
+) -> Drawn {
+    if band.is_empty() {
+        return Ok(());
+    }
+    let polygon: Vec<(f64, f64)> = band
+        .iter()
+        .map(|&(x, lo, _)| (x, lo))
+        .chain(band.iter().rev().map(|&(x, _, hi)| (x, hi)))
+        .collect();
+    chart
+        .draw_series([Polygon::new(polygon, colour.mix(0.18).filled())])
+        .map_err(err)?;
+    Ok(())
+}
+
 struct JointAngles<'a> {
     run: &'a RunDescription,
     freq_deg: f64,
@@ -701,16 +721,7 @@ impl Figure for Curves<'_> {
                             }
                         }
                     }
-                    if !band.is_empty() {
-                        let polygon: Vec<(f64, f64)> = band
-                            .iter()
-                            .map(|&(x, lo, _)| (x, lo))
-                            .chain(band.iter().rev().map(|&(x, _, hi)| (x, hi)))
-                            .collect();
-                        chart
-                            .draw_series([Polygon::new(polygon, c.mix(0.18).filled())])
-                            .map_err(err)?;
-                    }
+                    confidence_band(&mut chart, &band, c)?;
                     labelled_line(&mut chart, points, c.stroke_width(2), method.name())?;
                 }
                 legend(&mut chart, SeriesLabelPosition::LowerRight)?;
@@ -861,7 +872,12 @@ impl Figure for EpsilonSweep<'_> {
                 })
                 .collect();
             let y = with_legend_room_below(
-                range(curves.iter().flat_map(|(_, c)| c.iter().map(|p| p.1)), 0.1),
+                range(
+                    curves
+                        .iter()
+                        .flat_map(|(_, c)| c.iter().flat_map(|p| [p.1, p.2, p.3])),
+                    0.05,
+                ),
                 curves.len(),
             );
             let mut chart = ChartBuilder::on(area)
@@ -881,6 +897,9 @@ impl Figure for EpsilonSweep<'_> {
                 .map_err(err)?;
             for (k, (s, curve)) in curves.into_iter().enumerate() {
                 let c = SERIES_COLOURS[k % SERIES_COLOURS.len()];
+                let band: Vec<(f64, f64, f64)> =
+                    curve.iter().map(|&(x, _, lo, hi)| (x, lo, hi)).collect();
+                confidence_band(&mut chart, &band, c)?;
                 labelled_line(
                     &mut chart,
                     curve.iter().map(|p| (p.0, p.1)),
