@@ -67,11 +67,12 @@ fn a_constant_policy_over_the_pipe_sees_the_runners_episodes() {
                     episode_ended,
                     "an episode record follows the episode's last step"
                 );
-                let slots: usize = fields[2].parse().unwrap();
+                let (return_u, slots): (f64, usize) =
+                    (fields[1].parse().unwrap(), fields[2].parse().unwrap());
                 let mean = rewards.iter().sum::<f64>() / rewards.len() as f64;
                 assert_eq!(slots, rewards.len());
-                assert!((fields[1].parse::<f64>().unwrap() - mean).abs() < 1e-12);
-                returns.push(fields[1].parse::<f64>().unwrap());
+                assert!((return_u - mean).abs() < 1e-12);
+                returns.push(return_u);
                 rewards.clear();
             }
             other => panic!("unknown message {other:?}"),
