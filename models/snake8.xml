@@ -2,7 +2,7 @@
      Every parameter is explained in models/README.md. Angles in radians. -->
 <mujoco model="snake8">
   <compiler angle="radian"/>
-  <option timestep="0.005"/>
+  <option timestep="0.002" integrator="Euler"/>
   <size njmax="200" nconmax="100"/>
 
   <default>

@@ -28,12 +28,21 @@ pub struct BenchReport {
     pub env_realtime_factor: f64,
     /// Forward head progress over the env loop, metres.
     pub env_progress_m: f64,
+    /// With profiling: microseconds per step in each MuJoCo stage of the replayed loop (stage
+    /// names of [`crate::mujoco::STAGE_NAMES`]).
+    pub stage_us_per_step: Vec<(&'static str, f64)>,
 }
 
 impl BenchReport {
     /// `key=value` lines for scripts.
     pub fn to_key_values(&self) -> String {
-        format!(
+        let stages: String = self
+            .stage_us_per_step
+            .iter()
+            .map(|(name, us)| format!("stage_{name}_us_per_step={us:.3}\n"))
+            .collect();
+        stages
+            + &format!(
             "steps={}\nenv_steps_per_s={:.0}\nraw_steps_per_s={:.0}\nrest_steps_per_s={:.0}\nenv_over_raw={:.4}\n\
              crawling_contacts_per_step={:.2}\nrest_contacts_per_step={:.2}\nenv_realtime_factor={:.1}\nenv_progress_m={:.3}\n",
             self.steps,
@@ -49,8 +58,9 @@ impl BenchReport {
     }
 }
 
-/// Runs the three loops for about `steps` physics steps each (rounded up to whole slots).
-pub fn run(model: &Arc<Model>, steps: usize, seed: u64) -> Result<BenchReport> {
+/// Runs the three loops for about `steps` physics steps each (rounded up to whole slots); with
+/// `profile`, replays the control sequence once more with MuJoCo's stage timers on.
+pub fn run(model: &Arc<Model>, steps: usize, seed: u64, profile: bool) -> Result<BenchReport> {
     let config = EnvConfig {
         max_slots: usize::MAX,
         ..EnvConfig::default()
@@ -96,6 +106,24 @@ pub fn run(model: &Arc<Model>, steps: usize, seed: u64) -> Result<BenchReport> {
     }
     let raw_s = started.elapsed().as_secs_f64();
 
+    let stage_us_per_step = if profile {
+        crate::mujoco::enable_stage_timers()?;
+        let mut data = Data::new(model)?;
+        data.forward()?;
+        for ctrl in &sequence {
+            data.ctrl_mut().copy_from_slice(ctrl);
+            for _ in 0..substeps {
+                data.step()?;
+            }
+        }
+        crate::mujoco::STAGE_NAMES
+            .iter()
+            .zip(data.stage_times_us())
+            .map(|(&name, us)| (name, us / steps as f64))
+            .collect()
+    } else {
+        Vec::new()
+    };
     data.reset();
     let started = Instant::now();
     let mut rest_contacts = 0usize;
@@ -115,6 +143,7 @@ pub fn run(model: &Arc<Model>, steps: usize, seed: u64) -> Result<BenchReport> {
         rest_contacts_per_step: rest_contacts as f64 / steps as f64,
         env_realtime_factor: steps as f64 * model.timestep() / env_s,
         env_progress_m: progress,
+        stage_us_per_step,
     })
 }
 

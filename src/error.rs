@@ -111,6 +111,19 @@ pub enum Error {
         /// What is wrong, one line.
         message: String,
     },
+    /// A model's integration setting does not meet the convergence criterion of
+    /// `snakegait converge` (docs/DESIGN.md, "Converged physics").
+    #[error("{}: {setting} does not meet the convergence criterion against {finest}: {failures}", model.display())]
+    NotConverged {
+        /// The model file.
+        model: PathBuf,
+        /// The judged setting, e.g. `Euler 5 ms`.
+        setting: String,
+        /// The finest setting of the ladder.
+        finest: String,
+        /// Every violated part, `; `-separated.
+        failures: String,
+    },
     /// Building or writing a results table failed.
     #[error("results table: {0}")]
     Table(String),

@@ -98,6 +98,36 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Check the model's integration against a ladder of finer and coarser settings.
+    Converge {
+        /// MJCF model file (default: the config's model).
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// Experiment config whose actions, weights, environment and calibration are used.
+        #[arg(long, default_value = "experiments/weight_change.toml")]
+        config: PathBuf,
+        /// Timesteps of the ladder, milliseconds (comma-separated).
+        #[arg(long, value_delimiter = ',', default_value = "0.25,0.5,1,2,5")]
+        timesteps_ms: Vec<f64>,
+        /// Integrators of the ladder: Euler, RK4, implicit (comma-separated).
+        #[arg(long, value_delimiter = ',', default_value = "Euler")]
+        integrators: Vec<String>,
+        /// Starts per ensemble (start k lifted by k x 0.1 um).
+        #[arg(long, default_value_t = 8)]
+        starts: usize,
+        /// Rollout length, slots.
+        #[arg(long, default_value_t = 60)]
+        slots: usize,
+        /// Start-up slots left out of the rollout means.
+        #[arg(long, default_value_t = 4)]
+        skip_slots: usize,
+        /// Folder for the CSV tables and the figure.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// Measure env, bare-physics and rest throughput (key=value lines).
     Bench {
         /// MJCF model file.
@@ -112,6 +142,15 @@ enum Command {
         /// Episodes per method for `--agents`.
         #[arg(long, default_value_t = 30)]
         agent_episodes: usize,
+        /// Override the model's timestep, milliseconds.
+        #[arg(long)]
+        timestep_ms: Option<f64>,
+        /// Override the model's integrator (Euler, RK4, implicit).
+        #[arg(long)]
+        integrator: Option<String>,
+        /// Also time MuJoCo's pipeline stages (stage_*_us_per_step lines).
+        #[arg(long)]
+        profile: bool,
     },
     /// MuJoCo version and a model summary.
     Info {
@@ -180,6 +219,9 @@ fn run(command: Command) -> Result<()> {
             steps,
             agents,
             agent_episodes,
+            timestep_ms,
+            integrator,
+            profile,
         } => {
             if steps == 0 {
                 return Err(Error::InvalidValue {
@@ -188,10 +230,10 @@ fn run(command: Command) -> Result<()> {
                     reason: "must be at least 1".into(),
                 });
             }
-            let model = Model::from_xml(model)?;
+            let model = with_integration(Model::from_xml(model)?, timestep_ms, integrator)?;
             print!(
                 "{}",
-                snakegait::bench::run(&model, steps, 0)?.to_key_values()
+                snakegait::bench::run(&model, steps, 0, profile)?.to_key_values()
             );
             if let Some(config) = agents {
                 for timing in snakegait::bench::agents(&config, agent_episodes)? {
@@ -209,6 +251,42 @@ fn run(command: Command) -> Result<()> {
             Ok(())
         }
         Command::Info { model } => info(model),
+        Command::Converge {
+            model,
+            config,
+            timesteps_ms,
+            integrators,
+            starts,
+            slots,
+            skip_slots,
+            out,
+            threads,
+        } => {
+            let integrators = integrators
+                .iter()
+                .map(|name| {
+                    name.parse().map_err(|reason| Error::InvalidValue {
+                        key: "--integrators".into(),
+                        value: name.clone(),
+                        reason,
+                    })
+                })
+                .collect::<Result<Vec<_>>>()?;
+            let options = snakegait::experiment::converge::LadderOptions {
+                timesteps_s: timesteps_ms.iter().map(|ms| ms * 1e-3).collect(),
+                integrators,
+                starts,
+                rollout_slots: slots,
+                skip_slots,
+            };
+            let ladder = snakegait::experiment::converge::run(&config, model, &options, threads)?;
+            let judgements = report::converge::judge(&ladder);
+            print!("{}", report::converge::table(&ladder, &judgements));
+            if let Some(out) = out {
+                report::converge::write_folder(&out, &ladder, &judgements)?;
+            }
+            report::converge::verdict(&ladder, &judgements)
+        }
     }
 }
 
@@ -247,6 +325,27 @@ fn experiment(cli: &RunArgs) -> Result<()> {
         summary.tasks_resumed
     );
     Ok(())
+}
+
+/// The model with `--timestep-ms` / `--integrator` applied (the loaded model when neither is given).
+fn with_integration(
+    model: std::sync::Arc<Model>,
+    timestep_ms: Option<f64>,
+    integrator: Option<String>,
+) -> Result<std::sync::Arc<Model>> {
+    if timestep_ms.is_none() && integrator.is_none() {
+        return Ok(model);
+    }
+    let integrator = match integrator {
+        Some(name) => name.parse().map_err(|reason| Error::InvalidValue {
+            key: "--integrator".into(),
+            value: name,
+            reason,
+        })?,
+        None => model.integrator(),
+    };
+    let timestep_s = timestep_ms.map_or(model.timestep(), |ms| ms * 1e-3);
+    model.with_integration(timestep_s, integrator)
 }
 
 /// `I/N` of `--shard`.

@@ -17,3 +17,68 @@ pub fn argmax(values: impl IntoIterator<Item = f64>) -> usize {
     }
     best.0
 }
+
+/// Two-sided 95 % quantiles of Student's t for 1..=30 degrees of freedom (beyond 30 the normal
+/// 1.96 is within 2 %).
+const T_975: [f64; 30] = [
+    12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+    2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+    2.052, 2.048, 2.045, 2.042,
+];
+
+/// An ensemble of outcomes of one experiment under tiny perturbations: their mean, the 95 %
+/// Student-t interval of that mean, and the relative spread `(max - min) / |mean|`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ensemble {
+    /// Mean over the members.
+    pub mean: f64,
+    /// Lower end of the 95 % interval of the mean (the mean itself for one member).
+    pub ci_low: f64,
+    /// Upper end of the 95 % interval of the mean.
+    pub ci_high: f64,
+    /// `(max - min) / |mean|`: 0 when every member agrees.
+    pub spread: f64,
+}
+
+impl Ensemble {
+    /// Statistics of `values` (at least one).
+    ///
+    /// ```
+    /// use snakegait::math::Ensemble;
+    /// let e = Ensemble::of(&[1.0, 2.0, 3.0]);
+    /// assert_eq!((e.mean, e.spread), (2.0, 1.0));
+    /// // sd 1, n 3: half-width t(0.975, 2) / sqrt(3) = 4.303 / 1.732
+    /// assert!((e.ci_high - 2.0 - 4.303 / 3f64.sqrt()).abs() < 1e-12);
+    /// assert_eq!(Ensemble::of(&[5.0]).ci_low, 5.0);
+    /// ```
+    pub fn of(values: &[f64]) -> Ensemble {
+        let n = values.len();
+        let mean = values.iter().sum::<f64>() / n as f64;
+        let (lo, hi) = values
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+                (lo.min(v), hi.max(v))
+            });
+        let half = if n < 2 {
+            0.0
+        } else {
+            let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+            T_975.get(n - 2).copied().unwrap_or(1.96) * (var / n as f64).sqrt()
+        };
+        Ensemble {
+            mean,
+            ci_low: mean - half,
+            ci_high: mean + half,
+            spread: if mean == 0.0 {
+                0.0
+            } else {
+                (hi - lo) / mean.abs()
+            },
+        }
+    }
+
+    /// Whether `value` lies inside the 95 % interval.
+    pub fn contains(&self, value: f64) -> bool {
+        (self.ci_low..=self.ci_high).contains(&value)
+    }
+}

@@ -13,8 +13,15 @@ use snakegait::records::{EpisodeRecord, Method};
 
 const CONFIG: &str = "experiments/smoke.toml";
 
+/// These tests test learning, not physics: they run on the coarse 5 ms variant of the shipped
+/// model (`[physics] timestep_s`), where their thresholds were measured (docs/DESIGN.md, "What the
+/// learning tests assert"), at a fifth of the converged model's cost. Every physics test uses
+/// the shipped model.
+const COARSE: &str = "physics.timestep_s=0.005";
+
 fn config(overrides: &[&str]) -> ExperimentConfig {
-    common::load_config(CONFIG, overrides)
+    let overrides: Vec<&str> = [COARSE].into_iter().chain(overrides.iter().copied()).collect();
+    common::load_config(CONFIG, &overrides)
 }
 
 fn experiment(config: &ExperimentConfig) -> Experiment<'_> {

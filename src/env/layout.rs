@@ -18,8 +18,12 @@ pub struct SnakeLayout {
     pub joint_actuator: [usize; N_JOINTS],
     /// Distance between consecutive joints (`2 alpha` of Table 1), from the model, metres.
     pub joint_spacing_m: f64,
+    /// `qpos` address of the free base joint's height (its z coordinate).
+    pub base_height_qpos: usize,
 }
 
+/// MuJoCo's `mjJNT_FREE`.
+const FREE: i32 = 0;
 /// MuJoCo's `mjJNT_HINGE`.
 const HINGE: i32 = 3;
 
@@ -56,6 +60,9 @@ impl SnakeLayout {
                 "expected {N_JOINTS} actuators, found {model_nu}"
             )));
         }
+        let base = (0..model.njnt())
+            .find(|&j| model.jnt_type()[j] == FREE)
+            .ok_or_else(|| structure("the head link needs a free joint (freejoint)".into()))?;
         let offset = model.body_pos()[link_bodies[1]];
         let joint_spacing_m = offset.iter().map(|c| c * c).sum::<f64>().sqrt();
         Ok(SnakeLayout {
@@ -64,6 +71,7 @@ impl SnakeLayout {
             joint_dof,
             joint_actuator,
             joint_spacing_m,
+            base_height_qpos: model.jnt_qposadr()[base] as usize + 2,
         })
     }
 }

@@ -56,6 +56,14 @@ impl std::str::FromStr for VelocityPoint {
     }
 }
 
+/// Lift of the start pose between neighbouring members of a start ensemble, metres (0.1 um):
+/// far below anything a robot controls, so two members differ only where the gait is chaotic
+/// (docs/DESIGN.md, "Steady and chaotic gaits").
+pub const ENSEMBLE_LIFT_STEP_M: f64 = 1e-7;
+
+/// Largest start lift a configuration accepts, metres: a perturbation, not a drop.
+const MAX_START_LIFT_M: f64 = 1e-3;
+
 /// Time structure and episode limits (README, `[env]`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct EnvConfig {
@@ -73,6 +81,9 @@ pub struct EnvConfig {
     pub velocity_point: VelocityPoint,
     /// Slot cap that truncates an episode.
     pub max_slots: usize,
+    /// Height added to the start pose, metres: 0 is the model's own start; the ensembles that
+    /// tell steady gaits from chaotic ones lift it by multiples of [`ENSEMBLE_LIFT_STEP_M`].
+    pub start_lift_m: f64,
 }
 
 impl EnvConfig {
@@ -103,6 +114,13 @@ impl EnvConfig {
                 return invalid(key, "0".into(), "must be at least 1");
             }
         }
+        if !(self.start_lift_m.is_finite() && self.start_lift_m.abs() <= MAX_START_LIFT_M) {
+            return invalid(
+                "env.start_lift_m",
+                self.start_lift_m.to_string(),
+                "must be a perturbation of at most 1 mm",
+            );
+        }
         if !(self.goal_distance_m.is_finite() && self.goal_distance_m > 0.0) {
             return invalid(
                 "env.goal_distance_m",
@@ -124,6 +142,7 @@ impl Default for EnvConfig {
             goal_distance_m: 0.5,
             velocity_point: VelocityPoint::default(),
             max_slots: 400,
+            start_lift_m: 0.0,
         }
     }
 }
@@ -245,6 +264,7 @@ impl SnakeEnv {
     /// Episode start: at rest at the origin, straight, gait phase `t = 0`.
     pub fn reset(&mut self) -> Result<()> {
         self.data.reset();
+        self.data.qpos_mut()[self.layout.base_height_qpos] += self.config.start_lift_m;
         self.data.forward()?;
         self.clock = GaitClock::new(self.config.phase);
         self.slot = 0;

@@ -2,11 +2,12 @@
 
 pub mod calibration;
 pub mod config;
+pub mod constant;
+pub mod converge;
 pub mod partial;
 pub mod runner;
 
 use crate::error::{Error, Result};
-use crate::mujoco::Model;
 use crate::records::RunRecords;
 use crate::report::{self, files, OutputFile};
 use calibration::ActionSummary;
@@ -54,7 +55,7 @@ pub struct RunSummary {
     pub tasks_resumed: usize,
 }
 
-fn threads(requested: Option<usize>) -> Result<usize> {
+pub(crate) fn threads(requested: Option<usize>) -> Result<usize> {
     match requested {
         Some(n) if n == 0 || n > MAX_THREADS => Err(Error::InvalidValue {
             key: "--threads".into(),
@@ -212,10 +213,20 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
     records.sort();
     let calibration = calibration_json(&summaries, &normalization);
     let wall_s = started.elapsed().as_secs_f64();
+    let model = experiment.model();
+    let calibration_steps = (summaries.len()
+        * config.calibration.slots
+        * config.env.control_steps_per_slot
+        * experiment.new_env()?.physics_steps_per_control()) as u64;
     let info = serde_json::json!({
         "config_file": config_path.display().to_string(),
         "overrides": options.overrides,
         "calibration": calibration,
+        "physics": {
+            "timestep_s": model.timestep(),
+            "integrator": model.integrator().name(),
+            "physics_steps": experiment.physics_steps() + calibration_steps,
+        },
     });
     if options.shard.is_some() {
         partial.save_oracle(&records)?;
@@ -381,7 +392,7 @@ pub fn prepare<'a>(
     config: &'a ExperimentConfig,
     config_path: &Path,
 ) -> Result<(runner::Experiment<'a>, Vec<ActionSummary>)> {
-    let model = Model::from_xml(&config.model)?;
+    let model = config.load_model(config_path)?;
     let (summaries, normalization) = calibration::calibrate(config, config_path, &model)?;
     Ok((
         runner::Experiment::new(config, model, normalization)?,

@@ -8,18 +8,21 @@
 
 use super::calibration::objective_velocity;
 use super::config::{ExperimentConfig, ScenarioConfig, VelocityMeasure};
+use super::constant::{self, EpisodeMeans};
 use crate::agents::deep::{Dqn, OnPolicy};
 use crate::agents::tabular::{FiMorl, FiSorl, TabularConfig};
 use crate::agents::{Agent, Observation, Transition};
 use crate::env::{scalarize, EnvConfig, Normalization, SnakeEnv};
 use crate::error::Result;
 use crate::fuzzy::StateEncoder;
+use crate::math::Ensemble;
 use crate::mujoco::Model;
 use crate::records::{EpisodeRecord, FrontRecord, Method, OracleRecord, PoseRecord, RunRecords};
 use indicatif::ProgressBar;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -30,6 +33,9 @@ pub struct Experiment<'a> {
     env_config: EnvConfig,
     normalization: Normalization,
     encoder: StateEncoder,
+    /// Physics steps simulated so far by this experiment (episodes, evaluations, the oracle):
+    /// the numerator of a run's physics lower bound (BENCHMARKS.md).
+    physics_steps: AtomicU64,
 }
 
 /// A learner's whole mutable state; cloning it forks the run.
@@ -46,12 +52,10 @@ struct SharedRecords {
     records: RunRecords,
 }
 
-/// What plays an episode: a learner (exploring and learning), a frozen greedy policy, or one
-/// constant action (the oracle).
+/// What plays an episode: a learner (exploring and learning) or a frozen greedy policy.
 enum Policy<'p> {
     Learning(&'p mut dyn Agent, &'p mut ChaCha8Rng),
     Greedy(&'p dyn Agent),
-    Constant(usize),
 }
 
 /// One unit of work: a learner of `method` and `seed` through the scenarios of `group` (those
@@ -124,7 +128,18 @@ impl<'a> Experiment<'a> {
             model,
             normalization,
             encoder: StateEncoder::new(crate::fuzzy::ModuleFis::table3(variable)),
+            physics_steps: AtomicU64::new(0),
         })
+    }
+
+    /// Physics steps this experiment has simulated so far.
+    pub fn physics_steps(&self) -> u64 {
+        self.physics_steps.load(Ordering::Relaxed)
+    }
+
+    /// The model in use.
+    pub fn model(&self) -> &Arc<Model> {
+        &self.model
     }
 
     /// Episodes one task simulates (shared prefixes counted once), for progress.
@@ -214,8 +229,9 @@ impl<'a> Experiment<'a> {
         Ok(out)
     }
 
-    /// The oracle: every constant action's episode from rest at every weight the schedules use,
-    /// ordered by weight, then action.
+    /// The oracle: every constant action's episodes from rest, one per start of its ensemble
+    /// (`report.oracle_starts`), at every weight the schedules use, ordered by weight, then
+    /// action; each record holds the ensemble means and the 95 % interval of the return.
     pub fn oracle(&self) -> Result<Vec<OracleRecord>> {
         let mut weights: Vec<f64> = self
             .config
@@ -226,26 +242,54 @@ impl<'a> Experiment<'a> {
         weights.sort_by(f64::total_cmp);
         weights.dedup();
         let actions = &self.config.gait.actions_deg;
-        let cases: Vec<(f64, usize)> = weights
-            .iter()
-            .flat_map(|&w| (0..actions.len()).map(move |a| (w, a)))
+        let starts = self.config.report.oracle_starts as usize;
+        let jobs: Vec<(usize, usize)> = (0..actions.len())
+            .flat_map(|a| (0..starts).map(move |k| (a, k)))
             .collect();
-        cases
+        let episodes: Vec<EpisodeMeans> = jobs
             .par_iter()
-            .map(|&(weight, action)| {
-                let record =
-                    self.episode(&mut self.new_env()?, Policy::Constant(action), weight, None)?;
-                Ok(OracleRecord {
-                    weight,
-                    freq_deg: actions[action],
-                    return_u: record.return_u,
-                    power_w: record.power_w,
-                    velocity_mps: record.velocity_mps,
-                    f_p: record.f_p,
-                    f_v: record.f_v,
-                })
+            .map(|&(action, member)| {
+                let run = constant::run(
+                    &self.model,
+                    &self.env_config,
+                    actions[action],
+                    constant::lift_of(member),
+                    0,
+                )?;
+                self.physics_steps
+                    .fetch_add(run.physics_steps, Ordering::Relaxed);
+                Ok(run.episode(&self.normalization, self.config.velocity))
             })
-            .collect()
+            .collect::<Result<_>>()?;
+        let mut out = Vec::new();
+        for &weight in &weights {
+            for (action, &freq_deg) in actions.iter().enumerate() {
+                let members: Vec<&EpisodeMeans> = jobs
+                    .iter()
+                    .zip(&episodes)
+                    .filter(|((a, _), _)| *a == action)
+                    .map(|(_, e)| e)
+                    .collect();
+                let mean = |f: fn(&EpisodeMeans) -> f64| {
+                    members.iter().map(|e| f(e)).sum::<f64>() / members.len() as f64
+                };
+                let returns: Vec<f64> = members.iter().map(|e| e.return_u(weight)).collect();
+                let ensemble = Ensemble::of(&returns);
+                out.push(OracleRecord {
+                    weight,
+                    freq_deg,
+                    return_u: ensemble.mean,
+                    return_u_ci_low: ensemble.ci_low,
+                    return_u_ci_high: ensemble.ci_high,
+                    starts: starts as u32,
+                    power_w: mean(|e| e.power_w),
+                    velocity_mps: mean(|e| e.velocity_mps),
+                    f_p: mean(|e| e.f_p),
+                    f_v: mean(|e| e.f_v),
+                });
+            }
+        }
+        Ok(out)
     }
 
     /// First episode at or after `start` where the group's weights disagree, or the episode count.
@@ -502,7 +546,6 @@ impl<'a> Experiment<'a> {
             let action = match &mut policy {
                 Policy::Learning(agent, rng) => agent.act(&observation, weight, rng),
                 Policy::Greedy(agent) => agent.greedy_action(&observation, weight),
-                Policy::Constant(action) => *action,
             };
             let acted = started.map(|_| Instant::now());
             let report = env.step_slot(self.config.gait.actions_deg[action])?;
@@ -550,6 +593,11 @@ impl<'a> Experiment<'a> {
         if let Policy::Learning(agent, rng) = policy {
             agent.end_episode(rng);
         }
+        let steps_per_slot = env.config().control_steps_per_slot * env.physics_steps_per_control();
+        self.physics_steps.fetch_add(
+            u64::from(sums.slots) * steps_per_slot as u64,
+            Ordering::Relaxed,
+        );
         let n = sums.slots as f64;
         let slot_s = last.t_end_s / n;
         Ok(EpisodeRecord {

@@ -116,6 +116,42 @@ fn guarded<T>(call: &'static str, f: impl FnOnce() -> T) -> Result<T> {
     })
 }
 
+/// Names of MuJoCo's pipeline timers (`mjtTimer`), indexed like `mjData.timer`.
+pub const STAGE_NAMES: [&str; ffi::mjNTIMER as usize] = [
+    "step",
+    "forward",
+    "inverse",
+    "position",
+    "velocity",
+    "actuation",
+    "acceleration",
+    "constraint",
+    "pos_kinematics",
+    "pos_inertia",
+    "pos_collision",
+    "pos_make",
+    "pos_project",
+];
+
+extern "C-unwind" fn clock_us() -> ffi::mjtNum {
+    static START: OnceLock<std::time::Instant> = OnceLock::new();
+    START
+        .get_or_init(std::time::Instant::now)
+        .elapsed()
+        .as_secs_f64()
+        * 1e6
+}
+
+/// Turns on MuJoCo's per-stage timers (`mjcb_time`) for the rest of the process: every stage of
+/// every step then reads the clock, so only profiling asks for it (opt-in, as in rapier).
+pub fn enable_stage_timers() -> Result<()> {
+    ensure_runtime()?;
+    // SAFETY: a plain function pointer written before the profiled data steps; MuJoCo reads the
+    // global at each stage and the function is thread-safe.
+    unsafe { ffi::mjcb_time = Some(clock_us) };
+    Ok(())
+}
+
 /// The MuJoCo library's version string, e.g. `"2.2.2"`.
 pub fn version_string() -> String {
     // SAFETY: returns a pointer to a static string.
@@ -155,6 +191,61 @@ impl ObjectKind {
             ObjectKind::Geom => "geom",
             ObjectKind::Actuator => "actuator",
         }
+    }
+}
+
+/// Smallest timestep [`Model::with_integration`] accepts, seconds (below it a run never ends).
+pub const MIN_TIMESTEP_S: f64 = 1e-5;
+/// Largest timestep [`Model::with_integration`] accepts, seconds.
+pub const MAX_TIMESTEP_S: f64 = 0.05;
+
+/// MuJoCo's numerical integrators (`mjtIntegrator`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Integrator {
+    /// Semi-implicit Euler (`mjINT_EULER`, MuJoCo's default).
+    Euler = ffi::mjINT_EULER as isize,
+    /// Fourth-order Runge-Kutta (`mjINT_RK4`): four force evaluations per step.
+    Rk4 = ffi::mjINT_RK4 as isize,
+    /// Implicit in velocity (`mjINT_IMPLICIT`): damping and actuator velocity terms implicit.
+    Implicit = ffi::mjINT_IMPLICIT as isize,
+}
+
+impl Integrator {
+    /// Every integrator, in MuJoCo's order.
+    pub const ALL: [Integrator; 3] = [Integrator::Euler, Integrator::Rk4, Integrator::Implicit];
+
+    fn from_raw(raw: c_int) -> Integrator {
+        Integrator::ALL
+            .into_iter()
+            .find(|i| *i as c_int == raw)
+            .unwrap_or(Integrator::Euler)
+    }
+
+    /// The MJCF name (`<option integrator="...">`): `Euler`, `RK4` or `implicit`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::Euler => "Euler",
+            Integrator::Rk4 => "RK4",
+            Integrator::Implicit => "implicit",
+        }
+    }
+}
+
+impl std::str::FromStr for Integrator {
+    type Err = String;
+
+    /// The MJCF name, case-insensitively (`euler`, `rk4`, `implicit`).
+    fn from_str(text: &str) -> std::result::Result<Self, String> {
+        Integrator::ALL
+            .into_iter()
+            .find(|i| i.name().eq_ignore_ascii_case(text))
+            .ok_or_else(|| format!("unknown integrator {text:?} (Euler, RK4 or implicit)"))
+    }
+}
+
+impl std::fmt::Display for Integrator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 
@@ -291,6 +382,51 @@ impl Model {
     /// Physics timestep in seconds (`opt.timestep`).
     pub fn timestep(&self) -> f64 {
         self.raw().opt.timestep
+    }
+
+    /// The integrator (`opt.integrator`).
+    pub fn integrator(&self) -> Integrator {
+        Integrator::from_raw(self.raw().opt.integrator)
+    }
+
+    /// A copy of this model with another timestep and integrator (`mj_copyModel`, then
+    /// `opt.timestep` / `opt.integrator`): the same compiled model, no XML round trip, so every
+    /// other parameter is bit-identical. The copy remembers the file it came from.
+    ///
+    /// ```
+    /// use snakegait::mujoco::{Integrator, Model};
+    /// let model = Model::from_xml("models/snake8.xml").unwrap();
+    /// let fine = model.with_integration(0.00025, Integrator::Rk4).unwrap();
+    /// assert_eq!((fine.timestep(), fine.integrator()), (0.00025, Integrator::Rk4));
+    /// assert_eq!(fine.nq(), model.nq());
+    /// ```
+    pub fn with_integration(&self, timestep_s: f64, integrator: Integrator) -> Result<Arc<Model>> {
+        if !(timestep_s.is_finite() && (MIN_TIMESTEP_S..=MAX_TIMESTEP_S).contains(&timestep_s)) {
+            return Err(Error::InvalidValue {
+                key: "timestep".into(),
+                value: timestep_s.to_string(),
+                reason: format!(
+                    "must be between {MIN_TIMESTEP_S} and {MAX_TIMESTEP_S} s ({})",
+                    self.path.display()
+                ),
+            });
+        }
+        // SAFETY: a null destination makes MuJoCo allocate the copy; the source is valid.
+        let raw = guarded("mj_copyModel", || unsafe {
+            ffi::mj_copyModel(std::ptr::null_mut(), self.raw.as_ptr())
+        })?;
+        let mut raw = NonNull::new(raw).ok_or(Error::Mujoco {
+            call: "mj_copyModel",
+            message: "allocation failed".into(),
+        })?;
+        // SAFETY: the copy is ours alone until it is wrapped and shared below.
+        let opt = unsafe { &mut raw.as_mut().opt };
+        opt.timestep = timestep_s;
+        opt.integrator = integrator as c_int;
+        Ok(Arc::new(Model {
+            raw,
+            path: self.path.clone(),
+        }))
     }
 
     /// Gravity vector in m/s^2 (`opt.gravity`).
@@ -586,6 +722,12 @@ impl Data {
     pub fn xipos(&self) -> &[[f64; 3]] {
         // SAFETY: nbody x 3 contiguous doubles.
         unsafe { raw_slice(self.raw().xipos as *const [f64; 3], self.model.nbody()) }
+    }
+
+    /// Each pipeline stage's accumulated wall time since the last reset, microseconds, indexed
+    /// like [`STAGE_NAMES`] (all zero unless [`enable_stage_timers`] was called).
+    pub fn stage_times_us(&self) -> [f64; STAGE_NAMES.len()] {
+        std::array::from_fn(|k| self.raw().timer[k].duration)
     }
 
     /// Total count of simulation warnings raised since the last reset.

@@ -214,7 +214,8 @@ pub fn read_episodes(path: &Path, run: &RunDescription) -> Result<Vec<EpisodeRec
         .collect())
 }
 
-/// The `oracle` table: `weight, freq_deg, return_u, power_w, velocity_mps, f_p, f_v`.
+/// The `oracle` table: `weight, freq_deg, return_u, return_u_ci_low, return_u_ci_high, starts,
+/// power_w, velocity_mps, f_p, f_v`.
 pub fn oracle_frame(records: &[OracleRecord]) -> Result<DataFrame> {
     let col = |name: &str, f: fn(&OracleRecord) -> f64| {
         Column::new(name.into(), records.iter().map(f).collect::<Vec<f64>>())
@@ -223,6 +224,15 @@ pub fn oracle_frame(records: &[OracleRecord]) -> Result<DataFrame> {
         col("weight", |r| r.weight),
         col("freq_deg", |r| r.freq_deg),
         col("return_u", |r| r.return_u),
+        col("return_u_ci_low", |r| r.return_u_ci_low),
+        col("return_u_ci_high", |r| r.return_u_ci_high),
+        Column::new(
+            "starts".into(),
+            records
+                .iter()
+                .map(|r| i64::from(r.starts))
+                .collect::<Vec<i64>>(),
+        ),
         col("power_w", |r| r.power_w),
         col("velocity_mps", |r| r.velocity_mps),
         col("f_p", |r| r.f_p),
@@ -230,7 +240,8 @@ pub fn oracle_frame(records: &[OracleRecord]) -> Result<DataFrame> {
     ])
 }
 
-/// The records of an `oracle` Parquet file written by [`oracle_frame`].
+/// The records of an `oracle` Parquet file written by [`oracle_frame`]. A folder written before
+/// the oracle had start ensembles (no `starts` column) reads as one start each.
 pub fn read_oracle(path: &Path) -> Result<Vec<OracleRecord>> {
     let frame = read_parquet(path)?;
     let columns = Columns::new(path, &frame);
@@ -243,11 +254,21 @@ pub fn read_oracle(path: &Path) -> Result<Vec<OracleRecord>> {
         "f_p",
         "f_v",
     ])?;
+    let ensemble = frame.column("starts").is_ok();
+    let (ci_low, ci_high, starts) = if ensemble {
+        let [low, high] = columns.f64s(["return_u_ci_low", "return_u_ci_high"])?;
+        (low, high, columns.u32("starts")?)
+    } else {
+        (return_u.clone(), return_u.clone(), vec![1; frame.height()])
+    };
     Ok((0..frame.height())
         .map(|i| OracleRecord {
             weight: weight[i],
             freq_deg: freq_deg[i],
             return_u: return_u[i],
+            return_u_ci_low: ci_low[i],
+            return_u_ci_high: ci_high[i],
+            starts: starts[i],
             power_w: power_w[i],
             velocity_mps: velocity_mps[i],
             f_p: f_p[i],

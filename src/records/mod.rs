@@ -6,6 +6,7 @@
 //! A results folder holds the records as `episodes.parquet` and `greedy.parquet` and the
 //! [`RunDescription`] in `manifest.json` (key `records`); [`io`] converts between the two forms.
 
+pub mod converge;
 pub mod io;
 
 use serde::{Deserialize, Serialize};
@@ -306,16 +307,23 @@ impl RunRecords {
     }
 }
 
-/// One constant action's episode from rest at one weight (`oracle.parquet`): the yardstick of
-/// re-convergence (docs/DESIGN.md, "Oracle").
+/// One constant action's episodes from rest at one weight (`oracle.parquet`), as the mean over an
+/// ensemble of slightly lifted starts: the yardstick of re-convergence (docs/DESIGN.md, "Oracle";
+/// "Steady and chaotic gaits"). Power, velocity and the objectives are ensemble means too.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OracleRecord {
     /// Weight `w` of the episode's return.
     pub weight: f64,
     /// The constant action's frequency, degrees per control step.
     pub freq_deg: f64,
-    /// Mean scalarised reward U over the slots.
+    /// Mean scalarised reward U over the slots, averaged over the starts.
     pub return_u: f64,
+    /// Lower end of the 95 % interval of `return_u` over the starts.
+    pub return_u_ci_low: f64,
+    /// Upper end of the 95 % interval of `return_u` over the starts.
+    pub return_u_ci_high: f64,
+    /// Starts in the ensemble.
+    pub starts: u32,
     /// Mean robot power, watts.
     pub power_w: f64,
     /// Mean forward velocity of the measuring point, m/s.
@@ -331,7 +339,7 @@ pub struct OracleRecord {
 ///
 /// ```
 /// use snakegait::records::{oracle_at, OracleRecord};
-/// let row = |freq_deg, return_u| OracleRecord { weight: 0.5, freq_deg, return_u, power_w: 0.0, velocity_mps: 0.0, f_p: 0.0, f_v: 0.0 };
+/// let row = |freq_deg, return_u| OracleRecord { weight: 0.5, freq_deg, return_u, return_u_ci_low: return_u, return_u_ci_high: return_u, starts: 1, power_w: 0.0, velocity_mps: 0.0, f_p: 0.0, f_v: 0.0 };
 /// assert_eq!(oracle_at(&[row(10.0, 0.6), row(31.0, 0.7)], 0.5), Some((0.7, 31.0)));
 /// assert_eq!(oracle_at(&[row(10.0, 0.6)], 0.9), None);
 /// ```

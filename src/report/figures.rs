@@ -24,7 +24,7 @@ const METHOD_COLOURS: [RGBColor; 6] = [
 ];
 
 /// Eight distinguishable colours for the joints of Fig. 2 (Okabe-Ito and black).
-const SERIES_COLOURS: [RGBColor; 8] = [
+pub(super) const SERIES_COLOURS: [RGBColor; 8] = [
     RGBColor(0xD5, 0x5E, 0x00),
     RGBColor(0x00, 0x72, 0xB2),
     RGBColor(0x00, 0x9E, 0x73),
@@ -46,7 +46,7 @@ fn colour(method: Method) -> RGBColor {
         .expect("every method is in ALL")]
 }
 
-const FONT: &str = "sans-serif";
+pub(super) const FONT: &str = "sans-serif";
 
 fn register_font() {
     static ONCE: std::sync::Once = std::sync::Once::new();
@@ -60,14 +60,14 @@ fn register_font() {
     });
 }
 
-type Drawn = std::result::Result<(), String>;
+pub(super) type Drawn = std::result::Result<(), String>;
 
-fn err(e: impl Display) -> String {
+pub(super) fn err(e: impl Display) -> String {
     e.to_string()
 }
 
 /// A figure: its file stem, caption, size and drawing (the same for both backends).
-trait Figure {
+pub(super) trait Figure {
     fn stem(&self) -> &'static str;
     fn size(&self) -> (u32, u32);
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn;
@@ -85,7 +85,7 @@ pub struct FigureFiles {
     pub files: [OutputFile; 2],
 }
 
-fn render(figure: &impl Figure, caption: String) -> Result<FigureFiles> {
+pub(super) fn render(figure: &impl Figure, caption: String) -> Result<FigureFiles> {
     register_font();
     let (w, h) = figure.size();
     let failed = |e: String| Error::Table(format!("figure {}: {e}", figure.stem()));
@@ -298,7 +298,7 @@ fn with_legend_room_below(y: std::ops::Range<f64>, entries: usize) -> std::ops::
     (y.start - span * share / (1.0 - share))..y.end
 }
 
-fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+pub(super) fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
     chart: &mut ChartContext<'a, DB, CT>,
     position: SeriesLabelPosition,
 ) -> Drawn {
@@ -313,14 +313,14 @@ fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
 }
 
 /// The chart type of every line figure.
-type LineChart<'a, DB> = ChartContext<
+pub(super) type LineChart<'a, DB> = ChartContext<
     'a,
     DB,
     Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
 >;
 
 /// A line series with its legend entry (a short sample of the same stroke).
-fn labelled_line<'a, DB: DrawingBackend + 'a>(
+pub(super) fn labelled_line<'a, DB: DrawingBackend + 'a>(
     chart: &mut LineChart<'a, DB>,
     points: impl IntoIterator<Item = (f64, f64)>,
     style: ShapeStyle,

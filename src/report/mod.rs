@@ -7,6 +7,7 @@
 
 pub mod animation;
 pub mod claims;
+pub mod converge;
 pub mod figures;
 pub mod files;
 pub mod front;

@@ -111,6 +111,19 @@ pub struct EnvSection {
     pub max_slots: usize,
 }
 
+/// `[physics]`: the model's integration, overridden without editing the MJCF (default: the
+/// model file's own `<option timestep integrator>`).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PhysicsSection {
+    /// Physics timestep, seconds.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub timestep_s: Option<f64>,
+    /// MuJoCo integrator: `Euler`, `RK4` or `implicit`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub integrator: Option<String>,
+}
+
 impl Default for EnvSection {
     fn default() -> Self {
         let env = EnvConfig::default();
@@ -193,6 +206,9 @@ pub struct ReportConfig {
     /// Weights at which each learner's greedy policy is evaluated at the end of every phase
     /// (`front.parquet`); empty turns the front off.
     pub front_weights: Vec<f64>,
+    /// Starts of each constant action's oracle ensemble (start k lifted by k x 0.1 um);
+    /// `oracle_u` is the ensemble mean (docs/DESIGN.md, "Steady and chaotic gaits").
+    pub oracle_starts: u32,
 }
 
 impl Default for ReportConfig {
@@ -206,6 +222,7 @@ impl Default for ReportConfig {
             hold_evaluations: 5,
             bootstrap_resamples: 10_000,
             front_weights: (0..=20).map(|k| f64::from(k) / 20.0).collect(),
+            oracle_starts: 8,
         }
     }
 }
@@ -295,6 +312,9 @@ pub struct ExperimentConfig {
     /// Time structure.
     #[serde(default)]
     pub env: EnvSection,
+    /// Integration overrides of the model.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub physics: PhysicsSection,
     /// Normalisation bounds.
     #[serde(default)]
     pub calibration: CalibrationConfig,
@@ -321,7 +341,44 @@ pub struct ExperimentConfig {
     pub report: ReportConfig,
 }
 
+fn is_default<T: Default + PartialEq>(value: &T) -> bool {
+    *value == T::default()
+}
+
 impl ExperimentConfig {
+    /// Loads the config's model with the `[physics]` overrides applied; a bad override is
+    /// attributed to the config file `file`.
+    pub fn load_model(&self, file: &Path) -> Result<std::sync::Arc<crate::mujoco::Model>> {
+        let model = crate::mujoco::Model::from_xml(&self.model)?;
+        let physics = &self.physics;
+        if physics == &PhysicsSection::default() {
+            return Ok(model);
+        }
+        let integrator = match &physics.integrator {
+            Some(name) => name.parse().map_err(|reason| {
+                Error::InvalidValue {
+                    key: "physics.integrator".into(),
+                    value: name.clone(),
+                    reason,
+                }
+                .in_config(file)
+            })?,
+            None => model.integrator(),
+        };
+        let timestep_s = physics.timestep_s.unwrap_or(model.timestep());
+        model
+            .with_integration(timestep_s, integrator)
+            .map_err(|err| match err {
+                Error::InvalidValue { value, reason, .. } => Error::InvalidValue {
+                    key: "physics.timestep_s".into(),
+                    value,
+                    reason,
+                }
+                .in_config(file),
+                other => other,
+            })
+    }
+
     /// Reads `path`, applies `--set KEY=VALUE` overrides, merges scenario tables and validates;
     /// an error names the file and the key, and the override when one set the bad value.
     pub fn load(path: &Path, overrides: &[String]) -> Result<ExperimentConfig> {
@@ -351,6 +408,7 @@ impl ExperimentConfig {
             goal_distance_m: self.env.goal_distance_m,
             velocity_point: self.velocity_point,
             max_slots: self.env.max_slots,
+            start_lift_m: 0.0,
         })
     }
 

@@ -162,6 +162,12 @@ impl ExperimentConfig {
                 report.bootstrap_resamples >= 1,
                 "must be at least 1",
             ),
+            rule(
+                "report.oracle_starts",
+                report.oracle_starts,
+                (1..=64).contains(&report.oracle_starts),
+                "must be in 1..=64",
+            ),
         ])?;
         first_violation(report.front_weights.iter().enumerate().map(|(index, &w)| {
             rule(

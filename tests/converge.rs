@@ -1,0 +1,303 @@
+//! `snakegait converge` and its criterion (docs/DESIGN.md, "Converged physics"): the judge on
+//! ladders with known answers, the shipped model meeting the criterion, the 5 ms Euler variant
+//! failing it, and the ensembles telling steady gaits from chaotic ones.
+
+mod common;
+
+use common::{scratch, snakegait};
+use snakegait::math::Ensemble;
+use snakegait::records::converge::{ActionRecord, Ladder, SettingRecord};
+use snakegait::report::converge::{
+    judge, steady, POWER_TOLERANCE, RETURN_TOLERANCE, STEADY_SPREAD, VELOCITY_TOLERANCE,
+};
+use std::collections::HashMap;
+use std::path::Path;
+
+fn setting(timestep_s: f64) -> SettingRecord {
+    SettingRecord {
+        integrator: "Euler".into(),
+        timestep_s,
+        model_own: false,
+        physics_steps: 1000,
+        wall_s: 1.0,
+        sim_s: 1000.0 * timestep_s,
+    }
+}
+
+/// An ensemble around `mean` with relative half-spread `half` (three members).
+fn ensemble(mean: f64, half: f64) -> Ensemble {
+    Ensemble::of(&[mean * (1.0 - half), mean, mean * (1.0 + half)])
+}
+
+/// Two actions under two settings: the finest, and one whose action 0 is off by `power`,
+/// `velocity` (relative) and `u` (absolute, at the one weight).
+fn ladder(power: f64, velocity: f64, u: f64, chaotic: bool) -> Ladder {
+    let half = if chaotic { 0.1 } else { 0.0 };
+    let action = |setting, freq_deg, p: f64, v: f64, ret: f64| ActionRecord {
+        setting,
+        freq_deg,
+        power_w: ensemble(p, if setting == 0 { half } else { 0.0 }),
+        velocity_mps: ensemble(v, if setting == 0 { half } else { 0.0 }),
+        return_u: vec![ensemble(ret, if setting == 0 { half } else { 0.0 })],
+    };
+    Ladder {
+        model: "m.xml".into(),
+        settings: vec![setting(0.00025), setting(0.001)],
+        actions: vec![
+            action(0, 10.0, 2.0, 0.02, 0.60),
+            action(0, 31.0, 11.0, 0.14, 0.40),
+            action(
+                1,
+                10.0,
+                2.0 * (1.0 + power),
+                0.02 * (1.0 + velocity),
+                0.60 + u,
+            ),
+            action(1, 31.0, 11.0, 0.14, 0.40),
+        ],
+        weights: vec![0.5],
+        starts: 3,
+        rollout_slots: 60,
+        skip_slots: 4,
+    }
+}
+
+#[test]
+fn the_criterion_has_known_answers() {
+    let within = judge(&ladder(0.029, -0.079, 0.0149, false));
+    assert!(within[0].meets() && within[1].meets(), "{within:?}");
+    assert!((within[1].max_velocity_err - 0.079).abs() < 1e-12);
+    for (power, velocity, u, part) in [
+        (0.031, 0.0, 0.0, "power +3.1 %"),
+        (0.0, 0.081, 0.0, "velocity +8.1 %"),
+        (0.0, 0.0, -0.016, "U at w = 0.5 -0.016"),
+    ] {
+        let judged = judge(&ladder(power, velocity, u, false));
+        assert!(!judged[1].meets());
+        assert_eq!(judged[1].failures.len(), 1, "{:?}", judged[1].failures);
+        assert!(
+            judged[1].failures[0].contains(part),
+            "{:?}",
+            judged[1].failures
+        );
+        assert!(judged[1].ranking_unchanged);
+    }
+    // A chaotic reference (10 % spread) lets a 5 % change through: the difference is within
+    // the ensembles' 95 % half-widths.
+    assert!(judge(&ladder(0.05, 0.05, 0.03, true))[1].meets());
+    // Pushing action 0's U below action 1's reorders two actions the finest setting resolves.
+    let reordered = judge(&ladder(0.0, 0.0, -0.25, false));
+    assert!(!reordered[1].ranking_unchanged);
+    assert!(reordered[1]
+        .failures
+        .iter()
+        .any(|f| f.contains("rank 31 > 10 (finest: 10 > 31)")));
+    // Two actions 0.01 apart are a tie at the criterion's resolution: swapping them is no
+    // failure (each U moved by 0.006, within the tolerance).
+    let mut tie = ladder(0.0, 0.0, 0.0, false);
+    tie.actions[1].return_u = vec![ensemble(0.59, 0.0)];
+    tie.actions[2].return_u = vec![ensemble(0.594, 0.0)];
+    tie.actions[3].return_u = vec![ensemble(0.596, 0.0)];
+    assert!(judge(&tie)[1].meets(), "{:?}", judge(&tie)[1]);
+    assert_eq!(
+        (POWER_TOLERANCE, VELOCITY_TOLERANCE, RETURN_TOLERANCE),
+        (0.03, 0.08, 0.015)
+    );
+}
+
+/// Rows of a CSV as maps from column name to text.
+fn read_csv(path: &Path) -> Vec<HashMap<String, String>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    lines
+        .map(|line| {
+            header
+                .iter()
+                .cloned()
+                .zip(line.split(',').map(String::from))
+                .collect()
+        })
+        .collect()
+}
+
+fn num(row: &HashMap<String, String>, key: &str) -> f64 {
+    row[key]
+        .parse()
+        .unwrap_or_else(|_| panic!("{key}: {}", row[key]))
+}
+
+/// The ladder of the shipped model against 0.25 ms Euler, the criterion asserted on its tables.
+#[test]
+fn the_shipped_model_meets_the_criterion() {
+    let dir = scratch("converge-shipped");
+    let out = dir.join("ladder");
+    let output = snakegait(&[
+        "converge",
+        "--timesteps-ms",
+        "0.25",
+        "--starts",
+        "4",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        output.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    assert!(
+        stdout.contains("(finest)") && stdout.contains("(model)"),
+        "{stdout}"
+    );
+    for file in ["converge.svg", "converge.png"] {
+        assert!(out.join("figures").join(file).is_file(), "{file}");
+    }
+    let settings = read_csv(&out.join("converge_settings.csv"));
+    let own = settings.iter().find(|r| r["model_own"] == "true").unwrap();
+    assert_eq!(own["meets_criterion"], "true", "{own:?}");
+    let actions = read_csv(&out.join("converge_actions.csv"));
+    let finest = |freq: &str| {
+        actions
+            .iter()
+            .find(|r| r["timestep_ms"] == "0.25" && r["freq_deg"] == freq)
+            .unwrap()
+    };
+    let is_own = |r: &&HashMap<String, String>| r["timestep_ms"] == own["timestep_ms"];
+    for row in actions.iter().filter(is_own) {
+        let reference = finest(&row["freq_deg"]);
+        for (quantity, tolerance) in [
+            ("power_w", POWER_TOLERANCE),
+            ("velocity_mps", VELOCITY_TOLERANCE),
+        ] {
+            let chaotic = num(reference, &format!("{quantity}_spread")) >= STEADY_SPREAD;
+            let mean = num(row, &format!("{quantity}_mean"));
+            let inside = mean >= num(reference, &format!("{quantity}_ci_low"))
+                && mean <= num(reference, &format!("{quantity}_ci_high"));
+            let err = mean / num(reference, &format!("{quantity}_mean")) - 1.0;
+            assert!(
+                err.abs() <= tolerance || (chaotic && inside),
+                "{quantity} {row:?}"
+            );
+        }
+    }
+    let returns = read_csv(&out.join("converge_returns.csv"));
+    for row in returns.iter().filter(is_own) {
+        let reference = returns
+            .iter()
+            .find(|r| {
+                r["timestep_ms"] == "0.25"
+                    && r["weight"] == row["weight"]
+                    && r["freq_deg"] == row["freq_deg"]
+            })
+            .unwrap();
+        let err = num(row, "return_u_mean") - num(reference, "return_u_mean");
+        let chaotic = num(reference, "return_u_spread") >= STEADY_SPREAD;
+        let mean = num(row, "return_u_mean");
+        let inside =
+            mean >= num(reference, "return_u_ci_low") && mean <= num(reference, "return_u_ci_high");
+        assert!(
+            err.abs() <= RETURN_TOLERANCE || (chaotic && inside),
+            "{row:?}"
+        );
+        assert_eq!(row["rank"], reference["rank"], "ranking at {row:?}");
+    }
+    // Steady and chaotic gaits as measured and documented (models/README.md): the slow gaits
+    // repeat to well under 1 % whatever the start, F = 31 does not.
+    let spread = |freq: &str| {
+        let row = actions
+            .iter()
+            .filter(is_own)
+            .find(|r| r["freq_deg"] == freq)
+            .unwrap();
+        num(row, "velocity_mps_spread").max(num(row, "power_w_spread"))
+    };
+    assert!(
+        spread("10") < STEADY_SPREAD,
+        "F = 10 spread {}",
+        spread("10")
+    );
+    assert!(
+        spread("31") >= STEADY_SPREAD,
+        "F = 31 spread {}",
+        spread("31")
+    );
+    let own_actions: Vec<_> = actions.iter().filter(is_own).collect();
+    assert_eq!(
+        own_actions.iter().filter(|r| r["steady"] == "true").count(),
+        own_actions
+            .iter()
+            .filter(|r| num(r, "velocity_mps_spread").max(num(r, "power_w_spread")) < STEADY_SPREAD)
+            .count()
+    );
+    for row in &own_actions {
+        let record = ActionRecord {
+            setting: 0,
+            freq_deg: num(row, "freq_deg"),
+            power_w: spread_only(num(row, "power_w_spread")),
+            velocity_mps: spread_only(num(row, "velocity_mps_spread")),
+            return_u: Vec::new(),
+        };
+        assert_eq!(steady(&record), row["steady"] == "true");
+    }
+}
+
+fn spread_only(spread: f64) -> Ensemble {
+    Ensemble {
+        mean: 1.0,
+        ci_low: 1.0,
+        ci_high: 1.0,
+        spread,
+    }
+}
+
+#[test]
+fn the_5ms_euler_variant_fails_the_criterion() {
+    let dir = scratch("converge-5ms");
+    let xml = std::fs::read_to_string("models/snake8.xml").unwrap();
+    let coarse = with_attribute(
+        &with_attribute(&xml, "timestep", "0.005"),
+        "integrator",
+        "Euler",
+    );
+    let model = dir.join("snake8_5ms.xml");
+    std::fs::write(&model, coarse).unwrap();
+    let output = snakegait(&[
+        "converge",
+        "--model",
+        model.to_str().unwrap(),
+        "--timesteps-ms",
+        "0.25",
+        "--starts",
+        "4",
+    ]);
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+    for needle in [
+        "snake8_5ms.xml",
+        "Euler 5 ms does not meet the convergence criterion against",
+        "velocity",
+        "w = 0.5: actions rank",
+    ] {
+        assert!(stderr.contains(needle), "'{needle}' missing: {stderr}");
+    }
+    assert!(String::from_utf8_lossy(&output.stdout).contains("fails (model)"));
+}
+
+/// The MJCF text with the `<option>` attribute `name` set to `value` (added when absent).
+fn with_attribute(xml: &str, name: &str, value: &str) -> String {
+    let option = xml
+        .find("<option")
+        .expect("the model has an <option> element");
+    let key = format!(" {name}=\"");
+    match xml[option..].find(&key) {
+        Some(at) => {
+            let start = option + at + key.len();
+            let end = start + xml[start..].find('"').unwrap();
+            format!("{}{value}{}", &xml[..start], &xml[end..])
+        }
+        None => xml.replacen("<option", &format!("<option {name}=\"{value}\""), 1),
+    }
+}
