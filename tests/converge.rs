@@ -127,6 +127,22 @@ fn num(row: &HashMap<String, String>, key: &str) -> f64 {
         .unwrap_or_else(|_| panic!("{key}: {}", row[key]))
 }
 
+/// Where the reference ensemble of `quantity` is chaotic: the difference of the means within the
+/// two 95 % half-widths added in quadrature.
+fn insignificant(
+    reference: &HashMap<String, String>,
+    row: &HashMap<String, String>,
+    quantity: &str,
+) -> bool {
+    let half = |r: &HashMap<String, String>| {
+        (num(r, &format!("{quantity}_ci_high")) - num(r, &format!("{quantity}_ci_low"))) / 2.0
+    };
+    num(reference, &format!("{quantity}_spread")) >= STEADY_SPREAD
+        && (num(row, &format!("{quantity}_mean")) - num(reference, &format!("{quantity}_mean")))
+            .abs()
+            <= half(reference).hypot(half(row))
+}
+
 /// The ladder of the shipped model against 0.25 ms Euler, the criterion asserted on its tables.
 #[test]
 fn the_shipped_model_meets_the_criterion() {
@@ -171,13 +187,11 @@ fn the_shipped_model_meets_the_criterion() {
             ("power_w", POWER_TOLERANCE),
             ("velocity_mps", VELOCITY_TOLERANCE),
         ] {
-            let chaotic = num(reference, &format!("{quantity}_spread")) >= STEADY_SPREAD;
-            let mean = num(row, &format!("{quantity}_mean"));
-            let inside = mean >= num(reference, &format!("{quantity}_ci_low"))
-                && mean <= num(reference, &format!("{quantity}_ci_high"));
-            let err = mean / num(reference, &format!("{quantity}_mean")) - 1.0;
+            let err = num(row, &format!("{quantity}_mean"))
+                / num(reference, &format!("{quantity}_mean"))
+                - 1.0;
             assert!(
-                err.abs() <= tolerance || (chaotic && inside),
+                err.abs() <= tolerance || insignificant(reference, row, quantity),
                 "{quantity} {row:?}"
             );
         }
@@ -193,15 +207,34 @@ fn the_shipped_model_meets_the_criterion() {
             })
             .unwrap();
         let err = num(row, "return_u_mean") - num(reference, "return_u_mean");
-        let chaotic = num(reference, "return_u_spread") >= STEADY_SPREAD;
-        let mean = num(row, "return_u_mean");
-        let inside =
-            mean >= num(reference, "return_u_ci_low") && mean <= num(reference, "return_u_ci_high");
         assert!(
-            err.abs() <= RETURN_TOLERANCE || (chaotic && inside),
+            err.abs() <= RETURN_TOLERANCE || insignificant(reference, row, "return_u"),
             "{row:?}"
         );
-        assert_eq!(row["rank"], reference["rank"], "ranking at {row:?}");
+    }
+    // Every pair the finest setting resolves (disjoint intervals, more than the tolerance apart)
+    // keeps its order at every weight.
+    let at = |timestep: &str, weight: &str| -> Vec<&HashMap<String, String>> {
+        returns
+            .iter()
+            .filter(|r| r["timestep_ms"] == timestep && r["weight"] == weight)
+            .collect()
+    };
+    for weight in ["0.1", "0.5", "0.9"] {
+        let (fine, mine) = (at("0.25", weight), at(&own["timestep_ms"], weight));
+        assert_eq!(fine.len(), 5);
+        for i in 0..fine.len() {
+            for j in i + 1..fine.len() {
+                let (a, b) = (fine[i], fine[j]);
+                let disjoint = num(a, "return_u_ci_low") > num(b, "return_u_ci_high")
+                    || num(b, "return_u_ci_low") > num(a, "return_u_ci_high");
+                let gap = num(a, "return_u_mean") - num(b, "return_u_mean");
+                if disjoint && gap.abs() > RETURN_TOLERANCE {
+                    let own_gap = num(mine[i], "return_u_mean") - num(mine[j], "return_u_mean");
+                    assert_eq!(gap > 0.0, own_gap > 0.0, "w = {weight}: {a:?} vs {b:?}");
+                }
+            }
+        }
     }
     // Steady and chaotic gaits as measured and documented (models/README.md): the slow gaits
     // repeat to well under 1 % whatever the start, F = 31 does not.
@@ -214,14 +247,14 @@ fn the_shipped_model_meets_the_criterion() {
         num(row, "velocity_mps_spread").max(num(row, "power_w_spread"))
     };
     assert!(
-        spread("10") < STEADY_SPREAD,
+        spread("10.0") < STEADY_SPREAD,
         "F = 10 spread {}",
-        spread("10")
+        spread("10.0")
     );
     assert!(
-        spread("31") >= STEADY_SPREAD,
+        spread("31.0") >= STEADY_SPREAD,
         "F = 31 spread {}",
-        spread("31")
+        spread("31.0")
     );
     let own_actions: Vec<_> = actions.iter().filter(is_own).collect();
     assert_eq!(

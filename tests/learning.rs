@@ -20,7 +20,10 @@ const CONFIG: &str = "experiments/smoke.toml";
 const COARSE: &str = "physics.timestep_s=0.005";
 
 fn config(overrides: &[&str]) -> ExperimentConfig {
-    let overrides: Vec<&str> = [COARSE].into_iter().chain(overrides.iter().copied()).collect();
+    let overrides: Vec<&str> = [COARSE]
+        .into_iter()
+        .chain(overrides.iter().copied())
+        .collect();
     common::load_config(CONFIG, &overrides)
 }
 
