@@ -426,6 +426,7 @@ fn info(path: PathBuf) -> Result<()> {
     println!("mujoco_version={}", mujoco::version_string());
     println!("model={}", path.display());
     println!("timestep_s={}", model.timestep());
+    println!("integrator={}", model.integrator());
     println!(
         "nq={} nv={} nu={} nbody={} ngeom={}",
         model.nq(),

@@ -99,7 +99,8 @@ fn info_reports_version_and_model() {
     assert!(output.status.success());
     let text = String::from_utf8_lossy(&output.stdout);
     assert!(text.contains("mujoco_version=2.2.2"));
-    assert!(text.contains("timestep_s=0.005"));
+    assert!(text.contains("timestep_s=0.002"));
+    assert!(text.contains("integrator=Euler"));
     assert!(text.contains("nq=15 nv=14 nu=8"));
     assert!(text.contains("forcerange_nm=[-0.52,0.52]"));
 }

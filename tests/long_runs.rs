@@ -9,8 +9,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-/// `experiments/smoke.toml` cut to two methods (one tabular, one deep) and 30 episodes: these
-/// tests are about files and processes, not learning.
+/// `experiments/smoke.toml` cut to two methods (one tabular, one deep) and 30 episodes, on the
+/// coarse 5 ms variant of the model (`[physics]`): these tests are about files and processes, not
+/// learning or physics.
 fn config() -> &'static str {
     static PATH: std::sync::OnceLock<String> = std::sync::OnceLock::new();
     PATH.get_or_init(|| {
@@ -20,7 +21,8 @@ fn config() -> &'static str {
                 r#"methods = ["FI-MORL", "FI-SORL", "DQN", "PPO", "AC", "VPG"]"#,
                 r#"methods = ["FI-MORL", "PPO"]"#,
             )
-            .replace("episodes = 40", "episodes = 30");
+            .replace("episodes = 40", "episodes = 30")
+            + "\n[physics]\ntimestep_s = 0.005\n";
         assert!(text.contains(r#"["FI-MORL", "PPO"]"#) && text.contains("episodes = 30"));
         let path = scratch("config").join("long_runs.toml");
         std::fs::write(&path, text).unwrap();

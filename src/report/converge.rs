@@ -438,7 +438,7 @@ impl Figure for ErrorFigure<'_> {
         "converge"
     }
     fn size(&self) -> (u32, u32) {
-        (1200, 420)
+        (1350, 520)
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
         let ladder = self.ladder;
@@ -475,7 +475,8 @@ impl Figure for ErrorFigure<'_> {
                 RETURN_TOLERANCE,
             ),
         ];
-        let areas = root.split_evenly((1, 3));
+        let (plots, key) = root.split_horizontally(1180);
+        let areas = plots.split_evenly((1, 3));
         let integrators: Vec<String> = {
             let mut names: Vec<String> = ladder
                 .settings
@@ -487,6 +488,7 @@ impl Figure for ErrorFigure<'_> {
             names.dedup();
             names
         };
+        let mut first = true;
         for (area, (title, error, tolerance)) in areas.iter().zip(panels) {
             let all: Vec<f64> = ladder
                 .actions
@@ -508,10 +510,29 @@ impl Figure for ErrorFigure<'_> {
             chart
                 .configure_mesh()
                 .x_desc("timestep (ms, log scale)")
-                .x_label_formatter(&|x| format!("{:.2}", 10f64.powf(*x)))
+                .x_labels(0)
+                .disable_x_mesh()
                 .label_style((FONT, 12))
                 .draw()
                 .map_err(figures::err)?;
+            // Ticks at the ladder's own timesteps (a log axis has no round numbers to offer).
+            let (base_x, base_y) = area.get_base_pixel();
+            for (s, setting) in ladder.settings.iter().enumerate() {
+                let x = log_ms(s);
+                chart
+                    .draw_series(LineSeries::new(
+                        [(x, -span), (x, span)],
+                        BLACK.mix(0.08).stroke_width(1),
+                    ))
+                    .map_err(figures::err)?;
+                let (px, py) = chart.backend_coord(&(x, -span));
+                area.draw(&Text::new(
+                    format!("{}", setting.timestep_s * 1e3),
+                    (px - base_x - 10, py - base_y + 6),
+                    (FONT, 12),
+                ))
+                .map_err(figures::err)?;
+            }
             for bound in [tolerance, -tolerance] {
                 chart
                     .draw_series(LineSeries::new(
@@ -535,19 +556,30 @@ impl Figure for ErrorFigure<'_> {
                         continue;
                     }
                     let colour = SERIES_COLOURS[i % SERIES_COLOURS.len()];
-                    let style = colour.stroke_width(if k == 0 { 2 } else { 1 });
+                    // Integrators of one action share its colour, fainter and thinner in turn.
+                    let style = colour
+                        .mix(1.0 - 0.3 * k.min(2) as f64)
+                        .stroke_width(3 - k.min(2) as u32);
                     chart
                         .draw_series(points.iter().map(|&p| Circle::new(p, 3, colour.filled())))
                         .map_err(figures::err)?;
-                    figures::labelled_line(
-                        &mut chart,
-                        points,
-                        style,
-                        format!("F = {} {integrator}", r.freq_deg),
-                    )?;
+                    chart
+                        .draw_series(LineSeries::new(points, style))
+                        .map_err(figures::err)?;
+                    if first {
+                        let y = 40 + 22 * (i * integrators.len() + k) as i32;
+                        key.draw(&PathElement::new(vec![(8, y), (34, y)], style))
+                            .map_err(figures::err)?;
+                        key.draw(&Text::new(
+                            format!("F = {} {integrator}", r.freq_deg),
+                            (40, y - 7),
+                            (FONT, 13),
+                        ))
+                        .map_err(figures::err)?;
+                    }
                 }
             }
-            figures::legend(&mut chart, SeriesLabelPosition::LowerLeft)?;
+            first = false;
         }
         Ok(())
     }
