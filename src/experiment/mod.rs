@@ -143,6 +143,7 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
             });
         }
     }
+    partial::refuse_inside_partial(&out_dir)?;
     check_output(&out_dir, options.shard.is_some())?;
     let partial_dir = match options.shard {
         Some(_) => out_dir.clone(),
@@ -365,6 +366,7 @@ pub fn merge(out_dir: &Path, partials: &[PathBuf]) -> Result<RunSummary> {
         });
     }
     records.sort();
+    partial::refuse_inside_partial(out_dir)?;
     check_output(out_dir, false)?;
     let partial = Partial::open(&partial::beside(out_dir)?)?;
     partial.claim(&identity, false)?;

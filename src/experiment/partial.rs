@@ -21,14 +21,13 @@ const IDENTITY: &str = "run.json";
 const TASKS: &str = "tasks";
 const ORACLE: &str = "oracle.parquet";
 
-/// A locked partial folder.
+/// A locked partial folder. The lock is an exclusive `flock` on `<dir>/lock`, held for as long
+/// as this value lives: exactly one of any number of simultaneous starts gets it, and the kernel
+/// releases it when the process ends, however it ends, so a killed run's lock is never mistaken
+/// for a live one (the PID in the file is for the message only).
 pub struct Partial {
     dir: PathBuf,
-}
-
-/// Whether a process with this PID is alive (Linux: `/proc/PID`).
-fn alive(pid: u32) -> bool {
-    Path::new(&format!("/proc/{pid}")).exists()
+    _lock: std::fs::File,
 }
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> Error + '_ {
@@ -52,47 +51,94 @@ pub fn beside(results: &Path) -> Result<PathBuf> {
     Ok(parent.join(format!(".{name}.partial")))
 }
 
+/// Refuses an output location inside any run's partial folder (`.<name>.partial`), as given or
+/// after resolving the symbolic links of the part that exists: a run there would write into
+/// another run's working files, and lose its results when that run finishes.
+pub fn refuse_inside_partial(out: &Path) -> Result<()> {
+    let is_partial = |p: &Path| {
+        p.components().any(|c| {
+            let name = c.as_os_str().to_string_lossy();
+            name.starts_with('.') && name.ends_with(".partial") && name.len() > ".partial".len()
+        })
+    };
+    let absolute = std::path::absolute(out).map_err(io(out))?;
+    let resolved = absolute
+        .ancestors()
+        .find_map(|existing| existing.canonicalize().ok())
+        .unwrap_or_default();
+    if is_partial(&absolute) || is_partial(&resolved) {
+        return Err(Error::Results {
+            path: out.to_path_buf(),
+            message: "is inside a snakegait partial folder (.NAME.partial); choose another --out"
+                .into(),
+        });
+    }
+    Ok(())
+}
+
+/// The PID the holder of `lock` wrote, waiting briefly for a holder that has the lock but has
+/// not written yet.
+fn holder_pid(lock: &Path) -> Option<u32> {
+    for _ in 0..50 {
+        let pid = std::fs::read_to_string(lock)
+            .ok()
+            .and_then(|text| text.trim().parse::<u32>().ok());
+        if pid.is_some() {
+            return pid;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    None
+}
+
 impl Partial {
-    /// Creates `dir` (and its parents) and takes its lock; a lock held by a live process is
-    /// refused with that process's PID, a stale one (a killed run) is taken over.
+    /// Creates `dir` (and its parents) and takes its lock; a lock held by a live run is refused
+    /// with that run's PID.
     pub fn open(dir: &Path) -> Result<Partial> {
+        use std::os::unix::fs::MetadataExt;
         std::fs::create_dir_all(dir).map_err(io(dir))?;
         let lock = dir.join(LOCK);
-        for _ in 0..2 {
-            match std::fs::OpenOptions::new()
+        for _ in 0..10 {
+            let mut file = std::fs::OpenOptions::new()
+                .read(true)
                 .write(true)
-                .create_new(true)
+                .create(true)
+                .truncate(false)
                 .open(&lock)
-            {
-                Ok(mut file) => {
-                    writeln!(file, "{}", std::process::id()).map_err(io(&lock))?;
-                    return Ok(Partial {
-                        dir: dir.to_path_buf(),
+                .map_err(io(&lock))?;
+            match file.try_lock() {
+                Ok(()) => {}
+                Err(std::fs::TryLockError::WouldBlock) => {
+                    let pid = holder_pid(&lock)
+                        .map_or_else(|| "unknown".to_string(), |pid| pid.to_string());
+                    return Err(Error::Results {
+                        path: dir.to_path_buf(),
+                        message: format!(
+                            "another snakegait run (PID {pid}) is writing here; wait for it or stop it"
+                        ),
                     });
                 }
-                Err(err) if err.kind() == std::io::ErrorKind::AlreadyExists => {
-                    let holder = std::fs::read_to_string(&lock)
-                        .ok()
-                        .and_then(|text| text.trim().parse::<u32>().ok());
-                    match holder {
-                        Some(pid) if alive(pid) => {
-                            return Err(Error::Results {
-                                path: dir.to_path_buf(),
-                                message: format!(
-                                    "another snakegait run (PID {pid}) is writing here; wait for it or stop it"
-                                ),
-                            })
-                        }
-                        // a killed run's lock (or a half-written one): take it over
-                        _ => std::fs::remove_file(&lock).map_err(io(&lock))?,
-                    }
-                }
-                Err(err) => return Err(Error::io(&lock, err)),
+                Err(std::fs::TryLockError::Error(err)) => return Err(Error::io(&lock, err)),
             }
+            // The file may have been removed (a finished run removes its folder) between our
+            // open and our lock: then the lock is on a file nobody else will see; start again.
+            let same = std::fs::metadata(&lock)
+                .ok()
+                .zip(file.metadata().ok())
+                .is_some_and(|(path, open)| path.ino() == open.ino() && path.dev() == open.dev());
+            if !same {
+                continue;
+            }
+            file.set_len(0).map_err(io(&lock))?;
+            writeln!(file, "{}", std::process::id()).map_err(io(&lock))?;
+            return Ok(Partial {
+                dir: dir.to_path_buf(),
+                _lock: file,
+            });
         }
         Err(Error::Results {
             path: dir.to_path_buf(),
-            message: "could not take the lock".into(),
+            message: "could not take the lock (the folder keeps being removed)".into(),
         })
     }
 
@@ -229,12 +275,6 @@ impl Partial {
     pub fn remove(self) -> Result<()> {
         let dir = self.dir.clone();
         std::fs::remove_dir_all(&dir).map_err(io(&dir))
-    }
-}
-
-impl Drop for Partial {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(self.dir.join(LOCK));
     }
 }
 

@@ -11,6 +11,32 @@ pub mod io;
 
 use serde::{Deserialize, Serialize};
 
+/// Longest name [`is_identifier`] accepts.
+pub const MAX_NAME_LEN: usize = 64;
+
+/// Whether `name` can name an experiment or a scenario, and so become part of a file name: 1 to
+/// [`MAX_NAME_LEN`] characters from `A-Z a-z 0-9 . _ -`, not starting with `.` (README,
+/// "Experiment configs").
+///
+/// ```
+/// use snakegait::records::is_identifier;
+/// assert!(is_identifier("to_0.9") && is_identifier("weight-change"));
+/// for bad in ["", "..", ".hidden", "a/b", "../../x", "a b", "a,b", &"x".repeat(65)] {
+///     assert!(!is_identifier(bad), "{bad}");
+/// }
+/// ```
+pub fn is_identifier(name: &str) -> bool {
+    (1..=MAX_NAME_LEN).contains(&name.len())
+        && !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-'))
+}
+
+/// What [`is_identifier`] requires, for error messages.
+pub const IDENTIFIER_RULE: &str =
+    "must be 1 to 64 characters from A-Z a-z 0-9 . _ - and not start with '.'";
+
 /// The learners, by their names in configs and outputs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Method {

@@ -36,9 +36,49 @@ pub fn manifest_file(manifest: &serde_json::Value) -> Result<OutputFile> {
     })
 }
 
+/// The path of output file `name` inside folder `dir`: the one place every output path is built.
+/// `name` must be relative and made of plain components (no `..`, no root), and no existing
+/// component below `dir` may be a symbolic link, so nothing written through it can land outside
+/// `dir`.
+///
+/// ```
+/// use snakegait::report::files::inside;
+/// let dir = std::path::Path::new("results/x");
+/// assert_eq!(inside(dir, "figures/a.svg").unwrap(), dir.join("figures/a.svg"));
+/// for bad in ["../a", "/etc/passwd", "figures/../../a", ""] {
+///     assert!(inside(dir, bad).is_err(), "{bad}");
+/// }
+/// ```
+pub fn inside(dir: &Path, name: &str) -> Result<std::path::PathBuf> {
+    use std::path::Component;
+    let refuse = |why: &str| Error::Results {
+        path: dir.join(name),
+        message: format!("output file name {name:?} {why}; nothing written"),
+    };
+    let relative = Path::new(name);
+    if name.is_empty()
+        || !relative
+            .components()
+            .all(|c| matches!(c, Component::Normal(_)))
+    {
+        return Err(refuse("would leave the results folder"));
+    }
+    let mut path = dir.to_path_buf();
+    for component in relative.components() {
+        path.push(component);
+        if path
+            .symlink_metadata()
+            .is_ok_and(|meta| meta.file_type().is_symlink())
+        {
+            return Err(refuse("passes through a symbolic link"));
+        }
+    }
+    Ok(path)
+}
+
 fn write_into(dir: &Path, files: &[OutputFile]) -> Result<()> {
     for file in files {
-        let path = dir.join(&file.name);
+        let path = inside(dir, &file.name)?;
         if let Some(parent) = path.parent() {
             std::fs::create_dir_all(parent).map_err(|err| Error::io(parent, err))?;
         }

@@ -203,6 +203,14 @@ impl ResultsFolder {
             .map_err(|err| invalid(format!("key '{MANIFEST_RECORDS}': {err}")))?;
         let settings: Settings = serde_json::from_value(key(MANIFEST_SETTINGS)?)
             .map_err(|err| invalid(format!("key '{MANIFEST_SETTINGS}': {err}")))?;
+        for name in std::iter::once(&run.name).chain(run.scenarios.iter().map(|s| &s.name)) {
+            if !crate::records::is_identifier(name) {
+                return Err(invalid(format!(
+                    "key '{MANIFEST_RECORDS}': name {name:?} {}",
+                    crate::records::IDENTIFIER_RULE
+                )));
+            }
+        }
         let records = RunRecords {
             episodes: read_episodes(&dir.join("episodes.parquet"), &run)?,
             greedy: read_episodes(&dir.join("greedy.parquet"), &run)?,
@@ -230,8 +238,13 @@ pub fn rewrite(dir: &Path) -> Result<Derived> {
         &folder.records,
         &folder.manifest,
     )?;
-    for file in &derived.files {
-        let path = dir.join(&file.name);
+    // Every path is checked before the first write, so a refused one changes nothing.
+    let paths = derived
+        .files
+        .iter()
+        .map(|file| files::inside(dir, &file.name))
+        .collect::<Result<Vec<_>>>()?;
+    for (file, path) in derived.files.iter().zip(paths) {
         if let Some(parent) = path.parent() {
             std::fs::create_dir_all(parent).map_err(|err| Error::io(parent, err))?;
         }

@@ -9,7 +9,7 @@ use crate::agents::deep::{DqnConfig, OnPolicyConfig};
 use crate::agents::nn::MAX_ACTIONS;
 use crate::agents::tabular::TabularConfig;
 use crate::error::{Error, Result};
-use crate::records::Method;
+use crate::records::{is_identifier, Method, IDENTIFIER_RULE};
 
 /// One condition on one value.
 struct Rule {
@@ -56,14 +56,6 @@ fn discount(v: f64) -> bool {
     (0.0..1.0).contains(&v)
 }
 
-/// A plain folder name: no separators, no leading dot, no control characters.
-fn plain_name(name: &str) -> bool {
-    !name.is_empty()
-        && !name.contains(['/', '\\'])
-        && !name.starts_with('.')
-        && !name.chars().any(char::is_control)
-}
-
 impl ExperimentConfig {
     /// Checks every value; the first problem is an `Error::InvalidValue` naming key and value.
     pub fn validate(&self) -> Result<()> {
@@ -78,8 +70,8 @@ impl ExperimentConfig {
             rule(
                 "name",
                 format!("{:?}", self.name),
-                plain_name(&self.name),
-                "must be a plain folder name (no '/', '\\', leading '.', or control characters)",
+                is_identifier(&self.name),
+                IDENTIFIER_RULE,
             ),
             rule(
                 "model",
@@ -204,10 +196,8 @@ impl ExperimentConfig {
             rule(
                 key("name"),
                 &name,
-                !scenario.name.is_empty()
-                    && !scenario.name.contains([',', '"'])
-                    && !scenario.name.chars().any(char::is_control),
-                "must be non-empty, without commas, quotes or control characters",
+                is_identifier(&scenario.name),
+                IDENTIFIER_RULE,
             ),
             rule(
                 key("name"),
