@@ -172,12 +172,17 @@ impl Agent for Dqn {
         }
         self.next_slot = (self.next_slot + 1) % self.config.buffer_size;
         self.slots += 1;
-        if self.slots >= self.config.learning_starts && self.slots % self.config.train_freq == 0 {
+        if self.slots >= self.config.learning_starts
+            && self.slots.is_multiple_of(self.config.train_freq)
+        {
             for _ in 0..self.config.gradient_steps {
                 self.train(rng);
             }
         }
-        if self.slots % self.config.target_update_interval == 0 {
+        if self
+            .slots
+            .is_multiple_of(self.config.target_update_interval)
+        {
             self.target.copy_params_from(&self.q);
         }
     }

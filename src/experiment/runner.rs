@@ -451,7 +451,7 @@ impl<'a> Experiment<'a> {
     /// Whether a greedy evaluation follows training episode `episode` (`report.greedy_every`).
     fn greedy_due(&self, episode: u32) -> bool {
         let every = self.config.report.greedy_every;
-        every > 0 && ((episode + 1) % every == 0 || episode + 1 == self.config.episodes)
+        every > 0 && ((episode + 1).is_multiple_of(every) || episode + 1 == self.config.episodes)
     }
 
     /// One episode of `agent`'s greedy policy at weight `weight`, in a fresh environment, without
