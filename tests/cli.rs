@@ -3,19 +3,8 @@
 
 mod common;
 
-use common::{scratch, snakegait};
-use std::process::{Command, Output};
-
-/// Non-zero exit, exactly one line on stderr that contains every `needle`, and no panic.
-fn assert_one_line_error(output: &Output, needles: &[&str]) {
-    assert!(!output.status.success());
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(stderr.trim_end().lines().count(), 1, "stderr: {stderr}");
-    assert!(!stderr.contains("panicked"), "stderr: {stderr}");
-    for needle in needles {
-        assert!(stderr.contains(needle), "'{needle}' missing from: {stderr}");
-    }
-}
+use common::{assert_one_line_error, scratch, snakegait};
+use std::process::Command;
 
 #[test]
 fn rollout_writes_the_documented_csv_reproducibly() {

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{scratch, snakegait, snapshot};
+use common::{assert_one_line_error, scratch, snakegait, snapshot};
 use polars::prelude::*;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -15,30 +15,11 @@ use std::time::{Duration, Instant};
 fn config() -> &'static str {
     static PATH: std::sync::OnceLock<String> = std::sync::OnceLock::new();
     PATH.get_or_init(|| {
-        let text = std::fs::read_to_string("experiments/smoke.toml")
-            .unwrap()
-            .replace(
-                r#"methods = ["FI-MORL", "FI-SORL", "DQN", "PPO", "AC", "VPG"]"#,
-                r#"methods = ["FI-MORL", "PPO"]"#,
-            )
-            .replace("episodes = 40", "episodes = 30")
-            + "\n[physics]\ntimestep_s = 0.005\n";
-        assert!(text.contains(r#"["FI-MORL", "PPO"]"#) && text.contains("episodes = 30"));
+        let text = common::coarse_smoke(r#"["FI-MORL", "PPO"]"#, 30);
         let path = scratch("config").join("long_runs.toml");
         std::fs::write(&path, text).unwrap();
         path.display().to_string()
     })
-}
-
-/// Non-zero exit, one line naming every needle, no panic.
-fn assert_one_line_error(output: &Output, needles: &[&str]) {
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(!output.status.success(), "accepted; stderr: {stderr}");
-    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
-    assert!(!stderr.contains("panicked"), "{stderr}");
-    for needle in needles {
-        assert!(stderr.contains(needle), "'{needle}' missing from: {stderr}");
-    }
 }
 
 fn smoke(out: &Path, extra: &[&str]) -> Output {

@@ -4,35 +4,18 @@
 
 mod common;
 
-use common::{scratch, snakegait};
+use common::{assert_one_line_error, scratch, snakegait};
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// The smoke config cut to one fast learner on the coarse 5 ms variant: these tests are about
 /// files and processes.
 fn config(dir: &Path, episodes: u32) -> String {
-    let text = std::fs::read_to_string("experiments/smoke.toml")
-        .unwrap()
-        .replace(
-            r#"methods = ["FI-MORL", "FI-SORL", "DQN", "PPO", "AC", "VPG"]"#,
-            r#"methods = ["FI-SORL"]"#,
-        )
-        .replace("episodes = 40", &format!("episodes = {episodes}"))
-        + "\n[physics]\ntimestep_s = 0.005\n";
+    let text = common::coarse_smoke(r#"["FI-SORL"]"#, episodes);
     let path = dir.join(format!("security_{episodes}.toml"));
     std::fs::write(&path, text).unwrap();
     path.display().to_string()
-}
-
-fn assert_one_line_error(output: &Output, needles: &[&str]) {
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(!output.status.success(), "accepted; stderr: {stderr}");
-    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
-    assert!(!stderr.contains("panicked"), "{stderr}");
-    for needle in needles {
-        assert!(stderr.contains(needle), "'{needle}' missing from: {stderr}");
-    }
 }
 
 /// Every path below `dir`, sorted, with each file's bytes.

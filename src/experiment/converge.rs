@@ -125,13 +125,7 @@ pub fn ladder(
         })
         .collect::<Result<_>>()?;
     let (_, normalization) = calibrate(config, config_path, &models[0])?;
-    let mut weights: Vec<f64> = config
-        .scenarios
-        .iter()
-        .flat_map(|s| s.schedule.iter().map(|c| c.w))
-        .collect();
-    weights.sort_by(f64::total_cmp);
-    weights.dedup();
+    let weights = config.schedule_weights();
     let actions = &config.gait.actions_deg;
     let jobs: Vec<(usize, usize, usize)> = (0..models.len())
         .flat_map(|s| {

@@ -233,14 +233,7 @@ impl<'a> Experiment<'a> {
     /// (`report.oracle_starts`), at every weight the schedules use, ordered by weight, then
     /// action; each record holds the ensemble means and the 95 % interval of the return.
     pub fn oracle(&self) -> Result<Vec<OracleRecord>> {
-        let mut weights: Vec<f64> = self
-            .config
-            .scenarios
-            .iter()
-            .flat_map(|s| s.schedule.iter().map(|change| change.w))
-            .collect();
-        weights.sort_by(f64::total_cmp);
-        weights.dedup();
+        let weights = self.config.schedule_weights();
         let actions = &self.config.gait.actions_deg;
         let starts = self.config.report.oracle_starts as usize;
         let jobs: Vec<(usize, usize)> = (0..actions.len())

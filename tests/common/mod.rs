@@ -18,6 +18,35 @@ pub fn snakegait(args: &[&str]) -> Output {
         .expect("binary runs")
 }
 
+/// Non-zero exit, exactly one line on stderr that contains every `needle`, and no panic.
+pub fn assert_one_line_error(output: &Output, needles: &[&str]) {
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "accepted; stderr: {stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    for needle in needles {
+        assert!(stderr.contains(needle), "'{needle}' missing from: {stderr}");
+    }
+}
+
+/// The text of `experiments/smoke.toml` with other `methods` (a TOML array) and `episodes`, on
+/// the coarse 5 ms variant of the model (`[physics]`): for tests of files and processes, which
+/// need neither learning nor converged physics.
+pub fn coarse_smoke(methods: &str, episodes: u32) -> String {
+    let text = std::fs::read_to_string("experiments/smoke.toml").unwrap();
+    let cut = text
+        .replace(
+            r#"methods = ["FI-MORL", "FI-SORL", "DQN", "PPO", "AC", "VPG"]"#,
+            &format!("methods = {methods}"),
+        )
+        .replace("episodes = 40", &format!("episodes = {episodes}"));
+    assert!(
+        cut.contains(&format!("methods = {methods}"))
+            && cut.contains(&format!("episodes = {episodes}"))
+    );
+    cut + "\n[physics]\ntimestep_s = 0.005\n"
+}
+
 /// A fresh, empty folder unique to this test process and `name`.
 pub fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("snakegait-test-{}-{name}", std::process::id()));

@@ -390,6 +390,19 @@ impl ExperimentConfig {
         Ok(config)
     }
 
+    /// Every weight any schedule uses, ascending, each once (the oracle's and the convergence
+    /// ladder's weights).
+    pub fn schedule_weights(&self) -> Vec<f64> {
+        let mut weights: Vec<f64> = self
+            .scenarios
+            .iter()
+            .flat_map(|s| s.schedule.iter().map(|change| change.w))
+            .collect();
+        weights.sort_by(f64::total_cmp);
+        weights.dedup();
+        weights
+    }
+
     /// The parsed methods (validated by [`ExperimentConfig::validate`]).
     pub fn methods(&self) -> Vec<Method> {
         self.methods
