@@ -7,10 +7,14 @@ use common::{scratch, snakegait};
 use polars::prelude::*;
 use std::path::Path;
 
+/// The smoke config on the coarse 5 ms variant of the model (`[physics]`): these tests are about
+/// the runner and its files, not physics (docs/DESIGN.md, "What the learning tests assert").
 fn run_smoke(out: &Path, extra: &[&str]) {
     let mut args = vec![
         "experiments/smoke.toml",
         "--quiet",
+        "--set",
+        "physics.timestep_s=0.005",
         "--out",
         out.to_str().unwrap(),
     ];
@@ -281,9 +285,13 @@ fn results_folder_has_the_documented_schema() {
     let manifest: serde_json::Value = serde_json::from_str(&read_csv("manifest.json")).unwrap();
     assert_eq!(manifest["versions"]["mujoco"], "2.2.2");
     assert_eq!(manifest["config"]["episodes"], 40);
+    // the model's integration as simulated (the tests' [physics] override), and its steps
+    assert_eq!(manifest["physics"]["timestep_s"], 0.005);
+    assert_eq!(manifest["physics"]["integrator"], "Euler");
+    assert!(manifest["physics"]["physics_steps"].as_u64().unwrap() > 0);
     assert_eq!(
         header(&out.join("oracle.csv")),
-        "weight,freq_deg,return_u,power_w,velocity_mps,f_p,f_v"
+        "weight,freq_deg,return_u,return_u_ci_low,return_u_ci_high,starts,power_w,velocity_mps,f_p,f_v"
     );
     // three weights (0.1, 0.5, 0.9) x five actions
     assert_eq!(read_parquet(&out.join("oracle.parquet")).height(), 15);
@@ -467,7 +475,11 @@ fn set_overrides_reach_the_run() {
     let manifest: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
     assert_eq!(manifest["config"]["methods"][0], "FI-SORL");
-    assert_eq!(manifest["overrides"].as_array().unwrap().len(), 4);
+    assert_eq!(
+        manifest["overrides"].as_array().unwrap().len(),
+        5,
+        "four and the coarse physics"
+    );
 }
 
 /// Rows of a frame as (key columns as strings, float columns).

@@ -22,7 +22,8 @@ const FIGURES: [&str; 6] = [
 const FI_MORL: &str = "#D55E00";
 const FI_SORL: &str = "#0072B2";
 
-/// The smoke results, run once for all tests of this file.
+/// The smoke results on the coarse 5 ms variant (figures and page, not physics), run once for all
+/// tests of this file.
 fn results() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
@@ -31,6 +32,8 @@ fn results() -> &'static Path {
             "run",
             "experiments/smoke.toml",
             "--quiet",
+            "--set",
+            "physics.timestep_s=0.005",
             "--out",
             dir.to_str().unwrap(),
         ]);

@@ -140,7 +140,7 @@ fn bad_outputs_and_inputs_are_refused_at_start_and_touch_nothing() {
     );
     assert_one_line_error(
         &smoke(&out, &["--set", r#"name="two\nlines""#]),
-        &["name", "control characters"],
+        &["name", "A-Z a-z 0-9 . _ -"],
     );
     assert_one_line_error(
         &snakegait(&["rollout", "--freq-deg", "-10"]),

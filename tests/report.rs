@@ -27,11 +27,14 @@ fn assert_refused(dir: &Path, needles: &[&str]) {
     assert_eq!(snapshot(dir), before, "the folder changed");
 }
 
-/// The reduced smoke run, through `run` (`subcommand`) or the bare form.
+/// The reduced smoke run on the coarse 5 ms variant (these tests are about the report, not
+/// physics), through `run` (`subcommand`) or the bare form.
 fn smoke_with(dir: &Path, subcommand: bool) {
     let mut args = vec![
         "experiments/smoke.toml",
         "--quiet",
+        "--set",
+        "physics.timestep_s=0.005",
         "--set",
         "episodes=24",
         "--set",

@@ -171,3 +171,89 @@ fn of_fifty_simultaneous_starts_exactly_one_runs() {
         child.wait().unwrap();
     }
 }
+
+#[test]
+fn every_size_is_bounded_before_any_simulation() {
+    let dir = scratch("sizes");
+    let config = config(&dir, 24);
+    let out = dir.join("r");
+    for (assignment, needles) in [
+        ("seeds=1000000", &["seeds = 1000000", "at most 1000"][..]),
+        (
+            "ppo.n_steps=1000000000000",
+            &["ppo.n_steps", "at most 1000000"],
+        ),
+        (
+            "dqn.buffer_size=1000000000",
+            &["dqn.buffer_size", "at most 1000000"],
+        ),
+        (
+            "report.bootstrap_resamples=4294967295",
+            &["report.bootstrap_resamples", "1..=1000000"],
+        ),
+        ("env.control_dt_s=1e9", &["env.control_dt_s", "at most 1 s"]),
+        (
+            "env.control_steps_per_slot=1000000000",
+            &["env.control_steps_per_slot", "at most 1000"],
+        ),
+        (
+            "physics.timestep_s=1e-9",
+            &["physics.timestep_s", "between"],
+        ),
+        ("episodes=1000000", &["episodes", "episode records"]),
+    ] {
+        let started = Instant::now();
+        let output = snakegait(&[
+            "run",
+            &config,
+            "--quiet",
+            "--set",
+            "seeds=50",
+            "--set",
+            assignment,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_one_line_error(&output, needles);
+        assert!(
+            started.elapsed() < Duration::from_secs(30),
+            "{assignment} took {:?}",
+            started.elapsed()
+        );
+        assert!(!out.exists(), "{assignment} wrote {}", out.display());
+    }
+}
+
+#[test]
+fn report_refuses_a_manifest_whose_settings_are_out_of_range() {
+    let dir = scratch("settings");
+    let config = config(&dir, 24);
+    let out = dir.join("r");
+    let run = snakegait(&["run", &config, "--quiet", "--out", out.to_str().unwrap()]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let manifest_path = out.join("manifest.json");
+    let manifest = std::fs::read_to_string(&manifest_path).unwrap();
+    for (from, to, needle) in [
+        (
+            "\"steady_window\": 10",
+            "\"steady_window\": 0",
+            "report.steady_window",
+        ),
+        (
+            "\"bootstrap_resamples\": 10000",
+            "\"bootstrap_resamples\": 4294967295",
+            "report.bootstrap_resamples",
+        ),
+    ] {
+        assert!(manifest.contains(from), "{from}");
+        std::fs::write(&manifest_path, manifest.replace(from, to)).unwrap();
+        let before = tree(&out);
+        let output = snakegait(&["report", out.to_str().unwrap()]);
+        assert_one_line_error(&output, &["manifest.json", needle]);
+        assert_eq!(tree(&out), before, "a refused report changes nothing");
+    }
+}

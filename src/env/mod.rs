@@ -99,11 +99,11 @@ impl EnvConfig {
                 reason: reason.into(),
             })
         };
-        if !(self.control_dt_s.is_finite() && self.control_dt_s > 0.0) {
+        if !(self.control_dt_s.is_finite() && self.control_dt_s > 0.0 && self.control_dt_s <= 1.0) {
             return invalid(
                 "env.control_dt_s",
                 self.control_dt_s.to_string(),
-                "must be positive",
+                "must be positive and at most 1 s",
             );
         }
         for (key, value) in [
@@ -475,10 +475,31 @@ impl SnakeEnv {
     }
 }
 
+/// Most physics steps per control step (a 50 ms step at the smallest sensible timestep, 10 us,
+/// is 5,000): beyond, a model's tiny timestep would make a run that never ends.
+const MAX_PHYSICS_STEPS_PER_CONTROL: usize = 10_000;
+
 /// The control step must be a whole number of physics steps.
 fn physics_steps_per_control(model: &Model, config: &EnvConfig) -> Result<usize> {
     let ratio = config.control_dt_s / model.timestep();
     let steps = ratio.round();
+    if !(model.timestep().is_finite() && model.timestep() > 0.0) {
+        return Err(Error::ModelStructure {
+            path: model.path().to_path_buf(),
+            message: format!("timestep {} s must be positive", model.timestep()),
+        });
+    }
+    if steps > MAX_PHYSICS_STEPS_PER_CONTROL as f64 {
+        return Err(Error::InvalidValue {
+            key: "env.control_dt_s".into(),
+            value: config.control_dt_s.to_string(),
+            reason: format!(
+                "is {steps} physics steps of {} s ({}); at most {MAX_PHYSICS_STEPS_PER_CONTROL}",
+                model.timestep(),
+                model.path().display()
+            ),
+        });
+    }
     if steps < 1.0 || (ratio - steps).abs() > 1e-9 {
         return Err(Error::InvalidValue {
             key: "env.control_dt_s".into(),

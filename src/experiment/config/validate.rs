@@ -56,6 +56,79 @@ fn discount(v: f64) -> bool {
     (0.0..1.0).contains(&v)
 }
 
+/// Upper bounds of every size a user sets (README, key table): far above any run this project
+/// makes, low enough that nothing a user types can abort an allocation or hang a start. Each is
+/// (dotted key, value, largest accepted).
+fn size_bounds(c: &ExperimentConfig) -> Vec<(String, u64, u64)> {
+    let mut bounds = vec![
+        ("seeds".to_string(), u64::from(c.seeds), 1_000),
+        ("episodes".into(), u64::from(c.episodes), 1_000_000),
+        (
+            "env.control_steps_per_slot".into(),
+            c.env.control_steps_per_slot as u64,
+            1_000,
+        ),
+        ("env.max_slots".into(), c.env.max_slots as u64, 100_000),
+        (
+            "calibration.slots".into(),
+            c.calibration.slots as u64,
+            10_000,
+        ),
+        (
+            "report.steady_window".into(),
+            u64::from(c.report.steady_window),
+            1_000_000,
+        ),
+        (
+            "report.curve_block".into(),
+            u64::from(c.report.curve_block),
+            1_000_000,
+        ),
+        (
+            "report.hold_evaluations".into(),
+            u64::from(c.report.hold_evaluations),
+            1_000,
+        ),
+        (
+            "report.front_weights".into(),
+            c.report.front_weights.len() as u64,
+            101,
+        ),
+        (
+            "dqn.buffer_size".into(),
+            c.dqn.buffer_size as u64,
+            1_000_000,
+        ),
+        ("dqn.batch_size".into(), c.dqn.batch_size as u64, 100_000),
+        (
+            "dqn.gradient_steps".into(),
+            c.dqn.gradient_steps as u64,
+            1_000,
+        ),
+    ];
+    for (section, p) in [("ppo", &c.ppo), ("ac", &c.ac), ("vpg", &c.vpg)] {
+        bounds.extend([
+            (format!("{section}.n_steps"), p.n_steps as u64, 1_000_000),
+            (
+                format!("{section}.batch_size"),
+                p.batch_size as u64,
+                1_000_000,
+            ),
+            (format!("{section}.n_epochs"), p.n_epochs as u64, 1_000),
+            (
+                format!("{section}.value_epochs"),
+                p.value_epochs as u64,
+                1_000,
+            ),
+        ]);
+    }
+    bounds
+}
+
+/// Most episode records a run may hold (each about 1 kB in memory until the final write, measured
+/// on the full run: 535 MB for 600,000 rows): the start-up estimate refuses more.
+pub const MAX_EPISODE_ROWS: u64 = 20_000_000;
+
 impl ExperimentConfig {
     /// Checks every value; the first problem is an `Error::InvalidValue` naming key and value.
     pub fn validate(&self) -> Result<()> {
@@ -93,12 +166,29 @@ impl ExperimentConfig {
                 "name at least one method",
             ),
         ])?;
+        first_violation(size_bounds(self).into_iter().map(|(key, value, max)| {
+            rule(key, value, value <= max, format!("must be at most {max}"))
+        }))?;
         self.validate_methods()?;
         if self.scenarios.is_empty() {
             return Err(violation(
                 "scenarios",
                 "[]",
                 "define at least one [[scenarios]]",
+            ));
+        }
+        let rows = self.methods.len() as u64
+            * u64::from(self.seeds)
+            * self.scenarios.len() as u64
+            * u64::from(self.episodes);
+        if rows > MAX_EPISODE_ROWS {
+            return Err(violation(
+                "episodes",
+                self.episodes,
+                format!(
+                    "methods x seeds x scenarios x episodes = {rows} episode records, about {} GB in memory; at most {MAX_EPISODE_ROWS}",
+                    rows / 1_000_000
+                ),
             ));
         }
         validate_tabular(&self.tabular, "tabular")?;
@@ -116,51 +206,28 @@ impl ExperimentConfig {
         self.env_config()?.validate()?;
         self.validate_calibration()?;
         self.fuzzy.validate()?;
+        if let Some(dt) = self.physics.timestep_s {
+            use crate::mujoco::{MAX_TIMESTEP_S, MIN_TIMESTEP_S};
+            first_violation([rule(
+                "physics.timestep_s",
+                dt,
+                dt.is_finite() && (MIN_TIMESTEP_S..=MAX_TIMESTEP_S).contains(&dt),
+                format!("must be between {MIN_TIMESTEP_S} and {MAX_TIMESTEP_S} s"),
+            )])?;
+        }
+        if let Some(name) = &self.physics.integrator {
+            if let Err(reason) = name.parse::<crate::mujoco::Integrator>() {
+                return Err(violation("physics.integrator", format!("{name:?}"), reason));
+            }
+        }
         let report = &self.report;
-        first_violation([
-            rule(
-                "report.steady_window",
-                report.steady_window,
-                report.steady_window >= 1,
-                "must be at least 1",
-            ),
-            rule(
-                "report.curve_block",
-                report.curve_block,
-                report.curve_block >= 1,
-                "must be at least 1",
-            ),
-            rule(
-                "report.steady_tolerance",
-                report.steady_tolerance,
-                report.steady_tolerance > 0.0 && report.steady_tolerance < 1.0,
-                "must be in (0, 1)",
-            ),
-            rule(
-                "report.oracle_tolerance",
-                report.oracle_tolerance,
-                report.oracle_tolerance.is_finite() && report.oracle_tolerance >= 0.0,
-                "must be >= 0",
-            ),
-            rule(
-                "report.hold_evaluations",
-                report.hold_evaluations,
-                report.hold_evaluations >= 1,
-                "must be at least 1",
-            ),
-            rule(
-                "report.bootstrap_resamples",
-                report.bootstrap_resamples,
-                report.bootstrap_resamples >= 1,
-                "must be at least 1",
-            ),
-            rule(
-                "report.oracle_starts",
-                report.oracle_starts,
-                (1..=64).contains(&report.oracle_starts),
-                "must be in 1..=64",
-            ),
-        ])?;
+        report.settings().validate()?;
+        first_violation([rule(
+            "report.oracle_starts",
+            report.oracle_starts,
+            (1..=64).contains(&report.oracle_starts),
+            "must be in 1..=64",
+        )])?;
         first_violation(report.front_weights.iter().enumerate().map(|(index, &w)| {
             rule(
                 format!("report.front_weights[{index}]"),
