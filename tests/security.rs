@@ -68,17 +68,14 @@ fn names_that_would_become_paths_are_refused_before_anything_is_written() {
         tree(&dir)
             .into_iter()
             .filter(|(name, _)| name.starts_with("security_"))
-            .collect::<Vec<_>>()
-            .into_iter()
             .collect::<Vec<_>>(),
         "nothing but the config was written"
     );
 }
 
-#[test]
-fn report_refuses_crafted_names_and_planted_links_and_changes_nothing() {
-    let dir = scratch("crafted");
-    let config = config(&dir, 24);
+/// A finished results folder `dir/r` of the cut smoke config.
+fn finished_run(dir: &Path) -> std::path::PathBuf {
+    let config = config(dir, 24);
     let out = dir.join("r");
     let run = snakegait(&["run", &config, "--quiet", "--out", out.to_str().unwrap()]);
     assert!(
@@ -86,6 +83,13 @@ fn report_refuses_crafted_names_and_planted_links_and_changes_nothing() {
         "{}",
         String::from_utf8_lossy(&run.stderr)
     );
+    out
+}
+
+#[test]
+fn report_refuses_crafted_names_and_planted_links_and_changes_nothing() {
+    let dir = scratch("crafted");
+    let out = finished_run(&dir);
 
     // A manifest naming a scenario "../../x": refused, nothing rewritten.
     let manifest_path = out.join("manifest.json");
@@ -227,14 +231,7 @@ fn every_size_is_bounded_before_any_simulation() {
 #[test]
 fn report_refuses_a_manifest_whose_settings_are_out_of_range() {
     let dir = scratch("settings");
-    let config = config(&dir, 24);
-    let out = dir.join("r");
-    let run = snakegait(&["run", &config, "--quiet", "--out", out.to_str().unwrap()]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    let out = finished_run(&dir);
     let manifest_path = out.join("manifest.json");
     let manifest = std::fs::read_to_string(&manifest_path).unwrap();
     for (from, to, needle) in [
@@ -256,4 +253,103 @@ fn report_refuses_a_manifest_whose_settings_are_out_of_range() {
         assert_one_line_error(&output, &["manifest.json", needle]);
         assert_eq!(tree(&out), before, "a refused report changes nothing");
     }
+}
+
+#[test]
+fn the_minor_inputs_get_one_line_naming_the_key() {
+    let dir = scratch("minor");
+    let config = config(&dir, 24);
+    let out = dir.join("r");
+    let fifo = dir.join("model.fifo");
+    assert!(Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    let fifo_model = format!("model=\"{}\"", fifo.display());
+    for (assignment, needles) in [
+        (
+            "episodes=21\nfoo=3",
+            &["--set episodes=21", "more than one line"][..],
+        ),
+        (
+            "dqn.buffer_size=0",
+            &["--set dqn.buffer_size=0", "dqn.buffer_size = 0"],
+        ),
+        (fifo_model.as_str(), &["model", "is not a regular file"]),
+    ] {
+        let output = snakegait(&[
+            "run",
+            &config,
+            "--quiet",
+            "--set",
+            assignment,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_one_line_error(&output, needles);
+        assert!(!out.exists());
+    }
+    // A partial [fuzzy] section keeps the defaults of the keys it leaves out.
+    let partial = snakegait::experiment::config::ExperimentConfig::load(
+        Path::new(&config),
+        &["fuzzy.low=[0.1, 0.45]".to_string()],
+    )
+    .unwrap();
+    let defaults = snakegait::fuzzy::FuzzyConfig::default();
+    assert_eq!(partial.fuzzy.low, [0.1, 0.45]);
+    assert_eq!(
+        (partial.fuzzy.medium, partial.fuzzy.high),
+        (defaults.medium, defaults.high)
+    );
+}
+
+#[test]
+fn a_results_folder_with_a_users_file_is_refused_and_kept() {
+    let dir = scratch("foreign");
+    let out = finished_run(&dir);
+    std::fs::write(out.join("my_notes.txt"), "mine").unwrap();
+    std::fs::write(out.join("figures").join("sketch.pdf"), "mine too").unwrap();
+    let before = tree(&dir);
+    let config = config(&dir, 24);
+    let output = snakegait(&["run", &config, "--quiet", "--out", out.to_str().unwrap()]);
+    assert_one_line_error(
+        &output,
+        &[
+            "2 file(s) snakegait did not write",
+            "figures/sketch.pdf",
+            "my_notes.txt",
+        ],
+    );
+    assert_eq!(tree(&dir), before, "nothing was touched");
+}
+
+#[test]
+fn a_start_that_fails_after_taking_the_folder_leaves_nothing_behind() {
+    let dir = scratch("late-failure");
+    // A model the config accepts but the snake cannot use: preparation fails after the lock.
+    let model = dir.join("no_snake.xml");
+    std::fs::write(
+        &model,
+        r#"<mujoco><worldbody><body><freejoint/><geom type="box" size=".05 .05 .05"/></body></worldbody></mujoco>"#,
+    )
+    .unwrap();
+    let config = config(&dir, 24);
+    let out = dir.join("r");
+    let output = snakegait(&[
+        "run",
+        &config,
+        "--quiet",
+        "--set",
+        &format!("model=\"{}\"", model.display()),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_one_line_error(&output, &["no_snake.xml"]);
+    let mut left: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    assert_eq!(left, ["no_snake.xml", "security_24.toml"]);
 }

@@ -91,6 +91,21 @@ fn check_output(out_dir: &Path, shard: bool) -> Result<()> {
         .is_none();
     let results = report::ResultsFolder::is_results_folder(out_dir);
     let partial = out_dir.join("run.json").is_file();
+    if !shard && results {
+        let foreign = files::foreign_entries(out_dir)?;
+        if !foreign.is_empty() {
+            let shown: Vec<&str> = foreign.iter().take(5).map(String::as_str).collect();
+            return Err(Error::Results {
+                path: out_dir.to_path_buf(),
+                message: format!(
+                    "holds {} file(s) snakegait did not write ({}{}), which replacing the folder would delete; move them or choose another --out",
+                    foreign.len(),
+                    shown.join(", "),
+                    if foreign.len() > shown.len() { ", ..." } else { "" }
+                ),
+            });
+        }
+    }
     if empty || (!shard && results) || (shard && partial) {
         Ok(())
     } else if shard {
@@ -155,7 +170,17 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         .num_threads(threads)
         .build()
         .map_err(|err| Error::io("rayon thread pool", std::io::Error::other(err.to_string())))?;
-    let (experiment, summaries) = pool.install(|| prepare(&config, config_path))?;
+    let (experiment, summaries) = match pool.install(|| prepare(&config, config_path)) {
+        Ok(prepared) => prepared,
+        Err(err) => {
+            // Nothing was computed: a fresh partial folder beside the results goes again (a
+            // resumed one keeps its tasks; a shard's folder is the user's --out).
+            if !options.resume && options.shard.is_none() {
+                let _ = partial.remove();
+            }
+            return Err(err);
+        }
+    };
     let normalization = *experiment.normalization();
     let run = config.describe(normalization.joint_p_max_w)?;
     let all = runner::tasks(&config);

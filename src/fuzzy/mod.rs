@@ -120,7 +120,7 @@ pub const TABLE3_RULES: [Rule; 9] = {
 /// Breakpoints of the input memberships as fractions of a power scale (the calibrated largest
 /// joint slot power, `joint_p_max_w`), configurable in `[fuzzy]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct FuzzyConfig {
     /// Low: left-shoulder trapezoid, 1 up to `low[0]`, 0 from `low[1]`.
     pub low: [f64; 2],

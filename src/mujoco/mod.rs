@@ -306,8 +306,11 @@ impl Model {
             path: path.clone(),
             message,
         };
-        if !path.is_file() {
+        if !path.exists() {
             return Err(load_error("model file not found".into()));
+        }
+        if !path.is_file() {
+            return Err(load_error("is not a regular file".into()));
         }
         let c_path = CString::new(path.to_string_lossy().as_bytes())
             .map_err(|_| load_error("path contains a NUL byte".into()))?;

@@ -36,6 +36,60 @@ pub fn manifest_file(manifest: &serde_json::Value) -> Result<OutputFile> {
     })
 }
 
+/// The top-level files a results folder holds (README, "Results folder"); `figures/` holds only
+/// `.svg` and `.png` files.
+const RESULTS_FILES: [&str; 19] = [
+    "episodes.parquet",
+    "episodes.csv",
+    "greedy.parquet",
+    "greedy.csv",
+    "oracle.parquet",
+    "oracle.csv",
+    "front.parquet",
+    "front.csv",
+    "poses.parquet",
+    "table4.parquet",
+    "table4.csv",
+    "steady_state.csv",
+    "curves.csv",
+    "hypervolume.csv",
+    "claims.csv",
+    "normalization.csv",
+    "manifest.json",
+    "report.html",
+    "figures",
+];
+
+/// The entries of results folder `dir` that snakegait did not write, relative to `dir` (empty
+/// when there are none): replacing the folder would delete them.
+pub fn foreign_entries(dir: &Path) -> Result<Vec<String>> {
+    let mut foreign = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(|err| Error::io(dir, err))? {
+        let entry = entry.map_err(|err| Error::io(dir, err))?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if !RESULTS_FILES.contains(&name.as_str()) {
+            foreign.push(name);
+        } else if name == "figures" {
+            let figures = entry.path();
+            if figures.is_symlink() || !figures.is_dir() {
+                foreign.push(name);
+                continue;
+            }
+            for figure in std::fs::read_dir(&figures).map_err(|err| Error::io(&figures, err))? {
+                let figure = figure.map_err(|err| Error::io(&figures, err))?;
+                let file = figure.file_name().to_string_lossy().into_owned();
+                let drawn = (file.ends_with(".svg") || file.ends_with(".png"))
+                    && figure.file_type().is_ok_and(|t| t.is_file());
+                if !drawn {
+                    foreign.push(format!("figures/{file}"));
+                }
+            }
+        }
+    }
+    foreign.sort();
+    Ok(foreign)
+}
+
 /// The path of output file `name` inside folder `dir`: the one place every output path is built.
 /// `name` must be relative and made of plain components (no `..`, no root), and no existing
 /// component below `dir` may be a symbolic link, so nothing written through it can land outside

@@ -121,6 +121,13 @@ pub fn apply(path: &Path, table: &mut toml::Table, assignment: &str) -> Result<(
         key: format!("--set {assignment}"),
         message,
     };
+    if assignment.contains(['\n', '\r']) {
+        return Err(Error::Config {
+            file: path.to_path_buf(),
+            key: format!("--set {}", assignment.escape_debug()),
+            message: "spans more than one line; give each KEY=VALUE its own --set".into(),
+        });
+    }
     let (key, raw) = assignment
         .split_once('=')
         .ok_or_else(|| invalid("expected KEY=VALUE".into()))?;

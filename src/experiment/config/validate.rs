@@ -134,8 +134,10 @@ impl ExperimentConfig {
     pub fn validate(&self) -> Result<()> {
         let model_problem = if self.model.is_dir() {
             Some("is a folder, not a model file")
-        } else if !self.model.is_file() {
+        } else if !self.model.exists() {
             Some("model file not found")
+        } else if !self.model.is_file() {
+            Some("is not a regular file")
         } else {
             None
         };
@@ -438,6 +440,12 @@ fn validate_dqn(c: &DqnConfig) -> Result<()> {
         c.max_grad_norm,
     ))?;
     first_violation([
+        rule(
+            "dqn.buffer_size",
+            c.buffer_size,
+            c.buffer_size >= 1,
+            "must be at least 1",
+        ),
         rule(
             "dqn.batch_size",
             c.batch_size,
