@@ -20,8 +20,11 @@ use std::io::{BufRead, Write};
 use std::path::Path;
 use std::process::ExitCode;
 
+/// The peer's seat; `actions` is how many actions the config has (indices `0..actions`).
 #[derive(Clone)]
-struct PipeAgent;
+struct PipeAgent {
+    actions: usize,
+}
 
 fn send(line: String) {
     let mut out = std::io::stdout().lock();
@@ -42,10 +45,17 @@ impl Agent for PipeAgent {
         if std::io::stdin().lock().read_line(&mut line).unwrap_or(0) == 0 {
             std::process::exit(0);
         }
-        line.trim().parse().unwrap_or_else(|_| {
-            eprintln!("pipe_agent: expected an action index, got {line:?}");
-            std::process::exit(2)
-        })
+        match line.trim().parse::<usize>() {
+            Ok(action) if action < self.actions => action,
+            _ => {
+                eprintln!(
+                    "pipe_agent: expected an action index in 0..{}, got {:?}",
+                    self.actions,
+                    line.trim()
+                );
+                std::process::exit(2)
+            }
+        }
     }
 
     fn greedy_action(&self, _observation: &Observation, _weight: f64) -> usize {
@@ -96,8 +106,11 @@ fn main() -> ExitCode {
         let (experiment, _) = snakegait::experiment::prepare(&config, path)?;
         let mut env = experiment.new_env()?;
         let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let mut agent = PipeAgent {
+            actions: config.gait.actions_deg.len(),
+        };
         for _ in 0..episodes {
-            let record = experiment.run_episode(&mut env, &mut PipeAgent, &mut rng, weight)?;
+            let record = experiment.run_episode(&mut env, &mut agent, &mut rng, weight)?;
             send(format!("episode {:e} {}", record.return_u, record.slots));
         }
         Ok(())

@@ -278,6 +278,7 @@ fn a_killed_run_resumes_to_the_uninterrupted_result() {
         "nothing was resumed: {stderr}"
     );
     assert_same_results(&whole, &resumed);
+    assert_same_files(&whole, &resumed);
     assert_eq!(
         entries(&dir),
         ["resumed", "whole"],
@@ -354,9 +355,72 @@ fn shards_cover_every_task_once_and_merge_to_the_single_run() {
         &merge(&merged, &[&shards[0], &shards[1], &foreign]),
         &["foreign", "different run", "config.seeds"],
     );
+    // a shard whose calibration or oracle was changed after the fact is refused
+    let tampered = dir.join("tampered");
+    let copy = |from: &Path| {
+        let _ = std::fs::remove_dir_all(&tampered);
+        assert!(Command::new("cp")
+            .arg("-r")
+            .arg(from)
+            .arg(&tampered)
+            .status()
+            .unwrap()
+            .success());
+    };
+    copy(&shards[2]);
+    let info_path = tampered.join("info.json");
+    let info = std::fs::read_to_string(&info_path).unwrap();
+    let mut changed: serde_json::Value = serde_json::from_str(&info).unwrap();
+    let p_max = changed["calibration"]["normalization"]["p_max_w"]
+        .as_f64()
+        .unwrap();
+    changed["calibration"]["normalization"]["p_max_w"] = serde_json::json!(p_max * (1.0 + 1e-12));
+    std::fs::write(&info_path, changed.to_string()).unwrap();
+    assert_one_line_error(
+        &merge(&merged, &[&shards[0], &shards[1], &tampered]),
+        &["tampered", "info.json", "calibration differs"],
+    );
+    copy(&shards[2]);
+    let oracle_path = tampered.join("oracle.parquet");
+    let mut oracle = read_parquet(&oracle_path);
+    let nudged = oracle.column("return_u").unwrap().f64().unwrap() * 1.001;
+    oracle
+        .replace("return_u", nudged.into_series().into())
+        .unwrap();
+    ParquetWriter::new(std::fs::File::create(&oracle_path).unwrap())
+        .finish(&mut oracle)
+        .unwrap();
+    assert_one_line_error(
+        &merge(&merged, &[&shards[0], &shards[1], &tampered]),
+        &["tampered", "oracle.parquet", "differs"],
+    );
     assert!(!merged.exists());
     ok(merge(&merged, &[&shards[0], &shards[1], &shards[2]]));
     assert_same_results(&single, &merged);
+    assert_same_files(&single, &merged);
+}
+
+/// Every file of two results folders is byte-identical, but for the manifest (threads, wall time,
+/// `merged_from`) and the page's summary table, which shows those.
+fn assert_same_files(a: &Path, b: &Path) {
+    let (a_files, b_files) = (snapshot(a), snapshot(b));
+    assert_eq!(
+        a_files.keys().collect::<Vec<_>>(),
+        b_files.keys().collect::<Vec<_>>()
+    );
+    let without_summary = |page: &[u8]| {
+        let page = String::from_utf8_lossy(page).into_owned();
+        let start = page.find("<table id=\"summary\">").expect("summary table");
+        let end = start + page[start..].find("</table>").unwrap();
+        page[..start].to_string() + &page[end..]
+    };
+    for (name, bytes) in &a_files {
+        match name.as_str() {
+            "manifest.json" => {}
+            "report.html" => assert_eq!(without_summary(bytes), without_summary(&b_files[name])),
+            _ => assert!(bytes == &b_files[name], "{name} differs"),
+        }
+    }
 }
 
 /// Whether a Slurm cluster answers (`.ci/run` starts one with scripts/slurm/local-cluster.sh).
@@ -414,4 +478,5 @@ fn a_two_shard_slurm_array_and_its_merge_equal_a_local_run() {
         "the merge job wrote no results (jobs {jobs})"
     );
     assert_same_results(&local, &out);
+    assert_same_files(&local, &out);
 }

@@ -108,4 +108,24 @@ fn bad_arguments_are_one_line_naming_the_file_or_flag() {
     let err = String::from_utf8(out.stderr).unwrap();
     assert_eq!(err.lines().count(), 1, "{err}");
     assert!(err.contains("--sett seeds=2"), "{err}");
+
+    // an action the config does not have (five actions: 0..5) ends the pipe with one line
+    let mut child = Command::new(pipe_agent())
+        .args([CONFIG, "0.5", "1"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    assert!(first.starts_with("obs"), "{first}");
+    writeln!(child.stdin.take().unwrap(), "5").unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("in 0..5, got \"5\""), "{err}");
 }

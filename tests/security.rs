@@ -26,11 +26,16 @@ fn tree(dir: &Path) -> Vec<(String, Vec<u8>)> {
         for entry in std::fs::read_dir(&folder).unwrap() {
             let path = entry.unwrap().path();
             let name = path.strip_prefix(dir).unwrap().display().to_string();
-            if path.is_dir() && !path.is_symlink() {
+            let kind = std::fs::symlink_metadata(&path).unwrap().file_type();
+            if kind.is_dir() {
                 stack.push(path.clone());
                 out.push((name, Vec::new()));
+            } else if kind.is_file() {
+                out.push((name, std::fs::read(&path).unwrap()));
             } else {
-                out.push((name, std::fs::read(&path).unwrap_or_default()));
+                // a FIFO would block a read; a link is compared by its target
+                let target = std::fs::read_link(&path).unwrap_or_default();
+                out.push((name, target.display().to_string().into_bytes()));
             }
         }
     }
@@ -112,6 +117,22 @@ fn report_refuses_crafted_names_and_planted_links_and_changes_nothing() {
     let output = snakegait(&["report", out.to_str().unwrap()]);
     assert_one_line_error(&output, &["symbolic link"]);
     assert!(std::fs::read_dir(&outside).unwrap().next().is_none());
+    assert_eq!(tree(&out), before, "a refused report changes nothing");
+    std::fs::remove_file(out.join("figures")).unwrap();
+
+    // A FIFO where a record file belongs would block a reader forever: refused at once.
+    let episodes = out.join("episodes.parquet");
+    std::fs::rename(&episodes, dir.join("episodes.parquet")).unwrap();
+    assert!(Command::new("mkfifo")
+        .arg(&episodes)
+        .status()
+        .unwrap()
+        .success());
+    let before = tree(&out);
+    let started = Instant::now();
+    let output = snakegait(&["report", out.to_str().unwrap()]);
+    assert_one_line_error(&output, &["episodes.parquet", "is not a regular file"]);
+    assert!(started.elapsed() < Duration::from_secs(30));
     assert_eq!(tree(&out), before, "a refused report changes nothing");
 }
 
@@ -205,19 +226,25 @@ fn every_size_is_bounded_before_any_simulation() {
             &["physics.timestep_s", "between"],
         ),
         ("episodes=1000000", &["episodes", "episode records"]),
+        // each bound holds, the start-up estimate does not: 50 seeds x 2 scenarios x 100,000
+        // episodes x 100,000 slots x 10 x 10 physics steps
+        (
+            "env.max_slots=100000\nepisodes=100000",
+            &[
+                "env.max_slots",
+                "physics steps",
+                "core-hours",
+                "at most 1e12",
+            ],
+        ),
     ] {
         let started = Instant::now();
-        let output = snakegait(&[
-            "run",
-            &config,
-            "--quiet",
-            "--set",
-            "seeds=50",
-            "--set",
-            assignment,
-            "--out",
-            out.to_str().unwrap(),
-        ]);
+        let mut args = vec!["run", &config, "--quiet", "--set", "seeds=50"];
+        for one in assignment.split('\n') {
+            args.extend(["--set", one]);
+        }
+        args.extend(["--out", out.to_str().unwrap()]);
+        let output = snakegait(&args);
         assert_one_line_error(&output, needles);
         assert!(
             started.elapsed() < Duration::from_secs(30),
@@ -352,4 +379,408 @@ fn a_start_that_fails_after_taking_the_folder_leaves_nothing_behind() {
         .collect();
     left.sort();
     assert_eq!(left, ["no_snake.xml", "security_24.toml"]);
+}
+
+/// Property-based tests (README, "Testing"): thousands of random and mutated configs, `--set`
+/// overrides and manifests, each of which must be accepted or refused with one line naming the
+/// file and the key, never a panic, an abort or a hang. The seed is fixed so that CI is
+/// reproducible; proptest shrinks any failure to a minimal input.
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+    use proptest::test_runner::{Config, RngSeed};
+    use snakegait::experiment::config::ExperimentConfig;
+
+    fn runner_config(cases: u32) -> Config {
+        Config {
+            cases,
+            rng_seed: RngSeed::Fixed(0x5EED_0017),
+            failure_persistence: None,
+            ..Config::default()
+        }
+    }
+
+    /// Every key of the README's key table, a few indexed ones and some that do not exist.
+    const KEYS: &[&str] = &[
+        "name",
+        "model",
+        "seeds",
+        "episodes",
+        "methods",
+        "experiment_seed",
+        "velocity",
+        "velocity_point",
+        "output_dir",
+        "scenarios",
+        "scenarios[0].name",
+        "scenarios.0.name",
+        "env.control_dt_s",
+        "env.control_steps_per_slot",
+        "env.goal_distance_m",
+        "env.max_slots",
+        "env",
+        "physics.timestep_s",
+        "physics.integrator",
+        "calibration.slots",
+        "calibration.bounds",
+        "calibration.p_min_w",
+        "calibration.p_max_w",
+        "calibration.v_min_mps",
+        "calibration.v_max_mps",
+        "calibration.joint_p_max_w",
+        "fuzzy.low",
+        "fuzzy.medium",
+        "fuzzy.high",
+        "tabular.alpha",
+        "tabular.gamma",
+        "tabular.epsilon",
+        "tabular.init_scale",
+        "tabular.bootstrap",
+        "gait.preset",
+        "gait.amp_male_deg",
+        "gait.phase_female_deg",
+        "gait.actions_deg",
+        "gait.phase",
+        "report.steady_window",
+        "report.steady_tolerance",
+        "report.curve_block",
+        "report.oracle_tolerance",
+        "report.hold_evaluations",
+        "report.bootstrap_resamples",
+        "report.oracle_starts",
+        "report.front_weights",
+        "report.greedy_every",
+        "dqn.learning_rate",
+        "dqn.buffer_size",
+        "dqn.learning_starts",
+        "dqn.batch_size",
+        "dqn.gamma",
+        "dqn.train_freq",
+        "dqn.gradient_steps",
+        "dqn.target_update_interval",
+        "dqn.exploration_initial_eps",
+        "dqn.exploration_final_eps",
+        "dqn.exploration_slots",
+        "dqn.max_grad_norm",
+        "ppo.n_steps",
+        "ppo.batch_size",
+        "ppo.n_epochs",
+        "ppo.value_epochs",
+        "ppo.gamma",
+        "ppo.gae_lambda",
+        "ppo.clip_range",
+        "ppo.ent_coef",
+        "ppo.normalize_advantage",
+        "ppo.max_grad_norm",
+        "ppo.learning_rate",
+        "ac.n_steps",
+        "vpg.n_steps",
+        "vpg.value_epochs",
+        "nosuchkey",
+        "dqn.nosuchkey",
+        "report.",
+        ".seeds",
+        "a..b",
+        "",
+    ];
+
+    /// TOML values at and beyond every edge.
+    const VALUES: &[&str] = &[
+        "0",
+        "-1",
+        "1",
+        "2",
+        "3",
+        "10",
+        "4294967295",
+        "4294967296",
+        "18446744073709551615",
+        "-9223372036854775808",
+        "1e308",
+        "-1e308",
+        "nan",
+        "inf",
+        "-inf",
+        "0.5",
+        "1e-320",
+        "-0.0",
+        "0.999999",
+        "true",
+        "false",
+        "\"\"",
+        "\"../x\"",
+        "\"a/b\"",
+        "\"x\"",
+        "[]",
+        "[1, 2]",
+        "[[]]",
+        "[0.1, 0.45]",
+        "[0.2, 0.45, 0.7]",
+        "{}",
+        "{ a = 1 }",
+        "[\"FI-MORL\"]",
+        "[\"FI-MORL\", \"FI-MORL\"]",
+        "[\"DQN\", \"PPO\"]",
+        "\"Euler\"",
+        "\"RK4\"",
+        "\"scalarized\"",
+        "\"paper\"",
+        "\"slot_extremes\"",
+        "1979-05-27",
+        "[{ name = \"a\", schedule = [{ episode = 0, w = 0.5 }] }]",
+        "[{ name = \"a\", schedule = [] }]",
+        "[{ name = \"a\", schedule = [{ episode = 5, w = 2 }] }]",
+        "\"models/snake8.xml\"",
+        "\"/dev/zero\"",
+        "\"/\"",
+        "0.05",
+        "0.002",
+        "1e-9",
+        "\"\\u0000\"",
+    ];
+
+    fn value() -> impl Strategy<Value = String> {
+        prop_oneof![
+            4 => proptest::sample::select(VALUES).prop_map(str::to_string),
+            1 => "[ -~]{0,16}",
+            1 => any::<i64>().prop_map(|v| v.to_string()),
+            1 => any::<f64>().prop_map(|v| format!("{v:e}")),
+        ]
+    }
+
+    fn assignment() -> impl Strategy<Value = String> {
+        prop_oneof![
+            6 => (proptest::sample::select(KEYS), value()).prop_map(|(k, v)| format!("{k}={v}")),
+            1 => "[ -~]{0,24}",
+        ]
+    }
+
+    /// One line; names `file`; names the key when it is a value error.
+    fn assert_one_line_naming(err: &snakegait::error::Error, file: &str) {
+        let message = err.to_string();
+        assert_eq!(message.lines().count(), 1, "{message:?}");
+        assert!(
+            !message.contains('\n') && !message.is_empty(),
+            "{message:?}"
+        );
+        assert!(message.contains(file), "{file} missing from {message:?}");
+        if let snakegait::error::Error::ConfigValue { key, .. } = err {
+            assert!(!key.is_empty(), "{message:?}");
+        }
+    }
+
+    fn smoke_text() -> String {
+        std::fs::read_to_string("experiments/smoke.toml").unwrap()
+    }
+
+    /// A mutation of a config's text: which line, what to do, with which key and value.
+    fn mutated(text: &str, line: usize, kind: u8, key: &str, value: &str, byte: char) -> String {
+        let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+        let at = line % lines.len();
+        match kind {
+            0 => {
+                lines.remove(at);
+            }
+            1 => {
+                if let Some((k, _)) = lines[at].clone().split_once('=') {
+                    lines[at] = format!("{k}= {value}");
+                }
+            }
+            2 => lines[at] = format!("{key} = {value}"),
+            3 => lines.insert(at, format!("{key} = {value}")),
+            4 => lines.insert(at, lines[at].clone()),
+            5 => lines.truncate(at),
+            _ => {
+                let mut chars: Vec<char> = lines[at].chars().collect();
+                let position = (line / lines.len()) % (chars.len() + 1);
+                chars.insert(position, byte);
+                lines[at] = chars.into_iter().collect();
+            }
+        }
+        lines.join("\n")
+    }
+
+    #[test]
+    fn mutated_configs_load_or_fail_in_one_line_naming_the_file() {
+        let dir = scratch("prop-config");
+        let path = dir.join("mutant.toml");
+        let file = path.display().to_string();
+        let text = smoke_text();
+        let strategy = (
+            any::<usize>(),
+            0u8..7,
+            proptest::sample::select(KEYS),
+            value(),
+            any::<char>(),
+        );
+        proptest::test_runner::TestRunner::new(runner_config(2000))
+            .run(&strategy, |(line, kind, key, value, byte)| {
+                let mutant = mutated(&text, line, kind, key, &value, byte);
+                std::fs::write(&path, &mutant).unwrap();
+                if let Err(err) = ExperimentConfig::load(&path, &[]) {
+                    assert_one_line_naming(&err, &file);
+                }
+                Ok(())
+            })
+            .unwrap();
+        // and text that is not a config at all
+        proptest::test_runner::TestRunner::new(runner_config(500))
+            .run(&"\\PC{0,200}", |garbage| {
+                std::fs::write(&path, &garbage).unwrap();
+                if let Err(err) = ExperimentConfig::load(&path, &[]) {
+                    assert_one_line_naming(&err, &file);
+                }
+                Ok(())
+            })
+            .unwrap();
+    }
+
+    #[test]
+    fn random_overrides_apply_or_fail_in_one_line_naming_the_override() {
+        let path = Path::new("experiments/smoke.toml");
+        let strategy = proptest::collection::vec(assignment(), 1..4);
+        proptest::test_runner::TestRunner::new(runner_config(3000))
+            .run(&strategy, |overrides| {
+                match ExperimentConfig::load(path, &overrides) {
+                    Ok(config) => assert!(config.validate().is_ok()),
+                    Err(err) => {
+                        assert_one_line_naming(&err, "smoke.toml");
+                        let message = err.to_string();
+                        // a value the file itself does not have comes from an override: say which
+                        if let snakegait::error::Error::ConfigValue { origin, .. } = &err {
+                            let named = overrides.iter().any(|o| message.contains(o.trim()));
+                            assert!(origin.is_none() || named, "{message:?}");
+                        }
+                    }
+                }
+                Ok(())
+            })
+            .unwrap();
+    }
+
+    /// Every JSON pointer of `value`.
+    fn pointers(value: &serde_json::Value, at: String, out: &mut Vec<String>) {
+        match value {
+            serde_json::Value::Object(map) => {
+                for (key, inner) in map {
+                    pointers(inner, format!("{at}/{key}"), out);
+                }
+            }
+            serde_json::Value::Array(items) => {
+                for (index, inner) in items.iter().enumerate() {
+                    pointers(inner, format!("{at}/{index}"), out);
+                }
+            }
+            _ => {}
+        }
+        out.push(at);
+    }
+
+    const JSON_VALUES: &[&str] = &[
+        "null",
+        "true",
+        "-1",
+        "0",
+        "1",
+        "0.5",
+        "1e308",
+        "4294967295",
+        "4294967296",
+        "18446744073709551615",
+        "-9223372036854775808",
+        "\"\"",
+        "\"../x\"",
+        "\"a/b\"",
+        "\"FI-MORL\"",
+        "\"x\"",
+        "[]",
+        "{}",
+        "[1, 2]",
+        "{\"a\": 1}",
+        "[\"../x\"]",
+        "1000000",
+    ];
+
+    #[test]
+    fn mutated_manifests_read_or_fail_in_one_line_and_derive_without_panic() {
+        let dir = scratch("prop-manifest");
+        let config = config(&dir, 24);
+        let out = dir.join("r");
+        let run = snakegait(&[
+            "run",
+            &config,
+            "--quiet",
+            "--set",
+            "report.bootstrap_resamples=200",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let manifest_path = out.join("manifest.json");
+        let original: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&manifest_path).unwrap()).unwrap();
+        let mut paths = Vec::new();
+        pointers(&original, String::new(), &mut paths);
+        let folder = out.display().to_string();
+        let strategy = (
+            proptest::sample::select(paths),
+            0u8..3,
+            proptest::sample::select(JSON_VALUES),
+            any::<usize>(),
+        );
+        let accepted = std::cell::Cell::new(0usize);
+        proptest::test_runner::TestRunner::new(runner_config(2000))
+            .run(&strategy, |(pointer, kind, value, cut)| {
+                let mut manifest = original.clone();
+                let text = match kind {
+                    0 => {
+                        *manifest.pointer_mut(&pointer).unwrap() =
+                            serde_json::from_str(value).unwrap();
+                        manifest.to_string()
+                    }
+                    1 => {
+                        let (parent, key) = pointer.rsplit_once('/').unwrap_or(("", ""));
+                        match manifest.pointer_mut(parent) {
+                            Some(serde_json::Value::Object(map)) => {
+                                map.remove(key);
+                            }
+                            Some(serde_json::Value::Array(items)) if !items.is_empty() => {
+                                items.pop();
+                            }
+                            _ => {}
+                        }
+                        manifest.to_string()
+                    }
+                    _ => {
+                        let whole = original.to_string();
+                        whole[..cut % whole.len()].to_string()
+                    }
+                };
+                std::fs::write(&manifest_path, &text).unwrap();
+                match snakegait::report::ResultsFolder::read(&out) {
+                    Ok(read) => {
+                        // Deriving (bootstraps, figures) takes about 0.3 s: every 8th accepted
+                        // manifest is derived, and none above 10,000 resamples (bounded, slow).
+                        accepted.set(accepted.get() + 1);
+                        if accepted.get().is_multiple_of(8)
+                            && read.settings.bootstrap_resamples <= 10_000
+                        {
+                            let _ = snakegait::report::derive(
+                                &read.run,
+                                &read.settings,
+                                &read.records,
+                                &read.manifest,
+                            );
+                        }
+                    }
+                    Err(err) => assert_one_line_naming(&err, &folder),
+                }
+                Ok(())
+            })
+            .unwrap();
+    }
 }

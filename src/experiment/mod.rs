@@ -4,6 +4,7 @@ pub mod calibration;
 pub mod config;
 pub mod constant;
 pub mod converge;
+pub mod estimate;
 pub mod partial;
 pub mod runner;
 
@@ -181,6 +182,12 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
             return Err(err);
         }
     };
+    if options.progress {
+        eprintln!(
+            "{}",
+            estimate::Estimate::of(&config, experiment.model().timestep(), threads)
+        );
+    }
     let normalization = *experiment.normalization();
     let run = config.describe(normalization.joint_p_max_w)?;
     let all = runner::tasks(&config);
@@ -327,13 +334,7 @@ pub fn merge(out_dir: &Path, partials: &[PathBuf]) -> Result<RunSummary> {
             message: err.to_string(),
         })?;
     let info_path = first.join("info.json");
-    let info: serde_json::Value = std::fs::read_to_string(&info_path)
-        .ok()
-        .and_then(|text| serde_json::from_str(&text).ok())
-        .ok_or_else(|| Error::Results {
-            path: first.clone(),
-            message: "the shard has not finished (no info.json)".into(),
-        })?;
+    let mut info = shard_info(first)?;
     let normalization: crate::env::Normalization =
         serde_json::from_value(info["calibration"]["normalization"].clone()).map_err(|err| {
             Error::Results {
@@ -345,6 +346,7 @@ pub fn merge(out_dir: &Path, partials: &[PathBuf]) -> Result<RunSummary> {
     let expected = partial::ids(&runner::tasks(&config), &config);
     let mut seen: Vec<(String, PathBuf)> = Vec::new();
     let mut records = Partial::oracle_in(first)?;
+    let mut physics_steps = 0;
     for dir in partials {
         let other = Partial::identity_of(dir)?;
         if other["config"] != identity["config"]
@@ -359,6 +361,31 @@ pub fn merge(out_dir: &Path, partials: &[PathBuf]) -> Result<RunSummary> {
                     first.display(),
                     keys.join(", ")
                 ),
+            });
+        }
+        let other_info = shard_info(dir)?;
+        for key in ["calibration", "physics.timestep_s", "physics.integrator"] {
+            let pointer = format!("/{}", key.replace('.', "/"));
+            if other_info.pointer(&pointer) != info.pointer(&pointer) {
+                return Err(Error::Results {
+                    path: dir.join("info.json"),
+                    message: format!(
+                        "its {key} differs from {}'s (a shard of another model or build)",
+                        first.display()
+                    ),
+                });
+            }
+        }
+        physics_steps += other_info["physics"]["physics_steps"]
+            .as_u64()
+            .ok_or_else(|| Error::Results {
+                path: dir.join("info.json"),
+                message: "key 'physics.physics_steps' is not a count".into(),
+            })?;
+        if Partial::oracle_in(dir)?.oracle != records.oracle {
+            return Err(Error::Results {
+                path: dir.join(partial::ORACLE),
+                message: format!("differs from {}'s oracle", first.display()),
             });
         }
         for (id, task) in Partial::tasks_in(dir, &run)? {
@@ -395,7 +422,7 @@ pub fn merge(out_dir: &Path, partials: &[PathBuf]) -> Result<RunSummary> {
     check_output(out_dir, false)?;
     let partial = Partial::open(&partial::beside(out_dir)?)?;
     partial.claim(&identity, false)?;
-    let mut info = info;
+    info["physics"]["physics_steps"] = serde_json::json!(physics_steps);
     info["merged_from"] = serde_json::json!(partials
         .iter()
         .map(|p| p.display().to_string())
@@ -413,13 +440,32 @@ pub fn merge(out_dir: &Path, partials: &[PathBuf]) -> Result<RunSummary> {
     })
 }
 
-/// Loads the config's model, calibrates the eq. (14) bounds and binds both into an experiment;
+/// A finished shard's `info.json` (calibration, physics), read as a regular file.
+fn shard_info(dir: &Path) -> Result<serde_json::Value> {
+    let path = dir.join("info.json");
+    if std::fs::symlink_metadata(&path).is_err() {
+        return Err(Error::Results {
+            path: dir.to_path_buf(),
+            message: "the shard has not finished (no info.json)".into(),
+        });
+    }
+    let text = crate::records::io::read_regular_to_string(&path)?;
+    serde_json::from_str(&text).map_err(|err| Error::Results {
+        path,
+        message: crate::error::one_line(&err.to_string()),
+    })
+}
+
+/// Loads the config's model, refuses a run its start-up estimate says cannot fit, calibrates the eq. (14) bounds and binds both into an experiment;
 /// also returns the calibration's per-action summaries (for the manifest).
 pub fn prepare<'a>(
     config: &'a ExperimentConfig,
     config_path: &Path,
 ) -> Result<(runner::Experiment<'a>, Vec<ActionSummary>)> {
     let model = config.load_model(config_path)?;
+    estimate::Estimate::of(config, model.timestep(), rayon::current_num_threads())
+        .check(estimate::machine_memory_bytes())
+        .map_err(|err| err.in_config(config_path))?;
     let (summaries, normalization) = calibration::calibrate(config, config_path, &model)?;
     Ok((
         runner::Experiment::new(config, model, normalization)?,

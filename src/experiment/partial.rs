@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 const LOCK: &str = "lock";
 const IDENTITY: &str = "run.json";
 const TASKS: &str = "tasks";
-const ORACLE: &str = "oracle.parquet";
+pub(crate) const ORACLE: &str = "oracle.parquet";
 
 /// A locked partial folder. The lock is an exclusive `flock` on `<dir>/lock`, held for as long
 /// as this value lives: exactly one of any number of simultaneous starts gets it, and the kernel
@@ -152,7 +152,7 @@ impl Partial {
     /// naming the keys that differ.
     pub fn claim(&self, identity: &Value, resume: bool) -> Result<()> {
         let path = self.dir.join(IDENTITY);
-        let existing: Option<Value> = std::fs::read_to_string(&path)
+        let existing: Option<Value> = crate::records::io::read_regular_to_string(&path)
             .ok()
             .and_then(|text| serde_json::from_str(&text).ok());
         match existing {
@@ -190,10 +190,13 @@ impl Partial {
     /// The identity recorded by [`Partial::claim`] in the partial folder `dir` (for `merge`).
     pub fn identity_of(dir: &Path) -> Result<Value> {
         let path = dir.join(IDENTITY);
-        let text = std::fs::read_to_string(&path).map_err(|_| Error::Results {
-            path: dir.to_path_buf(),
-            message: format!("not a snakegait partial folder (no {IDENTITY})"),
-        })?;
+        if std::fs::symlink_metadata(&path).is_err() {
+            return Err(Error::Results {
+                path: dir.to_path_buf(),
+                message: format!("not a snakegait partial folder (no {IDENTITY})"),
+            });
+        }
+        let text = crate::records::io::read_regular_to_string(&path)?;
         serde_json::from_str(&text).map_err(|err| Error::Results {
             path,
             message: err.to_string(),

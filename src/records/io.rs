@@ -68,9 +68,30 @@ pub fn episodes_frame(records: &[EpisodeRecord], run: &RunDescription) -> Result
     ])
 }
 
+/// Opens `path` for reading only if it is a regular file: a FIFO would block the reader forever,
+/// a device or a planted symlink would read what snakegait did not write.
+pub fn open_regular(path: &Path) -> Result<std::fs::File> {
+    let meta = std::fs::symlink_metadata(path).map_err(|err| Error::io(path, err))?;
+    if !meta.file_type().is_file() {
+        return Err(Error::Results {
+            path: path.to_path_buf(),
+            message: "is not a regular file; snakegait reads only the files it wrote".into(),
+        });
+    }
+    std::fs::File::open(path).map_err(|err| Error::io(path, err))
+}
+
+/// Reads a regular file's text (see [`open_regular`]).
+pub fn read_regular_to_string(path: &Path) -> Result<String> {
+    let mut text = String::new();
+    std::io::Read::read_to_string(&mut open_regular(path)?, &mut text)
+        .map_err(|err| Error::io(path, err))?;
+    Ok(text)
+}
+
 /// Reads a Parquet file, failing with its path.
 pub fn read_parquet(path: &Path) -> Result<DataFrame> {
-    let file = std::fs::File::open(path).map_err(|err| Error::io(path, err))?;
+    let file = open_regular(path)?;
     ParquetReader::new(file)
         .finish()
         .map_err(|err| Error::Results {

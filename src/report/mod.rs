@@ -228,7 +228,7 @@ pub struct ResultsFolder {
 impl ResultsFolder {
     /// Whether `dir` looks like a results folder snakegait wrote (a manifest with its records).
     pub fn is_results_folder(dir: &Path) -> bool {
-        std::fs::read_to_string(dir.join("manifest.json"))
+        crate::records::io::read_regular_to_string(&dir.join("manifest.json"))
             .ok()
             .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
             .is_some_and(|m| m.get(MANIFEST_RECORDS).is_some())
@@ -237,14 +237,13 @@ impl ResultsFolder {
     /// Reads a results folder; an error names the file (and the column or key) that is wrong.
     pub fn read(dir: &Path) -> Result<ResultsFolder> {
         let manifest_path = dir.join("manifest.json");
-        if !manifest_path.is_file() {
+        if std::fs::symlink_metadata(&manifest_path).is_err() {
             return Err(Error::Results {
                 path: dir.to_path_buf(),
                 message: "not a snakegait results folder (no manifest.json)".into(),
             });
         }
-        let text = std::fs::read_to_string(&manifest_path)
-            .map_err(|err| Error::io(&manifest_path, err))?;
+        let text = crate::records::io::read_regular_to_string(&manifest_path)?;
         let invalid = |message: String| Error::Results {
             path: manifest_path.clone(),
             message,

@@ -1,0 +1,212 @@
+//! The start-up estimate (README, "Sizes and the start-up estimate"): an upper bound of the
+//! episodes, physics steps and memory a config asks for, computed from the config and the model's
+//! timestep before any simulation, so a run that cannot fit is refused with the keys that size it
+//! instead of growing until the machine gives up.
+
+use super::config::ExperimentConfig;
+use crate::env::OBSERVATION_LEN;
+use crate::error::{Error, Result};
+use crate::records::Method;
+
+/// Most physics steps a run may ask for: about 150 core-days at the benchmark's rate
+/// ([`BENCHMARK_STEPS_PER_S`]), some 400 times the paper's full run on the converged model.
+pub const MAX_PHYSICS_STEPS: u64 = 1_000_000_000_000;
+
+/// Physics steps per second per core of the full environment on the converged model
+/// (BENCHMARKS.md, "Converged physics": median env rate at 2 ms), for the wall-time guess.
+pub const BENCHMARK_STEPS_PER_S: f64 = 76_000.0;
+
+/// Bytes one episode record (with its share of greedy, front and pose records) holds until the
+/// final write, measured on the full run: 535 MB for 600,000 episode rows.
+pub const BYTES_PER_EPISODE_RECORD: u64 = 1_000;
+
+/// What a config will cost at most.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// Training, greedy, front, oracle and calibration episodes (shared schedule prefixes counted
+    /// once per scenario, so an upper bound).
+    pub episodes: u64,
+    /// Physics steps if every episode ran to `env.max_slots`.
+    pub physics_steps: u64,
+    /// Peak memory: the records held until the final write and every worker's learner buffers.
+    pub memory_bytes: u64,
+    /// Worker threads the memory estimate assumes.
+    pub threads: usize,
+}
+
+impl Estimate {
+    /// The bound of `config` on a model with timestep `timestep_s`, run on `threads` workers.
+    pub fn of(config: &ExperimentConfig, timestep_s: f64, threads: usize) -> Estimate {
+        let methods = config.methods();
+        let learners = methods.len() as u64 * u64::from(config.seeds);
+        let episodes = u64::from(config.episodes);
+        let scenarios = config.scenarios.len() as u64;
+        let training = learners * scenarios * episodes;
+        let report = &config.report;
+        let greedy = match report.greedy_every {
+            0 => 0,
+            every => learners * scenarios * (episodes / u64::from(every) + 1),
+        };
+        let phase_ends: u64 = config
+            .scenarios
+            .iter()
+            .map(|s| s.schedule.len() as u64)
+            .sum();
+        let front = learners * phase_ends * (report.front_weights.len() as u64 + 1);
+        let actions = config.gait.actions_deg.len() as u64;
+        let oracle = actions * u64::from(report.oracle_starts);
+        let evaluated = training + greedy + front + oracle;
+        let control_steps = (config.env.control_dt_s / timestep_s).round().max(1.0) as u64
+            * config.env.control_steps_per_slot as u64;
+        let slots =
+            evaluated * config.env.max_slots as u64 + actions * config.calibration.slots as u64;
+        let per_learner = methods
+            .iter()
+            .map(|&method| learner_bytes(config, method))
+            .max()
+            .unwrap_or(0);
+        let records = (training + greedy + front) * BYTES_PER_EPISODE_RECORD;
+        Estimate {
+            episodes: evaluated + actions,
+            physics_steps: slots.saturating_mul(control_steps),
+            memory_bytes: records + per_learner * threads.min(learners.max(1) as usize) as u64,
+            threads,
+        }
+    }
+
+    /// Core-hours at [`BENCHMARK_STEPS_PER_S`].
+    pub fn core_hours(&self) -> f64 {
+        self.physics_steps as f64 / BENCHMARK_STEPS_PER_S / 3600.0
+    }
+
+    /// Refuses a run above [`MAX_PHYSICS_STEPS`] or above `memory_limit_bytes` (the machine's
+    /// memory, when known), naming the keys that size it.
+    pub fn check(&self, memory_limit_bytes: Option<u64>) -> Result<()> {
+        if self.physics_steps > MAX_PHYSICS_STEPS {
+            return Err(Error::InvalidValue {
+                key: "methods x seeds x scenarios x episodes x env.max_slots x env.control_steps_per_slot".into(),
+                value: format!("{:.3e} physics steps", self.physics_steps as f64),
+                reason: format!(
+                    "about {:.0} core-hours; at most {MAX_PHYSICS_STEPS:.0e} steps",
+                    self.core_hours()
+                ),
+            });
+        }
+        if let Some(limit) = memory_limit_bytes {
+            if self.memory_bytes > limit {
+                return Err(Error::InvalidValue {
+                    key: "methods x seeds x scenarios x episodes, dqn.buffer_size, --threads"
+                        .into(),
+                    value: format!("{} MB estimated", self.memory_bytes / 1_000_000),
+                    reason: format!(
+                        "more than this machine's {} MB of memory",
+                        limit / 1_000_000
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+impl std::fmt::Display for Estimate {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "estimate (upper bound, every episode to env.max_slots): {} episodes, {:.2e} physics steps (at most {:.1} core-hours, {:.1} h on {} threads), peak memory about {} MB",
+            self.episodes,
+            self.physics_steps as f64,
+            self.core_hours(),
+            self.core_hours() / self.threads.max(1) as f64,
+            self.threads,
+            self.memory_bytes.div_ceil(1_000_000)
+        )
+    }
+}
+
+/// Bytes one learner of `method` holds in its buffers (replay buffer or rollout), at most.
+fn learner_bytes(config: &ExperimentConfig, method: Method) -> u64 {
+    let transition = ((2 * OBSERVATION_LEN + 4) * std::mem::size_of::<f64>()) as u64;
+    let transitions = match method {
+        Method::Dqn => config.dqn.buffer_size,
+        Method::Ppo => config.ppo.n_steps,
+        Method::Ac => config.ac.n_steps,
+        Method::Vpg => config.vpg.n_steps,
+        Method::FiMorl | Method::FiSorl => 0,
+    };
+    transitions as u64 * transition
+}
+
+/// The machine's physical memory (`MemTotal` of /proc/meminfo), when the system says.
+pub fn machine_memory_bytes() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemTotal:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    /// The smoke config cut to one DQN learner pair on one single-phase scenario.
+    fn small() -> ExperimentConfig {
+        let overrides = [
+            r#"methods=["DQN"]"#,
+            "seeds=2",
+            "episodes=100",
+            r#"scenarios=[{ name = "a", schedule = [{ episode = 0, w = 0.5 }] }]"#,
+            "report.greedy_every=50",
+            "report.front_weights=[0.0, 1.0]",
+            "report.oracle_starts=8",
+            "calibration.slots=40",
+            "env.max_slots=400",
+            "env.control_steps_per_slot=10",
+            "env.control_dt_s=0.05",
+            "dqn.buffer_size=100000",
+        ]
+        .map(String::from);
+        ExperimentConfig::load(Path::new("experiments/smoke.toml"), &overrides).unwrap()
+    }
+
+    #[test]
+    fn the_estimate_of_a_small_config_is_counted_by_hand() {
+        let estimate = Estimate::of(&small(), 0.002, 1);
+        // 2 learners x 100 episodes; greedy after episodes 50, 100 (and the last): 2 x 3; the
+        // front at the one phase end: 2 x (2 weights + the pose episode); oracle 5 actions x 8
+        assert_eq!(estimate.episodes, 200 + 6 + 6 + 40 + 5);
+        // 252 episodes x 400 slots + 5 x 40 calibration slots, 10 x 25 physics steps each
+        assert_eq!(estimate.physics_steps, (252 * 400 + 5 * 40) * 10 * 25);
+        // 212 learner records x 1 kB + one replay buffer of 100,000 x (2 x 24 + 4) f64 (3 x 8 joints observed)
+        assert_eq!(estimate.memory_bytes, 212 * 1_000 + 100_000 * 52 * 8);
+        // a second worker holds the second learner's buffer
+        assert_eq!(
+            Estimate::of(&small(), 0.002, 8).memory_bytes,
+            212 * 1_000 + 2 * 100_000 * 52 * 8
+        );
+    }
+
+    #[test]
+    fn the_check_refuses_what_cannot_fit_and_names_the_keys() {
+        let estimate = Estimate::of(&small(), 0.002, 1);
+        assert!(estimate.check(Some(estimate.memory_bytes)).is_ok());
+        let err = estimate
+            .check(Some(estimate.memory_bytes - 1))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("dqn.buffer_size") && err.contains("memory"),
+            "{err}"
+        );
+        let huge = Estimate {
+            physics_steps: MAX_PHYSICS_STEPS + 1,
+            ..estimate
+        };
+        let err = huge.check(None).unwrap_err().to_string();
+        assert!(
+            err.contains("env.max_slots") && err.contains("physics steps"),
+            "{err}"
+        );
+    }
+}
