@@ -394,7 +394,18 @@ fn shards_cover_every_task_once_and_merge_to_the_single_run() {
         &merge(&merged, &[&shards[0], &shards[1], &tampered]),
         &["tampered", "oracle.parquet", "differs"],
     );
+    copy(&shards[0]);
+    let identity_path = tampered.join("run.json");
+    let identity = std::fs::read_to_string(&identity_path).unwrap();
+    let crafted = identity.replace("\"name\": \"to_0.9\"", "\"name\": \"../../x\"");
+    assert_ne!(crafted, identity, "run.json names the scenario");
+    std::fs::write(&identity_path, crafted).unwrap();
+    assert_one_line_error(
+        &merge(&merged, &[&tampered, &shards[1], &shards[2]]),
+        &["run.json", "../../x", "A-Z a-z 0-9 . _ -"],
+    );
     assert!(!merged.exists());
+    assert!(!dir.join("x").exists() && !dir.parent().unwrap().join("x").exists());
     ok(merge(&merged, &[&shards[0], &shards[1], &shards[2]]));
     assert_same_results(&single, &merged);
     assert_same_files(&single, &merged);

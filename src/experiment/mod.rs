@@ -343,6 +343,12 @@ pub fn merge(out_dir: &Path, partials: &[PathBuf]) -> Result<RunSummary> {
             }
         })?;
     let run = config.describe(normalization.joint_p_max_w)?;
+    if let Some(name) = run.first_bad_name() {
+        return Err(Error::Results {
+            path: first.join("run.json"),
+            message: format!("name {name:?} {}", crate::records::IDENTIFIER_RULE),
+        });
+    }
     let expected = partial::ids(&runner::tasks(&config), &config);
     let mut seen: Vec<(String, PathBuf)> = Vec::new();
     let mut records = Partial::oracle_in(first)?;

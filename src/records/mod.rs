@@ -230,6 +230,15 @@ pub struct Setup {
 }
 
 impl RunDescription {
+    /// The first of the experiment's and scenarios' names that is not an identifier (they
+    /// become file names; [`IDENTIFIER_RULE`]).
+    pub fn first_bad_name(&self) -> Option<&str> {
+        std::iter::once(&self.name)
+            .chain(self.scenarios.iter().map(|s| &s.name))
+            .find(|name| !is_identifier(name))
+            .map(String::as_str)
+    }
+
     /// Index of the scenario called `name`.
     pub fn scenario_index(&self, name: &str) -> Option<usize> {
         self.scenarios.iter().position(|s| s.name == name)

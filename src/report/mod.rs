@@ -263,13 +263,11 @@ impl ResultsFolder {
         settings
             .validate()
             .map_err(|err| invalid(format!("key '{MANIFEST_SETTINGS}': {err}")))?;
-        for name in std::iter::once(&run.name).chain(run.scenarios.iter().map(|s| &s.name)) {
-            if !crate::records::is_identifier(name) {
-                return Err(invalid(format!(
-                    "key '{MANIFEST_RECORDS}': name {name:?} {}",
-                    crate::records::IDENTIFIER_RULE
-                )));
-            }
+        if let Some(name) = run.first_bad_name() {
+            return Err(invalid(format!(
+                "key '{MANIFEST_RECORDS}': name {name:?} {}",
+                crate::records::IDENTIFIER_RULE
+            )));
         }
         let records = RunRecords {
             episodes: read_episodes(&dir.join("episodes.parquet"), &run)?,
