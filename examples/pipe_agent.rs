@@ -12,19 +12,11 @@
 //!   next observation;
 //! - out `episode return_u slots`: the episode's record, after its last `step`.
 
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
-use snakegait::agents::{Agent, Observation, Transition};
+use snakegait::env::LearningEnv;
 use snakegait::experiment::config::ExperimentConfig;
 use std::io::{BufRead, Write};
 use std::path::Path;
 use std::process::ExitCode;
-
-/// The peer's seat; `actions` is how many actions the config has (indices `0..actions`).
-#[derive(Clone)]
-struct PipeAgent {
-    actions: usize,
-}
 
 fn send(line: String) {
     let mut out = std::io::stdout().lock();
@@ -38,43 +30,48 @@ fn values(v: &[f64]) -> String {
     v.iter().map(|x| format!(" {x:e}")).collect()
 }
 
-impl Agent for PipeAgent {
-    fn act(&mut self, observation: &Observation, _weight: f64, _rng: &mut ChaCha8Rng) -> usize {
-        send(format!("obs{}", values(&observation.continuous)));
-        let mut line = String::new();
-        if std::io::stdin().lock().read_line(&mut line).unwrap_or(0) == 0 {
-            std::process::exit(0);
-        }
-        match line.trim().parse::<usize>() {
-            Ok(action) if action < self.actions => action,
-            _ => {
-                eprintln!(
-                    "pipe_agent: expected an action index in 0..{}, got {:?}",
-                    self.actions,
-                    line.trim()
-                );
-                std::process::exit(2)
+/// The peer's action for the observation just sent; `None` when it has hung up.
+fn receive_action(line: &mut String) -> Option<Result<usize, String>> {
+    line.clear();
+    if std::io::stdin().lock().read_line(line).unwrap_or(0) == 0 {
+        return None;
+    }
+    Some(
+        line.trim()
+            .parse()
+            .map_err(|_| format!("expected an action index, got {:?}", line.trim())),
+    )
+}
+
+/// `episodes` episodes of the peer's policy: a plain loop over the learning environment.
+fn play(env: &mut LearningEnv, episodes: u32) -> Result<(), String> {
+    let mut line = String::new();
+    for _ in 0..episodes {
+        let mut observation = env.reset(0).map_err(|e| e.to_string())?;
+        let (mut slots, mut sum_u) = (0u32, 0.0);
+        loop {
+            send(format!("obs{}", values(&observation.continuous)));
+            let Some(action) = receive_action(&mut line) else {
+                return Ok(());
+            };
+            let step = env.step(action?).map_err(|e| e.to_string())?;
+            send(format!(
+                "step {:e} {} {}{}",
+                step.reward_u,
+                u8::from(step.terminated),
+                u8::from(step.done()),
+                values(&step.observation.continuous)
+            ));
+            slots += 1;
+            sum_u += step.reward_u;
+            if step.done() {
+                break;
             }
+            observation = step.observation;
         }
+        send(format!("episode {:e} {slots}", sum_u / f64::from(slots)));
     }
-
-    fn greedy_action(&self, _observation: &Observation, _weight: f64) -> usize {
-        unreachable!("pipe_agent only trains")
-    }
-
-    fn learn(&mut self, t: &Transition<'_>, _weight: f64, _rng: &mut ChaCha8Rng) {
-        send(format!(
-            "step {:e} {} {}{}",
-            t.reward_u,
-            u8::from(t.terminal),
-            u8::from(t.episode_end),
-            values(&t.next_observation.continuous)
-        ));
-    }
-
-    fn boxed_clone(&self) -> Box<dyn Agent> {
-        Box::new(self.clone())
-    }
+    Ok(())
 }
 
 fn main() -> ExitCode {
@@ -100,25 +97,19 @@ fn main() -> ExitCode {
         eprintln!("pipe_agent: W must be a number and EPISODES a count");
         return ExitCode::from(2);
     };
-    let run = || -> snakegait::error::Result<()> {
+    let run = || -> Result<(), String> {
         let path = Path::new(config);
-        let config = ExperimentConfig::load(path, &overrides)?;
-        let (experiment, _) = snakegait::experiment::prepare(&config, path)?;
-        let mut env = experiment.new_env()?;
-        let mut rng = ChaCha8Rng::seed_from_u64(0);
-        let mut agent = PipeAgent {
-            actions: config.gait.actions_deg.len(),
-        };
-        for _ in 0..episodes {
-            let record = experiment.run_episode(&mut env, &mut agent, &mut rng, weight)?;
-            send(format!("episode {:e} {}", record.return_u, record.slots));
-        }
-        Ok(())
+        let config = ExperimentConfig::load(path, &overrides).map_err(|e| e.to_string())?;
+        let (experiment, _) =
+            snakegait::experiment::prepare(&config, path).map_err(|e| e.to_string())?;
+        let mut env = experiment.new_env().map_err(|e| e.to_string())?;
+        env.set_weight(weight).map_err(|e| e.to_string())?;
+        play(&mut env, episodes)
     };
     match run() {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("pipe_agent: {e}");
+        Err(message) => {
+            eprintln!("pipe_agent: {message}");
             ExitCode::FAILURE
         }
     }

@@ -84,13 +84,13 @@ pub fn run(model: &Arc<Model>, steps: usize, seed: u64, profile: bool) -> Result
     }
     let env_s = started.elapsed().as_secs_f64();
 
-    // The same control sequence, precomputed by the env's own gait stage (no physics), so the
+    // The same control sequence, recorded from the env's own control steps (untimed), so the
     // timed loop is nothing but ctrl writes and mj_step.
     let mut sequence = Vec::with_capacity(slots * config.control_steps_per_slot);
     env.reset()?;
     for &action in &actions {
         for _ in 0..config.control_steps_per_slot {
-            env.apply_gait(action);
+            env.step_control(action)?;
             sequence.push(env.data().ctrl().to_vec());
         }
     }

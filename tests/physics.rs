@@ -173,7 +173,7 @@ fn check_targets(phase: PhaseMode, expected: impl Fn(u64, f64, f64) -> f64) {
     for t in 0..30u64 {
         let freq = PAPER_ACTIONS_DEG[(t as usize / 7) % 5];
         assert_eq!(env.control_step(), t);
-        env.apply_gait(freq);
+        env.step_control(freq).unwrap();
         let at = expected(t, freq, wave);
         for joint in 0..N_JOINTS {
             let ctrl = env.data().ctrl()[env.layout().joint_actuator[joint]];
@@ -183,7 +183,6 @@ fn check_targets(phase: PhaseMode, expected: impl Fn(u64, f64, f64) -> f64) {
                 "{phase:?}, t = {t}"
             );
         }
-        env.integrate_control_step().unwrap();
         wave += freq;
     }
 }
@@ -202,12 +201,11 @@ fn continuous_phase_is_eq5_for_a_constant_action_and_never_jumps() {
     let mut env = SnakeEnv::new(&model, EnvConfig::default()).unwrap();
     let gait = env.config().gait;
     for t in 0..25u64 {
-        env.apply_gait(18.0);
+        env.step_control(18.0).unwrap();
         for joint in 0..N_JOINTS {
             let ctrl = env.data().ctrl()[env.layout().joint_actuator[joint]];
             assert_eq!(ctrl, gait.joint_angle_deg(joint + 1, t, 18.0).to_radians());
         }
-        env.integrate_control_step().unwrap();
     }
 }
 

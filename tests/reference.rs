@@ -124,8 +124,8 @@ fn bad_arguments_are_one_line_naming_the_file_or_flag() {
     assert!(first.starts_with("obs"), "{first}");
     writeln!(child.stdin.take().unwrap(), "5").unwrap();
     let out = child.wait_with_output().unwrap();
-    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8(out.stderr).unwrap();
     assert_eq!(err.lines().count(), 1, "{err}");
-    assert!(err.contains("in 0..5, got \"5\""), "{err}");
+    assert!(err.contains("action: 5 (must be in 0..5)"), "{err}");
 }

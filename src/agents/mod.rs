@@ -8,27 +8,8 @@ pub mod deep;
 pub mod nn;
 pub mod tabular;
 
-use crate::env::OBSERVATION_LEN;
+pub use crate::env::Observation;
 use rand_chacha::ChaCha8Rng;
-
-/// What a learner observes at the start of a slot.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Observation {
-    /// Fuzzy state of eq. (20), `0..81`.
-    pub state: usize,
-    /// Scaled continuous joint state (docs/DESIGN.md, "Objectives and observations").
-    pub continuous: [f64; OBSERVATION_LEN],
-}
-
-impl Observation {
-    /// The episode's first observation: all modules Low (`s_0`), joints at rest.
-    pub fn initial() -> Observation {
-        Observation {
-            state: 0,
-            continuous: [0.0; OBSERVATION_LEN],
-        }
-    }
-}
 
 /// One slot's experience.
 #[derive(Debug, Clone, PartialEq)]

@@ -10,10 +10,12 @@
 //!    with `mj_kinematics` so that head and centre of mass are the ones at the slot's end.
 
 pub mod layout;
+pub mod learning;
 pub mod objectives;
 pub mod rollout;
 
 pub use layout::SnakeLayout;
+pub use learning::{LearningEnv, LearningTask, Step};
 pub use objectives::{scalarize, Normalization};
 
 use crate::error::{Error, Result};
@@ -63,6 +65,36 @@ pub const ENSEMBLE_LIFT_STEP_M: f64 = 1e-7;
 
 /// Largest start lift a configuration accepts, metres: a perturbation, not a drop.
 const MAX_START_LIFT_M: f64 = 1e-3;
+
+/// What a learner observes at the start of a slot.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observation {
+    /// Fuzzy state of eq. (20), `0..81`.
+    pub state: usize,
+    /// Scaled continuous joint state (docs/DESIGN.md, "Objectives and observations").
+    pub continuous: [f64; OBSERVATION_LEN],
+}
+
+impl Observation {
+    /// The episode's first observation: all modules Low (`s_0`), joints at rest.
+    pub fn initial() -> Observation {
+        Observation {
+            state: 0,
+            continuous: [0.0; OBSERVATION_LEN],
+        }
+    }
+}
+
+/// Which velocity is the second objective (README, `velocity`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum VelocityMeasure {
+    /// Forward (x) velocity of the measuring point (`velocity_point`), the default.
+    #[default]
+    Forward,
+    /// The paper's eq. (10): Euclidean (x, y) head speed.
+    Eq10,
+}
 
 /// Time structure and episode limits (README, `[env]`).
 #[derive(Debug, Clone, PartialEq)]
@@ -184,6 +216,14 @@ pub struct SlotReport {
 }
 
 impl SlotReport {
+    /// The velocity this slot contributes to the second objective.
+    pub fn objective_velocity_mps(&self, measure: VelocityMeasure) -> f64 {
+        match measure {
+            VelocityMeasure::Forward => self.velocity_mps,
+            VelocityMeasure::Eq10 => self.speed_eq10_mps,
+        }
+    }
+
     /// Eq. (7): power of module `j` (1-based), the sum of its male and female joints, watts.
     pub fn module_power_w(&self, module: usize) -> f64 {
         assert!(
@@ -273,6 +313,25 @@ impl SnakeEnv {
         Ok(())
     }
 
+    /// Sets the lift of the following episode starts ([`EnvConfig::start_lift_m`]).
+    pub fn set_start_lift_m(&mut self, lift_m: f64) -> Result<()> {
+        let config = EnvConfig {
+            start_lift_m: lift_m,
+            ..self.config.clone()
+        };
+        config.validate()?;
+        self.config = config;
+        Ok(())
+    }
+
+    /// One control step at gait frequency `freq_deg` outside any slot's measurements: the eq. (5)
+    /// targets into `ctrl`, then the physics steps. For tests of the gait and for `bench`; an
+    /// episode is made of [`SnakeEnv::step_slot`]s.
+    pub fn step_control(&mut self, freq_deg: f64) -> Result<()> {
+        self.apply_gait(freq_deg);
+        self.integrate_control_step()
+    }
+
     /// Runs one time slot at gait frequency `freq_deg` (degrees per control step) and reports it.
     pub fn step_slot(&mut self, freq_deg: f64) -> Result<SlotReport> {
         self.accumulator = SlotAccumulator::default();
@@ -313,7 +372,7 @@ impl SnakeEnv {
     }
 
     /// Stage 1: eq. (5) targets of the current control step into `ctrl` (held for the whole step).
-    pub fn apply_gait(&mut self, freq_deg: f64) {
+    fn apply_gait(&mut self, freq_deg: f64) {
         let mut targets = [0.0; N_JOINTS];
         let wave = self.clock.tick(freq_deg);
         self.config.gait.targets_rad(wave, &mut targets);
@@ -324,7 +383,7 @@ impl SnakeEnv {
     }
 
     /// Stage 2: the control step's physics steps, with eq. (6)'s `|tau * dphi|` sampled each step.
-    pub fn integrate_control_step(&mut self) -> Result<()> {
+    fn integrate_control_step(&mut self) -> Result<()> {
         let acc = &mut self.accumulator;
         for _ in 0..self.physics_steps_per_control {
             self.data.step()?;
@@ -344,7 +403,7 @@ impl SnakeEnv {
     }
 
     /// Stage 3: slot averages (eqs. 6-8, 10), forward velocity, observation, termination.
-    pub fn finish_slot(&mut self) -> Result<SlotReport> {
+    fn finish_slot(&mut self) -> Result<SlotReport> {
         self.data.check_warnings()?;
         // Positions must describe the slot's end, not the state before its last integration.
         self.data.kinematics()?;

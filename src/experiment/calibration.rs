@@ -27,14 +27,6 @@ pub struct ActionSummary {
     pub slot_velocity_range_mps: [f64; 2],
 }
 
-/// The velocity a slot contributes to the second objective.
-pub fn objective_velocity(measure: VelocityMeasure, report: &SlotReport) -> f64 {
-    match measure {
-        VelocityMeasure::Forward => report.velocity_mps,
-        VelocityMeasure::Eq10 => report.speed_eq10_mps,
-    }
-}
-
 /// Runs each action for `slots` slots from rest (deterministic: the physics has no noise).
 pub fn summarize_actions(
     model: &Arc<Model>,
@@ -73,12 +65,12 @@ pub fn summarize_actions(
                 power_w: reports.iter().map(|r| r.power_w).sum::<f64>() / n,
                 velocity_mps: reports
                     .iter()
-                    .map(|r| objective_velocity(measure, r))
+                    .map(|r| r.objective_velocity_mps(measure))
                     .sum::<f64>()
                     / n,
                 joint_power_w: joint_means.iter().copied().fold(0.0, f64::max),
                 slot_power_range_w: range(&|r| r.power_w),
-                slot_velocity_range_mps: range(&|r| objective_velocity(measure, r)),
+                slot_velocity_range_mps: range(&|r| r.objective_velocity_mps(measure)),
             })
         })
         .collect()

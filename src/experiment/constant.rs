@@ -5,7 +5,6 @@
 //! same start (the physics is deterministic), so one simulation gives both: the episode up to the
 //! goal and the rollout's slot means.
 
-use super::calibration::objective_velocity;
 use super::config::VelocityMeasure;
 use crate::env::{EnvConfig, Normalization, SlotReport, SnakeEnv, ENSEMBLE_LIFT_STEP_M};
 use crate::error::Result;
@@ -98,7 +97,7 @@ impl ConstantRun {
         let n = slots.len() as f64;
         let mut sums = [0.0; 4];
         for report in slots {
-            let velocity = objective_velocity(measure, report);
+            let velocity = report.objective_velocity_mps(measure);
             let [f_p, f_v] = normalization.objectives(report.power_w, velocity);
             for (sum, v) in sums.iter_mut().zip([report.power_w, velocity, f_p, f_v]) {
                 *sum += v;
@@ -122,7 +121,7 @@ impl ConstantRun {
             window.iter().map(|r| r.power_w).sum::<f64>() / n,
             window
                 .iter()
-                .map(|r| objective_velocity(measure, r))
+                .map(|r| r.objective_velocity_mps(measure))
                 .sum::<f64>()
                 / n,
         ]

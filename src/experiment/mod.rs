@@ -249,8 +249,7 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
     let model = experiment.model();
     let calibration_steps = (summaries.len()
         * config.calibration.slots
-        * config.env.control_steps_per_slot
-        * experiment.new_env()?.physics_steps_per_control()) as u64;
+        * experiment.new_env()?.physics_steps_per_slot()) as u64;
     let info = serde_json::json!({
         "config_file": config_path.display().to_string(),
         "overrides": options.overrides,

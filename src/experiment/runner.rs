@@ -6,13 +6,12 @@
 //! or on scheduling order. A fork clones all three, so a forked scenario equals the same scenario
 //! run on its own.
 
-use super::calibration::objective_velocity;
-use super::config::{ExperimentConfig, ScenarioConfig, VelocityMeasure};
+use super::config::{ExperimentConfig, ScenarioConfig};
 use super::constant::{self, EpisodeMeans};
 use crate::agents::deep::{Dqn, OnPolicy};
 use crate::agents::tabular::{FiMorl, FiSorl, TabularConfig};
-use crate::agents::{Agent, Observation, Transition};
-use crate::env::{scalarize, EnvConfig, Normalization, SnakeEnv};
+use crate::agents::{Agent, Transition};
+use crate::env::{EnvConfig, LearningEnv, LearningTask, Normalization};
 use crate::error::Result;
 use crate::fuzzy::StateEncoder;
 use crate::math::Ensemble;
@@ -31,8 +30,7 @@ pub struct Experiment<'a> {
     config: &'a ExperimentConfig,
     model: Arc<Model>,
     env_config: EnvConfig,
-    normalization: Normalization,
-    encoder: StateEncoder,
+    task: Arc<LearningTask>,
     /// Physics steps simulated so far by this experiment (episodes, evaluations, the oracle):
     /// the numerator of a run's physics lower bound (BENCHMARKS.md).
     physics_steps: AtomicU64,
@@ -41,7 +39,7 @@ pub struct Experiment<'a> {
 /// A learner's whole mutable state; cloning it forks the run.
 #[derive(Clone)]
 struct Learner {
-    env: SnakeEnv,
+    env: LearningEnv,
     agent: Box<dyn Agent>,
     rng: ChaCha8Rng,
 }
@@ -124,10 +122,15 @@ impl<'a> Experiment<'a> {
         let variable = config.fuzzy.variable(normalization.joint_p_max_w);
         Ok(Experiment {
             env_config: config.env_config()?,
+            task: Arc::new(LearningTask {
+                actions_deg: config.gait.actions_deg.clone(),
+                normalization,
+                velocity: config.velocity,
+                terminal_at_goal: config.terminal_at_goal,
+                encoder: StateEncoder::new(crate::fuzzy::ModuleFis::table3(variable)),
+            }),
             config,
             model,
-            normalization,
-            encoder: StateEncoder::new(crate::fuzzy::ModuleFis::table3(variable)),
             physics_steps: AtomicU64::new(0),
         })
     }
@@ -251,7 +254,7 @@ impl<'a> Experiment<'a> {
                 )?;
                 self.physics_steps
                     .fetch_add(run.physics_steps, Ordering::Relaxed);
-                Ok(run.episode(&self.normalization, self.config.velocity))
+                Ok(run.episode(&self.task.normalization, self.config.velocity))
             })
             .collect::<Result<_>>()?;
         let mut out = Vec::new();
@@ -487,21 +490,27 @@ impl<'a> Experiment<'a> {
             .collect())
     }
 
-    /// A fresh environment with this experiment's model and time structure.
-    pub fn new_env(&self) -> Result<SnakeEnv> {
-        SnakeEnv::new(&self.model, self.env_config.clone())
+    /// A fresh learning environment with this experiment's model, time structure, actions,
+    /// normalisation and fuzzy states, at weight 0.5.
+    pub fn new_env(&self) -> Result<LearningEnv> {
+        LearningEnv::new(
+            &self.model,
+            self.env_config.clone(),
+            Arc::clone(&self.task),
+            0.5,
+        )
     }
 
     /// The normalisation in use.
     pub fn normalization(&self) -> &Normalization {
-        &self.normalization
+        &self.task.normalization
     }
 
     /// One episode of `agent` from rest until the goal or the slot cap (Algorithm 1, lines 2-8).
     /// The record's method, seed and episode fields are left for the caller to fill.
     pub fn run_episode(
         &self,
-        env: &mut SnakeEnv,
+        env: &mut LearningEnv,
         agent: &mut dyn Agent,
         rng: &mut ChaCha8Rng,
         weight: f64,
@@ -514,7 +523,7 @@ impl<'a> Experiment<'a> {
     /// clock.
     pub fn run_episode_timed(
         &self,
-        env: &mut SnakeEnv,
+        env: &mut LearningEnv,
         agent: &mut dyn Agent,
         rng: &mut ChaCha8Rng,
         weight: f64,
@@ -525,14 +534,13 @@ impl<'a> Experiment<'a> {
 
     fn episode(
         &self,
-        env: &mut SnakeEnv,
+        env: &mut LearningEnv,
         mut policy: Policy<'_>,
         weight: f64,
         mut times: Option<&mut SlotTimes>,
     ) -> Result<EpisodeRecord> {
-        env.reset()?;
-        let measure: VelocityMeasure = self.config.velocity;
-        let mut observation = Observation::initial();
+        env.set_weight(weight)?;
+        let mut observation = env.reset(0)?;
         let mut sums = EpisodeSums::default();
         let last = loop {
             let started = times.as_ref().map(|_| Instant::now());
@@ -541,26 +549,18 @@ impl<'a> Experiment<'a> {
                 Policy::Greedy(agent) => agent.greedy_action(&observation, weight),
             };
             let acted = started.map(|_| Instant::now());
-            let report = env.step_slot(self.config.gait.actions_deg[action])?;
+            let step = env.step(action)?;
             let stepped = started.map(|_| Instant::now());
-            let objectives = self
-                .normalization
-                .objectives(report.power_w, objective_velocity(measure, &report));
-            let reward_u = scalarize(weight, objectives);
-            let next = Observation {
-                state: self.encoder.state(&report.joint_power_w),
-                continuous: report.observation,
-            };
             if let Policy::Learning(agent, rng) = &mut policy {
                 agent.learn(
                     &Transition {
                         observation: &observation,
                         action,
-                        rewards: objectives,
-                        reward_u,
-                        next_observation: &next,
-                        terminal: report.terminated && self.config.terminal_at_goal,
-                        episode_end: report.terminated || report.truncated,
+                        rewards: step.objectives,
+                        reward_u: step.reward_u,
+                        next_observation: &step.observation,
+                        terminal: step.terminated,
+                        episode_end: step.done(),
                     },
                     weight,
                     rng,
@@ -572,21 +572,21 @@ impl<'a> Experiment<'a> {
                 times.add(started, acted, stepped, Instant::now());
             }
             sums.add(
-                report.power_w,
-                report.velocity_mps,
-                report.speed_eq10_mps,
-                objectives,
-                reward_u,
+                step.slot.power_w,
+                step.slot.velocity_mps,
+                step.slot.speed_eq10_mps,
+                step.objectives,
+                step.reward_u,
             );
-            if report.terminated || report.truncated {
-                break report;
+            if step.done() {
+                break step.slot;
             }
-            observation = next;
+            observation = step.observation;
         };
         if let Policy::Learning(agent, rng) = policy {
             agent.end_episode(rng);
         }
-        let steps_per_slot = env.config().control_steps_per_slot * env.physics_steps_per_control();
+        let steps_per_slot = env.physics_steps_per_slot();
         self.physics_steps.fetch_add(
             u64::from(sums.slots) * steps_per_slot as u64,
             Ordering::Relaxed,

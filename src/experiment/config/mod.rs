@@ -18,16 +18,7 @@ use crate::robot::{GaitPreset, Serpenoid, PAPER_ACTIONS_DEG};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// Which velocity is the second objective (README, `velocity`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum VelocityMeasure {
-    /// Forward (x) velocity of the measuring point (`velocity_point`), the default.
-    #[default]
-    Forward,
-    /// The paper's eq. (10): Euclidean (x, y) head speed.
-    Eq10,
-}
+pub use crate::env::VelocityMeasure;
 
 /// A named weight schedule, optionally with its own tabular hyperparameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
