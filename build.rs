@@ -12,9 +12,36 @@ fn fail(what: &str) -> ! {
     std::process::exit(1);
 }
 
+/// Embeds the commit being built (`SNAKEGAIT_GIT_COMMIT`, read by `records::manifest`), so a
+/// manifest records the code that ran, not the repository its user happens to stand in.
+fn embed_git_commit() {
+    let git = |args: &[&str]| {
+        std::process::Command::new("git")
+            .args(args)
+            .output()
+            .ok()
+            .filter(|out| out.status.success())
+            .map(|out| String::from_utf8_lossy(&out.stdout).trim().to_string())
+    };
+    if let Some(commit) = git(&["rev-parse", "HEAD"]) {
+        println!("cargo:rustc-env=SNAKEGAIT_GIT_COMMIT={commit}");
+    }
+    for file in ["HEAD", "packed-refs"] {
+        if let Some(path) = git(&["rev-parse", "--git-path", file]) {
+            println!("cargo:rerun-if-changed={path}");
+        }
+    }
+    if let Some(branch) = git(&["symbolic-ref", "-q", "HEAD"]) {
+        if let Some(path) = git(&["rev-parse", "--git-path", &branch]) {
+            println!("cargo:rerun-if-changed={path}");
+        }
+    }
+}
+
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
     println!("cargo:rerun-if-changed={HEADER}");
+    embed_git_commit();
     if !Path::new(HEADER).exists() {
         fail(&format!("MuJoCo header {HEADER} not found"));
     }

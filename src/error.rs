@@ -124,9 +124,32 @@ pub enum Error {
         /// Every violated part, `; `-separated.
         failures: String,
     },
-    /// Building or writing a results table failed.
-    #[error("results table: {0}")]
-    Table(String),
+    /// polars failed to build, encode or decode a table.
+    #[error("results table: {}", one_line(&.0.to_string()))]
+    Polars(#[from] polars::prelude::PolarsError),
+    /// JSON could not be encoded or decoded.
+    #[error("JSON: {0}")]
+    Json(#[from] serde_json::Error),
+    /// plotters failed to draw a figure.
+    #[error("figure {stem}: {message}")]
+    Figure {
+        /// The figure's file stem.
+        stem: &'static str,
+        /// plotters' message.
+        message: String,
+    },
+    /// A worker thread of the run ended before handing over its results.
+    #[error("the {0} stopped before the run finished")]
+    WorkerStopped(&'static str),
+    /// An error with what was being done when it happened.
+    #[error("{context}: {source}")]
+    Context {
+        /// What was being done.
+        context: String,
+        /// The error.
+        #[source]
+        source: Box<Error>,
+    },
     /// File-system failure, with the path involved.
     #[error("{}: {source}", path.display())]
     Io {
@@ -139,6 +162,78 @@ pub enum Error {
 
 /// `Result` with the crate's [`Error`].
 pub type Result<T> = std::result::Result<T, Error>;
+
+/// An [`Error::InvalidValue`] naming `key`, `value` and the reason: a format string with its
+/// arguments, or any `Into<String>` expression; in the style of polars' `polars_err!`.
+///
+/// ```
+/// use snakegait::invalid;
+/// let low = 1;
+/// let err = invalid!("env.max_slots", 0, "must be at least {low}");
+/// assert_eq!(err.to_string(), "invalid value for env.max_slots: 0 (must be at least 1)");
+/// let reason = String::from("unknown");
+/// assert!(invalid!("methods[0]", "\"X\"", reason).to_string().ends_with("(unknown)"));
+/// ```
+#[macro_export]
+macro_rules! invalid {
+    ($key:expr, $value:expr, $format:literal $(,)?) => {
+        $crate::error::Error::InvalidValue {
+            key: ($key).into(),
+            value: ($value).to_string(),
+            reason: format!($format),
+        }
+    };
+    ($key:expr, $value:expr, $format:literal, $($argument:tt)+) => {
+        $crate::error::Error::InvalidValue {
+            key: ($key).into(),
+            value: ($value).to_string(),
+            reason: format!($format, $($argument)+),
+        }
+    };
+    ($key:expr, $value:expr, $reason:expr $(,)?) => {
+        $crate::error::Error::InvalidValue {
+            key: ($key).into(),
+            value: ($value).to_string(),
+            reason: ($reason).into(),
+        }
+    };
+}
+
+/// Returns an [`invalid!`] error unless `condition` holds, in the style of polars'
+/// `polars_ensure!`.
+///
+/// ```
+/// use snakegait::{ensure, error::Result};
+/// fn slots(n: usize) -> Result<usize> {
+///     ensure!(n >= 1, "env.max_slots", n, "must be at least 1");
+///     Ok(n)
+/// }
+/// assert!(slots(0).unwrap_err().to_string().contains("env.max_slots: 0"));
+/// assert_eq!(slots(3).unwrap(), 3);
+/// ```
+#[macro_export]
+macro_rules! ensure {
+    ($condition:expr, $key:expr, $value:expr, $($reason:tt)+) => {
+        if !$condition {
+            return Err($crate::invalid!($key, $value, $($reason)+));
+        }
+    };
+}
+
+/// Adds what was being done to an error ([`Error::Context`]).
+pub trait Context<T> {
+    /// `context` names the work, e.g. "writing task FI-MORL_seed0_group0".
+    fn context(self, context: impl FnOnce() -> String) -> Result<T>;
+}
+
+impl<T, E: Into<Error>> Context<T> for std::result::Result<T, E> {
+    fn context(self, context: impl FnOnce() -> String) -> Result<T> {
+        self.map_err(|err| Error::Context {
+            context: context(),
+            source: Box::new(err.into()),
+        })
+    }
+}
 
 impl Error {
     /// Attributes a value error raised below the config layer to the config file it came from.

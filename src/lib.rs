@@ -2,9 +2,9 @@
 //! reproducing "Energy-Efficient Gait Optimization of Snake-Like Modular Robots by Using
 //! Multiobjective Reinforcement Learning and a Fuzzy Inference System" (FI-MORL).
 //!
-//! Data flows one way: config -> runner -> [`env`] + agents -> [`records`] -> [`report`].
+//! Data flows one way: config -> runner -> [`env`](mod@env) + agents -> [`records`] -> [`report`].
 //! [`mujoco`] holds the FFI and the crate's only `unsafe` code; [`robot`] the gait (eq. 5) and
-//! kinematics (eqs. 1-4); [`env`] the time slots and objectives (eqs. 6-14); [`fuzzy`] the state
+//! kinematics (eqs. 1-4); [`env`](mod@env) the time slots and objectives (eqs. 6-14); [`fuzzy`] the state
 //! (eqs. 17-20); [`agents`] the learners (eqs. 16, 21, 22); [`experiment`] config, calibration and
 //! the parallel runner; [`records`] what a run produces, self-describing; [`report`] everything
 //! derived from the records, which it reads and nothing else. The design contracts (units, the

@@ -224,11 +224,7 @@ fn run(command: Command) -> Result<()> {
             profile,
         } => {
             if steps == 0 {
-                return Err(Error::InvalidValue {
-                    key: "--steps".into(),
-                    value: "0".into(),
-                    reason: "must be at least 1".into(),
-                });
+                return Err(snakegait::invalid!("--steps", "0", "must be at least 1"));
             }
             let model = with_integration(Model::from_xml(model)?, timestep_ms, integrator)?;
             print!(
@@ -297,11 +293,11 @@ fn experiment(cli: &RunArgs) -> Result<()> {
         .expect("clap requires CONFIG without a subcommand");
     let shard = cli.shard.as_deref().map(parse_shard).transpose()?;
     if shard.is_some() && cli.out.is_none() {
-        return Err(Error::InvalidValue {
-            key: "--shard".into(),
-            value: cli.shard.clone().unwrap_or_default(),
-            reason: "needs --out PARTIAL_FOLDER".into(),
-        });
+        return Err(snakegait::invalid!(
+            "--shard",
+            cli.shard.clone().unwrap_or_default(),
+            "needs --out PARTIAL_FOLDER"
+        ));
     }
     let options = RunOptions {
         overrides: cli.set.clone(),
@@ -350,11 +346,7 @@ fn with_integration(
 
 /// `I/N` of `--shard`.
 fn parse_shard(text: &str) -> Result<(usize, usize)> {
-    let invalid = || Error::InvalidValue {
-        key: "--shard".into(),
-        value: text.into(),
-        reason: "expected I/N with 0 <= I < N, e.g. 0/2".into(),
-    };
+    let invalid = || snakegait::invalid!("--shard", text, "expected I/N with 0 <= I < N, e.g. 0/2");
     let (i, n) = text.split_once('/').ok_or_else(invalid)?;
     let (i, n): (usize, usize) = (
         i.trim().parse().map_err(|_| invalid())?,
@@ -383,11 +375,11 @@ fn rollout(
             reason,
         })?;
     if !(freq_deg.is_finite() && freq_deg > 0.0) {
-        return Err(Error::InvalidValue {
-            key: "--freq-deg".into(),
-            value: freq_deg.to_string(),
-            reason: "must be a positive number of degrees per control step".into(),
-        });
+        return Err(snakegait::invalid!(
+            "--freq-deg",
+            freq_deg,
+            "must be a positive number of degrees per control step"
+        ));
     }
     let model = Model::from_xml(model)?;
     let config = EnvConfig {

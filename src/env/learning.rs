@@ -8,7 +8,7 @@ use super::ENSEMBLE_LIFT_STEP_M;
 use super::{
     scalarize, EnvConfig, Normalization, Observation, SlotReport, SnakeEnv, VelocityMeasure,
 };
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::fuzzy::StateEncoder;
 use crate::mujoco::Model;
 use std::sync::Arc;
@@ -96,11 +96,11 @@ impl LearningEnv {
         weight: f64,
     ) -> Result<LearningEnv> {
         if task.actions_deg.is_empty() {
-            return Err(Error::InvalidValue {
-                key: "gait.actions_deg".into(),
-                value: "[]".into(),
-                reason: "name at least one action".into(),
-            });
+            return Err(crate::invalid!(
+                "gait.actions_deg",
+                "[]",
+                "name at least one action"
+            ));
         }
         let mut env = LearningEnv {
             sim: SnakeEnv::new(model, config)?,
@@ -117,11 +117,11 @@ impl LearningEnv {
     /// has no noise, repeats exactly for equal seeds. Returns the first observation.
     pub fn reset(&mut self, seed: u32) -> Result<Observation> {
         if seed > MAX_START {
-            return Err(Error::InvalidValue {
-                key: "seed".into(),
-                value: seed.to_string(),
-                reason: format!("must be at most {MAX_START} (a lift of at most 1 mm)"),
-            });
+            return Err(crate::invalid!(
+                "seed",
+                seed,
+                "must be at most {MAX_START} (a lift of at most 1 mm)"
+            ));
         }
         self.sim
             .set_start_lift_m(f64::from(seed) * ENSEMBLE_LIFT_STEP_M)?;
@@ -133,18 +133,19 @@ impl LearningEnv {
     /// Plays action `action` for one slot.
     pub fn step(&mut self, action: usize) -> Result<Step> {
         let Some(&freq_deg) = self.task.actions_deg.get(action) else {
-            return Err(Error::InvalidValue {
-                key: "action".into(),
-                value: action.to_string(),
-                reason: format!("must be in 0..{}", self.task.actions_deg.len()),
-            });
+            return Err(crate::invalid!(
+                "action",
+                action,
+                "must be in 0..{}",
+                self.task.actions_deg.len()
+            ));
         };
         if self.done {
-            return Err(Error::InvalidValue {
-                key: "action".into(),
-                value: action.to_string(),
-                reason: "the episode has ended; reset first".into(),
-            });
+            return Err(crate::invalid!(
+                "action",
+                action,
+                "the episode has ended; reset first"
+            ));
         }
         let slot = self.sim.step_slot(freq_deg)?;
         let task = &self.task;
@@ -171,11 +172,7 @@ impl LearningEnv {
     /// Sets the weight `w` of U = w f_p + (1 - w) f_v for the following steps.
     pub fn set_weight(&mut self, weight: f64) -> Result<()> {
         if !(0.0..=1.0).contains(&weight) {
-            return Err(Error::InvalidValue {
-                key: "w".into(),
-                value: weight.to_string(),
-                reason: "must be in [0, 1]".into(),
-            });
+            return Err(crate::invalid!("w", weight, "must be in [0, 1]"));
         }
         self.weight = weight;
         Ok(())

@@ -1,13 +1,17 @@
 //! The gait environment: time slots of held serpenoid targets, and every per-slot quantity of the
 //! paper's Section III.B (eqs. 6-11) plus the observations the learners need.
 //!
-//! One slot runs as three named stages, in the spirit of rapier's pipeline:
-//! 1. [`SnakeEnv::apply_gait`] writes the eq. (5) targets of the current control step into `ctrl`;
-//! 2. [`SnakeEnv::integrate_control_step`] holds them for the control step's physics steps and
+//! One slot ([`SnakeEnv::step_slot`]) runs as three named private stages, in the spirit of
+//! rapier's pipeline:
+//! 1. `apply_gait` writes the eq. (5) targets of the current control step into `ctrl`;
+//! 2. `integrate_control_step` holds them for the control step's physics steps and
 //!    accumulates joint power, torque and angular velocity in the same pass (no allocation);
-//! 3. [`SnakeEnv::finish_slot`] turns the accumulators into a [`SlotReport`] and checks MuJoCo's
+//! 3. `finish_slot` turns the accumulators into a [`SlotReport`] and checks MuJoCo's
 //!    warning counters and the state for non-finite values; body positions are brought up to date
 //!    with `mj_kinematics` so that head and centre of mass are the ones at the slot's end.
+//!
+//! Learners do not step a [`SnakeEnv`] but a [`LearningEnv`], which adds the action's frequency,
+//! the eq. (14) objectives, U and the fuzzy state to each slot (Gymnasium's `reset` / `step`).
 
 pub mod layout;
 pub mod learning;
@@ -131,7 +135,10 @@ impl EnvConfig {
                 reason: reason.into(),
             })
         };
-        if !(self.control_dt_s.is_finite() && self.control_dt_s > 0.0 && self.control_dt_s <= 1.0) {
+        if !(self.control_dt_s.is_finite()
+            && self.control_dt_s > 0.0
+            && self.control_dt_s <= crate::robot::MAX_CONTROL_DT_S)
+        {
             return invalid(
                 "env.control_dt_s",
                 self.control_dt_s.to_string(),

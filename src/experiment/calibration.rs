@@ -3,7 +3,7 @@
 
 use super::config::{Bounds, CalibrationConfig, ExperimentConfig, VelocityMeasure};
 use crate::env::{EnvConfig, Normalization, SlotReport, SnakeEnv};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::mujoco::Model;
 use crate::records::io::frame;
 use polars::prelude::{Column, DataFrame};
@@ -131,11 +131,7 @@ pub fn normalization(
         ("calibration.v_min_mps/v_max_mps", n.v_min_mps, n.v_max_mps),
     ] {
         if lo.is_nan() || hi.is_nan() || lo >= hi {
-            return Err(Error::InvalidValue {
-                key: key.into(),
-                value: format!("{lo} / {hi}"),
-                reason: "the minimum must be below the maximum (with a single action, set both bounds in [calibration])".into(),
-            });
+            return Err(crate::invalid!(key, format!("{lo} / {hi}"), "the minimum must be below the maximum (with a single action, set both bounds in [calibration])"));
         }
     }
     Ok(n)

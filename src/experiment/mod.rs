@@ -8,7 +8,11 @@ pub mod estimate;
 pub mod partial;
 pub mod runner;
 
-use crate::error::{Error, Result};
+use crate::env::Normalization;
+use crate::error::{Context, Error, Result};
+use crate::records::manifest::{
+    CalibratedAction, Calibration, Manifest, PhysicsInfo, RunInfo, Versions, BUILD_COMMIT,
+};
 use crate::records::RunRecords;
 use crate::report::{self, files, OutputFile};
 use calibration::ActionSummary;
@@ -58,11 +62,11 @@ pub struct RunSummary {
 
 pub(crate) fn threads(requested: Option<usize>) -> Result<usize> {
     match requested {
-        Some(n) if n == 0 || n > MAX_THREADS => Err(Error::InvalidValue {
-            key: "--threads".into(),
-            value: n.to_string(),
-            reason: format!("must be in 1..={MAX_THREADS}"),
-        }),
+        Some(n) if n == 0 || n > MAX_THREADS => Err(crate::invalid!(
+            "--threads",
+            n,
+            "must be in 1..={MAX_THREADS}"
+        )),
         Some(n) => Ok(n),
         None => Ok(std::thread::available_parallelism().map_or(1, |n| n.get())),
     }
@@ -152,11 +156,11 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
     let threads = threads(options.threads)?;
     if let Some((index, count)) = options.shard {
         if count == 0 || index >= count {
-            return Err(Error::InvalidValue {
-                key: "--shard".into(),
-                value: format!("{index}/{count}"),
-                reason: "must be I/N with 0 <= I < N".into(),
-            });
+            return Err(crate::invalid!(
+                "--shard",
+                format!("{index}/{count}"),
+                "must be I/N with 0 <= I < N"
+            ));
         }
     }
     partial::refuse_inside_partial(&out_dir)?;
@@ -212,7 +216,9 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
     let (computed, oracle, saved) = std::thread::scope(|scope| {
         let writer = scope.spawn(|| -> Result<()> {
             for (id, records) in receiver {
-                partial.save_task(&id, &run, &records)?;
+                partial
+                    .save_task(&id, &run, &records)
+                    .context(|| format!("saving finished task {id}"))?;
             }
             Ok(())
         });
@@ -220,14 +226,14 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
             let computed = experiment.run_tasks(&todo, &progress, &|task, records| {
                 sender
                     .send((task.id(&config), records.clone()))
-                    .map_err(|_| Error::Table("the task writer stopped".into()))
+                    .map_err(|_| Error::WorkerStopped("task writer"))
             })?;
             Ok((computed, experiment.oracle()?))
         });
         drop(sender);
         let saved = writer
             .join()
-            .unwrap_or_else(|_| Err(Error::Table("the task writer panicked".into())));
+            .unwrap_or(Err(Error::WorkerStopped("task writer")));
         computed.map(|(c, o)| (c, o, saved))
     })?;
     saved?;
@@ -244,26 +250,26 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         records.extend(r);
     }
     records.sort();
-    let calibration = calibration_json(&summaries, &normalization);
     let wall_s = started.elapsed().as_secs_f64();
     let model = experiment.model();
     let calibration_steps = (summaries.len()
         * config.calibration.slots
         * experiment.new_env()?.physics_steps_per_slot()) as u64;
-    let info = serde_json::json!({
-        "config_file": config_path.display().to_string(),
-        "overrides": options.overrides,
-        "calibration": calibration,
-        "physics": {
-            "timestep_s": model.timestep(),
-            "integrator": model.integrator().name(),
-            "physics_steps": experiment.physics_steps() + calibration_steps,
-        },
-    });
+    let info = RunInfo {
+        config_file: config_path.display().to_string(),
+        overrides: options.overrides.clone(),
+        calibration: calibration_info(&summaries, &normalization),
+        physics: Some(PhysicsInfo {
+            timestep_s: model.timestep(),
+            integrator: model.integrator().name().to_string(),
+            physics_steps: experiment.physics_steps() + calibration_steps,
+        }),
+        merged_from: None,
+    };
     if options.shard.is_some() {
         partial.save_oracle(&records)?;
         let path = partial.dir().join("info.json");
-        report::write_atomically(&path, format!("{info:#}\n").as_bytes())?;
+        report::write_atomically(&path, format!("{}\n", to_json(&info)?).as_bytes())?;
         return Ok(RunSummary {
             out_dir,
             table4: None,
@@ -273,8 +279,8 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
             tasks_resumed,
         });
     }
-    let manifest = manifest(&config, &info, threads, wall_s);
-    let table4 = finish(&out_dir, partial, &config, &records, manifest)?;
+    let manifest = manifest(&config, info, threads, wall_s)?;
+    let table4 = finish(&out_dir, partial, &records, &manifest)?;
     Ok(RunSummary {
         out_dir,
         table4: Some(table4),
@@ -291,28 +297,25 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
 fn finish(
     out_dir: &Path,
     partial: Partial,
-    config: &ExperimentConfig,
     records: &RunRecords,
-    mut manifest: serde_json::Value,
+    manifest: &Manifest,
 ) -> Result<DataFrame> {
-    let normalization: crate::env::Normalization =
-        serde_json::from_value(manifest["calibration"]["normalization"].clone())
-            .map_err(|err| Error::Table(err.to_string()))?;
-    let run = config.describe(normalization.joint_p_max_w)?;
-    let settings = config.report.settings();
-    manifest[report::MANIFEST_RECORDS] = serde_json::json!(run);
-    manifest[report::MANIFEST_SETTINGS] = serde_json::json!(settings);
-    let derived = report::derive(&run, &settings, records, &manifest)?;
-    let mut output = report::record_files(&run, records)?;
+    let derived = report::derive(records, manifest)?;
+    let mut output = report::record_files(&manifest.records, records)?;
     output.extend(derived.files);
     output.push(OutputFile::csv(
         "normalization",
-        &mut calibration::normalization_frame(&normalization)?,
+        &mut calibration::normalization_frame(&manifest.info.calibration.normalization)?,
     )?);
-    output.push(files::manifest_file(&manifest)?);
+    output.push(files::manifest_file(manifest)?);
     files::write_folder(out_dir, &partial.staging(), &output)?;
     partial.remove()?;
     Ok(derived.table4)
+}
+
+/// Pretty JSON of a manifest part.
+fn to_json(value: &impl serde::Serialize) -> Result<String> {
+    Ok(serde_json::to_string_pretty(value)?)
 }
 
 /// `snakegait merge OUT PARTIAL...`: checks that the partial folders come from the same config and
@@ -320,11 +323,11 @@ fn finish(
 pub fn merge(out_dir: &Path, partials: &[PathBuf]) -> Result<RunSummary> {
     let started = Instant::now();
     let Some(first) = partials.first() else {
-        return Err(Error::InvalidValue {
-            key: "PARTIAL".into(),
-            value: "none".into(),
-            reason: "name the shards' partial folders".into(),
-        });
+        return Err(crate::invalid!(
+            "PARTIAL",
+            "none",
+            "name the shards' partial folders"
+        ));
     };
     let identity = Partial::identity_of(first)?;
     let config: ExperimentConfig =
@@ -332,22 +335,12 @@ pub fn merge(out_dir: &Path, partials: &[PathBuf]) -> Result<RunSummary> {
             path: first.join("run.json"),
             message: err.to_string(),
         })?;
-    let info_path = first.join("info.json");
     let mut info = shard_info(first)?;
-    let normalization: crate::env::Normalization =
-        serde_json::from_value(info["calibration"]["normalization"].clone()).map_err(|err| {
-            Error::Results {
-                path: info_path.clone(),
-                message: err.to_string(),
-            }
-        })?;
-    let run = config.describe(normalization.joint_p_max_w)?;
-    if let Some(name) = run.first_bad_name() {
-        return Err(Error::Results {
-            path: first.join("run.json"),
-            message: format!("name {name:?} {}", crate::records::IDENTIFIER_RULE),
-        });
-    }
+    let run = config.describe(info.calibration.normalization.joint_p_max_w)?;
+    run.validate().map_err(|err| Error::Results {
+        path: first.join("run.json"),
+        message: err.to_string(),
+    })?;
     let expected = partial::ids(&runner::tasks(&config), &config);
     let mut seen: Vec<(String, PathBuf)> = Vec::new();
     let mut records = Partial::oracle_in(first)?;
@@ -369,9 +362,19 @@ pub fn merge(out_dir: &Path, partials: &[PathBuf]) -> Result<RunSummary> {
             });
         }
         let other_info = shard_info(dir)?;
-        for key in ["calibration", "physics.timestep_s", "physics.integrator"] {
-            let pointer = format!("/{}", key.replace('.', "/"));
-            if other_info.pointer(&pointer) != info.pointer(&pointer) {
+        let integration = |i: &RunInfo| {
+            i.physics
+                .as_ref()
+                .map(|p| (p.timestep_s.to_bits(), p.integrator.clone()))
+        };
+        for (key, differs) in [
+            ("calibration", other_info.calibration != info.calibration),
+            (
+                "physics (timestep, integrator)",
+                integration(&other_info) != integration(&info),
+            ),
+        ] {
+            if differs {
                 return Err(Error::Results {
                     path: dir.join("info.json"),
                     message: format!(
@@ -381,12 +384,7 @@ pub fn merge(out_dir: &Path, partials: &[PathBuf]) -> Result<RunSummary> {
                 });
             }
         }
-        physics_steps += other_info["physics"]["physics_steps"]
-            .as_u64()
-            .ok_or_else(|| Error::Results {
-                path: dir.join("info.json"),
-                message: "key 'physics.physics_steps' is not a count".into(),
-            })?;
+        physics_steps += other_info.physics.as_ref().map_or(0, |p| p.physics_steps);
         if Partial::oracle_in(dir)?.oracle != records.oracle {
             return Err(Error::Results {
                 path: dir.join(partial::ORACLE),
@@ -427,14 +425,13 @@ pub fn merge(out_dir: &Path, partials: &[PathBuf]) -> Result<RunSummary> {
     check_output(out_dir, false)?;
     let partial = Partial::open(&partial::beside(out_dir)?)?;
     partial.claim(&identity, false)?;
-    info["physics"]["physics_steps"] = serde_json::json!(physics_steps);
-    info["merged_from"] = serde_json::json!(partials
-        .iter()
-        .map(|p| p.display().to_string())
-        .collect::<Vec<_>>());
+    if let Some(physics) = &mut info.physics {
+        physics.physics_steps = physics_steps;
+    }
+    info.merged_from = Some(partials.iter().map(|p| p.display().to_string()).collect());
     let wall_s = started.elapsed().as_secs_f64();
-    let manifest = manifest(&config, &info, 0, wall_s);
-    let table4 = finish(out_dir, partial, &config, &records, manifest)?;
+    let manifest = manifest(&config, info, 0, wall_s)?;
+    let table4 = finish(out_dir, partial, &records, &manifest)?;
     Ok(RunSummary {
         out_dir: out_dir.to_path_buf(),
         table4: Some(table4),
@@ -446,7 +443,7 @@ pub fn merge(out_dir: &Path, partials: &[PathBuf]) -> Result<RunSummary> {
 }
 
 /// A finished shard's `info.json` (calibration, physics), read as a regular file.
-fn shard_info(dir: &Path) -> Result<serde_json::Value> {
+fn shard_info(dir: &Path) -> Result<RunInfo> {
     let path = dir.join("info.json");
     if std::fs::symlink_metadata(&path).is_err() {
         return Err(Error::Results {
@@ -479,46 +476,41 @@ pub fn prepare<'a>(
 }
 
 /// The calibration's per-action means and the bounds in use, for the manifest.
-fn calibration_json(
-    summaries: &[ActionSummary],
-    normalization: &crate::env::Normalization,
-) -> serde_json::Value {
-    let actions: Vec<serde_json::Value> = summaries
-        .iter()
-        .map(|s| {
-            serde_json::json!({
-                "freq_deg": s.freq_deg,
-                "power_w": s.power_w,
-                "velocity_mps": s.velocity_mps,
-                "max_joint_power_w": s.joint_power_w,
+fn calibration_info(summaries: &[ActionSummary], normalization: &Normalization) -> Calibration {
+    Calibration {
+        actions: summaries
+            .iter()
+            .map(|s| CalibratedAction {
+                freq_deg: s.freq_deg,
+                power_w: s.power_w,
+                velocity_mps: s.velocity_mps,
+                max_joint_power_w: s.joint_power_w,
             })
-        })
-        .collect();
-    serde_json::json!({"actions": actions, "normalization": normalization})
+            .collect(),
+        normalization: *normalization,
+    }
 }
 
-/// `manifest.json`: `info` (config file, overrides, calibration; `merged_from` for a merge) with
-/// the resolved config, versions, threads, wall time and git commit.
+/// `manifest.json`: `info` (config file, overrides, calibration, physics; `merged_from` for a
+/// merge) with the resolved config, its records description and report settings, versions,
+/// threads, wall time and the commit the binary was built from.
 fn manifest(
     config: &ExperimentConfig,
-    info: &serde_json::Value,
+    info: RunInfo,
     threads: usize,
     wall_s: f64,
-) -> serde_json::Value {
-    let git_commit = std::process::Command::new("git")
-        .args(["rev-parse", "HEAD"])
-        .output()
-        .ok()
-        .filter(|out| out.status.success())
-        .map(|out| String::from_utf8_lossy(&out.stdout).trim().to_string());
-    let mut manifest = info.clone();
-    manifest["config"] = serde_json::json!(config);
-    manifest["versions"] = serde_json::json!({
-        "snakegait": env!("CARGO_PKG_VERSION"),
-        "mujoco": crate::mujoco::version_string(),
-    });
-    manifest["threads"] = serde_json::json!(threads);
-    manifest["wall_time_s"] = serde_json::json!(wall_s);
-    manifest["git_commit"] = serde_json::json!(git_commit);
-    manifest
+) -> Result<Manifest> {
+    Ok(Manifest {
+        records: config.describe(info.calibration.normalization.joint_p_max_w)?,
+        report_settings: config.report.settings(),
+        info,
+        config: serde_json::to_value(config)?,
+        versions: Versions {
+            snakegait: env!("CARGO_PKG_VERSION").to_string(),
+            mujoco: crate::mujoco::version_string(),
+        },
+        git_commit: BUILD_COMMIT.map(str::to_string),
+        threads,
+        wall_time_s: wall_s,
+    })
 }

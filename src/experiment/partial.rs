@@ -180,8 +180,7 @@ impl Partial {
                         }
                     }
                 }
-                let text = serde_json::to_string_pretty(identity)
-                    .map_err(|err| Error::Table(err.to_string()))?;
+                let text = serde_json::to_string_pretty(identity)?;
                 crate::report::write_atomically(&path, format!("{text}\n").as_bytes())
             }
         }

@@ -4,7 +4,7 @@
 //! Membership functions and rules are data, so a config can change the breakpoints and the tests
 //! can fire each rule on purpose.
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::robot::{N_JOINTS, N_MODULES};
 use serde::{Deserialize, Serialize};
 
@@ -145,10 +145,8 @@ impl FuzzyConfig {
     /// Checks that every breakpoint list is increasing and that the sets overlap, so some label
     /// always has a positive degree (the label set covers the whole input range).
     pub fn validate(&self) -> Result<()> {
-        let invalid = |key: &str, value: &[f64], reason: &str| Error::InvalidValue {
-            key: format!("fuzzy.{key}"),
-            value: format!("{value:?}"),
-            reason: reason.into(),
+        let invalid = |key: &str, value: &[f64], reason: &str| {
+            crate::invalid!(format!("fuzzy.{key}"), format!("{value:?}"), "{}", reason)
         };
         for (key, points) in [
             ("low", &self.low[..]),

@@ -5,14 +5,9 @@ use crate::error::{Error, Result};
 use polars::prelude::*;
 use std::path::Path;
 
-/// A polars error as ours.
-pub fn polars_error(err: PolarsError) -> Error {
-    Error::Table(err.to_string())
-}
-
 /// A frame from columns of equal length.
 pub fn frame(columns: Vec<Column>) -> Result<DataFrame> {
-    DataFrame::new_infer_height(columns).map_err(polars_error)
+    Ok(DataFrame::new_infer_height(columns)?)
 }
 
 /// The `method` and `scenario` columns of a learner's records, by name.

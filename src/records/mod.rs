@@ -8,6 +8,7 @@
 
 pub mod converge;
 pub mod io;
+pub mod manifest;
 
 use serde::{Deserialize, Serialize};
 
@@ -229,7 +230,126 @@ pub struct Setup {
     pub joint_p_max_w: f64,
 }
 
+/// Most seeds a run may have (README, "Upper bounds").
+pub const MAX_SEEDS: u32 = 1_000;
+/// Most training episodes a run may have.
+pub const MAX_EPISODES: u32 = 1_000_000;
+/// Most scenarios a description read from a manifest may have.
+pub const MAX_SCENARIOS: usize = 1_000;
+
 impl RunDescription {
+    /// Checks a description read from a file against the rules its config met (names, sizes,
+    /// schedules, the figures' set-up), so that nothing a crafted manifest holds can hang,
+    /// abort or mislead the report; an error names the key under `records` and the value.
+    pub fn validate(&self) -> crate::error::Result<()> {
+        use crate::ensure;
+        if let Some(name) = self.first_bad_name() {
+            return Err(crate::invalid!(
+                "name",
+                format!("{name:?}"),
+                IDENTIFIER_RULE
+            ));
+        }
+        ensure!(
+            !self.methods.is_empty(),
+            "methods",
+            "[]",
+            "name at least one method"
+        );
+        for (index, method) in self.methods.iter().enumerate() {
+            ensure!(
+                !self.methods[..index].contains(method),
+                format!("methods[{index}]"),
+                method.name(),
+                "listed twice"
+            );
+        }
+        ensure!(
+            (1..=MAX_SEEDS).contains(&self.seeds),
+            "seeds",
+            self.seeds,
+            "must be in 1..={MAX_SEEDS}"
+        );
+        ensure!(
+            (1..=MAX_EPISODES).contains(&self.episodes),
+            "episodes",
+            self.episodes,
+            "must be in 1..={MAX_EPISODES}"
+        );
+        ensure!(
+            (1..=MAX_SCENARIOS).contains(&self.scenarios.len()),
+            "scenarios",
+            self.scenarios.len(),
+            "must be 1 to {MAX_SCENARIOS} scenarios"
+        );
+        for (index, scenario) in self.scenarios.iter().enumerate() {
+            let key = format!("scenarios[{index}]");
+            ensure!(
+                (0.0..=1.0).contains(&scenario.epsilon),
+                format!("{key}.epsilon"),
+                scenario.epsilon,
+                "must be in [0, 1]"
+            );
+            let schedule = &scenario.schedule;
+            ensure!(
+                schedule.first().is_some_and(|c| c.episode == 0),
+                format!("{key}.schedule"),
+                format!("{} changes", schedule.len()),
+                "must start at episode 0"
+            );
+            for (k, change) in schedule.iter().enumerate() {
+                let at = format!("{key}.schedule[{k}]");
+                ensure!(
+                    (0.0..=1.0).contains(&change.w),
+                    format!("{at}.w"),
+                    change.w,
+                    "must be in [0, 1]"
+                );
+                ensure!(
+                    change.episode < self.episodes
+                        && (k == 0 || change.episode > schedule[k - 1].episode),
+                    format!("{at}.episode"),
+                    change.episode,
+                    "must increase and stay below episodes"
+                );
+            }
+        }
+        let setup = &self.setup;
+        setup.gait.validate()?;
+        setup.fuzzy.validate()?;
+        let actions = &setup.actions_deg;
+        ensure!(
+            (1..=crate::agents::nn::MAX_ACTIONS).contains(&actions.len()),
+            "setup.actions_deg",
+            format!("{} actions", actions.len()),
+            "must be 1 to {} actions",
+            crate::agents::nn::MAX_ACTIONS
+        );
+        for (index, &freq) in actions.iter().enumerate() {
+            ensure!(
+                freq > 0.0 && freq <= crate::robot::MAX_ACTION_DEG,
+                format!("setup.actions_deg[{index}]"),
+                freq,
+                "must be in (0, {}] deg per control step",
+                crate::robot::MAX_ACTION_DEG
+            );
+        }
+        ensure!(
+            setup.control_dt_s > 0.0 && setup.control_dt_s <= crate::robot::MAX_CONTROL_DT_S,
+            "setup.control_dt_s",
+            setup.control_dt_s,
+            "must be in (0, {}] s",
+            crate::robot::MAX_CONTROL_DT_S
+        );
+        ensure!(
+            setup.joint_p_max_w.is_finite() && setup.joint_p_max_w > 0.0,
+            "setup.joint_p_max_w",
+            setup.joint_p_max_w,
+            "must be a positive power"
+        );
+        Ok(())
+    }
+
     /// The first of the experiment's and scenarios' names that is not an identifier (they
     /// become file names; [`IDENTIFIER_RULE`]).
     pub fn first_bad_name(&self) -> Option<&str> {
@@ -243,6 +363,40 @@ impl RunDescription {
     pub fn scenario_index(&self, name: &str) -> Option<usize> {
         self.scenarios.iter().position(|s| s.name == name)
     }
+}
+
+/// Bounds of eq. (12)-(13) used by eq. (14), and the fuzzy power scale.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Normalization {
+    /// `P^min`, watts.
+    pub p_min_w: f64,
+    /// `P^max`, watts.
+    pub p_max_w: f64,
+    /// `v^min`, m/s.
+    pub v_min_mps: f64,
+    /// `v^max`, m/s.
+    pub v_max_mps: f64,
+    /// Largest calibrated joint slot power, the scale of the fuzzy memberships, watts.
+    pub joint_p_max_w: f64,
+}
+
+/// How the records are aggregated (`[report]` in a config, `report_settings` in a manifest).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReportSettings {
+    /// Episodes at the end of a phase averaged for Table 4, and the moving-average window of the
+    /// steady-state detection.
+    pub steady_window: u32,
+    /// Relative tolerance of the steady-state detection.
+    pub steady_tolerance: f64,
+    /// Episodes per block of `curves.csv`.
+    pub curve_block: u32,
+    /// Re-convergence: greedy returns within this much of `oracle_u(w)` count as there.
+    pub oracle_tolerance: f64,
+    /// Re-convergence: consecutive greedy evaluations whose mean must be there.
+    pub hold_evaluations: u32,
+    /// Resamples of every bootstrap interval.
+    pub bootstrap_resamples: u32,
 }
 
 /// One row of `episodes.parquet` (columns in README, "Results folder").

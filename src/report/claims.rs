@@ -2,8 +2,8 @@
 //! bootstrap intervals over seeds and a verdict (docs/DESIGN.md, "Claims"). A claim the run's data
 //! cannot answer is a row with the verdict `skipped` and the reason in `note`.
 
+use super::series::{Field, PhaseSeries};
 use super::stats::{self, Better, Verdict};
-use super::tables::{phase_series, Field, PhaseSeries};
 use super::Settings;
 use crate::error::Result;
 use crate::records::io::frame;
@@ -56,7 +56,7 @@ struct Context<'a> {
     run: &'a RunDescription,
     settings: &'a Settings,
     records: &'a RunRecords,
-    series: Vec<PhaseSeries<'a>>,
+    series: &'a [PhaseSeries<'a>],
 }
 
 impl<'a> Context<'a> {
@@ -373,12 +373,17 @@ fn epsilon_sweep(cx: &Context<'_>) -> Vec<ClaimRow> {
 }
 
 /// Every claim's rows, C1 to C6.
-pub fn claims(run: &RunDescription, settings: &Settings, records: &RunRecords) -> Vec<ClaimRow> {
+pub fn claims<'a>(
+    run: &'a RunDescription,
+    settings: &'a Settings,
+    records: &'a RunRecords,
+    series: &'a [PhaseSeries<'a>],
+) -> Vec<ClaimRow> {
     let cx = Context {
         run,
         settings,
         records,
-        series: phase_series(run, records),
+        series,
     };
     let mut rows = reconvergence(
         &cx,

@@ -3,11 +3,11 @@
 //! Sans (`assets/fonts`), so a PNG has its glyphs on any machine; colours are the Okabe-Ito
 //! palette (colour-blind safe), and every series also differs by its legend entry.
 
+use super::series::{Field, PhaseSeries};
 use super::stats;
-use super::tables::{phase_series, Field, PhaseSeries};
 use super::{OutputFile, Settings};
 use crate::error::{Error, Result};
-use crate::records::{oracle_at, EpisodeRecord, Method, RunDescription, RunRecords};
+use crate::records::{oracle_at, EpisodeRecord, FrontRecord, Method, RunDescription, RunRecords};
 use crate::robot::N_JOINTS;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -88,7 +88,10 @@ pub struct FigureFiles {
 pub(super) fn render(figure: &impl Figure, caption: String) -> Result<FigureFiles> {
     register_font();
     let (w, h) = figure.size();
-    let failed = |e: String| Error::Table(format!("figure {}: {e}", figure.stem()));
+    let failed = |message: String| Error::Figure {
+        stem: figure.stem(),
+        message,
+    };
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
@@ -108,7 +111,9 @@ pub(super) fn render(figure: &impl Figure, caption: String) -> Result<FigureFile
         let mut encoder = png::Encoder::new(&mut png_bytes, w, h);
         encoder.set_color(png::ColorType::Rgb);
         encoder.set_depth(png::BitDepth::Eight);
-        encoder.set_compression(png::Compression::Best);
+        // `Best` spent half of `snakegait report` in deflate for 1.7 % smaller files
+        // (BENCHMARKS.md, "Report").
+        encoder.set_compression(png::Compression::Default);
         encoder.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
         let mut writer = encoder.write_header().map_err(err).map_err(failed)?;
         writer.write_image_data(&rgb).map_err(err).map_err(failed)?;
@@ -142,8 +147,8 @@ pub fn figures(
     run: &RunDescription,
     settings: &Settings,
     records: &RunRecords,
+    series: &[PhaseSeries<'_>],
 ) -> Result<(Vec<FigureFiles>, Vec<Skipped>)> {
-    let series = phase_series(run, records);
     let mut drawn = Vec::new();
     let mut skipped = Vec::new();
     let freq = run.setup.actions_deg[0];
@@ -155,25 +160,25 @@ pub fn figures(
         &Memberships { run },
         "Fig. 3: the fuzzy membership functions of a joint's slot power as configured, and Table 3's rules (a module's label).".into(),
     )?);
-    let panels = phase_panels(run, &series);
+    let panels = phase_panels(run, series);
     if series
         .iter()
         .any(|p| matches!(p.method, Method::FiMorl | Method::FiSorl))
     {
         drawn.push(render(
-            &Scatter { run, series: &series, panels: &panels },
+            &Scatter { run, series, panels: &panels },
             format!("Fig. 7: per-episode (f_v, f_p) of FI-MORL and FI-SORL, one panel per phase (at most {SCATTER_POINTS} episodes per method and panel, evenly spaced)."),
         )?);
     } else {
         skipped.push(("fig7_scatter", "needs FI-MORL or FI-SORL".to_string()));
     }
     drawn.push(render(
-        &Curves { run, settings, records, series: &series },
+        &Curves::new(run, settings, records, series),
         format!("Fig. 8: learning curves ({}-episode means over seeds, 95 % bootstrap band; dashed: oracle_u; grey: weight change), and below them the greedy evaluations.", settings.curve_block),
     )?);
     if let Some(phase) = half_phase(run) {
         drawn.push(render(
-            &Boxplots { run, settings, series: &series, phase },
+            &Boxplots { run, settings, series, phase },
             format!("Fig. 9: power and velocity per method at w = 0.5, the last {} episodes of every seed.", settings.steady_window),
         )?);
     } else {
@@ -182,12 +187,7 @@ pub fn figures(
     let sweep = epsilon_sweep(run);
     if sweep.len() > 1 {
         drawn.push(render(
-            &EpsilonSweep {
-                run,
-                settings,
-                series: &series,
-                scenarios: sweep,
-            },
+            &EpsilonSweep::new(run, settings, series, &sweep),
             "Fig. 10: FI-MORL's power and velocity per epsilon (block means over seeds).".into(),
         )?);
     } else {
@@ -201,7 +201,7 @@ pub fn figures(
         skipped.push(("front", "report.front_weights is empty".to_string()));
     } else {
         drawn.push(render(
-            &Front { run, settings, records, panels: &panels },
+            &Front::new(run, settings, records, &panels),
             "The front from one run: each method's greedy policy at every front weight (mean over seeds, 95 % interval whiskers) against the constant actions; hypervolume in the legend.".into(),
         )?);
     }
@@ -278,7 +278,9 @@ fn range(values: impl Iterator<Item = f64>, pad: f64) -> std::ops::Range<f64> {
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
             (lo.min(v), hi.max(v))
         });
-    if !lo.is_finite() {
+    // No finite value, or values no snakegait run produces (a crafted record): plotters' tick
+    // search does not end on an infinite span.
+    if !lo.is_finite() || lo.abs().max(hi.abs()) > 1e100 {
         return 0.0..1.0;
     }
     let span = (hi - lo).max(1e-9);
@@ -564,7 +566,8 @@ impl Figure for Scatter<'_> {
     }
 }
 
-/// Block means of one field over seeds: (block start, mean, CI low, CI high).
+/// Block means of one field over seeds ([`PhaseSeries::blocks`]): (block middle, mean, CI low,
+/// CI high).
 fn block_curve(
     p: &PhaseSeries<'_>,
     block: usize,
@@ -572,40 +575,61 @@ fn block_curve(
     settings: &Settings,
     rng: &mut rand_chacha::ChaCha8Rng,
 ) -> Vec<BlockPoint> {
-    let len = p.seeds.iter().map(|s| s.episodes.len()).min().unwrap_or(0);
-    (0..len)
-        .step_by(block.max(1))
-        .map(|start| {
-            let end = (start + block).min(len);
-            let means: Vec<f64> = p
-                .seeds
-                .iter()
-                .map(|s| {
-                    stats::mean(
-                        &s.episodes[start..end]
-                            .iter()
-                            .map(|r| f(r))
-                            .collect::<Vec<_>>(),
-                    )
-                })
-                .collect();
+    p.blocks(block)
+        .iter()
+        .map(|b| {
+            let means = b.seed_means(f);
             let (lo, hi) = stats::bootstrap_ci(&means, settings.bootstrap_resamples, rng)
                 .unwrap_or((f64::NAN, f64::NAN));
-            (
-                f64::from(p.phase.start) + start as f64 + (end - start) as f64 / 2.0,
-                stats::mean(&means),
-                lo,
-                hi,
-            )
+            (b.middle(), stats::mean(&means), lo, hi)
         })
         .collect()
 }
 
 struct Curves<'a> {
     run: &'a RunDescription,
-    settings: &'a Settings,
     records: &'a RunRecords,
     series: &'a [PhaseSeries<'a>],
+    /// The training return's block curve of each series (same order), computed once for both
+    /// backends.
+    training: Vec<Vec<BlockPoint>>,
+}
+
+impl<'a> Curves<'a> {
+    fn new(
+        run: &'a RunDescription,
+        settings: &Settings,
+        records: &'a RunRecords,
+        series: &'a [PhaseSeries<'a>],
+    ) -> Self {
+        let training = series
+            .iter()
+            .map(|p| {
+                let mut rng = stats::stream(
+                    run.experiment_seed,
+                    &format!(
+                        "fig8/{}/{}/{}",
+                        p.method.name(),
+                        run.scenarios[p.scenario].name,
+                        p.phase.name
+                    ),
+                );
+                block_curve(
+                    p,
+                    settings.curve_block as usize,
+                    |r| r.return_u,
+                    settings,
+                    &mut rng,
+                )
+            })
+            .collect();
+        Curves {
+            run,
+            records,
+            series,
+            training,
+        }
+    }
 }
 
 impl Figure for Curves<'_> {
@@ -683,10 +707,11 @@ impl Figure for Curves<'_> {
                     let c = colour(method);
                     let mut points: Vec<(f64, f64)> = Vec::new();
                     let mut band: Vec<(f64, f64, f64)> = Vec::new();
-                    for p in self
+                    for (p, training) in self
                         .series
                         .iter()
-                        .filter(|p| p.method == method && p.scenario == index)
+                        .zip(&self.training)
+                        .filter(|(p, _)| p.method == method && p.scenario == index)
                     {
                         if greedy {
                             let Some(evals) = p.evaluations() else {
@@ -700,22 +725,7 @@ impl Figure for Curves<'_> {
                                 points.push((x, stats::mean(&returns)));
                             }
                         } else {
-                            let mut rng = stats::stream(
-                                self.run.experiment_seed,
-                                &format!(
-                                    "fig8/{}/{}/{}",
-                                    method.name(),
-                                    scenario.name,
-                                    p.phase.name
-                                ),
-                            );
-                            for (x, mean, lo, hi) in block_curve(
-                                p,
-                                self.settings.curve_block as usize,
-                                |r| r.return_u,
-                                self.settings,
-                                &mut rng,
-                            ) {
+                            for &(x, mean, lo, hi) in training {
                                 points.push((x, mean));
                                 band.push((x, lo, hi));
                             }
@@ -824,11 +834,50 @@ impl Figure for Boxplots<'_> {
     }
 }
 
+/// Fig. 10's panels: (title, unit, the field drawn).
+const EPSILON_PANELS: [(&str, &str, Field); 2] = [
+    ("Fig. 10(a): power per epsilon", "power (W)", |r| r.power_w),
+    ("Fig. 10(b): velocity per epsilon", "velocity (m/s)", |r| {
+        r.velocity_mps
+    }),
+];
+
 struct EpsilonSweep<'a> {
     run: &'a RunDescription,
-    settings: &'a Settings,
-    series: &'a [PhaseSeries<'a>],
-    scenarios: Vec<usize>,
+    /// Per panel, FI-MORL's block curve of each swept scenario, computed once for both backends.
+    curves: Vec<Vec<(usize, Vec<BlockPoint>)>>,
+}
+
+impl<'a> EpsilonSweep<'a> {
+    fn new(
+        run: &'a RunDescription,
+        settings: &Settings,
+        series: &[PhaseSeries<'_>],
+        scenarios: &[usize],
+    ) -> Self {
+        let curves = EPSILON_PANELS
+            .iter()
+            .map(|&(_, unit, f)| {
+                scenarios
+                    .iter()
+                    .filter_map(|&s| {
+                        let p = series
+                            .iter()
+                            .find(|p| p.method == Method::FiMorl && p.scenario == s)?;
+                        let mut rng = stats::stream(
+                            run.experiment_seed,
+                            &format!("fig10/{}/{unit}", run.scenarios[s].name),
+                        );
+                        Some((
+                            s,
+                            block_curve(p, settings.curve_block as usize, f, settings, &mut rng),
+                        ))
+                    })
+                    .collect()
+            })
+            .collect();
+        EpsilonSweep { run, curves }
+    }
 }
 
 impl Figure for EpsilonSweep<'_> {
@@ -839,38 +888,9 @@ impl Figure for EpsilonSweep<'_> {
         (1100, 480)
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
-        let panels: [(&str, &str, Field); 2] = [
-            ("Fig. 10(a): power per epsilon", "power (W)", |r| r.power_w),
-            ("Fig. 10(b): velocity per epsilon", "velocity (m/s)", |r| {
-                r.velocity_mps
-            }),
-        ];
         let areas = root.split_evenly((1, 2));
-        for (area, (title, unit, f)) in areas.iter().zip(panels) {
-            let curves: Vec<(usize, Vec<BlockPoint>)> = self
-                .scenarios
-                .iter()
-                .filter_map(|&s| {
-                    let p = self
-                        .series
-                        .iter()
-                        .find(|p| p.method == Method::FiMorl && p.scenario == s)?;
-                    let mut rng = stats::stream(
-                        self.run.experiment_seed,
-                        &format!("fig10/{}/{unit}", self.run.scenarios[s].name),
-                    );
-                    Some((
-                        s,
-                        block_curve(
-                            p,
-                            self.settings.curve_block as usize,
-                            f,
-                            self.settings,
-                            &mut rng,
-                        ),
-                    ))
-                })
-                .collect();
+        for ((area, (title, unit, _)), curves) in areas.iter().zip(EPSILON_PANELS).zip(&self.curves)
+        {
             let y = with_legend_room_below(
                 range(
                     curves
@@ -895,7 +915,7 @@ impl Figure for EpsilonSweep<'_> {
                 .label_style((FONT, 13))
                 .draw()
                 .map_err(err)?;
-            for (k, (s, curve)) in curves.into_iter().enumerate() {
+            for (k, (s, curve)) in curves.iter().enumerate() {
                 let c = SERIES_COLOURS[k % SERIES_COLOURS.len()];
                 let band: Vec<(f64, f64, f64)> =
                     curve.iter().map(|&(x, _, lo, hi)| (x, lo, hi)).collect();
@@ -904,7 +924,7 @@ impl Figure for EpsilonSweep<'_> {
                     &mut chart,
                     curve.iter().map(|p| (p.0, p.1)),
                     c.stroke_width(2),
-                    format!("epsilon = {}", self.run.scenarios[s].epsilon),
+                    format!("epsilon = {}", self.run.scenarios[*s].epsilon),
                 )?;
             }
             legend(&mut chart, SeriesLabelPosition::LowerRight)?;
@@ -913,11 +933,86 @@ impl Figure for EpsilonSweep<'_> {
     }
 }
 
+/// A front point: (mean f_v, mean f_p, f_v interval, f_p interval).
+type FrontPoint = (f64, f64, (f64, f64), (f64, f64));
+
+/// One method's front in one panel: a point per front weight, and the mean hypervolume over
+/// seeds.
+struct FrontCurve {
+    panel: (usize, String),
+    method: Method,
+    points: Vec<FrontPoint>,
+    hypervolume: f64,
+}
+
 struct Front<'a> {
     run: &'a RunDescription,
-    settings: &'a Settings,
-    records: &'a RunRecords,
     panels: &'a [(usize, String)],
+    constant: Vec<(f64, f64, f64)>,
+    constant_hv: f64,
+    /// Computed once for both backends.
+    curves: Vec<FrontCurve>,
+}
+
+impl<'a> Front<'a> {
+    fn new(
+        run: &'a RunDescription,
+        settings: &Settings,
+        records: &RunRecords,
+        panels: &'a [(usize, String)],
+    ) -> Self {
+        let constant = super::front::constant_action_points(&records.oracle);
+        let constant_hv =
+            stats::hypervolume(&constant.iter().map(|&(_, p, v)| (p, v)).collect::<Vec<_>>());
+        let mut curves = Vec::new();
+        let groups = super::front::front_groups(&records.front);
+        for panel in panels {
+            for group in &groups {
+                let first = &group[0][0];
+                let phase = run.scenarios[first.scenario].phase_of(first.episode, run.episodes);
+                if first.scenario != panel.0 || phase.name != panel.1 {
+                    continue;
+                }
+                let mut rng = stats::stream(
+                    run.experiment_seed,
+                    &format!("front/{}/{}/{}", first.method.name(), panel.0, panel.1),
+                );
+                let ci = |v: &[f64], rng: &mut rand_chacha::ChaCha8Rng| {
+                    stats::bootstrap_ci(v, settings.bootstrap_resamples, rng)
+                        .unwrap_or((f64::NAN, f64::NAN))
+                };
+                let points = (0..group[0].len())
+                    .map(|k| {
+                        let at = |f: fn(&FrontRecord) -> f64| -> Vec<f64> {
+                            group.iter().filter_map(|s| s.get(k)).map(f).collect()
+                        };
+                        let (fp, fv) = (at(|r| r.f_p), at(|r| r.f_v));
+                        let (p_ci, v_ci) = (ci(&fp, &mut rng), ci(&fv, &mut rng));
+                        (stats::mean(&fv), stats::mean(&fp), v_ci, p_ci)
+                    })
+                    .collect();
+                let hv: Vec<f64> = group
+                    .iter()
+                    .map(|s| {
+                        stats::hypervolume(&s.iter().map(|r| (r.f_p, r.f_v)).collect::<Vec<_>>())
+                    })
+                    .collect();
+                curves.push(FrontCurve {
+                    panel: panel.clone(),
+                    method: first.method,
+                    points,
+                    hypervolume: stats::mean(&hv),
+                });
+            }
+        }
+        Front {
+            run,
+            panels,
+            constant,
+            constant_hv,
+            curves,
+        }
+    }
 }
 
 impl Figure for Front<'_> {
@@ -929,10 +1024,6 @@ impl Figure for Front<'_> {
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
         let areas = root.split_evenly((1, self.panels.len().max(1)));
-        let constant = super::front::constant_action_points(&self.records.oracle);
-        let constant_hv =
-            stats::hypervolume(&constant.iter().map(|&(_, p, v)| (p, v)).collect::<Vec<_>>());
-        let groups = super::front::front_groups(&self.records.front);
         for (area, panel) in areas.iter().zip(self.panels) {
             let mut chart = ChartBuilder::on(area)
                 .caption(
@@ -953,51 +1044,16 @@ impl Figure for Front<'_> {
                 .map_err(err)?;
             chart
                 .draw_series(
-                    constant
+                    self.constant
                         .iter()
                         .map(|&(_, p, v)| Cross::new((v, p), 6, BLACK.stroke_width(2))),
                 )
                 .map_err(err)?
-                .label(format!("constant actions (HV {constant_hv:.3})"))
+                .label(format!("constant actions (HV {:.3})", self.constant_hv))
                 .legend(|(x, y)| Cross::new((x + 8, y), 5, BLACK.stroke_width(2)));
-            for group in &groups {
-                let first = &group[0][0];
-                let phase =
-                    self.run.scenarios[first.scenario].phase_of(first.episode, self.run.episodes);
-                if first.scenario != panel.0 || phase.name != panel.1 {
-                    continue;
-                }
-                let c = colour(first.method);
-                let weights: Vec<f64> = group[0].iter().map(|r| r.w_eval).collect();
-                let mut rng = stats::stream(
-                    self.run.experiment_seed,
-                    &format!("front/{}/{}/{}", first.method.name(), panel.0, panel.1),
-                );
-                let mut points = Vec::new();
-                for (k, _) in weights.iter().enumerate() {
-                    let fp: Vec<f64> = group
-                        .iter()
-                        .filter_map(|s| s.get(k))
-                        .map(|r| r.f_p)
-                        .collect();
-                    let fv: Vec<f64> = group
-                        .iter()
-                        .filter_map(|s| s.get(k))
-                        .map(|r| r.f_v)
-                        .collect();
-                    let ci = |v: &[f64], rng: &mut rand_chacha::ChaCha8Rng| {
-                        stats::bootstrap_ci(v, self.settings.bootstrap_resamples, rng)
-                            .unwrap_or((f64::NAN, f64::NAN))
-                    };
-                    let (p_ci, v_ci) = (ci(&fp, &mut rng), ci(&fv, &mut rng));
-                    points.push((stats::mean(&fv), stats::mean(&fp), v_ci, p_ci));
-                }
-                let hv: Vec<f64> = group
-                    .iter()
-                    .map(|s| {
-                        stats::hypervolume(&s.iter().map(|r| (r.f_p, r.f_v)).collect::<Vec<_>>())
-                    })
-                    .collect();
+            for curve in self.curves.iter().filter(|c| &c.panel == panel) {
+                let c = colour(curve.method);
+                let points = &curve.points;
                 chart
                     .draw_series(points.iter().map(|&(v, p, _, (lo, hi))| {
                         ErrorBar::new_vertical(v, lo, p, hi, c.stroke_width(1), 6)
@@ -1012,7 +1068,7 @@ impl Figure for Front<'_> {
                     &mut chart,
                     points.iter().map(|p| (p.0, p.1)),
                     c.stroke_width(2),
-                    format!("{} (HV {:.3})", first.method.name(), stats::mean(&hv)),
+                    format!("{} (HV {:.3})", curve.method.name(), curve.hypervolume),
                 )?;
             }
             legend(&mut chart, SeriesLabelPosition::UpperRight)?;

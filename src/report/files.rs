@@ -4,32 +4,26 @@
 
 use super::OutputFile;
 use crate::error::{Error, Result};
-use crate::records::io::polars_error;
 use polars::prelude::*;
 use std::path::Path;
 
 /// `frame` as CSV.
 pub fn csv_bytes(frame: &mut DataFrame) -> Result<Vec<u8>> {
     let mut bytes = Vec::new();
-    CsvWriter::new(&mut bytes)
-        .finish(frame)
-        .map_err(polars_error)?;
+    CsvWriter::new(&mut bytes).finish(frame)?;
     Ok(bytes)
 }
 
 /// `frame` as Parquet.
 pub fn parquet_bytes(frame: &mut DataFrame) -> Result<Vec<u8>> {
     let mut bytes = Vec::new();
-    ParquetWriter::new(&mut bytes)
-        .finish(frame)
-        .map_err(polars_error)?;
+    ParquetWriter::new(&mut bytes).finish(frame)?;
     Ok(bytes)
 }
 
 /// `manifest.json`'s bytes: pretty JSON and a final newline.
-pub fn manifest_file(manifest: &serde_json::Value) -> Result<OutputFile> {
-    let text =
-        serde_json::to_string_pretty(manifest).map_err(|err| Error::Table(err.to_string()))?;
+pub fn manifest_file(manifest: &crate::records::manifest::Manifest) -> Result<OutputFile> {
+    let text = serde_json::to_string_pretty(manifest)?;
     Ok(OutputFile {
         name: "manifest.json".into(),
         bytes: (text + "\n").into_bytes(),

@@ -2,7 +2,7 @@
 //! learning curves (polars), the rollout CSV, and the results folder itself.
 //!
 //! The report reads nothing but [`crate::records`] and its own [`Settings`]: a run produces its
-//! tables through [`derive`], and `snakegait report RESULTS_DIR` ([`rewrite`]) produces the same
+//! tables through [`derive()`], and `snakegait report RESULTS_DIR` ([`rewrite`]) produces the same
 //! bytes from the folder's Parquet files and manifest, with no simulation.
 
 pub mod animation;
@@ -12,6 +12,7 @@ pub mod figures;
 pub mod files;
 pub mod front;
 pub mod page;
+pub mod series;
 pub mod stats;
 pub mod tables;
 
@@ -20,31 +21,14 @@ use crate::records::io::{
     episodes_frame, front_frame, oracle_frame, poses_frame, read_episodes, read_front, read_oracle,
     read_poses,
 };
+use crate::records::manifest::Manifest;
 use crate::records::{RunDescription, RunRecords};
 use files::{csv_bytes, parquet_bytes};
 use polars::prelude::DataFrame;
-use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::Path;
 
-/// How the records are aggregated (`[report]` in a config, `report_settings` in a manifest).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Settings {
-    /// Episodes at the end of a phase averaged for Table 4, and the moving-average window of the
-    /// steady-state detection.
-    pub steady_window: u32,
-    /// Relative tolerance of the steady-state detection.
-    pub steady_tolerance: f64,
-    /// Episodes per block of `curves.csv`.
-    pub curve_block: u32,
-    /// Re-convergence: greedy returns within this much of `oracle_u(w)` count as there.
-    pub oracle_tolerance: f64,
-    /// Re-convergence: consecutive greedy evaluations whose mean must be there.
-    pub hold_evaluations: u32,
-    /// Resamples of every bootstrap interval.
-    pub bootstrap_resamples: u32,
-}
+pub use crate::records::ReportSettings as Settings;
 
 /// Most resamples of a bootstrap interval: far above the 10,000 used, low enough that no
 /// interval's resampling runs for hours.
@@ -103,11 +87,6 @@ impl Settings {
         }
     }
 }
-
-/// Manifest key of the [`RunDescription`].
-pub const MANIFEST_RECORDS: &str = "records";
-/// Manifest key of the report [`Settings`].
-pub const MANIFEST_SETTINGS: &str = "report_settings";
 
 /// A file of a results folder, by name, with its bytes.
 pub struct OutputFile {
@@ -168,16 +147,13 @@ pub fn record_files(run: &RunDescription, records: &RunRecords) -> Result<Vec<Ou
 
 /// Every derived table, figure and the page of `records`; `manifest` is the run's
 /// `manifest.json`, summarised on the page.
-pub fn derive(
-    run: &RunDescription,
-    settings: &Settings,
-    records: &RunRecords,
-    manifest: &serde_json::Value,
-) -> Result<Derived> {
-    let mut table4 = tables::table4(run, settings, records)?;
-    let mut steady_state = tables::steady_state(run, settings, records)?;
-    let claims = claims::claims(run, settings, records);
-    let (figures, skipped) = figures::figures(run, settings, records)?;
+pub fn derive(records: &RunRecords, manifest: &Manifest) -> Result<Derived> {
+    let (run, settings) = (&manifest.records, &manifest.report_settings);
+    let series = series::phase_series(run, records);
+    let mut table4 = tables::table4(run, settings, &series)?;
+    let mut steady_state = tables::steady_state(run, settings, records, &series)?;
+    let claims = claims::claims(run, settings, records, &series);
+    let (figures, skipped) = figures::figures(run, settings, records, &series)?;
     let animations = animation::animations(run, &records.poses);
     let html = page::page(&page::PageInputs {
         manifest,
@@ -192,7 +168,7 @@ pub fn derive(
     files.push(OutputFile::csv("steady_state", &mut steady_state)?);
     files.push(OutputFile::csv(
         "curves",
-        &mut tables::curves(run, settings, &records.episodes)?,
+        &mut tables::curves(run, settings, &series)?,
     )?);
     files.push(OutputFile::csv(
         "hypervolume",
@@ -213,15 +189,12 @@ pub fn derive(
     Ok(Derived { table4, files })
 }
 
-/// What a results folder holds: its manifest, description, report settings and records.
+/// What a results folder holds: its manifest (with the records' description and the report
+/// settings) and its records.
 pub struct ResultsFolder {
     /// `manifest.json`.
-    pub manifest: serde_json::Value,
-    /// The run's description (manifest key `records`).
-    pub run: RunDescription,
-    /// The report settings the run used (manifest key `report_settings`).
-    pub settings: Settings,
-    /// `episodes.parquet` and `greedy.parquet`.
+    pub manifest: Manifest,
+    /// The record files.
     pub records: RunRecords,
 }
 
@@ -231,7 +204,7 @@ impl ResultsFolder {
         crate::records::io::read_regular_to_string(&dir.join("manifest.json"))
             .ok()
             .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
-            .is_some_and(|m| m.get(MANIFEST_RECORDS).is_some())
+            .is_some_and(|m| m.get("records").is_some())
     }
 
     /// Reads a results folder; an error names the file (and the column or key) that is wrong.
@@ -248,40 +221,23 @@ impl ResultsFolder {
             path: manifest_path.clone(),
             message,
         };
-        let manifest: serde_json::Value =
-            serde_json::from_str(&text).map_err(|err| invalid(err.to_string()))?;
-        let key = |name: &str| {
-            manifest
-                .get(name)
-                .cloned()
-                .ok_or_else(|| invalid(format!("missing key '{name}'")))
-        };
-        let run: RunDescription = serde_json::from_value(key(MANIFEST_RECORDS)?)
-            .map_err(|err| invalid(format!("key '{MANIFEST_RECORDS}': {err}")))?;
-        let settings: Settings = serde_json::from_value(key(MANIFEST_SETTINGS)?)
-            .map_err(|err| invalid(format!("key '{MANIFEST_SETTINGS}': {err}")))?;
-        settings
+        let manifest: Manifest = serde_json::from_str(&text)
+            .map_err(|err| invalid(crate::error::one_line(&err.to_string())))?;
+        manifest
+            .report_settings
             .validate()
-            .map_err(|err| invalid(format!("key '{MANIFEST_SETTINGS}': {err}")))?;
-        if let Some(name) = run.first_bad_name() {
-            return Err(invalid(format!(
-                "key '{MANIFEST_RECORDS}': name {name:?} {}",
-                crate::records::IDENTIFIER_RULE
-            )));
-        }
+            .map_err(|err| invalid(format!("key 'report_settings': {err}")))?;
+        let run = &manifest.records;
+        run.validate()
+            .map_err(|err| invalid(format!("key 'records': {err}")))?;
         let records = RunRecords {
-            episodes: read_episodes(&dir.join("episodes.parquet"), &run)?,
-            greedy: read_episodes(&dir.join("greedy.parquet"), &run)?,
+            episodes: read_episodes(&dir.join("episodes.parquet"), run)?,
+            greedy: read_episodes(&dir.join("greedy.parquet"), run)?,
             oracle: read_oracle(&dir.join("oracle.parquet"))?,
-            front: read_front(&dir.join("front.parquet"), &run)?,
-            poses: read_poses(&dir.join("poses.parquet"), &run)?,
+            front: read_front(&dir.join("front.parquet"), run)?,
+            poses: read_poses(&dir.join("poses.parquet"), run)?,
         };
-        Ok(ResultsFolder {
-            manifest,
-            run,
-            settings,
-            records,
-        })
+        Ok(ResultsFolder { manifest, records })
     }
 }
 
@@ -290,12 +246,7 @@ impl ResultsFolder {
 /// write, so a folder that cannot be read is left unchanged.
 pub fn rewrite(dir: &Path) -> Result<Derived> {
     let folder = ResultsFolder::read(dir)?;
-    let derived = derive(
-        &folder.run,
-        &folder.settings,
-        &folder.records,
-        &folder.manifest,
-    )?;
+    let derived = derive(&folder.records, &folder.manifest)?;
     // Every path is checked before the first write, so a refused one changes nothing.
     let paths = derived
         .files

@@ -132,7 +132,7 @@ fn claims_table(claims: &[ClaimRow]) -> String {
 /// Everything the page shows.
 pub struct PageInputs<'a> {
     /// `manifest.json`.
-    pub manifest: &'a serde_json::Value,
+    pub manifest: &'a crate::records::manifest::Manifest,
     /// Table 4.
     pub table4: &'a DataFrame,
     /// `steady_state.csv`'s frame.
@@ -150,15 +150,12 @@ pub struct PageInputs<'a> {
 /// The page.
 pub fn page(inputs: &PageInputs<'_>) -> String {
     let m = inputs.manifest;
-    let field = |path: &[&str]| {
-        let value = path.iter().fold(m, |v, k| &v[*k]);
-        match value {
-            serde_json::Value::String(s) => s.clone(),
-            serde_json::Value::Null => "–".into(),
-            other => other.to_string(),
-        }
+    let name = &m.records.name;
+    let methods: Vec<&str> = m.records.methods.iter().map(|x| x.name()).collect();
+    let velocity_point = match &m.config["velocity_point"] {
+        serde_json::Value::String(point) => point.clone(),
+        _ => "–".into(),
     };
-    let name = field(&["records", "name"]);
     let mut html = format!(
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>snakegait: {}</title>\
          <style>body{{font-family:DejaVu Sans,Arial,sans-serif;margin:2em;max-width:1400px;color:#111}}\
@@ -166,7 +163,7 @@ pub fn page(inputs: &PageInputs<'_>) -> String {
          th{{background:#eee}}.ci{{color:#555}}.verdict{{font-weight:bold}}\
          .holds{{background:#b7e4c7}}.fails{{background:#f4b6b6}}.inconclusive{{background:#fde7a9}}\
          figure{{margin:2em 0}}figcaption{{font-size:14px;color:#333}}svg{{max-width:100%;height:auto}}</style></head><body>\n",
-        escape(&name)
+        escape(name)
     );
     let _ = write!(
         html,
@@ -177,18 +174,18 @@ pub fn page(inputs: &PageInputs<'_>) -> String {
          <tr><th>snakegait / MuJoCo</th><td>{} / {}</td></tr><tr><th>threads</th><td>{}</td></tr>\
          <tr><th>wall time (s)</th><td>{}</td></tr><tr><th>git commit</th><td>{}</td></tr>\
          </tbody></table>\n",
-        escape(&name),
-        escape(&field(&["config_file"])),
-        escape(&field(&["overrides"])),
-        escape(&field(&["records", "methods"])),
-        escape(&field(&["records", "seeds"])),
-        escape(&field(&["records", "episodes"])),
-        escape(&field(&["config", "velocity_point"])),
-        escape(&field(&["versions", "snakegait"])),
-        escape(&field(&["versions", "mujoco"])),
-        escape(&field(&["threads"])),
-        escape(&field(&["wall_time_s"])),
-        escape(&field(&["git_commit"])),
+        escape(name),
+        escape(&m.info.config_file),
+        escape(&m.info.overrides.join(" ")),
+        escape(&methods.join(", ")),
+        m.records.seeds,
+        m.records.episodes,
+        escape(&velocity_point),
+        escape(&m.versions.snakegait),
+        escape(&m.versions.mujoco),
+        m.threads,
+        m.wall_time_s,
+        escape(m.git_commit.as_deref().unwrap_or("–")),
     );
     html += "<h2>Claims</h2>\n<p>Each row compares method A with B; the difference is oriented so that positive favours A. \
              Verdict: <b>holds</b> when the 95 % interval excludes 0 in A's favour, <b>fails</b> when it excludes 0 against A, \

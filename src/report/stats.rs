@@ -27,6 +27,73 @@ pub fn stream(experiment_seed: u64, label: &str) -> ChaCha8Rng {
     ChaCha8Rng::seed_from_u64(experiment_seed.rotate_left(32) ^ hash)
 }
 
+/// Sample mean and standard deviation (`None` for fewer than two values).
+pub fn mean_sd(values: &[f64]) -> (f64, Option<f64>) {
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let sd = (values.len() > 1)
+        .then(|| (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt());
+    (mean, sd)
+}
+
+/// Median of `values` (the mean of the middle two for an even count; NaN for none).
+///
+/// ```
+/// use snakegait::report::stats::median;
+/// assert_eq!(median(&[50.0, 2350.0, 50.0, 150.0]), 100.0);
+/// ```
+pub fn median(values: &[f64]) -> f64 {
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    match sorted.len() {
+        0 => f64::NAN,
+        n if n % 2 == 1 => sorted[n / 2],
+        n => (sorted[n / 2 - 1] + sorted[n / 2]) / 2.0,
+    }
+}
+
+/// Episodes from the start of a phase until the moving average of `return_u` (window `window`,
+/// restricted to the phase) stays within `tolerance` (relative) of its final value.
+///
+/// ```
+/// use snakegait::report::stats::episodes_to_steady;
+/// let returns = [0.0, 0.2, 0.4, 0.5, 0.5, 0.5, 0.5, 0.5];
+/// assert_eq!(episodes_to_steady(&returns, 1, 0.02), 3);
+/// ```
+pub fn episodes_to_steady(returns: &[f64], window: usize, tolerance: f64) -> usize {
+    let moving: Vec<f64> = (0..returns.len())
+        .map(|i| {
+            let from = (i + 1).saturating_sub(window);
+            returns[from..=i].iter().sum::<f64>() / (i + 1 - from) as f64
+        })
+        .collect();
+    let Some(&last) = moving.last() else { return 0 };
+    let band = tolerance * last.abs();
+    moving
+        .iter()
+        .rposition(|m| (m - last).abs() > band)
+        .map_or(0, |outside| outside + 1)
+}
+
+/// Training episodes of a phase before its greedy evaluations settle: the greedy returns stay
+/// within `tolerance` (relative) of the phase's last one from that evaluation on.
+///
+/// ```
+/// use snakegait::report::stats::Evaluation;
+/// use snakegait::report::stats::greedy_episodes_to_steady;
+/// let evals: Vec<Evaluation> = [0.3, 0.6, 0.5, 0.5]
+///     .iter()
+///     .zip([50, 100, 150, 200])
+///     .map(|(&return_u, episodes)| Evaluation { episodes, return_u })
+///     .collect();
+/// assert_eq!(greedy_episodes_to_steady(&evals, 0.02), 150);
+/// ```
+pub fn greedy_episodes_to_steady(evaluations: &[Evaluation], tolerance: f64) -> u32 {
+    let returns: Vec<f64> = evaluations.iter().map(|e| e.return_u).collect();
+    let settled = episodes_to_steady(&returns, 1, tolerance);
+    evaluations.get(settled).map_or(0, |e| e.episodes)
+}
+
 /// Arithmetic mean (NaN for no values).
 pub fn mean(values: &[f64]) -> f64 {
     values.iter().sum::<f64>() / values.len() as f64
@@ -47,11 +114,32 @@ pub fn iqm(values: &[f64]) -> f64 {
     mean(&sorted[cut..sorted.len() - cut])
 }
 
-/// The `q`-quantile of sorted values, linearly interpolated (numpy's default).
-fn quantile(sorted: &[f64], q: f64) -> f64 {
-    let position = q * (sorted.len() - 1) as f64;
+/// The `q`-quantile of `values`, linearly interpolated between order statistics (numpy's
+/// default). The two order statistics are selected, not sorted for (O(n) instead of
+/// O(n log n); the same values as a full sort): the report's bootstraps spent most of their time
+/// sorting.
+///
+/// ```
+/// # use snakegait::report::stats::quantile;
+/// let mut v = [4.0, 1.0, 3.0, 2.0, 5.0];
+/// assert_eq!(quantile(&mut v, 0.5), 3.0);
+/// assert_eq!(quantile(&mut v, 0.25), 2.0);
+/// assert_eq!(quantile(&mut v, 0.1), 1.4);
+/// ```
+pub fn quantile(values: &mut [f64], q: f64) -> f64 {
+    let position = q * (values.len() - 1) as f64;
     let (low, high) = (position.floor() as usize, position.ceil() as usize);
-    sorted[low] + (sorted[high] - sorted[low]) * (position - low as f64)
+    let (_, &mut at_low, above) = values.select_nth_unstable_by(low, f64::total_cmp);
+    let at_high = if high == low {
+        at_low
+    } else {
+        above
+            .iter()
+            .copied()
+            .min_by(f64::total_cmp)
+            .unwrap_or(at_low)
+    };
+    at_low + (at_high - at_low) * (position - low as f64)
 }
 
 fn resampled_mean(values: &[f64], rng: &mut ChaCha8Rng) -> f64 {
@@ -60,9 +148,11 @@ fn resampled_mean(values: &[f64], rng: &mut ChaCha8Rng) -> f64 {
 }
 
 fn percentile_interval(mut estimates: Vec<f64>) -> (f64, f64) {
-    estimates.sort_by(f64::total_cmp);
     let tail = (1.0 - CONFIDENCE) / 2.0;
-    (quantile(&estimates, tail), quantile(&estimates, 1.0 - tail))
+    (
+        quantile(&mut estimates, tail),
+        quantile(&mut estimates, 1.0 - tail),
+    )
 }
 
 /// 95 % percentile-bootstrap interval of the mean of `values` (resampled with replacement

@@ -1,82 +1,13 @@
 //! Table 4, steady state and re-convergence, and learning curves (README, "Results folder"),
 //! aggregated in plain Rust from the records, with the bootstrap intervals of [`super::stats`].
 
-use super::stats::{self, Evaluation};
+use super::series::{Field, PhaseSeries};
+use super::stats::{self, episodes_to_steady, greedy_episodes_to_steady, mean_sd, median};
 use super::Settings;
 use crate::error::Result;
-use crate::records::io::{frame, polars_error};
-use crate::records::{oracle_at, EpisodeRecord, Method, Phase, RunDescription, RunRecords};
+use crate::records::io::frame;
+use crate::records::{oracle_at, RunDescription, RunRecords};
 use polars::prelude::*;
-
-/// Sample mean and standard deviation (`None` for fewer than two values).
-pub fn mean_sd(values: &[f64]) -> (f64, Option<f64>) {
-    let n = values.len() as f64;
-    let mean = values.iter().sum::<f64>() / n;
-    let sd = (values.len() > 1)
-        .then(|| (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt());
-    (mean, sd)
-}
-
-/// Median of `values` (the mean of the middle two for an even count; NaN for none).
-///
-/// ```
-/// use snakegait::report::tables::median;
-/// assert_eq!(median(&[50.0, 2350.0, 50.0, 150.0]), 100.0);
-/// ```
-pub fn median(values: &[f64]) -> f64 {
-    let mut sorted = values.to_vec();
-    sorted.sort_by(f64::total_cmp);
-    match sorted.len() {
-        0 => f64::NAN,
-        n if n % 2 == 1 => sorted[n / 2],
-        n => (sorted[n / 2 - 1] + sorted[n / 2]) / 2.0,
-    }
-}
-
-/// Episodes from the start of a phase until the moving average of `return_u` (window `window`,
-/// restricted to the phase) stays within `tolerance` (relative) of its final value.
-///
-/// ```
-/// use snakegait::report::tables::episodes_to_steady;
-/// let returns = [0.0, 0.2, 0.4, 0.5, 0.5, 0.5, 0.5, 0.5];
-/// assert_eq!(episodes_to_steady(&returns, 1, 0.02), 3);
-/// ```
-pub fn episodes_to_steady(returns: &[f64], window: usize, tolerance: f64) -> usize {
-    let moving: Vec<f64> = (0..returns.len())
-        .map(|i| {
-            let from = (i + 1).saturating_sub(window);
-            returns[from..=i].iter().sum::<f64>() / (i + 1 - from) as f64
-        })
-        .collect();
-    let Some(&last) = moving.last() else { return 0 };
-    let band = tolerance * last.abs();
-    moving
-        .iter()
-        .rposition(|m| (m - last).abs() > band)
-        .map_or(0, |outside| outside + 1)
-}
-
-/// Training episodes of a phase before its greedy evaluations settle: the greedy returns stay
-/// within `tolerance` (relative) of the phase's last one from that evaluation on.
-///
-/// ```
-/// use snakegait::report::stats::Evaluation;
-/// use snakegait::report::tables::greedy_episodes_to_steady;
-/// let evals: Vec<Evaluation> = [0.3, 0.6, 0.5, 0.5]
-///     .iter()
-///     .zip([50, 100, 150, 200])
-///     .map(|(&return_u, episodes)| Evaluation { episodes, return_u })
-///     .collect();
-/// assert_eq!(greedy_episodes_to_steady(&evals, 0.02), 150);
-/// ```
-pub fn greedy_episodes_to_steady(evaluations: &[Evaluation], tolerance: f64) -> u32 {
-    let returns: Vec<f64> = evaluations.iter().map(|e| e.return_u).collect();
-    let settled = episodes_to_steady(&returns, 1, tolerance);
-    evaluations.get(settled).map_or(0, |e| e.episodes)
-}
-
-/// A numeric field of an episode record.
-pub type Field = fn(&EpisodeRecord) -> f64;
 
 /// Table 4's three quantities.
 pub const TABLE4_METRICS: [(&str, Field); 3] = [
@@ -84,159 +15,6 @@ pub const TABLE4_METRICS: [(&str, Field); 3] = [
     ("velocity_mps", |r| r.velocity_mps),
     ("return_u", |r| r.return_u),
 ];
-
-/// Records of one (method, scenario), grouped by seed and ordered by episode.
-struct MethodScenario<'a> {
-    method: Method,
-    scenario: usize,
-    by_seed: Vec<Vec<&'a EpisodeRecord>>,
-}
-
-/// Sorted records grouped by (method, scenario), then by seed.
-fn series(records: &[EpisodeRecord]) -> Vec<MethodScenario<'_>> {
-    let mut out: Vec<MethodScenario<'_>> = Vec::new();
-    for seed in
-        records.chunk_by(|a, b| (a.method, a.scenario, a.seed) == (b.method, b.scenario, b.seed))
-    {
-        let (method, scenario) = (seed[0].method, seed[0].scenario);
-        if out
-            .last()
-            .is_none_or(|s| (s.method, s.scenario) != (method, scenario))
-        {
-            out.push(MethodScenario {
-                method,
-                scenario,
-                by_seed: Vec::new(),
-            });
-        }
-        out.last_mut()
-            .expect("just pushed")
-            .by_seed
-            .push(seed.iter().collect());
-    }
-    out
-}
-
-/// One seed's records within one phase.
-pub struct SeedPhase<'a> {
-    /// The phase's training episodes, in order.
-    pub episodes: Vec<&'a EpisodeRecord>,
-    /// The greedy evaluations that followed them, in order.
-    pub greedy: Vec<&'a EpisodeRecord>,
-}
-
-/// The records of one (method, scenario, phase), seed by seed.
-pub struct PhaseSeries<'a> {
-    /// Learner.
-    pub method: Method,
-    /// Index into the description's scenarios.
-    pub scenario: usize,
-    /// The phase.
-    pub phase: Phase,
-    /// One entry per seed, in seed order.
-    pub seeds: Vec<SeedPhase<'a>>,
-}
-
-impl PhaseSeries<'_> {
-    /// Per seed, the mean of `f` over the phase's last `window` training episodes.
-    pub fn tail_means(&self, window: usize, f: Field) -> Vec<f64> {
-        self.seeds
-            .iter()
-            .map(|seed| {
-                let tail = &seed.episodes[seed.episodes.len().saturating_sub(window)..];
-                tail.iter().map(|r| f(r)).sum::<f64>() / tail.len() as f64
-            })
-            .collect()
-    }
-
-    /// Per seed, the mean of `f` over the greedy evaluations that followed the phase's last
-    /// `window` training episodes; `None` if a seed has none.
-    pub fn greedy_tail_means(&self, window: u32, f: Field) -> Option<Vec<f64>> {
-        let from = self.phase.end.saturating_sub(window).max(self.phase.start);
-        self.seeds
-            .iter()
-            .map(|seed| {
-                let tail: Vec<f64> = seed
-                    .greedy
-                    .iter()
-                    .filter(|r| r.episode >= from)
-                    .map(|r| f(r))
-                    .collect();
-                (!tail.is_empty()).then(|| stats::mean(&tail))
-            })
-            .collect()
-    }
-
-    /// Per seed, the greedy evaluations as (training episodes of the phase so far, return);
-    /// `None` if a seed has none.
-    pub fn evaluations(&self) -> Option<Vec<Vec<Evaluation>>> {
-        self.seeds
-            .iter()
-            .map(|seed| {
-                (!seed.greedy.is_empty()).then(|| {
-                    seed.greedy
-                        .iter()
-                        .map(|r| Evaluation {
-                            episodes: r.episode + 1 - self.phase.start,
-                            return_u: r.return_u,
-                        })
-                        .collect()
-                })
-            })
-            .collect()
-    }
-
-    /// `scenario/phase` with the method, for labels.
-    fn label(&self, run: &RunDescription) -> String {
-        format!(
-            "{}/{}/{}",
-            self.method.name(),
-            run.scenarios[self.scenario].name,
-            self.phase.name
-        )
-    }
-}
-
-/// Every (method, scenario, phase) of the records, in table order.
-pub fn phase_series<'a>(run: &RunDescription, records: &'a RunRecords) -> Vec<PhaseSeries<'a>> {
-    let greedy = series(&records.greedy);
-    let mut out = Vec::new();
-    for s in series(&records.episodes) {
-        let evaluated = greedy
-            .iter()
-            .find(|g| (g.method, g.scenario) == (s.method, s.scenario));
-        for phase in run.scenarios[s.scenario].phases(run.episodes) {
-            let range = phase.start..phase.end;
-            let seeds = s
-                .by_seed
-                .iter()
-                .map(|episodes| SeedPhase {
-                    episodes: episodes
-                        .iter()
-                        .copied()
-                        .filter(|r| range.contains(&r.episode))
-                        .collect(),
-                    greedy: evaluated
-                        .and_then(|g| g.by_seed.iter().find(|e| e[0].seed == episodes[0].seed))
-                        .map(|e| {
-                            e.iter()
-                                .copied()
-                                .filter(|r| range.contains(&r.episode))
-                                .collect()
-                        })
-                        .unwrap_or_default(),
-                })
-                .collect();
-            out.push(PhaseSeries {
-                method: s.method,
-                scenario: s.scenario,
-                phase,
-                seeds,
-            });
-        }
-    }
-    out
-}
 
 /// Rows of string keys and float (nullable) and integer columns, in the order first pushed.
 #[derive(Default)]
@@ -336,12 +114,12 @@ fn keys(run: &RunDescription, p: &PhaseSeries<'_>) -> [(&'static str, String); 3
 pub fn table4(
     run: &RunDescription,
     settings: &Settings,
-    records: &RunRecords,
+    series: &[PhaseSeries<'_>],
 ) -> Result<DataFrame> {
     let window = settings.steady_window;
     let mut rows = Rows::default();
     let metrics = TABLE4_METRICS;
-    for p in phase_series(run, records) {
+    for p in series {
         let label = format!("table4/{}", p.label(run));
         let mut floats = vec![("weight".to_string(), Some(p.phase.weight))];
         for (name, f) in metrics {
@@ -359,7 +137,7 @@ pub fn table4(
             ));
         }
         rows.push(
-            &keys(run, &p),
+            &keys(run, p),
             &floats,
             &[("n_seeds", Some(p.seeds.len() as i64))],
         );
@@ -375,9 +153,10 @@ pub fn steady_state(
     run: &RunDescription,
     settings: &Settings,
     records: &RunRecords,
+    series: &[PhaseSeries<'_>],
 ) -> Result<DataFrame> {
     let mut rows = Rows::default();
-    for p in phase_series(run, records) {
+    for p in series {
         let label = format!("steady_state/{}", p.label(run));
         let counts: Vec<f64> = p
             .seeds
@@ -462,7 +241,7 @@ pub fn steady_state(
             .as_ref()
             .map(|seeds| seeds.iter().filter(|t| t.censored).count() as i64);
         rows.push(
-            &keys(run, &p),
+            &keys(run, p),
             &floats,
             &[
                 ("episodes_to_oracle_censored", censored),
@@ -473,43 +252,36 @@ pub fn steady_state(
     rows.into_frame()
 }
 
-/// Learning curves: per (method, scenario, block of `curve_block` episodes), means over the block
-/// and the seeds, and the SD over seeds of the block's mean return.
+/// Learning curves: per (method, scenario, block of `curve_block` episodes counted from each
+/// phase's start, [`PhaseSeries::blocks`]), means over the block and the seeds, and the SD over
+/// seeds of the block's mean return. Blocks are numbered through the scenario.
 pub fn curves(
     run: &RunDescription,
     settings: &Settings,
-    records: &[EpisodeRecord],
+    series: &[PhaseSeries<'_>],
 ) -> Result<DataFrame> {
     let block = settings.curve_block as usize;
     let (mut method, mut scenario) = (Vec::new(), Vec::new());
     let mut ints: [Vec<i64>; 3] = Default::default();
     let mut floats: [Vec<Option<f64>>; 5] = Default::default();
-    for s in series(records) {
-        let episodes = s.by_seed[0].len();
-        for (index, start) in (0..episodes).step_by(block).enumerate() {
-            let end = (start + block).min(episodes);
-            let block_mean = |seed: &Vec<&EpisodeRecord>, f: fn(&EpisodeRecord) -> f64| {
-                seed[start..end].iter().map(|r| f(r)).sum::<f64>() / (end - start) as f64
-            };
-            let seeds_mean = |f: fn(&EpisodeRecord) -> f64| {
-                mean_sd(
-                    &s.by_seed
-                        .iter()
-                        .map(|seed| block_mean(seed, f))
-                        .collect::<Vec<_>>(),
-                )
-            };
+    let mut index = 0;
+    for (k, p) in series.iter().enumerate() {
+        if k == 0 || (series[k - 1].method, series[k - 1].scenario) != (p.method, p.scenario) {
+            index = 0;
+        }
+        for b in p.blocks(block) {
+            let seeds_mean = |f: Field| mean_sd(&b.seed_means(f));
             let (u, u_sd) = seeds_mean(|r| r.return_u);
-            method.push(s.method.name());
-            scenario.push(run.scenarios[s.scenario].name.clone());
-            for (column, value) in ints
-                .iter_mut()
-                .zip([index as i64, start as i64, end as i64 - 1])
+            method.push(p.method.name());
+            scenario.push(run.scenarios[p.scenario].name.clone());
+            for (column, value) in
+                ints.iter_mut()
+                    .zip([index, i64::from(b.start), i64::from(b.end) - 1])
             {
                 column.push(value);
             }
             let values = [
-                Some(s.by_seed[0][start].weight),
+                Some(p.phase.weight),
                 Some(u),
                 u_sd,
                 Some(seeds_mean(|r| r.power_w).0),
@@ -518,6 +290,7 @@ pub fn curves(
             for (column, value) in floats.iter_mut().zip(values) {
                 column.push(value);
             }
+            index += 1;
         }
     }
     let [block_index, first, last] = ints;
@@ -541,19 +314,13 @@ pub fn format_table4(table4: &DataFrame) -> Result<String> {
     let text = |name: &str| -> Result<Vec<String>> {
         Ok(table4
             .column(name)
-            .and_then(|c| c.str())
-            .map_err(polars_error)?
+            .and_then(|c| c.str())?
             .iter()
             .map(|v| v.unwrap_or_default().to_string())
             .collect())
     };
     let number = |name: &str| -> Result<Vec<Option<f64>>> {
-        Ok(table4
-            .column(name)
-            .and_then(|c| c.f64())
-            .map_err(polars_error)?
-            .iter()
-            .collect())
+        Ok(table4.column(name).and_then(|c| c.f64())?.iter().collect())
     };
     let (method, scenario, phase) = (text("method")?, text("scenario")?, text("phase")?);
     let (w, p, p_sd) = (

@@ -76,11 +76,11 @@ impl Serpenoid {
             ("gait.amp_female_deg", self.amp_female_deg),
         ] {
             if !(0.0..=90.0).contains(&value) {
-                return Err(Error::InvalidValue {
-                    key: key.into(),
-                    value: value.to_string(),
-                    reason: "amplitude must be within 0..=90 deg, the joint range".into(),
-                });
+                return Err(crate::invalid!(
+                    key,
+                    value,
+                    "amplitude must be within 0..=90 deg, the joint range"
+                ));
             }
         }
         for (key, value) in [
@@ -88,11 +88,11 @@ impl Serpenoid {
             ("gait.phase_female_deg", self.phase_female_deg),
         ] {
             if !value.is_finite() {
-                return Err(Error::InvalidValue {
-                    key: key.into(),
-                    value: value.to_string(),
-                    reason: "phase must be a finite number of degrees".into(),
-                });
+                return Err(crate::invalid!(
+                    key,
+                    value,
+                    "phase must be a finite number of degrees"
+                ));
             }
         }
         Ok(())

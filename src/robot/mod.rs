@@ -15,3 +15,9 @@ pub use gait::{GaitPreset, Serpenoid};
 
 /// The five actions of Section V: gait frequencies `F_m = F_f` in degrees per control step.
 pub const PAPER_ACTIONS_DEG: [f64; 5] = [10.0, 12.0, 18.0, 22.0, 31.0];
+
+/// Largest action: a frequency above one full wave per control step only aliases a slower one.
+pub const MAX_ACTION_DEG: f64 = 360.0;
+
+/// Longest control step, seconds (a time structure, not a typo, stays below it).
+pub const MAX_CONTROL_DT_S: f64 = 1.0;

@@ -226,11 +226,7 @@ mod tests {
 
     #[test]
     fn a_value_error_blames_the_last_override_of_its_key_or_a_parent() {
-        let err = |key: &str| Error::InvalidValue {
-            key: key.into(),
-            value: "v".into(),
-            reason: "r".into(),
-        };
+        let err = |key: &str| crate::invalid!(key, "v", "r");
         let set: Vec<String> = ["seeds=0", "scenarios=[]", "tabular.alpha=2", "seeds=1"]
             .map(String::from)
             .to_vec();

@@ -1,5 +1,5 @@
 //! Every rule a config value must meet, in one place. Rules are data where they repeat
-//! ([`Rule`] lists checked by [`first_violation`]); a violation is an `Error::InvalidValue` naming
+//! (`Rule` lists checked by `first_violation`); a violation is an `Error::InvalidValue` naming
 //! the dotted key and the value, which loading attributes to the file and any `--set` override.
 //! The environment's own rules ([`crate::env::EnvConfig::validate`]) and the gait's and fuzzy
 //! memberships' are theirs, called from here rather than repeated.
@@ -8,7 +8,7 @@ use super::{ExperimentConfig, ScenarioConfig};
 use crate::agents::deep::{DqnConfig, OnPolicyConfig};
 use crate::agents::nn::MAX_ACTIONS;
 use crate::agents::tabular::TabularConfig;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::records::{is_identifier, Method, IDENTIFIER_RULE};
 
 /// One condition on one value.
@@ -28,18 +28,10 @@ fn rule(key: impl Into<String>, value: impl ToString, ok: bool, reason: impl Int
     }
 }
 
-fn violation(key: impl Into<String>, value: impl ToString, reason: impl Into<String>) -> Error {
-    Error::InvalidValue {
-        key: key.into(),
-        value: value.to_string(),
-        reason: reason.into(),
-    }
-}
-
 /// The first rule that fails, as an error.
 fn first_violation(rules: impl IntoIterator<Item = Rule>) -> Result<()> {
     match rules.into_iter().find(|r| !r.ok) {
-        Some(r) => Err(violation(r.key, r.value, r.reason)),
+        Some(r) => Err(crate::invalid!(r.key, r.value, r.reason)),
         None => Ok(()),
     }
 }
@@ -61,8 +53,16 @@ fn discount(v: f64) -> bool {
 /// (dotted key, value, largest accepted).
 fn size_bounds(c: &ExperimentConfig) -> Vec<(String, u64, u64)> {
     let mut bounds = vec![
-        ("seeds".to_string(), u64::from(c.seeds), 1_000),
-        ("episodes".into(), u64::from(c.episodes), 1_000_000),
+        (
+            "seeds".to_string(),
+            u64::from(c.seeds),
+            u64::from(crate::records::MAX_SEEDS),
+        ),
+        (
+            "episodes".into(),
+            u64::from(c.episodes),
+            u64::from(crate::records::MAX_EPISODES),
+        ),
         (
             "env.control_steps_per_slot".into(),
             c.env.control_steps_per_slot as u64,
@@ -173,7 +173,7 @@ impl ExperimentConfig {
         }))?;
         self.validate_methods()?;
         if self.scenarios.is_empty() {
-            return Err(violation(
+            return Err(crate::invalid!(
                 "scenarios",
                 "[]",
                 "define at least one [[scenarios]]",
@@ -184,7 +184,7 @@ impl ExperimentConfig {
             * self.scenarios.len() as u64
             * u64::from(self.episodes);
         if rows > MAX_EPISODE_ROWS {
-            return Err(violation(
+            return Err(crate::invalid!(
                 "episodes",
                 self.episodes,
                 format!(
@@ -219,7 +219,11 @@ impl ExperimentConfig {
         }
         if let Some(name) = &self.physics.integrator {
             if let Err(reason) = name.parse::<crate::mujoco::Integrator>() {
-                return Err(violation("physics.integrator", format!("{name:?}"), reason));
+                return Err(crate::invalid!(
+                    "physics.integrator",
+                    format!("{name:?}"),
+                    reason
+                ));
             }
         }
         let report = &self.report;
@@ -245,14 +249,14 @@ impl ExperimentConfig {
             let key = format!("methods[{index}]");
             if Method::from_name(name).is_none() {
                 let known: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
-                return Err(violation(
+                return Err(crate::invalid!(
                     key,
                     format!("{name:?}"),
                     format!("unknown method; known: {}", known.join(", ")),
                 ));
             }
             if self.methods[..index].contains(name) {
-                return Err(violation(key, format!("{name:?}"), "listed twice"));
+                return Err(crate::invalid!(key, format!("{name:?}"), "listed twice"));
             }
         }
         Ok(())
@@ -278,14 +282,14 @@ impl ExperimentConfig {
             ),
         ])?;
         let Some(first) = scenario.schedule.first() else {
-            return Err(violation(
+            return Err(crate::invalid!(
                 key("schedule"),
                 "[]",
-                "needs at least one { episode, w }",
+                "needs at least one {{ episode, w }}",
             ));
         };
         if first.episode != 0 {
-            return Err(violation(
+            return Err(crate::invalid!(
                 key("schedule[0].episode"),
                 first.episode,
                 "the first weight must start at episode 0",
@@ -337,8 +341,11 @@ impl ExperimentConfig {
             rule(
                 format!("gait.actions_deg[{index}]"),
                 freq,
-                positive(freq),
-                "must be a positive frequency",
+                positive(freq) && freq <= crate::robot::MAX_ACTION_DEG,
+                format!(
+                    "must be a positive frequency of at most {} deg per control step",
+                    crate::robot::MAX_ACTION_DEG
+                ),
             )
         }))
     }
@@ -524,6 +531,7 @@ fn validate_on_policy(c: &OnPolicyConfig, section: &str) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::error::Error;
     use std::path::Path;
 
     /// The shipped smoke config (unit tests run in the crate root).

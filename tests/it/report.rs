@@ -1,9 +1,7 @@
 //! `snakegait report RESULTS_DIR` through the binary: it reproduces a run's derived tables byte
 //! for byte from the records alone, and refuses a folder it cannot read without changing it.
 
-mod common;
-
-use common::{scratch, snakegait, snapshot};
+use crate::common::{scratch, snakegait, snapshot};
 use polars::prelude::*;
 use std::path::Path;
 

@@ -1,9 +1,7 @@
 //! The `snakegait` binary's contract (README, "Command line"): outputs, exit codes and one-line
 //! errors.
 
-mod common;
-
-use common::{assert_one_line_error, scratch, snakegait};
+use crate::common::{assert_one_line_error, scratch, snakegait};
 use std::process::Command;
 
 #[test]

@@ -2,9 +2,7 @@
 //! ladders with known answers, the shipped model meeting the criterion, the 5 ms Euler variant
 //! failing it, and the ensembles telling steady gaits from chaotic ones.
 
-mod common;
-
-use common::{scratch, snakegait};
+use crate::common::{scratch, snakegait};
 use snakegait::math::Ensemble;
 use snakegait::records::converge::{ActionRecord, Ladder, SettingRecord};
 use snakegait::report::converge::{

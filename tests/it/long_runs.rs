@@ -1,9 +1,7 @@
 //! Long runs through the binary (README, "Long runs"): outputs that lose nothing, resume after
 //! `kill -9`, shards and merge, and the same on a real (local) Slurm cluster.
 
-mod common;
-
-use common::{assert_one_line_error, scratch, snakegait, snapshot};
+use crate::common::{assert_one_line_error, read_parquet, scratch, snakegait, snapshot};
 use polars::prelude::*;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -15,7 +13,7 @@ use std::time::{Duration, Instant};
 fn config() -> &'static str {
     static PATH: std::sync::OnceLock<String> = std::sync::OnceLock::new();
     PATH.get_or_init(|| {
-        let text = common::coarse_smoke(r#"["FI-MORL", "PPO"]"#, 30);
+        let text = crate::common::coarse_smoke(r#"["FI-MORL", "PPO"]"#, 30);
         let path = scratch("config").join("long_runs.toml");
         std::fs::write(&path, text).unwrap();
         path.display().to_string()
@@ -35,12 +33,6 @@ fn ok(output: Output) -> Output {
         String::from_utf8_lossy(&output.stderr)
     );
     output
-}
-
-fn read_parquet(path: &Path) -> DataFrame {
-    ParquetReader::new(std::fs::File::open(path).unwrap())
-        .finish()
-        .unwrap()
 }
 
 /// The record and table Parquet files of two results folders hold the same contents.

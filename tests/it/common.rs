@@ -1,6 +1,5 @@
 //! Helpers shared by the integration tests: running the binary, scratch folders, reference
 //! policies, and an experiment built from a config with `--set` overrides.
-#![allow(dead_code)] // each test crate uses its own subset
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -140,4 +139,12 @@ pub fn snapshot(dir: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
         }
     }
     files
+}
+
+/// A Parquet file's frame.
+pub fn read_parquet(path: &Path) -> polars::prelude::DataFrame {
+    use polars::prelude::{ParquetReader, SerReader};
+    ParquetReader::new(std::fs::File::open(path).unwrap())
+        .finish()
+        .unwrap()
 }

@@ -2,9 +2,7 @@
 //! that would become paths, crafted results folders, planted symbolic links, simultaneous
 //! starts, and outputs inside another run's partial folder, all through the binary.
 
-mod common;
-
-use common::{assert_one_line_error, scratch, snakegait};
+use crate::common::{assert_one_line_error, scratch, snakegait};
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -12,7 +10,7 @@ use std::time::{Duration, Instant};
 /// The smoke config cut to one fast learner on the coarse 5 ms variant: these tests are about
 /// files and processes.
 fn config(dir: &Path, episodes: u32) -> String {
-    let text = common::coarse_smoke(r#"["FI-SORL"]"#, episodes);
+    let text = crate::common::coarse_smoke(r#"["FI-SORL"]"#, episodes);
     let path = dir.join(format!("security_{episodes}.toml"));
     std::fs::write(&path, text).unwrap();
     path.display().to_string()
@@ -272,6 +270,19 @@ fn report_refuses_a_manifest_whose_settings_are_out_of_range() {
             "\"bootstrap_resamples\": 4294967295",
             "report.bootstrap_resamples",
         ),
+        // found by the manifest property test: Fig. 2's ticks never ended, its period divided
+        // by zero
+        (
+            "\"amp_male_deg\": 30.0",
+            "\"amp_male_deg\": 1e308",
+            "gait.amp_male_deg",
+        ),
+        (
+            "\"control_dt_s\": 0.05",
+            "\"control_dt_s\": 1e308",
+            "control_dt_s",
+        ),
+        ("\"episodes\": 24", "\"episodes\": 0", "episodes"),
     ] {
         assert!(manifest.contains(from), "{from}");
         std::fs::write(&manifest_path, manifest.replace(from, to)).unwrap();
@@ -767,14 +778,9 @@ mod properties {
                         // manifest is derived, and none above 10,000 resamples (bounded, slow).
                         accepted.set(accepted.get() + 1);
                         if accepted.get().is_multiple_of(8)
-                            && read.settings.bootstrap_resamples <= 10_000
+                            && read.manifest.report_settings.bootstrap_resamples <= 10_000
                         {
-                            let _ = snakegait::report::derive(
-                                &read.run,
-                                &read.settings,
-                                &read.records,
-                                &read.manifest,
-                            );
+                            let _ = snakegait::report::derive(&read.records, &read.manifest);
                         }
                     }
                     Err(err) => assert_one_line_naming(&err, &folder),

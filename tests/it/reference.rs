@@ -1,9 +1,7 @@
 //! `examples/pipe_agent`, the seat a reference learner (scripts/reference/sb3_dqn.py) takes in this
 //! environment: what crosses the pipe is exactly what a learner inside `snakegait` sees.
 
-mod common;
-
-use common::{experiment, load_config, policy_return, Constant};
+use crate::common::{experiment, load_config, policy_return, Constant};
 use snakegait::env::OBSERVATION_LEN;
 use std::io::{BufRead, BufReader, Write};
 use std::path::PathBuf;

@@ -1,8 +1,6 @@
 //! The deep baselines on problems with known answers (built on the same `Agent` trait as the
 //! robot), and on the real environment against a uniformly random policy.
 
-mod common;
-
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use snakegait::agents::deep::{Dqn, DqnConfig, OnPolicy, OnPolicyConfig};
@@ -173,7 +171,7 @@ fn every_deep_agent_solves_a_short_chain() {
 fn every_deep_agent_beats_a_random_policy_on_the_robot() {
     use snakegait::records::Method;
     let path = "experiments/smoke.toml";
-    let config = common::load_config(
+    let config = crate::common::load_config(
         path,
         &[
             "episodes=200",
@@ -182,9 +180,15 @@ fn every_deep_agent_beats_a_random_policy_on_the_robot() {
             r#"scenarios=[{ name = "w05", schedule = [{ episode = 0, w = 0.5 }] }]"#,
         ],
     );
-    let experiment = common::experiment(&config, path);
+    let experiment = crate::common::experiment(&config, path);
     let actions = config.gait.actions_deg.len();
-    let random = common::policy_return(&experiment, &mut common::Uniform(actions), 0.5, 40, 2);
+    let random = crate::common::policy_return(
+        &experiment,
+        &mut crate::common::Uniform(actions),
+        0.5,
+        40,
+        2,
+    );
     let records = experiment
         .run(&indicatif::ProgressBar::hidden())
         .unwrap()

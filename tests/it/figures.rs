@@ -2,9 +2,7 @@
 //! and holds its series; the page opens in a real headless Chromium with every figure and the
 //! claims table.
 
-mod common;
-
-use common::{scratch, snakegait};
+use crate::common::{scratch, snakegait};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;

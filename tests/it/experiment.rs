@@ -1,9 +1,7 @@
 //! The experiment runner end to end through the binary: determinism across thread counts, forked
 //! scenarios, the results folder's schema, and bad configs.
 
-mod common;
-
-use common::{scratch, snakegait};
+use crate::common::{read_parquet, scratch, snakegait};
 use polars::prelude::*;
 use std::path::Path;
 
@@ -51,12 +49,6 @@ fn read_parquet_csv(path: &Path) -> Vec<Vec<String>> {
                 .collect()
         })
         .collect()
-}
-
-fn read_parquet(path: &Path) -> DataFrame {
-    ParquetReader::new(std::fs::File::open(path).unwrap())
-        .finish()
-        .unwrap()
 }
 
 #[test]

@@ -1,9 +1,7 @@
 //! Learning on the real environment (reduced episodes, fixed seeds): FI-MORL and FI-SORL against
 //! a uniformly random policy and the best constant action, and after a weight change.
 
-mod common;
-
-use common::{policy_return, Constant, Uniform};
+use crate::common::{policy_return, Constant, Uniform};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use snakegait::agents::{Agent, Observation, Transition};
@@ -24,11 +22,11 @@ fn config(overrides: &[&str]) -> ExperimentConfig {
         .into_iter()
         .chain(overrides.iter().copied())
         .collect();
-    common::load_config(CONFIG, &overrides)
+    crate::common::load_config(CONFIG, &overrides)
 }
 
 fn experiment(config: &ExperimentConfig) -> Experiment<'_> {
-    common::experiment(config, CONFIG)
+    crate::common::experiment(config, CONFIG)
 }
 
 fn mean(values: impl Iterator<Item = f64>) -> f64 {
@@ -169,7 +167,7 @@ fn fi_morl_recovers_faster_than_fi_sorl_after_a_change_to_w_09() {
         let by_seed = by_seed(&records, method, 0);
         let to_steady = mean(by_seed.iter().map(|episodes| {
             let returns: Vec<f64> = episodes[300..].iter().map(|r| r.return_u).collect();
-            snakegait::report::tables::episodes_to_steady(&returns, 100, 0.02) as f64
+            snakegait::report::stats::episodes_to_steady(&returns, 100, 0.02) as f64
         }));
         let steady = mean(
             by_seed

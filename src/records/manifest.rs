@@ -1,0 +1,93 @@
+//! `manifest.json` and a shard's `info.json`, one typed struct each, written by the runner and
+//! `merge` and read by `report` and `merge` (README, "Results folder"). Keys are an API: tests
+//! and users read them with any JSON reader.
+
+use super::{Normalization, ReportSettings, RunDescription};
+use serde::{Deserialize, Serialize};
+
+/// One constant action's calibration means.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CalibratedAction {
+    /// Gait frequency F, degrees per control step.
+    pub freq_deg: f64,
+    /// Mean robot power, watts.
+    pub power_w: f64,
+    /// Mean of the objective's velocity, m/s.
+    pub velocity_mps: f64,
+    /// Largest per-joint mean power, watts.
+    pub max_joint_power_w: f64,
+}
+
+/// The calibration of a run: every action's means and the eq. (14) bounds in use.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    /// Per action, in config order (empty when every bound was fixed in the config).
+    #[serde(default)]
+    pub actions: Vec<CalibratedAction>,
+    /// The bounds.
+    pub normalization: Normalization,
+}
+
+/// The integration a run simulated with.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PhysicsInfo {
+    /// Model timestep, seconds.
+    pub timestep_s: f64,
+    /// `Euler`, `RK4` or `implicit`.
+    pub integrator: String,
+    /// Physics steps simulated (a merge: the sum over its shards).
+    pub physics_steps: u64,
+}
+
+/// What a run (or a shard) records about itself before the report: a shard's `info.json`, and
+/// the part of `manifest.json` that `merge` carries over.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunInfo {
+    /// The config file as given on the command line.
+    pub config_file: String,
+    /// `--set` overrides, in order.
+    #[serde(default)]
+    pub overrides: Vec<String>,
+    /// Calibration means and bounds.
+    pub calibration: Calibration,
+    /// Integration (absent from folders written before it was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub physics: Option<PhysicsInfo>,
+    /// A merged folder: the partial folders it came from.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub merged_from: Option<Vec<String>>,
+}
+
+/// Versions of the code that wrote a folder.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Versions {
+    /// snakegait's crate version.
+    pub snakegait: String,
+    /// The linked MuJoCo library's version.
+    pub mujoco: String,
+}
+
+/// `manifest.json`: what a results folder is and how it was made.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// Config file, overrides, calibration, physics, merge.
+    #[serde(flatten)]
+    pub info: RunInfo,
+    /// The resolved config, as the config's own schema writes it.
+    pub config: serde_json::Value,
+    /// Code versions.
+    pub versions: Versions,
+    /// The commit snakegait was built from (embedded at build time; null outside a git checkout).
+    pub git_commit: Option<String>,
+    /// Worker threads (0 for a merge).
+    pub threads: usize,
+    /// Wall time of the run (or the merge), seconds.
+    pub wall_time_s: f64,
+    /// What the records hold.
+    pub records: RunDescription,
+    /// How `report` aggregates them.
+    pub report_settings: ReportSettings,
+}
+
+/// The commit this binary was built from (`build.rs`), if it was built in a git checkout.
+pub const BUILD_COMMIT: Option<&str> = option_env!("SNAKEGAIT_GIT_COMMIT");
