@@ -546,7 +546,7 @@ impl SnakeEnv {
 const MAX_PHYSICS_STEPS_PER_CONTROL: usize = 10_000;
 
 /// The control step must be a whole number of physics steps.
-fn physics_steps_per_control(model: &Model, config: &EnvConfig) -> Result<usize> {
+pub(crate) fn physics_steps_per_control(model: &Model, config: &EnvConfig) -> Result<usize> {
     let ratio = config.control_dt_s / model.timestep();
     let steps = ratio.round();
     if !(model.timestep().is_finite() && model.timestep() > 0.0) {

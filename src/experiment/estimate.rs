@@ -1,7 +1,7 @@
-//! The start-up estimate (README, "Sizes and the start-up estimate"): an upper bound of the
-//! episodes, physics steps and memory a config asks for, computed from the config and the model's
-//! timestep before any simulation, so a run that cannot fit is refused with the keys that size it
-//! instead of growing until the machine gives up.
+//! The start-up estimate (README, "The start-up estimate"): an upper bound of the episodes,
+//! physics steps and memory a config asks for, computed from the config and the model's physics
+//! steps per slot before any simulation, so a run that cannot fit is refused with the keys that
+//! size it instead of growing until the machine gives up.
 
 use super::config::ExperimentConfig;
 use crate::env::OBSERVATION_LEN;
@@ -35,8 +35,9 @@ pub struct Estimate {
 }
 
 impl Estimate {
-    /// The bound of `config` on a model with timestep `timestep_s`, run on `threads` workers.
-    pub fn of(config: &ExperimentConfig, timestep_s: f64, threads: usize) -> Estimate {
+    /// The bound of `config` whose slots are `physics_steps_per_slot` physics steps each
+    /// ([`crate::env::LearningEnv::physics_steps_per_slot`]), run on `threads` workers.
+    pub fn of(config: &ExperimentConfig, physics_steps_per_slot: u64, threads: usize) -> Estimate {
         let methods = config.methods();
         let learners = methods.len() as u64 * u64::from(config.seeds);
         let episodes = u64::from(config.episodes);
@@ -56,8 +57,6 @@ impl Estimate {
         let actions = config.gait.actions_deg.len() as u64;
         let oracle = actions * u64::from(report.oracle_starts);
         let evaluated = training + greedy + front + oracle;
-        let control_steps = (config.env.control_dt_s / timestep_s).round().max(1.0) as u64
-            * config.env.control_steps_per_slot as u64;
         let slots =
             evaluated * config.env.max_slots as u64 + actions * config.calibration.slots as u64;
         let per_learner = methods
@@ -68,7 +67,7 @@ impl Estimate {
         let records = (training + greedy + front) * BYTES_PER_EPISODE_RECORD;
         Estimate {
             episodes: evaluated + actions,
-            physics_steps: slots.saturating_mul(control_steps),
+            physics_steps: slots.saturating_mul(physics_steps_per_slot),
             memory_bytes: records + per_learner * threads.min(learners.max(1) as usize) as u64,
             threads,
         }
@@ -172,7 +171,7 @@ mod tests {
 
     #[test]
     fn the_estimate_of_a_small_config_is_counted_by_hand() {
-        let estimate = Estimate::of(&small(), 0.002, 1);
+        let estimate = Estimate::of(&small(), 10 * 25, 1);
         // 2 learners x 100 episodes; greedy after episodes 50, 100 (and the last): 2 x 3; the
         // front at the one phase end: 2 x (2 weights + the pose episode); oracle 5 actions x 8
         assert_eq!(estimate.episodes, 200 + 6 + 6 + 40 + 5);
@@ -182,14 +181,14 @@ mod tests {
         assert_eq!(estimate.memory_bytes, 212 * 1_000 + 100_000 * 52 * 8);
         // a second worker holds the second learner's buffer
         assert_eq!(
-            Estimate::of(&small(), 0.002, 8).memory_bytes,
+            Estimate::of(&small(), 10 * 25, 8).memory_bytes,
             212 * 1_000 + 2 * 100_000 * 52 * 8
         );
     }
 
     #[test]
     fn the_check_refuses_what_cannot_fit_and_names_the_keys() {
-        let estimate = Estimate::of(&small(), 0.002, 1);
+        let estimate = Estimate::of(&small(), 10 * 25, 1);
         assert!(estimate.check(Some(estimate.memory_bytes)).is_ok());
         let err = estimate
             .check(Some(estimate.memory_bytes - 1))

@@ -189,7 +189,11 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
     if options.progress {
         eprintln!(
             "{}",
-            estimate::Estimate::of(&config, experiment.model().timestep(), threads)
+            estimate::Estimate::of(
+                &config,
+                experiment.new_env()?.physics_steps_per_slot() as u64,
+                threads
+            )
         );
     }
     let normalization = *experiment.normalization();
@@ -465,9 +469,17 @@ pub fn prepare<'a>(
     config_path: &Path,
 ) -> Result<(runner::Experiment<'a>, Vec<ActionSummary>)> {
     let model = config.load_model(config_path)?;
-    estimate::Estimate::of(config, model.timestep(), rayon::current_num_threads())
-        .check(estimate::machine_memory_bytes())
-        .map_err(|err| err.in_config(config_path))?;
+    let env = config.env_config()?;
+    let physics_steps_per_slot = crate::env::physics_steps_per_control(&model, &env)
+        .map_err(|err| err.in_config(config_path))?
+        * env.control_steps_per_slot;
+    estimate::Estimate::of(
+        config,
+        physics_steps_per_slot as u64,
+        rayon::current_num_threads(),
+    )
+    .check(estimate::machine_memory_bytes())
+    .map_err(|err| err.in_config(config_path))?;
     let (summaries, normalization) = calibration::calibrate(config, config_path, &model)?;
     Ok((
         runner::Experiment::new(config, model, normalization)?,

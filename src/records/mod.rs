@@ -237,6 +237,35 @@ pub const MAX_EPISODES: u32 = 1_000_000;
 /// Most scenarios a description read from a manifest may have.
 pub const MAX_SCENARIOS: usize = 1_000;
 
+/// The rule every action set meets, in a config (`gait.actions_deg`) and in a manifest's
+/// description (`setup.actions_deg`): 1 to [`crate::agents::nn::MAX_ACTIONS`] frequencies, each in
+/// (0, [`crate::robot::MAX_ACTION_DEG`]] degrees per control step.
+pub fn validate_actions(key: &str, actions: &[f64]) -> crate::error::Result<()> {
+    use crate::agents::nn::MAX_ACTIONS;
+    use crate::robot::MAX_ACTION_DEG;
+    crate::ensure!(
+        !actions.is_empty(),
+        key,
+        "[]",
+        "name at least one frequency"
+    );
+    crate::ensure!(
+        actions.len() <= MAX_ACTIONS,
+        key,
+        format!("{} actions", actions.len()),
+        "at most {MAX_ACTIONS} actions"
+    );
+    for (index, &freq) in actions.iter().enumerate() {
+        crate::ensure!(
+            freq > 0.0 && freq <= MAX_ACTION_DEG,
+            format!("{key}[{index}]"),
+            freq,
+            "must be a positive frequency of at most {MAX_ACTION_DEG} deg per control step"
+        );
+    }
+    Ok(())
+}
+
 impl RunDescription {
     /// Checks a description read from a file against the rules its config met (names, sizes,
     /// schedules, the figures' set-up), so that nothing a crafted manifest holds can hang,
@@ -317,23 +346,7 @@ impl RunDescription {
         let setup = &self.setup;
         setup.gait.validate()?;
         setup.fuzzy.validate()?;
-        let actions = &setup.actions_deg;
-        ensure!(
-            (1..=crate::agents::nn::MAX_ACTIONS).contains(&actions.len()),
-            "setup.actions_deg",
-            format!("{} actions", actions.len()),
-            "must be 1 to {} actions",
-            crate::agents::nn::MAX_ACTIONS
-        );
-        for (index, &freq) in actions.iter().enumerate() {
-            ensure!(
-                freq > 0.0 && freq <= crate::robot::MAX_ACTION_DEG,
-                format!("setup.actions_deg[{index}]"),
-                freq,
-                "must be in (0, {}] deg per control step",
-                crate::robot::MAX_ACTION_DEG
-            );
-        }
+        validate_actions("setup.actions_deg", &setup.actions_deg)?;
         ensure!(
             setup.control_dt_s > 0.0 && setup.control_dt_s <= crate::robot::MAX_CONTROL_DT_S,
             "setup.control_dt_s",

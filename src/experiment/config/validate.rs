@@ -6,7 +6,6 @@
 
 use super::{ExperimentConfig, ScenarioConfig};
 use crate::agents::deep::{DqnConfig, OnPolicyConfig};
-use crate::agents::nn::MAX_ACTIONS;
 use crate::agents::tabular::TabularConfig;
 use crate::error::Result;
 use crate::records::{is_identifier, Method, IDENTIFIER_RULE};
@@ -322,32 +321,7 @@ impl ExperimentConfig {
     }
 
     fn validate_actions(&self) -> Result<()> {
-        let actions = &self.gait.actions_deg;
-        first_violation([
-            rule(
-                "gait.actions_deg",
-                "[]",
-                !actions.is_empty(),
-                "name at least one frequency",
-            ),
-            rule(
-                "gait.actions_deg",
-                format!("{} actions", actions.len()),
-                actions.len() <= MAX_ACTIONS,
-                format!("at most {MAX_ACTIONS} actions"),
-            ),
-        ])?;
-        first_violation(actions.iter().enumerate().map(|(index, &freq)| {
-            rule(
-                format!("gait.actions_deg[{index}]"),
-                freq,
-                positive(freq) && freq <= crate::robot::MAX_ACTION_DEG,
-                format!(
-                    "must be a positive frequency of at most {} deg per control step",
-                    crate::robot::MAX_ACTION_DEG
-                ),
-            )
-        }))
+        crate::records::validate_actions("gait.actions_deg", &self.gait.actions_deg)
     }
 
     fn validate_calibration(&self) -> Result<()> {
