@@ -172,7 +172,7 @@ pub fn agents(config_path: &std::path::Path, episodes: usize) -> Result<Vec<Agen
         .into_iter()
         .map(|method| {
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-            let mut agent = experiment.new_agent(method, &config.tabular, &mut rng);
+            let mut agent = experiment.new_agent(method, &config.tabular, &mut rng)?;
             let mut env = experiment.new_env()?;
             let mut times = runner::SlotTimes::default();
             for _ in 0..episodes {

@@ -7,9 +7,11 @@
 //! The discount is 0.9 for all, the tabular learners' value, so every method discounts the same
 //! per-slot objective.
 
-use super::nn::{self, Activation, Adam, Mlp, MlpGrads};
+use super::nn::{self, Activation, Adam, Mlp, MlpGrads, Workspace};
+use super::{check_at_least_one, check_discount, check_positive, check_unit_interval};
 use super::{Agent, Observation, Transition};
 use crate::env::OBSERVATION_LEN;
+use crate::error::Result;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -70,6 +72,27 @@ impl Default for DqnConfig {
     }
 }
 
+impl DqnConfig {
+    /// Checks every value, naming keys under `dqn`.
+    pub fn validate(&self) -> Result<()> {
+        let key = |field: &str| format!("dqn.{field}");
+        check_positive(key("learning_rate"), self.learning_rate)?;
+        check_discount(key("gamma"), self.gamma)?;
+        check_positive(key("max_grad_norm"), self.max_grad_norm)?;
+        check_at_least_one(key("buffer_size"), self.buffer_size as u64)?;
+        crate::ensure!(
+            self.batch_size >= 1 && self.batch_size <= self.buffer_size,
+            key("batch_size"),
+            self.batch_size,
+            "must be in 1..=buffer_size"
+        );
+        check_at_least_one(key("train_freq"), self.train_freq)?;
+        check_at_least_one(key("target_update_interval"), self.target_update_interval)?;
+        check_unit_interval(key("exploration_initial_eps"), self.exploration_initial_eps)?;
+        check_unit_interval(key("exploration_final_eps"), self.exploration_final_eps)
+    }
+}
+
 /// One stored transition.
 #[derive(Debug, Clone, Copy)]
 struct Stored {
@@ -88,6 +111,7 @@ pub struct Dqn {
     target: Mlp,
     adam: Adam,
     grads: MlpGrads,
+    workspace: Workspace,
     buffer: Vec<Stored>,
     next_slot: usize,
     slots: u64,
@@ -95,14 +119,18 @@ pub struct Dqn {
 }
 
 impl Dqn {
-    /// Q and target networks (ReLU, SB3's DQN default) initialised from `rng`.
-    pub fn new(config: DqnConfig, actions: usize, rng: &mut ChaCha8Rng) -> Dqn {
+    /// Q and target networks (ReLU, SB3's DQN default) initialised from `rng`; `config` is
+    /// validated first (a zero `train_freq` or `batch_size` would fail later inside `learn`).
+    pub fn new(config: DqnConfig, actions: usize, rng: &mut ChaCha8Rng) -> Result<Dqn> {
+        config.validate()?;
+        super::check_action_count(actions)?;
         let q = Mlp::new(&layer_sizes(actions), Activation::Relu, 1.0, rng);
         let mut target = q.clone();
         target.copy_params_from(&q);
-        Dqn {
+        Ok(Dqn {
             adam: Adam::new(&q, config.learning_rate),
             grads: q.zero_grads(),
+            workspace: q.workspace(),
             buffer: Vec::with_capacity(config.buffer_size.min(1 << 16)),
             next_slot: 0,
             slots: 0,
@@ -110,7 +138,7 @@ impl Dqn {
             config,
             q,
             target,
-        }
+        })
     }
 
     fn epsilon(&self) -> f64 {
@@ -127,14 +155,15 @@ impl Dqn {
             let future = if sample.terminal {
                 0.0
             } else {
-                self.target.forward(&sample.next).max()
+                self.target.forward(&sample.next, &mut self.workspace).max()
             };
             let target = sample.reward + self.config.gamma * future;
-            let q = self.q.forward(&sample.observation)[sample.action];
+            let q = self.q.forward(&sample.observation, &mut self.workspace)[sample.action];
             let (_, dq) = nn::huber(q, target);
             self.grad_out.fill(0.0);
             self.grad_out[sample.action] = dq;
-            self.q.backward(&self.grad_out, &mut self.grads);
+            self.q
+                .backward(&mut self.workspace, &self.grad_out, &mut self.grads);
         }
         self.grads.scale(1.0 / batch as f64);
         self.grads.clip_norm(self.config.max_grad_norm);
@@ -147,14 +176,15 @@ impl Agent for Dqn {
         if rng.random::<f64>() < self.epsilon() {
             rng.random_range(0..self.q.outputs())
         } else {
-            crate::math::argmax(self.q.forward(&observation.continuous).iter().copied())
+            let q = self.q.forward(&observation.continuous, &mut self.workspace);
+            crate::math::argmax(q.iter().copied())
         }
     }
 
-    /// Evaluation only: copies the network to run a forward pass without touching its buffers.
+    /// Evaluation only: a fresh workspace (four short vectors), so training's buffers and the
+    /// network are untouched.
     fn greedy_action(&self, observation: &Observation, _weight: f64) -> usize {
-        let mut q = self.q.clone();
-        crate::math::argmax(q.forward(&observation.continuous).iter().copied())
+        self.q.argmax_output(&observation.continuous)
     }
 
     fn learn(&mut self, t: &Transition<'_>, _weight: f64, rng: &mut ChaCha8Rng) {
@@ -287,6 +317,32 @@ impl OnPolicyConfig {
     }
 }
 
+impl OnPolicyConfig {
+    /// Checks every value, naming keys under `section` (`ppo`, `ac` or `vpg`).
+    pub fn validate(&self, section: &str) -> Result<()> {
+        let key = |field: &str| format!("{section}.{field}");
+        check_positive(key("learning_rate"), self.learning_rate)?;
+        check_discount(key("gamma"), self.gamma)?;
+        check_positive(key("max_grad_norm"), self.max_grad_norm)?;
+        check_positive(key("value_learning_rate"), self.value_learning_rate)?;
+        check_unit_interval(key("gae_lambda"), self.gae_lambda)?;
+        crate::ensure!(
+            self.clip_range >= 0.0 && self.clip_range < 1.0,
+            key("clip_range"),
+            self.clip_range,
+            "must be in [0, 1)"
+        );
+        check_at_least_one(key("n_epochs"), self.n_epochs as u64)?;
+        crate::ensure!(
+            self.ent_coef >= 0.0 && self.ent_coef.is_finite(),
+            key("ent_coef"),
+            self.ent_coef,
+            "must be >= 0"
+        );
+        Ok(())
+    }
+}
+
 /// One slot of a rollout.
 #[derive(Debug, Clone, Copy)]
 struct Step {
@@ -312,6 +368,8 @@ pub struct OnPolicy {
     value_adam: Adam,
     policy_grads: MlpGrads,
     value_grads: MlpGrads,
+    policy_workspace: Workspace,
+    value_workspace: Workspace,
     rollout: Vec<Step>,
     pending: Option<(f64, f64)>,
     grad_logits: Vec<f64>,
@@ -321,14 +379,19 @@ pub struct OnPolicy {
 
 impl OnPolicy {
     /// Networks initialised from `rng`; the policy head starts near uniform (gain 0.01, as SB3).
-    pub fn new(config: OnPolicyConfig, actions: usize, rng: &mut ChaCha8Rng) -> OnPolicy {
+    /// `config` is validated first, its keys named under `on_policy`.
+    pub fn new(config: OnPolicyConfig, actions: usize, rng: &mut ChaCha8Rng) -> Result<OnPolicy> {
+        config.validate("on_policy")?;
+        super::check_action_count(actions)?;
         let policy = Mlp::new(&layer_sizes(actions), Activation::Tanh, 0.01, rng);
         let value = Mlp::new(&layer_sizes(1), Activation::Tanh, 1.0, rng);
-        OnPolicy {
+        Ok(OnPolicy {
             policy_adam: Adam::new(&policy, config.learning_rate),
             value_adam: Adam::new(&value, config.value_learning_rate),
             policy_grads: policy.zero_grads(),
             value_grads: value.zero_grads(),
+            policy_workspace: policy.workspace(),
+            value_workspace: value.workspace(),
             rollout: Vec::with_capacity(config.n_steps.max(64)),
             pending: None,
             grad_logits: vec![0.0; actions],
@@ -337,7 +400,11 @@ impl OnPolicy {
             config,
             policy,
             value,
-        }
+        })
+    }
+
+    fn value_of(&mut self, observation: &[f64]) -> f64 {
+        self.value.forward(observation, &mut self.value_workspace)[0]
     }
 
     /// GAE(lambda) advantages and returns over the rollout; chains break at episode ends, which
@@ -407,7 +474,9 @@ impl OnPolicy {
             let step = self.rollout[i];
             if train_policy {
                 let advantage = (step.advantage - mean) / sd;
-                let out = self.policy.forward(&step.observation);
+                let out = self
+                    .policy
+                    .forward(&step.observation, &mut self.policy_workspace);
                 self.logits.copy_from_slice(out.as_slice());
                 let logits = &self.logits;
                 if self.config.clip_range > 0.0 {
@@ -429,13 +498,19 @@ impl OnPolicy {
                         &mut self.grad_logits,
                     );
                 }
-                self.policy
-                    .backward(&self.grad_logits, &mut self.policy_grads);
+                self.policy.backward(
+                    &mut self.policy_workspace,
+                    &self.grad_logits,
+                    &mut self.policy_grads,
+                );
             }
             if train_value {
-                let v = self.value.forward(&step.observation)[0];
+                let v = self
+                    .value
+                    .forward(&step.observation, &mut self.value_workspace)[0];
                 let (_, dv) = nn::mse(v, step.ret);
-                self.value.backward(&[dv], &mut self.value_grads);
+                self.value
+                    .backward(&mut self.value_workspace, &[dv], &mut self.value_grads);
             }
         }
         let scale = 1.0 / indices.len() as f64;
@@ -454,35 +529,36 @@ impl OnPolicy {
 
 impl Agent for OnPolicy {
     fn act(&mut self, observation: &Observation, _weight: f64, rng: &mut ChaCha8Rng) -> usize {
-        let logits = self.policy.forward(&observation.continuous);
+        let logits = self
+            .policy
+            .forward(&observation.continuous, &mut self.policy_workspace);
         let (action, log_prob) = nn::sample_categorical(logits.as_slice(), rng);
-        let value = self.value.forward(&observation.continuous)[0];
+        let value = self.value_of(&observation.continuous);
         self.pending = Some((log_prob, value));
         action
     }
 
-    /// Evaluation only: copies the network to run a forward pass without touching its buffers.
+    /// Evaluation only: a fresh workspace, so training's buffers and the network are untouched.
     fn greedy_action(&self, observation: &Observation, _weight: f64) -> usize {
-        let mut policy = self.policy.clone();
-        crate::math::argmax(policy.forward(&observation.continuous).iter().copied())
+        self.policy.argmax_output(&observation.continuous)
     }
 
     fn learn(&mut self, t: &Transition<'_>, _weight: f64, rng: &mut ChaCha8Rng) {
         let (log_prob, value) = match self.pending.take() {
             Some(pending) => pending,
             None => {
-                let logp = nn::log_prob(
-                    self.policy.forward(&t.observation.continuous).as_slice(),
-                    t.action,
-                );
-                (logp, self.value.forward(&t.observation.continuous)[0])
+                let logits = self
+                    .policy
+                    .forward(&t.observation.continuous, &mut self.policy_workspace);
+                let logp = nn::log_prob(logits.as_slice(), t.action);
+                (logp, self.value_of(&t.observation.continuous))
             }
         };
         let end_value = t.episode_end.then(|| {
             if t.terminal {
                 0.0
             } else {
-                self.value.forward(&t.next_observation.continuous)[0]
+                self.value_of(&t.next_observation.continuous)
             }
         });
         self.rollout.push(Step {
@@ -503,7 +579,7 @@ impl Agent for OnPolicy {
             let last_value = if t.terminal {
                 0.0
             } else {
-                self.value.forward(&t.next_observation.continuous)[0]
+                self.value_of(&t.next_observation.continuous)
             };
             self.update(last_value, rng);
         }

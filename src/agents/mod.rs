@@ -9,7 +9,49 @@ pub mod nn;
 pub mod tabular;
 
 pub use crate::env::Observation;
+use crate::error::Result;
 use rand_chacha::ChaCha8Rng;
+
+/// A learner's action count must fit the policy heads' fixed buffers.
+fn check_action_count(actions: usize) -> Result<()> {
+    crate::ensure!(
+        (1..=nn::MAX_ACTIONS).contains(&actions),
+        "gait.actions_deg",
+        format!("{actions} actions"),
+        "must hold 1 to {} actions",
+        nn::MAX_ACTIONS
+    );
+    Ok(())
+}
+
+/// A discount factor in `[0, 1)`, named by its dotted key.
+fn check_discount(key: String, gamma: f64) -> Result<()> {
+    crate::ensure!((0.0..1.0).contains(&gamma), key, gamma, "must be in [0, 1)");
+    Ok(())
+}
+
+/// A finite positive value (learning rates, clip norms), named by its dotted key.
+fn check_positive(key: String, value: f64) -> Result<()> {
+    crate::ensure!(
+        value.is_finite() && value > 0.0,
+        key,
+        value,
+        "must be positive"
+    );
+    Ok(())
+}
+
+/// A probability in `[0, 1]`, named by its dotted key.
+fn check_unit_interval(key: String, value: f64) -> Result<()> {
+    crate::ensure!((0.0..=1.0).contains(&value), key, value, "must be in [0, 1]");
+    Ok(())
+}
+
+/// A count of at least one, named by its dotted key.
+fn check_at_least_one(key: String, value: u64) -> Result<()> {
+    crate::ensure!(value >= 1, key, value, "must be at least 1");
+    Ok(())
+}
 
 /// One slot's experience.
 #[derive(Debug, Clone, PartialEq)]

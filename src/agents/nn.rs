@@ -89,29 +89,54 @@ impl Dense {
 }
 
 /// A multilayer perceptron: dense layers with `activation` between them and a linear output.
+///
+/// The network holds only parameters; the activations a backward pass needs live in a
+/// [`Workspace`], so a forward pass takes `&self` (as candle-nn's `forward(&self)`) and one
+/// network can be evaluated from several places without copying it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mlp {
     /// The layers, input first.
     pub layers: Vec<Dense>,
     /// Hidden nonlinearity.
     pub activation: Activation,
+}
+
+/// Buffers of one forward and backward pass through an [`Mlp`], allocated once and reused.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Workspace {
     /// Layer inputs of the last forward pass (`acts[0]` is the network input).
     acts: Vec<DVector<f64>>,
-    /// Pre-activations of the last forward pass.
+    /// Pre-activations of the last forward pass (the last one is the output).
     pre: Vec<DVector<f64>>,
     /// Backward scratch: gradient w.r.t. each layer's output and input.
     grad_out: Vec<DVector<f64>>,
 }
 
+impl Workspace {
+    /// Output of the last forward pass.
+    pub fn output(&self) -> &DVector<f64> {
+        &self.pre[self.pre.len() - 1]
+    }
+
+    /// `dL/d(input)` of the last backward pass.
+    pub fn input_gradient(&self) -> &DVector<f64> {
+        &self.grad_out[0]
+    }
+}
+
 impl Mlp {
     /// `sizes = [inputs, hidden..., outputs]`; the last layer's initial weights are scaled by
     /// `output_gain` (small for policy heads, as Stable-Baselines3 does).
+    ///
+    /// # Panics
+    /// If `sizes` has fewer than two entries (a network needs an input and an output).
     pub fn new(
         sizes: &[usize],
         activation: Activation,
         output_gain: f64,
         rng: &mut ChaCha8Rng,
     ) -> Mlp {
+        assert!(sizes.len() >= 2, "an Mlp needs input and output sizes");
         let last = sizes.len() - 2;
         let layers: Vec<Dense> = sizes
             .windows(2)
@@ -125,18 +150,22 @@ impl Mlp {
                 )
             })
             .collect();
-        let acts = sizes[..sizes.len() - 1]
-            .iter()
-            .map(|&n| DVector::zeros(n))
-            .collect();
-        let pre = sizes[1..].iter().map(|&n| DVector::zeros(n)).collect();
-        let grad_out = sizes.iter().map(|&n| DVector::zeros(n)).collect();
-        Mlp {
-            layers,
-            activation,
-            acts,
-            pre,
-            grad_out,
+        Mlp { layers, activation }
+    }
+
+    /// Buffers shaped for this network.
+    #[must_use]
+    pub fn workspace(&self) -> Workspace {
+        let inputs = self.layers.iter().map(|l| l.w.ncols());
+        let outputs = self.layers.iter().map(|l| l.b.len());
+        Workspace {
+            acts: inputs.clone().map(DVector::zeros).collect(),
+            pre: outputs.clone().map(DVector::zeros).collect(),
+            grad_out: inputs
+                .take(1)
+                .chain(outputs)
+                .map(DVector::zeros)
+                .collect(),
         }
     }
 
@@ -145,38 +174,40 @@ impl Mlp {
         self.layers.last().map_or(0, |l| l.b.len())
     }
 
-    /// Forward pass; the output stays in the network (see [`Mlp::output`]) for the backward pass.
-    pub fn forward(&mut self, input: &[f64]) -> &DVector<f64> {
-        self.acts[0].copy_from_slice(input);
+    /// Forward pass into `workspace` (which keeps it for [`Mlp::backward`]); returns the output.
+    pub fn forward<'w>(&self, input: &[f64], workspace: &'w mut Workspace) -> &'w DVector<f64> {
+        let ws = workspace;
+        ws.acts[0].copy_from_slice(input);
         let last = self.layers.len() - 1;
-        for i in 0..self.layers.len() {
-            let (before, after) = self.acts.split_at_mut(i + 1);
-            self.layers[i].forward(&before[i], &mut self.pre[i]);
+        for (i, layer) in self.layers.iter().enumerate() {
+            let (before, after) = ws.acts.split_at_mut(i + 1);
+            layer.forward(&before[i], &mut ws.pre[i]);
             if i < last {
-                let next = &mut after[0];
-                for (y, x) in next.iter_mut().zip(self.pre[i].iter()) {
+                for (y, x) in after[0].iter_mut().zip(ws.pre[i].iter()) {
                     *y = self.activation.apply(*x);
                 }
             }
         }
-        &self.pre[last]
+        &ws.pre[last]
     }
 
-    /// Output of the last forward pass.
-    pub fn output(&self) -> &DVector<f64> {
-        &self.pre[self.layers.len() - 1]
+    /// Index of the largest output for `input` (first on ties), with a workspace of its own.
+    pub fn argmax_output(&self, input: &[f64]) -> usize {
+        let mut workspace = self.workspace();
+        crate::math::argmax(self.forward(input, &mut workspace).iter().copied())
     }
 
-    /// Backward pass for the last forward pass: accumulates parameter gradients into `grads` given
-    /// `dL/d(output)`.
-    pub fn backward(&mut self, grad_output: &[f64], grads: &mut MlpGrads) {
+    /// Backward pass for the last forward pass in `workspace`: accumulates parameter gradients
+    /// into `grads` given `dL/d(output)`.
+    pub fn backward(&self, workspace: &mut Workspace, grad_output: &[f64], grads: &mut MlpGrads) {
+        let ws = workspace;
         let n = self.layers.len();
-        self.grad_out[n].copy_from_slice(grad_output);
+        ws.grad_out[n].copy_from_slice(grad_output);
         for i in (0..n).rev() {
             if i < n - 1 {
                 // through the activation that produced layer i+1's input
-                let (pre, act) = (&self.pre[i], &self.acts[i + 1]);
-                for ((g, x), y) in self.grad_out[i + 1]
+                let (pre, act) = (&ws.pre[i], &ws.acts[i + 1]);
+                for ((g, x), y) in ws.grad_out[i + 1]
                     .iter_mut()
                     .zip(pre.iter())
                     .zip(act.iter())
@@ -184,12 +215,13 @@ impl Mlp {
                     *g *= self.activation.derivative(*x, *y);
                 }
             }
-            let (low, high) = self.grad_out.split_at_mut(i + 1);
-            self.layers[i].backward(&self.acts[i], &high[0], &mut grads.layers[i], &mut low[i]);
+            let (low, high) = ws.grad_out.split_at_mut(i + 1);
+            self.layers[i].backward(&ws.acts[i], &high[0], &mut grads.layers[i], &mut low[i]);
         }
     }
 
     /// Zero gradients shaped like this network.
+    #[must_use]
     pub fn zero_grads(&self) -> MlpGrads {
         MlpGrads {
             layers: self.layers.iter().map(Dense::zeros_like).collect(),
@@ -459,22 +491,23 @@ mod tests {
         let mut net = Mlp::new(&[4, 6, 5, 3], activation, 1.0, &mut rng);
         let x = random_vec(4, &mut rng);
         let weights = random_vec(3, &mut rng);
-        let loss = |net: &mut Mlp, x: &[f64]| -> f64 {
-            net.forward(x)
+        let mut ws = net.workspace();
+        let loss = |net: &Mlp, x: &[f64]| -> f64 {
+            net.forward(x, &mut net.workspace())
                 .iter()
                 .zip(&weights)
                 .map(|(y, w)| w * y * y)
                 .sum()
         };
-        net.forward(&x);
-        let grad_out: Vec<f64> = net
+        net.forward(&x, &mut ws);
+        let grad_out: Vec<f64> = ws
             .output()
             .iter()
             .zip(&weights)
             .map(|(y, w)| 2.0 * w * y)
             .collect();
         let mut grads = net.zero_grads();
-        net.backward(&grad_out, &mut grads);
+        net.backward(&mut ws, &grad_out, &mut grads);
         /// A layer's weights (`bias = false`) or biases as one flat slice.
         fn params(layer: &mut Dense, bias: bool) -> &mut [f64] {
             if bias {
@@ -492,7 +525,7 @@ mod tests {
                         |v| {
                             let mut probe = net.clone();
                             params(&mut probe.layers[l], bias)[idx] = v;
-                            loss(&mut probe, &x)
+                            loss(&probe, &x)
                         },
                         at,
                     );
@@ -505,18 +538,18 @@ mod tests {
             }
         }
         // input gradient, as a dense layer hands it back
-        net.forward(&x);
-        net.backward(&grad_out, &mut grads);
+        net.forward(&x, &mut ws);
+        net.backward(&mut ws, &grad_out, &mut grads);
         for i in 0..x.len() {
             let n = numeric(
                 |v| {
                     let mut probe = x.clone();
                     probe[i] = v;
-                    loss(&mut net.clone(), &probe)
+                    loss(&net, &probe)
                 },
                 x[i],
             );
-            assert_close(net.grad_out[0][i], n, &format!("{activation:?} input {i}"));
+            assert_close(ws.input_gradient()[i], n, &format!("{activation:?} input {i}"));
         }
     }
 

@@ -2,6 +2,7 @@
 //! fuzzy states.
 
 use super::{Agent, Observation, Transition};
+use crate::error::Result;
 use crate::fuzzy::N_STATES;
 use crate::math::argmax;
 use rand::Rng;
@@ -46,6 +47,28 @@ impl Default for TabularConfig {
             init_scale: 10.0,
             bootstrap: Bootstrap::PerObjective,
         }
+    }
+}
+
+impl TabularConfig {
+    /// Checks every value, naming keys under `section` (e.g. `tabular`).
+    pub fn validate(&self, section: &str) -> Result<()> {
+        let key = |field: &str| format!("{section}.{field}");
+        crate::ensure!(
+            self.alpha > 0.0 && self.alpha <= 1.0,
+            key("alpha"),
+            self.alpha,
+            "must be in (0, 1]"
+        );
+        super::check_discount(key("gamma"), self.gamma)?;
+        super::check_unit_interval(key("epsilon"), self.epsilon)?;
+        crate::ensure!(
+            self.init_scale >= 0.0 && self.init_scale.is_finite(),
+            key("init_scale"),
+            self.init_scale,
+            "must be >= 0"
+        );
+        Ok(())
     }
 }
 
@@ -104,14 +127,16 @@ pub struct FiMorl {
 }
 
 impl FiMorl {
-    /// Both tables randomly initialised from `rng`.
-    pub fn new(config: TabularConfig, actions: usize, rng: &mut ChaCha8Rng) -> FiMorl {
+    /// Both tables randomly initialised from `rng`; `config` is validated first.
+    pub fn new(config: TabularConfig, actions: usize, rng: &mut ChaCha8Rng) -> Result<FiMorl> {
+        config.validate("tabular")?;
+        super::check_action_count(actions)?;
         let q1 = QTable::random(actions, config.init_scale, rng);
         let q2 = QTable::random(actions, config.init_scale, rng);
-        FiMorl {
+        Ok(FiMorl {
             config,
             tables: [q1, q2],
-        }
+        })
     }
 
     /// `w Q1(s, .) + (1 - w) Q2(s, .)`.
@@ -187,10 +212,12 @@ pub struct FiSorl {
 }
 
 impl FiSorl {
-    /// The table randomly initialised from `rng`.
-    pub fn new(config: TabularConfig, actions: usize, rng: &mut ChaCha8Rng) -> FiSorl {
+    /// The table randomly initialised from `rng`; `config` is validated first.
+    pub fn new(config: TabularConfig, actions: usize, rng: &mut ChaCha8Rng) -> Result<FiSorl> {
+        config.validate("tabular")?;
+        super::check_action_count(actions)?;
         let table = QTable::random(actions, config.init_scale, rng);
-        FiSorl { config, table }
+        Ok(FiSorl { config, table })
     }
 
     /// The Q-table.
@@ -271,7 +298,7 @@ mod tests {
             epsilon: 0.3,
             ..TabularConfig::default()
         };
-        let mut agent = FiMorl::new(config, 5, &mut rng);
+        let mut agent = FiMorl::new(config, 5, &mut rng).unwrap();
         for _ in 0..2000 {
             pull(&mut agent, 0.5, &mut rng);
         }
@@ -286,7 +313,7 @@ mod tests {
             epsilon: 0.3,
             ..TabularConfig::default()
         };
-        let mut agent = FiSorl::new(config, 5, &mut rng);
+        let mut agent = FiSorl::new(config, 5, &mut rng).unwrap();
         for _ in 0..2000 {
             pull(&mut agent, 0.9, &mut rng);
         }
@@ -308,7 +335,7 @@ mod tests {
             init_scale: 0.0,
             ..TabularConfig::default()
         };
-        let mut agent = FiMorl::new(config, 5, &mut rng);
+        let mut agent = FiMorl::new(config, 5, &mut rng).unwrap();
         let (obs, next) = (
             Observation::initial(),
             Observation {

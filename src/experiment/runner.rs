@@ -331,7 +331,7 @@ impl<'a> Experiment<'a> {
     fn new_learner(&self, method: Method, seed: u32, tabular: &TabularConfig) -> Result<Learner> {
         let mut rng =
             ChaCha8Rng::seed_from_u64(task_seed(self.config.experiment_seed, method, seed));
-        let agent = self.new_agent(method, tabular, &mut rng);
+        let agent = self.new_agent(method, tabular, &mut rng)?;
         Ok(Learner {
             env: self.new_env()?,
             agent,
@@ -345,16 +345,16 @@ impl<'a> Experiment<'a> {
         method: Method,
         tabular: &TabularConfig,
         rng: &mut ChaCha8Rng,
-    ) -> Box<dyn Agent> {
+    ) -> Result<Box<dyn Agent>> {
         let actions = self.config.gait.actions_deg.len();
-        match method {
-            Method::FiMorl => Box::new(FiMorl::new(tabular.clone(), actions, rng)),
-            Method::FiSorl => Box::new(FiSorl::new(tabular.clone(), actions, rng)),
-            Method::Dqn => Box::new(Dqn::new(self.config.dqn.clone(), actions, rng)),
-            Method::Ppo => Box::new(OnPolicy::new(self.config.ppo.clone(), actions, rng)),
-            Method::Ac => Box::new(OnPolicy::new(self.config.ac.clone(), actions, rng)),
-            Method::Vpg => Box::new(OnPolicy::new(self.config.vpg.clone(), actions, rng)),
-        }
+        Ok(match method {
+            Method::FiMorl => Box::new(FiMorl::new(tabular.clone(), actions, rng)?),
+            Method::FiSorl => Box::new(FiSorl::new(tabular.clone(), actions, rng)?),
+            Method::Dqn => Box::new(Dqn::new(self.config.dqn.clone(), actions, rng)?),
+            Method::Ppo => Box::new(OnPolicy::new(self.config.ppo.clone(), actions, rng)?),
+            Method::Ac => Box::new(OnPolicy::new(self.config.ac.clone(), actions, rng)?),
+            Method::Vpg => Box::new(OnPolicy::new(self.config.vpg.clone(), actions, rng)?),
+        })
     }
 
     /// Runs the group's shared episodes from `start`, then forks into the groups that diverge.

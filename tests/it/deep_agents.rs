@@ -93,6 +93,30 @@ fn train<P: Problem>(problem: &mut P, agent: &mut dyn Agent, slots: usize, rng: 
     }
 }
 
+#[test]
+fn constructors_refuse_settings_that_would_fail_inside_learning() {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let zero_freq = DqnConfig {
+        train_freq: 0,
+        ..DqnConfig::default()
+    };
+    let err = Dqn::new(zero_freq, 5, &mut rng).unwrap_err().to_string();
+    assert!(err.contains("dqn.train_freq: 0"), "{err}");
+    let err = Dqn::new(DqnConfig::default(), 0, &mut rng)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("0 actions"), "{err}");
+    let no_epochs = OnPolicyConfig {
+        n_epochs: 0,
+        ..OnPolicyConfig::ppo()
+    };
+    let err = OnPolicy::new(no_epochs, 5, &mut rng)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("on_policy.n_epochs: 0"), "{err}");
+    assert!(Dqn::new(DqnConfig::default(), 5, &mut rng).is_ok());
+}
+
 fn agents(actions: usize, rng: &mut ChaCha8Rng) -> Vec<(&'static str, Box<dyn Agent>)> {
     vec![
         (
@@ -105,7 +129,8 @@ fn agents(actions: usize, rng: &mut ChaCha8Rng) -> Vec<(&'static str, Box<dyn Ag
                 },
                 actions,
                 rng,
-            )),
+            )
+            .expect("a valid config")),
         ),
         (
             "PPO",
@@ -117,11 +142,12 @@ fn agents(actions: usize, rng: &mut ChaCha8Rng) -> Vec<(&'static str, Box<dyn Ag
                 },
                 actions,
                 rng,
-            )),
+            )
+            .expect("a valid config")),
         ),
         (
             "AC",
-            Box::new(OnPolicy::new(OnPolicyConfig::ac(), actions, rng)),
+            Box::new(OnPolicy::new(OnPolicyConfig::ac(), actions, rng).expect("a valid config")),
         ),
         (
             "VPG",
@@ -132,7 +158,8 @@ fn agents(actions: usize, rng: &mut ChaCha8Rng) -> Vec<(&'static str, Box<dyn Ag
                 },
                 actions,
                 rng,
-            )),
+            )
+            .expect("a valid config")),
         ),
     ]
 }

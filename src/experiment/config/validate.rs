@@ -5,8 +5,6 @@
 //! memberships' are theirs, called from here rather than repeated.
 
 use super::{ExperimentConfig, ScenarioConfig};
-use crate::agents::deep::{DqnConfig, OnPolicyConfig};
-use crate::agents::tabular::TabularConfig;
 use crate::error::Result;
 use crate::records::{is_identifier, Method, IDENTIFIER_RULE};
 
@@ -35,16 +33,8 @@ fn first_violation(rules: impl IntoIterator<Item = Rule>) -> Result<()> {
     }
 }
 
-fn positive(v: f64) -> bool {
-    v.is_finite() && v > 0.0
-}
-
 fn unit_interval(v: f64) -> bool {
     (0.0..=1.0).contains(&v)
-}
-
-fn discount(v: f64) -> bool {
-    (0.0..1.0).contains(&v)
 }
 
 /// Upper bounds of every size a user sets (README, key table): far above any run this project
@@ -192,16 +182,16 @@ impl ExperimentConfig {
                 ),
             ));
         }
-        validate_tabular(&self.tabular, "tabular")?;
+        self.tabular.validate("tabular")?;
         for (index, scenario) in self.scenarios.iter().enumerate() {
             self.validate_scenario(index, scenario)?;
             if let Some(own) = &scenario.tabular {
-                validate_tabular(own, &format!("scenarios[{index}].tabular"))?;
+                own.validate(&format!("scenarios[{index}].tabular"))?;
             }
         }
-        validate_dqn(&self.dqn)?;
+        self.dqn.validate()?;
         for (section, config) in [("ppo", &self.ppo), ("ac", &self.ac), ("vpg", &self.vpg)] {
-            validate_on_policy(config, section)?;
+            config.validate(section)?;
         }
         self.validate_actions()?;
         self.env_config()?.validate()?;
@@ -357,149 +347,6 @@ impl ExperimentConfig {
             )]),
         )
     }
-}
-
-fn validate_tabular(c: &TabularConfig, prefix: &str) -> Result<()> {
-    let key = |field: &str| format!("{prefix}.{field}");
-    first_violation([
-        rule(
-            key("alpha"),
-            c.alpha,
-            c.alpha > 0.0 && c.alpha <= 1.0,
-            "must be in (0, 1]",
-        ),
-        rule(
-            key("gamma"),
-            c.gamma,
-            discount(c.gamma),
-            "must be in [0, 1)",
-        ),
-        rule(
-            key("epsilon"),
-            c.epsilon,
-            unit_interval(c.epsilon),
-            "must be in [0, 1]",
-        ),
-        rule(
-            key("init_scale"),
-            c.init_scale,
-            c.init_scale >= 0.0 && c.init_scale.is_finite(),
-            "must be >= 0",
-        ),
-    ])
-}
-
-/// The rules every deep learner's section shares.
-fn optimiser_rules(section: &str, learning_rate: f64, gamma: f64, max_grad_norm: f64) -> [Rule; 3] {
-    [
-        rule(
-            format!("{section}.learning_rate"),
-            learning_rate,
-            positive(learning_rate),
-            "must be positive",
-        ),
-        rule(
-            format!("{section}.gamma"),
-            gamma,
-            discount(gamma),
-            "must be in [0, 1)",
-        ),
-        rule(
-            format!("{section}.max_grad_norm"),
-            max_grad_norm,
-            positive(max_grad_norm),
-            "must be positive",
-        ),
-    ]
-}
-
-fn validate_dqn(c: &DqnConfig) -> Result<()> {
-    first_violation(optimiser_rules(
-        "dqn",
-        c.learning_rate,
-        c.gamma,
-        c.max_grad_norm,
-    ))?;
-    first_violation([
-        rule(
-            "dqn.buffer_size",
-            c.buffer_size,
-            c.buffer_size >= 1,
-            "must be at least 1",
-        ),
-        rule(
-            "dqn.batch_size",
-            c.batch_size,
-            c.batch_size >= 1 && c.batch_size <= c.buffer_size,
-            "must be in 1..=buffer_size",
-        ),
-        rule(
-            "dqn.train_freq",
-            c.train_freq,
-            c.train_freq >= 1,
-            "must be at least 1",
-        ),
-        rule(
-            "dqn.target_update_interval",
-            c.target_update_interval,
-            c.target_update_interval >= 1,
-            "must be at least 1",
-        ),
-        rule(
-            "dqn.exploration_initial_eps",
-            c.exploration_initial_eps,
-            unit_interval(c.exploration_initial_eps),
-            "must be in [0, 1]",
-        ),
-        rule(
-            "dqn.exploration_final_eps",
-            c.exploration_final_eps,
-            unit_interval(c.exploration_final_eps),
-            "must be in [0, 1]",
-        ),
-    ])
-}
-
-fn validate_on_policy(c: &OnPolicyConfig, section: &str) -> Result<()> {
-    let key = |field: &str| format!("{section}.{field}");
-    first_violation(optimiser_rules(
-        section,
-        c.learning_rate,
-        c.gamma,
-        c.max_grad_norm,
-    ))?;
-    first_violation([
-        rule(
-            key("value_learning_rate"),
-            c.value_learning_rate,
-            positive(c.value_learning_rate),
-            "must be positive",
-        ),
-        rule(
-            key("gae_lambda"),
-            c.gae_lambda,
-            unit_interval(c.gae_lambda),
-            "must be in [0, 1]",
-        ),
-        rule(
-            key("clip_range"),
-            c.clip_range,
-            c.clip_range >= 0.0 && c.clip_range < 1.0,
-            "must be in [0, 1)",
-        ),
-        rule(
-            key("n_epochs"),
-            c.n_epochs,
-            c.n_epochs >= 1,
-            "must be at least 1",
-        ),
-        rule(
-            key("ent_coef"),
-            c.ent_coef,
-            c.ent_coef >= 0.0 && c.ent_coef.is_finite(),
-            "must be >= 0",
-        ),
-    ])
 }
 
 #[cfg(test)]
