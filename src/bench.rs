@@ -35,6 +35,7 @@ pub struct BenchReport {
 
 impl BenchReport {
     /// `key=value` lines for scripts.
+    #[must_use]
     pub fn to_key_values(&self) -> String {
         let stages: String = self
             .stage_us_per_step

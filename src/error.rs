@@ -237,7 +237,7 @@ impl<T, E: Into<Error>> Context<T> for std::result::Result<T, E> {
 
 impl Error {
     /// Attributes a value error raised below the config layer to the config file it came from.
-    pub fn in_config(self, file: &std::path::Path) -> Error {
+    pub(crate) fn in_config(self, file: &std::path::Path) -> Error {
         match self {
             Error::InvalidValue { key, value, reason } => Error::ConfigValue {
                 file: file.to_path_buf(),
@@ -251,7 +251,7 @@ impl Error {
     }
 
     /// Wraps an I/O error with the path it concerns.
-    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+    pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Error::Io {
             path: path.into(),
             source,
@@ -264,6 +264,7 @@ impl Error {
 /// ```
 /// assert_eq!(snakegait::error::one_line("a\n  b \n"), "a b");
 /// ```
+#[must_use]
 pub fn one_line(message: &str) -> String {
     message.split_whitespace().collect::<Vec<_>>().join(" ")
 }

@@ -11,6 +11,8 @@
 //! equation mapping, config keys, output schema) are in the README and `docs/DESIGN.md`.
 
 #![deny(missing_docs)]
+// A pure function's value must be used; a public function that asserts says when.
+#![warn(clippy::must_use_candidate, clippy::missing_panics_doc)]
 
 pub mod agents;
 pub mod bench;

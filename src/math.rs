@@ -51,6 +51,7 @@ impl Ensemble {
     /// assert!((e.ci_high - 2.0 - 4.303 / 3f64.sqrt()).abs() < 1e-12);
     /// assert_eq!(Ensemble::of(&[5.0]).ci_low, 5.0);
     /// ```
+    #[must_use]
     pub fn of(values: &[f64]) -> Ensemble {
         let n = values.len();
         let mean = values.iter().sum::<f64>() / n as f64;
@@ -75,10 +76,5 @@ impl Ensemble {
                 (hi - lo) / mean.abs()
             },
         }
-    }
-
-    /// Whether `value` lies inside the 95 % interval.
-    pub fn contains(&self, value: f64) -> bool {
-        (self.ci_low..=self.ci_high).contains(&value)
     }
 }

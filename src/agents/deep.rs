@@ -261,6 +261,7 @@ impl Default for OnPolicyConfig {
 
 impl OnPolicyConfig {
     /// SB3's PPO defaults, with `n_steps` 512 instead of 2048 so a short run makes many updates.
+    #[must_use]
     pub fn ppo() -> OnPolicyConfig {
         OnPolicyConfig {
             learning_rate: 3e-4,
@@ -280,6 +281,7 @@ impl OnPolicyConfig {
 
     /// SB3's A2C defaults (5-step returns, lr 7e-4, no advantage normalisation), with Adam instead
     /// of SB3's RMSprop, as the issue asks for Adam everywhere.
+    #[must_use]
     pub fn ac() -> OnPolicyConfig {
         OnPolicyConfig {
             learning_rate: 7e-4,
@@ -299,6 +301,7 @@ impl OnPolicyConfig {
 
     /// REINFORCE with a value baseline after Spinning Up's VPG: one update per episode, policy lr
     /// 3e-4, value lr 1e-3 with extra value passes, normalised advantages.
+    #[must_use]
     pub fn vpg() -> OnPolicyConfig {
         OnPolicyConfig {
             learning_rate: 3e-4,

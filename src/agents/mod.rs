@@ -5,7 +5,8 @@
 //! FI-MORL also reads it to scalarise its two Q-tables when choosing actions.
 
 pub mod deep;
-pub mod nn;
+pub(crate) mod nn;
+pub use nn::MAX_ACTIONS;
 pub mod tabular;
 
 pub use crate::env::Observation;
@@ -43,7 +44,12 @@ fn check_positive(key: String, value: f64) -> Result<()> {
 
 /// A probability in `[0, 1]`, named by its dotted key.
 fn check_unit_interval(key: String, value: f64) -> Result<()> {
-    crate::ensure!((0.0..=1.0).contains(&value), key, value, "must be in [0, 1]");
+    crate::ensure!(
+        (0.0..=1.0).contains(&value),
+        key,
+        value,
+        "must be in [0, 1]"
+    );
     Ok(())
 }
 

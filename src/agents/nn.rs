@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 
 /// Hidden-layer nonlinearity.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Activation {
+pub(crate) enum Activation {
     /// `tanh(x)` (Stable-Baselines3's default for on-policy MLPs).
     Tanh,
     /// `max(0, x)` (Stable-Baselines3's default for DQN).
@@ -43,7 +43,7 @@ impl Activation {
 
 /// A fully connected layer `y = W x + b`.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Dense {
+pub(crate) struct Dense {
     /// Weights, `outputs x inputs`.
     pub w: DMatrix<f64>,
     /// Biases.
@@ -53,7 +53,7 @@ pub struct Dense {
 impl Dense {
     /// PyTorch's default `nn.Linear` initialisation: weights and biases uniform in
     /// `[-1/sqrt(inputs), 1/sqrt(inputs)]`, scaled by `gain`.
-    pub fn new(inputs: usize, outputs: usize, gain: f64, rng: &mut ChaCha8Rng) -> Dense {
+    pub(crate) fn new(inputs: usize, outputs: usize, gain: f64, rng: &mut ChaCha8Rng) -> Dense {
         let bound = gain / (inputs as f64).sqrt();
         Dense {
             w: DMatrix::from_fn(outputs, inputs, |_, _| rng.random_range(-bound..bound)),
@@ -62,13 +62,13 @@ impl Dense {
     }
 
     /// `y = W x + b`, written into `y`.
-    pub fn forward(&self, x: &DVector<f64>, y: &mut DVector<f64>) {
+    pub(crate) fn forward(&self, x: &DVector<f64>, y: &mut DVector<f64>) {
         y.copy_from(&self.b);
         y.gemv(1.0, &self.w, x, 1.0);
     }
 
     /// Accumulates `dL/dW += g x^T`, `dL/db += g` into `grads` and writes `dL/dx = W^T g` into `gx`.
-    pub fn backward(
+    pub(crate) fn backward(
         &self,
         x: &DVector<f64>,
         g: &DVector<f64>,
@@ -94,7 +94,7 @@ impl Dense {
 /// [`Workspace`], so a forward pass takes `&self` (as candle-nn's `forward(&self)`) and one
 /// network can be evaluated from several places without copying it.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Mlp {
+pub(crate) struct Mlp {
     /// The layers, input first.
     pub layers: Vec<Dense>,
     /// Hidden nonlinearity.
@@ -103,7 +103,7 @@ pub struct Mlp {
 
 /// Buffers of one forward and backward pass through an [`Mlp`], allocated once and reused.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Workspace {
+pub(crate) struct Workspace {
     /// Layer inputs of the last forward pass (`acts[0]` is the network input).
     acts: Vec<DVector<f64>>,
     /// Pre-activations of the last forward pass (the last one is the output).
@@ -112,25 +112,13 @@ pub struct Workspace {
     grad_out: Vec<DVector<f64>>,
 }
 
-impl Workspace {
-    /// Output of the last forward pass.
-    pub fn output(&self) -> &DVector<f64> {
-        &self.pre[self.pre.len() - 1]
-    }
-
-    /// `dL/d(input)` of the last backward pass.
-    pub fn input_gradient(&self) -> &DVector<f64> {
-        &self.grad_out[0]
-    }
-}
-
 impl Mlp {
     /// `sizes = [inputs, hidden..., outputs]`; the last layer's initial weights are scaled by
     /// `output_gain` (small for policy heads, as Stable-Baselines3 does).
     ///
     /// # Panics
     /// If `sizes` has fewer than two entries (a network needs an input and an output).
-    pub fn new(
+    pub(crate) fn new(
         sizes: &[usize],
         activation: Activation,
         output_gain: f64,
@@ -155,27 +143,27 @@ impl Mlp {
 
     /// Buffers shaped for this network.
     #[must_use]
-    pub fn workspace(&self) -> Workspace {
+    pub(crate) fn workspace(&self) -> Workspace {
         let inputs = self.layers.iter().map(|l| l.w.ncols());
         let outputs = self.layers.iter().map(|l| l.b.len());
         Workspace {
             acts: inputs.clone().map(DVector::zeros).collect(),
             pre: outputs.clone().map(DVector::zeros).collect(),
-            grad_out: inputs
-                .take(1)
-                .chain(outputs)
-                .map(DVector::zeros)
-                .collect(),
+            grad_out: inputs.take(1).chain(outputs).map(DVector::zeros).collect(),
         }
     }
 
     /// Number of outputs.
-    pub fn outputs(&self) -> usize {
+    pub(crate) fn outputs(&self) -> usize {
         self.layers.last().map_or(0, |l| l.b.len())
     }
 
     /// Forward pass into `workspace` (which keeps it for [`Mlp::backward`]); returns the output.
-    pub fn forward<'w>(&self, input: &[f64], workspace: &'w mut Workspace) -> &'w DVector<f64> {
+    pub(crate) fn forward<'w>(
+        &self,
+        input: &[f64],
+        workspace: &'w mut Workspace,
+    ) -> &'w DVector<f64> {
         let ws = workspace;
         ws.acts[0].copy_from_slice(input);
         let last = self.layers.len() - 1;
@@ -192,14 +180,19 @@ impl Mlp {
     }
 
     /// Index of the largest output for `input` (first on ties), with a workspace of its own.
-    pub fn argmax_output(&self, input: &[f64]) -> usize {
+    pub(crate) fn argmax_output(&self, input: &[f64]) -> usize {
         let mut workspace = self.workspace();
         crate::math::argmax(self.forward(input, &mut workspace).iter().copied())
     }
 
     /// Backward pass for the last forward pass in `workspace`: accumulates parameter gradients
     /// into `grads` given `dL/d(output)`.
-    pub fn backward(&self, workspace: &mut Workspace, grad_output: &[f64], grads: &mut MlpGrads) {
+    pub(crate) fn backward(
+        &self,
+        workspace: &mut Workspace,
+        grad_output: &[f64],
+        grads: &mut MlpGrads,
+    ) {
         let ws = workspace;
         let n = self.layers.len();
         ws.grad_out[n].copy_from_slice(grad_output);
@@ -222,14 +215,14 @@ impl Mlp {
 
     /// Zero gradients shaped like this network.
     #[must_use]
-    pub fn zero_grads(&self) -> MlpGrads {
+    pub(crate) fn zero_grads(&self) -> MlpGrads {
         MlpGrads {
             layers: self.layers.iter().map(Dense::zeros_like).collect(),
         }
     }
 
     /// Copies the parameters of `other` (a target network sync).
-    pub fn copy_params_from(&mut self, other: &Mlp) {
+    pub(crate) fn copy_params_from(&mut self, other: &Mlp) {
         for (mine, theirs) in self.layers.iter_mut().zip(&other.layers) {
             mine.w.copy_from(&theirs.w);
             mine.b.copy_from(&theirs.b);
@@ -239,14 +232,14 @@ impl Mlp {
 
 /// Gradients of an [`Mlp`]'s parameters.
 #[derive(Debug, Clone, PartialEq)]
-pub struct MlpGrads {
+pub(crate) struct MlpGrads {
     /// Per layer, shaped like the layer.
     pub layers: Vec<Dense>,
 }
 
 impl MlpGrads {
     /// Sets every gradient to zero.
-    pub fn clear(&mut self) {
+    pub(crate) fn clear(&mut self) {
         for layer in &mut self.layers {
             layer.w.fill(0.0);
             layer.b.fill(0.0);
@@ -254,7 +247,7 @@ impl MlpGrads {
     }
 
     /// Multiplies every gradient by `factor` (e.g. `1 / batch`).
-    pub fn scale(&mut self, factor: f64) {
+    pub(crate) fn scale(&mut self, factor: f64) {
         for layer in &mut self.layers {
             layer.w *= factor;
             layer.b *= factor;
@@ -262,7 +255,7 @@ impl MlpGrads {
     }
 
     /// Euclidean norm over all gradients.
-    pub fn norm(&self) -> f64 {
+    pub(crate) fn norm(&self) -> f64 {
         self.layers
             .iter()
             .map(|l| l.w.norm_squared() + l.b.norm_squared())
@@ -271,7 +264,7 @@ impl MlpGrads {
     }
 
     /// Rescales so the global norm is at most `max_norm` (PyTorch's `clip_grad_norm_`).
-    pub fn clip_norm(&mut self, max_norm: f64) {
+    pub(crate) fn clip_norm(&mut self, max_norm: f64) {
         let norm = self.norm();
         if norm > max_norm {
             self.scale(max_norm / (norm + 1e-6));
@@ -281,7 +274,7 @@ impl MlpGrads {
 
 /// Adam with PyTorch's update rule: bias-corrected moments, `eps` added to `sqrt(v_hat)`.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Adam {
+pub(crate) struct Adam {
     /// Learning rate.
     pub lr: f64,
     /// First-moment decay.
@@ -297,7 +290,7 @@ pub struct Adam {
 
 impl Adam {
     /// PyTorch's defaults (betas 0.9 / 0.999, eps 1e-8) with learning rate `lr`, for `net`.
-    pub fn new(net: &Mlp, lr: f64) -> Adam {
+    pub(crate) fn new(net: &Mlp, lr: f64) -> Adam {
         Adam {
             lr,
             beta1: 0.9,
@@ -310,7 +303,7 @@ impl Adam {
     }
 
     /// One update of `net` along the gradients `grads` (of the loss to minimise).
-    pub fn step(&mut self, net: &mut Mlp, grads: &MlpGrads) {
+    pub(crate) fn step(&mut self, net: &mut Mlp, grads: &MlpGrads) {
         self.step += 1;
         let (b1, b2) = (self.beta1, self.beta2);
         let correction1 = 1.0 - b1.powi(self.step);
@@ -337,7 +330,7 @@ impl Adam {
 }
 
 /// Numerically stable `log softmax(logits)` into `out`.
-pub fn log_softmax(logits: &[f64], out: &mut [f64]) {
+pub(crate) fn log_softmax(logits: &[f64], out: &mut [f64]) {
     let max = logits.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let log_sum = logits.iter().map(|l| (l - max).exp()).sum::<f64>().ln() + max;
     for (o, l) in out.iter_mut().zip(logits) {
@@ -346,13 +339,13 @@ pub fn log_softmax(logits: &[f64], out: &mut [f64]) {
 }
 
 /// Half squared error `0.5 (y - target)^2` and its derivative in `y`.
-pub fn mse(y: f64, target: f64) -> (f64, f64) {
+pub(crate) fn mse(y: f64, target: f64) -> (f64, f64) {
     let d = y - target;
     (0.5 * d * d, d)
 }
 
 /// Huber loss with threshold 1 (PyTorch's `smooth_l1_loss`) and its derivative in `y`.
-pub fn huber(y: f64, target: f64) -> (f64, f64) {
+pub(crate) fn huber(y: f64, target: f64) -> (f64, f64) {
     let d = y - target;
     if d.abs() < 1.0 {
         (0.5 * d * d, d)
@@ -396,7 +389,7 @@ fn categorical_gradient(
 
 /// Policy-gradient loss of a categorical policy, `-advantage * log pi(action) - entropy_coef * H(pi)`,
 /// and its gradient with respect to the logits, written into `grad`.
-pub fn policy_gradient_loss(
+pub(crate) fn policy_gradient_loss(
     logits: &[f64],
     action: usize,
     advantage: f64,
@@ -412,7 +405,7 @@ pub fn policy_gradient_loss(
 
 /// PPO's clipped surrogate for one sample (to minimise), `-min(r A, clip(r, 1-c, 1+c) A)` with
 /// `r = exp(log pi(a) - old_log_prob)`, minus `entropy_coef * H`, and its gradient w.r.t. the logits.
-pub fn ppo_clip_loss(
+pub(crate) fn ppo_clip_loss(
     logits: &[f64],
     action: usize,
     old_log_prob: f64,
@@ -439,7 +432,7 @@ pub fn ppo_clip_loss(
 
 /// Samples an index from the categorical distribution `softmax(logits)`; returns it and its
 /// log-probability.
-pub fn sample_categorical(logits: &[f64], rng: &mut ChaCha8Rng) -> (usize, f64) {
+pub(crate) fn sample_categorical(logits: &[f64], rng: &mut ChaCha8Rng) -> (usize, f64) {
     let n = logits.len();
     let logp = log_probs(logits);
     let u: f64 = rng.random();
@@ -454,7 +447,7 @@ pub fn sample_categorical(logits: &[f64], rng: &mut ChaCha8Rng) -> (usize, f64) 
 }
 
 /// Log-probability of `action` under `softmax(logits)`.
-pub fn log_prob(logits: &[f64], action: usize) -> f64 {
+pub(crate) fn log_prob(logits: &[f64], action: usize) -> f64 {
     log_probs(logits)[action]
 }
 
@@ -500,8 +493,7 @@ mod tests {
                 .sum()
         };
         net.forward(&x, &mut ws);
-        let grad_out: Vec<f64> = ws
-            .output()
+        let grad_out: Vec<f64> = ws.pre[net.layers.len() - 1]
             .iter()
             .zip(&weights)
             .map(|(y, w)| 2.0 * w * y)
@@ -549,7 +541,7 @@ mod tests {
                 },
                 x[i],
             );
-            assert_close(ws.input_gradient()[i], n, &format!("{activation:?} input {i}"));
+            assert_close(ws.grad_out[0][i], n, &format!("{activation:?} input {i}"));
         }
     }
 

@@ -95,6 +95,7 @@ impl QTable {
     }
 
     /// The values of every action in `state`.
+    #[must_use]
     pub fn row(&self, state: usize) -> &[f64] {
         &self.values[state * self.actions..(state + 1) * self.actions]
     }
@@ -140,6 +141,7 @@ impl FiMorl {
     }
 
     /// `w Q1(s, .) + (1 - w) Q2(s, .)`.
+    #[must_use]
     pub fn scalarized(&self, state: usize, weight: f64) -> Vec<f64> {
         let [q1, q2] = &self.tables;
         q1.row(state)
@@ -150,6 +152,7 @@ impl FiMorl {
     }
 
     /// The two tables `[Q1, Q2]`.
+    #[must_use]
     pub fn tables(&self) -> &[QTable; 2] {
         &self.tables
     }
@@ -221,6 +224,7 @@ impl FiSorl {
     }
 
     /// The Q-table.
+    #[must_use]
     pub fn table(&self) -> &QTable {
         &self.table
     }

@@ -53,6 +53,7 @@ pub struct Step {
 
 impl Step {
     /// Whether the episode is over (terminated or truncated).
+    #[must_use]
     pub fn done(&self) -> bool {
         self.terminated || self.truncated
     }
@@ -179,21 +180,25 @@ impl LearningEnv {
     }
 
     /// The weight in use.
+    #[must_use]
     pub fn weight(&self) -> f64 {
         self.weight
     }
 
     /// The number of actions (valid actions are `0..actions()`).
+    #[must_use]
     pub fn actions(&self) -> usize {
         self.task.actions_deg.len()
     }
 
     /// Physics steps one slot simulates.
+    #[must_use]
     pub fn physics_steps_per_slot(&self) -> usize {
         self.sim.config().control_steps_per_slot * self.sim.physics_steps_per_control()
     }
 
     /// The simulation underneath, for reading (poses, the model's state).
+    #[must_use]
     pub fn sim(&self) -> &SnakeEnv {
         &self.sim
     }

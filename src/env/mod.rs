@@ -35,7 +35,7 @@ pub const OBSERVATION_LEN: usize = 3 * N_JOINTS;
 
 /// Angular velocity that maps to 1.0 in the observation, rad/s (the fastest action's target speed,
 /// `30 deg x 31 deg / 50 ms`, is about 5.7 rad/s).
-pub const OBS_ANGVEL_SCALE: f64 = 10.0;
+pub(crate) const OBS_ANGVEL_SCALE: f64 = 10.0;
 
 /// The point whose forward motion is the robot's velocity, goal distance and `distance_m`
 /// (docs/DESIGN.md, "Velocity at the centre of mass").
@@ -81,6 +81,7 @@ pub struct Observation {
 
 impl Observation {
     /// The episode's first observation: all modules Low (`s_0`), joints at rest.
+    #[must_use]
     pub fn initial() -> Observation {
         Observation {
             state: 0,
@@ -224,6 +225,7 @@ pub struct SlotReport {
 
 impl SlotReport {
     /// The velocity this slot contributes to the second objective.
+    #[must_use]
     pub fn objective_velocity_mps(&self, measure: VelocityMeasure) -> f64 {
         match measure {
             VelocityMeasure::Forward => self.velocity_mps,
@@ -232,6 +234,10 @@ impl SlotReport {
     }
 
     /// Eq. (7): power of module `j` (1-based), the sum of its male and female joints, watts.
+    ///
+    /// # Panics
+    /// If `module` is outside `1..=N_MODULES`.
+    #[must_use]
     pub fn module_power_w(&self, module: usize) -> f64 {
         assert!(
             (1..=N_MODULES).contains(&module),
@@ -485,11 +491,13 @@ impl SnakeEnv {
     }
 
     /// Head link's centre of mass, world metres.
+    #[must_use]
     pub fn head(&self) -> [f64; 3] {
         self.data.xipos()[self.layout.link_bodies[0]]
     }
 
     /// The robot's centre of mass: the link centres weighted by the links' masses, world metres.
+    #[must_use]
     pub fn com(&self) -> [f64; 3] {
         let (xipos, mass) = (self.data.xipos(), self.data.model().body_mass());
         let mut weighted = [0.0; 3];
@@ -511,31 +519,31 @@ impl SnakeEnv {
     }
 
     /// Control steps since the episode start (`t` of eq. 5).
+    #[must_use]
     pub fn control_step(&self) -> u64 {
         self.clock.t()
     }
 
-    /// Slots completed in this episode.
-    pub fn slot(&self) -> usize {
-        self.slot
-    }
-
     /// Physics steps per control step (control step / timestep).
+    #[must_use]
     pub fn physics_steps_per_control(&self) -> usize {
         self.physics_steps_per_control
     }
 
     /// The environment's configuration.
+    #[must_use]
     pub fn config(&self) -> &EnvConfig {
         &self.config
     }
 
     /// The resolved model layout.
+    #[must_use]
     pub fn layout(&self) -> &SnakeLayout {
         &self.layout
     }
 
     /// The simulation state (read-only).
+    #[must_use]
     pub fn data(&self) -> &Data {
         &self.data
     }

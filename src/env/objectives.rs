@@ -12,6 +12,7 @@ impl Normalization {
     /// assert_eq!(n.objectives(6.0, 0.5), [0.5, 0.5]);
     /// assert_eq!(n.objectives(20.0, -1.0), [0.0, 0.0]);
     /// ```
+    #[must_use]
     pub fn objectives(&self, power_w: f64, velocity_mps: f64) -> [f64; 2] {
         let f_p = (self.p_max_w - power_w) / (self.p_max_w - self.p_min_w);
         let f_v = (velocity_mps - self.v_min_mps) / (self.v_max_mps - self.v_min_mps);
@@ -20,6 +21,7 @@ impl Normalization {
 }
 
 /// Eq. (22): `U = w f_p + (1 - w) f_v`.
+#[must_use]
 pub fn scalarize(weight: f64, objectives: [f64; 2]) -> f64 {
     weight * objectives[0] + (1.0 - weight) * objectives[1]
 }

@@ -5,7 +5,7 @@ use crate::robot::N_JOINTS;
 use std::fmt::Write;
 
 /// Header of the rollout CSV.
-pub fn header() -> String {
+pub(crate) fn header() -> String {
     let joints: Vec<String> = (1..=N_JOINTS)
         .map(|j| format!("joint_power_w_{j}"))
         .collect();
@@ -22,6 +22,7 @@ pub fn header() -> String {
 /// let csv = snakegait::env::rollout::to_csv(&[]);
 /// assert!(csv.starts_with("slot,t_end_s,power_w"));
 /// ```
+#[must_use]
 pub fn to_csv(reports: &[SlotReport]) -> String {
     let mut csv = header();
     csv.push('\n');

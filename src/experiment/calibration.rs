@@ -28,7 +28,7 @@ pub struct ActionSummary {
 }
 
 /// Runs each action for `slots` slots from rest (deterministic: the physics has no noise).
-pub fn summarize_actions(
+pub(crate) fn summarize_actions(
     model: &Arc<Model>,
     env: &EnvConfig,
     actions: &[f64],
@@ -78,7 +78,7 @@ pub fn summarize_actions(
 
 /// The whole calibration of a config: every action's summary and the resulting bounds, with
 /// range errors attributed to the config file.
-pub fn calibrate(
+pub(crate) fn calibrate(
     config: &ExperimentConfig,
     file: &std::path::Path,
     model: &Arc<Model>,
@@ -96,7 +96,7 @@ pub fn calibrate(
 }
 
 /// Bounds from the calibration (see [`Bounds`]), with any fixed values of `overrides`.
-pub fn normalization(
+pub(crate) fn normalization(
     summaries: &[ActionSummary],
     overrides: &CalibrationConfig,
 ) -> Result<Normalization> {
@@ -138,7 +138,7 @@ pub fn normalization(
 }
 
 /// `normalization.csv`: the bounds in use, one row.
-pub fn normalization_frame(n: &Normalization) -> Result<DataFrame> {
+pub(crate) fn normalization_frame(n: &Normalization) -> Result<DataFrame> {
     frame(vec![
         Column::new("p_min_w".into(), [n.p_min_w]),
         Column::new("p_max_w".into(), [n.p_max_w]),

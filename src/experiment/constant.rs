@@ -15,7 +15,7 @@ use std::time::Instant;
 /// One constant action from one start: every slot until both the rollout length and the episode
 /// end (goal or slot cap) are reached.
 #[derive(Debug, Clone)]
-pub struct ConstantRun {
+pub(crate) struct ConstantRun {
     /// The slots, from the first.
     pub reports: Vec<SlotReport>,
     /// Slots of the episode (from rest to the goal, or to the slot cap).
@@ -28,7 +28,7 @@ pub struct ConstantRun {
 
 /// Means over an episode's slots (as the runner records them, eq. 11 and 14).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EpisodeMeans {
+pub(crate) struct EpisodeMeans {
     /// Mean robot power, watts.
     pub power_w: f64,
     /// Mean objective velocity, m/s.
@@ -42,19 +42,19 @@ pub struct EpisodeMeans {
 impl EpisodeMeans {
     /// The episode's mean U at `weight` (eq. 22 is linear, so the mean of the slots' U is the
     /// scalarised mean of their objectives).
-    pub fn return_u(&self, weight: f64) -> f64 {
+    pub(crate) fn return_u(&self, weight: f64) -> f64 {
         crate::env::scalarize(weight, [self.f_p, self.f_v])
     }
 }
 
 /// The start lift of ensemble member `member` (member 0 is the model's own start).
-pub fn lift_of(member: usize) -> f64 {
+pub(crate) fn lift_of(member: usize) -> f64 {
     member as f64 * ENSEMBLE_LIFT_STEP_M
 }
 
 /// Runs `freq_deg` from rest with the start lifted by `lift_m`, for at least `rollout_slots` slots
 /// and until the episode ends (goal or `env.max_slots`).
-pub fn run(
+pub(crate) fn run(
     model: &Arc<Model>,
     env: &EnvConfig,
     freq_deg: f64,
@@ -92,7 +92,11 @@ pub fn run(
 
 impl ConstantRun {
     /// Means over the episode's slots, normalised by `normalization`.
-    pub fn episode(&self, normalization: &Normalization, measure: VelocityMeasure) -> EpisodeMeans {
+    pub(crate) fn episode(
+        &self,
+        normalization: &Normalization,
+        measure: VelocityMeasure,
+    ) -> EpisodeMeans {
         let slots = &self.reports[..self.episode_slots];
         let n = slots.len() as f64;
         let mut sums = [0.0; 4];
@@ -114,7 +118,12 @@ impl ConstantRun {
 
     /// Mean robot power and objective velocity over slots `skip + 1 ..= slots` of the rollout
     /// (the start-up excluded).
-    pub fn rollout_means(&self, skip: usize, slots: usize, measure: VelocityMeasure) -> [f64; 2] {
+    pub(crate) fn rollout_means(
+        &self,
+        skip: usize,
+        slots: usize,
+        measure: VelocityMeasure,
+    ) -> [f64; 2] {
         let window = &self.reports[skip.min(slots - 1)..slots];
         let n = window.len() as f64;
         [

@@ -107,7 +107,7 @@ fn settings(model: &Model, options: &LadderOptions) -> Vec<(f64, Integrator)> {
 
 /// Runs the ladder for the actions, weights, environment and calibration settings of `config`
 /// (read from `config_path`) on `model`.
-pub fn ladder(
+pub(crate) fn ladder(
     config: &ExperimentConfig,
     config_path: &Path,
     model: &Arc<Model>,

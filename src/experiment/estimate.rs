@@ -10,19 +10,19 @@ use crate::records::Method;
 
 /// Most physics steps a run may ask for: about 150 core-days at the benchmark's rate
 /// ([`BENCHMARK_STEPS_PER_S`]), some 400 times the paper's full run on the converged model.
-pub const MAX_PHYSICS_STEPS: u64 = 1_000_000_000_000;
+pub(crate) const MAX_PHYSICS_STEPS: u64 = 1_000_000_000_000;
 
 /// Physics steps per second per core of the full environment on the converged model
 /// (BENCHMARKS.md, "Converged physics": median env rate at 2 ms), for the wall-time guess.
-pub const BENCHMARK_STEPS_PER_S: f64 = 76_000.0;
+pub(crate) const BENCHMARK_STEPS_PER_S: f64 = 76_000.0;
 
 /// Bytes one episode record (with its share of greedy, front and pose records) holds until the
 /// final write, measured on the full run: 535 MB for 600,000 episode rows.
-pub const BYTES_PER_EPISODE_RECORD: u64 = 1_000;
+pub(crate) const BYTES_PER_EPISODE_RECORD: u64 = 1_000;
 
 /// What a config will cost at most.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Estimate {
+pub(crate) struct Estimate {
     /// Training, greedy, front, oracle and calibration episodes (shared schedule prefixes counted
     /// once per scenario, so an upper bound).
     pub episodes: u64,
@@ -37,7 +37,11 @@ pub struct Estimate {
 impl Estimate {
     /// The bound of `config` whose slots are `physics_steps_per_slot` physics steps each
     /// ([`crate::env::LearningEnv::physics_steps_per_slot`]), run on `threads` workers.
-    pub fn of(config: &ExperimentConfig, physics_steps_per_slot: u64, threads: usize) -> Estimate {
+    pub(crate) fn of(
+        config: &ExperimentConfig,
+        physics_steps_per_slot: u64,
+        threads: usize,
+    ) -> Estimate {
         let methods = config.methods();
         let learners = methods.len() as u64 * u64::from(config.seeds);
         let episodes = u64::from(config.episodes);
@@ -74,13 +78,13 @@ impl Estimate {
     }
 
     /// Core-hours at [`BENCHMARK_STEPS_PER_S`].
-    pub fn core_hours(&self) -> f64 {
+    pub(crate) fn core_hours(&self) -> f64 {
         self.physics_steps as f64 / BENCHMARK_STEPS_PER_S / 3600.0
     }
 
     /// Refuses a run above [`MAX_PHYSICS_STEPS`] or above `memory_limit_bytes` (the machine's
     /// memory, when known), naming the keys that size it.
-    pub fn check(&self, memory_limit_bytes: Option<u64>) -> Result<()> {
+    pub(crate) fn check(&self, memory_limit_bytes: Option<u64>) -> Result<()> {
         if self.physics_steps > MAX_PHYSICS_STEPS {
             return Err(Error::InvalidValue {
                 key: "methods x seeds x scenarios x episodes x env.max_slots x env.control_steps_per_slot".into(),
@@ -137,7 +141,7 @@ fn learner_bytes(config: &ExperimentConfig, method: Method) -> u64 {
 }
 
 /// The machine's physical memory (`MemTotal` of /proc/meminfo), when the system says.
-pub fn machine_memory_bytes() -> Option<u64> {
+pub(crate) fn machine_memory_bytes() -> Option<u64> {
     let text = std::fs::read_to_string("/proc/meminfo").ok()?;
     let line = text.lines().find(|l| l.starts_with("MemTotal:"))?;
     let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;

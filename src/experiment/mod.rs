@@ -2,9 +2,9 @@
 
 pub mod calibration;
 pub mod config;
-pub mod constant;
+pub(crate) mod constant;
 pub mod converge;
-pub mod estimate;
+pub(crate) mod estimate;
 pub mod partial;
 pub mod runner;
 
@@ -42,7 +42,7 @@ pub struct RunOptions {
 }
 
 /// The most worker threads a run accepts (more than this many cores is a typo, not a machine).
-pub const MAX_THREADS: usize = 256;
+pub(crate) const MAX_THREADS: usize = 256;
 
 /// What a finished run reports.
 pub struct RunSummary {
@@ -121,11 +121,11 @@ fn check_output(out_dir: &Path, shard: bool) -> Result<()> {
 }
 
 /// What a run is, for `--resume` and `merge`: the resolved config and the shard.
-fn identity(config: &ExperimentConfig, shard: Option<(usize, usize)>) -> serde_json::Value {
-    serde_json::json!({
-        "config": config,
-        "shard": shard.map(|(index, count)| serde_json::json!({"index": index, "count": count})),
-    })
+fn identity(config: &ExperimentConfig, shard: Option<(usize, usize)>) -> partial::RunIdentity {
+    partial::RunIdentity {
+        config: config.clone(),
+        shard: shard.map(|(index, count)| partial::Shard { index, count }),
+    }
 }
 
 fn progress_bar(show: bool, episodes: u64) -> ProgressBar {
@@ -334,11 +334,7 @@ pub fn merge(out_dir: &Path, partials: &[PathBuf]) -> Result<RunSummary> {
         ));
     };
     let identity = Partial::identity_of(first)?;
-    let config: ExperimentConfig =
-        serde_json::from_value(identity["config"].clone()).map_err(|err| Error::Results {
-            path: first.join("run.json"),
-            message: err.to_string(),
-        })?;
+    let config = identity.config.clone();
     let mut info = shard_info(first)?;
     let run = config.describe(info.calibration.normalization.joint_p_max_w)?;
     run.validate().map_err(|err| Error::Results {
@@ -351,11 +347,11 @@ pub fn merge(out_dir: &Path, partials: &[PathBuf]) -> Result<RunSummary> {
     let mut physics_steps = 0;
     for dir in partials {
         let other = Partial::identity_of(dir)?;
-        if other["config"] != identity["config"]
-            || other["shard"]["count"] != identity["shard"]["count"]
-        {
-            let mut keys = partial::differing_keys(&identity, &other);
-            keys.retain(|k| k != "shard" || other["shard"]["count"] != identity["shard"]["count"]);
+        let count = |i: &partial::RunIdentity| i.shard.map(|s| s.count);
+        if other.config != identity.config || count(&other) != count(&identity) {
+            let as_json = |i: &partial::RunIdentity| serde_json::to_value(i).unwrap_or_default();
+            let mut keys = partial::differing_keys(&as_json(&identity), &as_json(&other));
+            keys.retain(|k| k != "shard" || count(&other) != count(&identity));
             return Err(Error::Results {
                 path: dir.clone(),
                 message: format!(

@@ -16,6 +16,25 @@ use serde_json::Value;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// What a run is, for `--resume` and `merge` (`run.json`): the resolved config and, for a Slurm
+/// shard, which one.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RunIdentity {
+    /// The resolved config (every default filled in).
+    pub config: super::config::ExperimentConfig,
+    /// The shard, or `None` for a whole run.
+    pub shard: Option<Shard>,
+}
+
+/// One shard of a run split across machines (`--shard INDEX/COUNT`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Shard {
+    /// 0-based index.
+    pub index: usize,
+    /// Number of shards.
+    pub count: usize,
+}
+
 const LOCK: &str = "lock";
 const IDENTITY: &str = "run.json";
 const TASKS: &str = "tasks";
@@ -25,7 +44,7 @@ pub(crate) const ORACLE: &str = "oracle.parquet";
 /// as this value lives: exactly one of any number of simultaneous starts gets it, and the kernel
 /// releases it when the process ends, however it ends, so a killed run's lock is never mistaken
 /// for a live one (the PID in the file is for the message only).
-pub struct Partial {
+pub(crate) struct Partial {
     dir: PathBuf,
     _lock: std::fs::File,
 }
@@ -35,7 +54,7 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> Error + '_ {
 }
 
 /// The partial folder beside a results folder: `<parent>/.<name>.partial`.
-pub fn beside(results: &Path) -> Result<PathBuf> {
+pub(crate) fn beside(results: &Path) -> Result<PathBuf> {
     let name = results
         .file_name()
         .ok_or_else(|| Error::Results {
@@ -54,7 +73,7 @@ pub fn beside(results: &Path) -> Result<PathBuf> {
 /// Refuses an output location inside any run's partial folder (`.<name>.partial`), as given or
 /// after resolving the symbolic links of the part that exists: a run there would write into
 /// another run's working files, and lose its results when that run finishes.
-pub fn refuse_inside_partial(out: &Path) -> Result<()> {
+pub(crate) fn refuse_inside_partial(out: &Path) -> Result<()> {
     let is_partial = |p: &Path| {
         p.components().any(|c| {
             let name = c.as_os_str().to_string_lossy();
@@ -94,7 +113,7 @@ fn holder_pid(lock: &Path) -> Option<u32> {
 impl Partial {
     /// Creates `dir` (and its parents) and takes its lock; a lock held by a live run is refused
     /// with that run's PID.
-    pub fn open(dir: &Path) -> Result<Partial> {
+    pub(crate) fn open(dir: &Path) -> Result<Partial> {
         use std::os::unix::fs::MetadataExt;
         std::fs::create_dir_all(dir).map_err(io(dir))?;
         let lock = dir.join(LOCK);
@@ -143,26 +162,29 @@ impl Partial {
     }
 
     /// The folder.
-    pub fn dir(&self) -> &Path {
+    pub(crate) fn dir(&self) -> &Path {
         &self.dir
     }
 
     /// Records what this run is. A new run starts from an empty folder (a killed run's leftovers
     /// are removed); `--resume` keeps them, but only for the same identity: otherwise it fails
     /// naming the keys that differ.
-    pub fn claim(&self, identity: &Value, resume: bool) -> Result<()> {
+    pub(crate) fn claim(&self, identity: &RunIdentity, resume: bool) -> Result<()> {
         let path = self.dir.join(IDENTITY);
         let existing: Option<Value> = crate::records::io::read_regular_to_string(&path)
             .ok()
             .and_then(|text| serde_json::from_str(&text).ok());
+        // compared as JSON so that a run.json of an older build (another key set) is named, not
+        // mistaken for a corrupt file
+        let identity = serde_json::to_value(identity)?;
         match existing {
             Some(old) if resume => {
-                if &old != identity {
+                if old != identity {
                     return Err(Error::Results {
                         path: path.clone(),
                         message: format!(
                             "--resume: the interrupted run had a different config ({} differ); run without --resume to start over",
-                            differing_keys(&old, identity).join(", ")
+                            differing_keys(&old, &identity).join(", ")
                         ),
                     });
                 }
@@ -180,14 +202,14 @@ impl Partial {
                         }
                     }
                 }
-                let text = serde_json::to_string_pretty(identity)?;
+                let text = serde_json::to_string_pretty(&identity)?;
                 crate::report::write_atomically(&path, format!("{text}\n").as_bytes())
             }
         }
     }
 
     /// The identity recorded by [`Partial::claim`] in the partial folder `dir` (for `merge`).
-    pub fn identity_of(dir: &Path) -> Result<Value> {
+    pub(crate) fn identity_of(dir: &Path) -> Result<RunIdentity> {
         let path = dir.join(IDENTITY);
         if std::fs::symlink_metadata(&path).is_err() {
             return Err(Error::Results {
@@ -203,7 +225,12 @@ impl Partial {
     }
 
     /// Writes one finished task's records, atomically (a folder renamed into place).
-    pub fn save_task(&self, id: &str, run: &RunDescription, records: &RunRecords) -> Result<()> {
+    pub(crate) fn save_task(
+        &self,
+        id: &str,
+        run: &RunDescription,
+        records: &RunRecords,
+    ) -> Result<()> {
         let tasks = self.dir.join(TASKS);
         std::fs::create_dir_all(&tasks).map_err(io(&tasks))?;
         let tmp = tasks.join(format!(".{id}.tmp"));
@@ -223,7 +250,7 @@ impl Partial {
     }
 
     /// The finished tasks found in partial folder `dir`, by id.
-    pub fn tasks_in(dir: &Path, run: &RunDescription) -> Result<Vec<(String, RunRecords)>> {
+    pub(crate) fn tasks_in(dir: &Path, run: &RunDescription) -> Result<Vec<(String, RunRecords)>> {
         let tasks = dir.join(TASKS);
         let Ok(entries) = std::fs::read_dir(&tasks) else {
             return Ok(Vec::new());
@@ -250,18 +277,18 @@ impl Partial {
     }
 
     /// The finished tasks of this folder.
-    pub fn finished(&self, run: &RunDescription) -> Result<Vec<(String, RunRecords)>> {
+    pub(crate) fn finished(&self, run: &RunDescription) -> Result<Vec<(String, RunRecords)>> {
         Partial::tasks_in(&self.dir, run)
     }
 
     /// Saves the oracle (every shard computes it; `merge` takes the first).
-    pub fn save_oracle(&self, records: &RunRecords) -> Result<()> {
+    pub(crate) fn save_oracle(&self, records: &RunRecords) -> Result<()> {
         let path = self.dir.join(ORACLE);
         crate::report::write_atomically(&path, &parquet_bytes(&mut oracle_frame(&records.oracle)?)?)
     }
 
     /// The oracle saved in partial folder `dir`.
-    pub fn oracle_in(dir: &Path) -> Result<RunRecords> {
+    pub(crate) fn oracle_in(dir: &Path) -> Result<RunRecords> {
         Ok(RunRecords {
             oracle: read_oracle(&dir.join(ORACLE))?,
             ..RunRecords::default()
@@ -269,12 +296,12 @@ impl Partial {
     }
 
     /// Where the results folder is staged before it is renamed into place.
-    pub fn staging(&self) -> PathBuf {
+    pub(crate) fn staging(&self) -> PathBuf {
         self.dir.join("final")
     }
 
     /// Removes the folder (the results are in place).
-    pub fn remove(self) -> Result<()> {
+    pub(crate) fn remove(self) -> Result<()> {
         let dir = self.dir.clone();
         std::fs::remove_dir_all(&dir).map_err(io(&dir))
     }
@@ -288,6 +315,7 @@ impl Partial {
 /// let b = serde_json::json!({"config": {"seeds": 2, "episodes": 50}, "shard": null});
 /// assert_eq!(differing_keys(&a, &b), ["config.episodes"]);
 /// ```
+#[must_use]
 pub fn differing_keys(a: &Value, b: &Value) -> Vec<String> {
     let empty = serde_json::Map::new();
     let keys = |v: &Value| {
@@ -317,7 +345,10 @@ pub fn differing_keys(a: &Value, b: &Value) -> Vec<String> {
 
 /// Task ids for a check: which of `expected` are missing from `found`, and which of `found` are
 /// not expected.
-pub fn missing_and_foreign(expected: &[String], found: &[String]) -> (Vec<String>, Vec<String>) {
+pub(crate) fn missing_and_foreign(
+    expected: &[String],
+    found: &[String],
+) -> (Vec<String>, Vec<String>) {
     let missing = expected
         .iter()
         .filter(|id| !found.contains(id))
@@ -348,6 +379,7 @@ pub fn shard_of<T: Clone>(tasks: &[T], index: usize, count: usize) -> Vec<T> {
 }
 
 /// Task ids of `tasks` (see [`Task::id`]).
+#[must_use]
 pub fn ids(tasks: &[Task], config: &super::config::ExperimentConfig) -> Vec<String> {
     tasks.iter().map(|t| t.id(config)).collect()
 }

@@ -71,6 +71,10 @@ pub struct Task {
 
 impl Task {
     /// A stable name, e.g. `FI-MORL_seed3_group0` (the group's index among the config's groups).
+    ///
+    /// # Panics
+    /// If the task's group is not one of `config`'s scenario groups (a task of another config).
+    #[must_use]
     pub fn id(&self, config: &ExperimentConfig) -> String {
         let index = scenario_groups(config)
             .iter()
@@ -81,7 +85,7 @@ impl Task {
 }
 
 /// Scenarios that can share computation: equal learner hyperparameters, in config order.
-pub fn scenario_groups(config: &ExperimentConfig) -> Vec<Vec<usize>> {
+pub(crate) fn scenario_groups(config: &ExperimentConfig) -> Vec<Vec<usize>> {
     let mut groups: Vec<Vec<usize>> = Vec::new();
     for (index, scenario) in config.scenarios.iter().enumerate() {
         let tabular = config.tabular_for(scenario);
@@ -97,6 +101,7 @@ pub fn scenario_groups(config: &ExperimentConfig) -> Vec<Vec<usize>> {
 }
 
 /// Every task of a config, in a fixed order (method, seed, group): the order shards divide.
+#[must_use]
 pub fn tasks(config: &ExperimentConfig) -> Vec<Task> {
     let groups = scenario_groups(config);
     let mut out = Vec::new();
@@ -114,7 +119,7 @@ pub fn tasks(config: &ExperimentConfig) -> Vec<Task> {
 
 impl<'a> Experiment<'a> {
     /// Binds a validated config to its model and calibrated normalisation.
-    pub fn new(
+    pub(crate) fn new(
         config: &'a ExperimentConfig,
         model: Arc<Model>,
         normalization: Normalization,
@@ -136,27 +141,18 @@ impl<'a> Experiment<'a> {
     }
 
     /// Physics steps this experiment has simulated so far.
-    pub fn physics_steps(&self) -> u64 {
+    pub(crate) fn physics_steps(&self) -> u64 {
         self.physics_steps.load(Ordering::Relaxed)
     }
 
     /// The model in use.
-    pub fn model(&self) -> &Arc<Model> {
+    pub(crate) fn model(&self) -> &Arc<Model> {
         &self.model
     }
 
     /// Episodes one task simulates (shared prefixes counted once), for progress.
-    pub fn task_episodes(&self, task: &Task) -> u64 {
+    pub(crate) fn task_episodes(&self, task: &Task) -> u64 {
         self.tree_episodes(&task.group, 0)
-    }
-
-    /// Episodes that will actually be simulated (shared prefixes counted once), for progress.
-    pub fn simulated_episodes(&self) -> u64 {
-        let per_learner: u64 = scenario_groups(self.config)
-            .iter()
-            .map(|group| self.tree_episodes(group, 0))
-            .sum();
-        per_learner * self.config.methods().len() as u64 * u64::from(self.config.seeds)
     }
 
     /// Runs every task and returns the records (with the oracle) sorted by method, scenario,
@@ -177,7 +173,7 @@ impl<'a> Experiment<'a> {
 
     /// Runs `tasks` in parallel; `finished` sees each task's records as soon as it completes (a
     /// resumable run writes them to disk there).
-    pub fn run_tasks(
+    pub(crate) fn run_tasks(
         &self,
         tasks: &[Task],
         progress: &ProgressBar,
@@ -195,7 +191,7 @@ impl<'a> Experiment<'a> {
 
     /// One task: a learner of one method and seed through its scenario group, forked where the
     /// schedules diverge; the records carry their scenario.
-    pub fn run_task(&self, task: &Task, progress: &ProgressBar) -> Result<RunRecords> {
+    pub(crate) fn run_task(&self, task: &Task, progress: &ProgressBar) -> Result<RunRecords> {
         let tabular = self
             .config
             .tabular_for(&self.config.scenarios[task.group[0]]);
@@ -235,7 +231,7 @@ impl<'a> Experiment<'a> {
     /// The oracle: every constant action's episodes from rest, one per start of its ensemble
     /// (`report.oracle_starts`), at every weight the schedules use, ordered by weight, then
     /// action; each record holds the ensemble means and the 95 % interval of the return.
-    pub fn oracle(&self) -> Result<Vec<OracleRecord>> {
+    pub(crate) fn oracle(&self) -> Result<Vec<OracleRecord>> {
         let weights = self.config.schedule_weights();
         let actions = &self.config.gait.actions_deg;
         let starts = self.config.report.oracle_starts as usize;
@@ -502,7 +498,7 @@ impl<'a> Experiment<'a> {
     }
 
     /// The normalisation in use.
-    pub fn normalization(&self) -> &Normalization {
+    pub(crate) fn normalization(&self) -> &Normalization {
         &self.task.normalization
     }
 
@@ -521,7 +517,7 @@ impl<'a> Experiment<'a> {
     /// [`Experiment::run_episode`], adding the wall time spent in the environment (physics) and in
     /// the agent (acting and learning) to `times`. Only `bench` asks; an untimed episode reads no
     /// clock.
-    pub fn run_episode_timed(
+    pub(crate) fn run_episode_timed(
         &self,
         env: &mut LearningEnv,
         agent: &mut dyn Agent,
@@ -616,7 +612,7 @@ impl<'a> Experiment<'a> {
 
 /// Where a run's wall time goes, per slot.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct SlotTimes {
+pub(crate) struct SlotTimes {
     /// Slots timed.
     pub slots: u64,
     /// Seconds in `SnakeEnv::step_slot` (physics and measurements).
@@ -667,7 +663,7 @@ impl EpisodeSums {
 
 /// The seed of a learner's random stream, from (experiment seed, method, seed) only (SplitMix64
 /// finaliser over the three, with the method's name hashed by FNV-1a).
-pub fn task_seed(experiment_seed: u64, method: Method, seed: u32) -> u64 {
+pub(crate) fn task_seed(experiment_seed: u64, method: Method, seed: u32) -> u64 {
     let name_hash = method
         .name()
         .bytes()

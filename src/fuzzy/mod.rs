@@ -51,6 +51,7 @@ pub enum Membership {
 
 impl Membership {
     /// Degree of membership of `x`, in `[0, 1]`.
+    #[must_use]
     pub fn degree(&self, x: f64) -> f64 {
         let [a, b, c, d] = match *self {
             Membership::Triangle([a, b, c]) => [a, b, b, c],
@@ -77,6 +78,7 @@ pub struct FuzzyVariable {
 
 impl FuzzyVariable {
     /// Membership degrees of `x` in Low, Medium and High.
+    #[must_use]
     pub fn fuzzify(&self, x: f64) -> [f64; 3] {
         self.sets.map(|set| set.degree(x))
     }
@@ -174,6 +176,7 @@ impl FuzzyConfig {
     }
 
     /// The input variable for a power scale in watts.
+    #[must_use]
     pub fn variable(&self, scale_w: f64) -> FuzzyVariable {
         let [l0, l1] = self.low.map(|f| f * scale_w);
         let [m0, m1, m2] = self.medium.map(|f| f * scale_w);
@@ -201,6 +204,7 @@ pub struct ModuleFis {
 
 impl ModuleFis {
     /// Table 3 with the same memberships for both inputs.
+    #[must_use]
     pub fn table3(variable: FuzzyVariable) -> ModuleFis {
         ModuleFis {
             male: variable.clone(),
@@ -210,6 +214,7 @@ impl ModuleFis {
     }
 
     /// Eq. (17): each rule's firing strength, `min` of its two antecedents' degrees.
+    #[must_use]
     pub fn firing_strengths(&self, male_w: f64, female_w: f64) -> Vec<f64> {
         let (male, female) = (self.male.fuzzify(male_w), self.female.fuzzify(female_w));
         self.rules
@@ -219,11 +224,13 @@ impl ModuleFis {
     }
 
     /// Eqs. (18)-(19): the consequent of the strongest fired rule; ties go to the earlier rule.
+    #[must_use]
     pub fn infer(&self, male_w: f64, female_w: f64) -> Label {
         self.rules[self.winning_rule(male_w, female_w)].output
     }
 
     /// Index of the rule that decides the label (for diagnostics and tests).
+    #[must_use]
     pub fn winning_rule(&self, male_w: f64, female_w: f64) -> usize {
         crate::math::argmax(self.firing_strengths(male_w, female_w))
     }
@@ -237,11 +244,13 @@ pub struct StateEncoder {
 
 impl StateEncoder {
     /// One encoder for all modules (they are identical).
+    #[must_use]
     pub fn new(fis: ModuleFis) -> StateEncoder {
         StateEncoder { fis }
     }
 
     /// Module labels for joint powers `P_1..P_8` (module `j` has joints `2j-1`, `2j`).
+    #[must_use]
     pub fn labels(&self, joint_power_w: &[f64; N_JOINTS]) -> [Label; N_MODULES] {
         std::array::from_fn(|j| {
             self.fis
@@ -250,6 +259,7 @@ impl StateEncoder {
     }
 
     /// The state index of eq. (20).
+    #[must_use]
     pub fn state(&self, joint_power_w: &[f64; N_JOINTS]) -> usize {
         encode_state(&self.labels(joint_power_w))
     }
@@ -263,6 +273,7 @@ impl StateEncoder {
 /// assert_eq!(encode_state(&[High, High, High, High]), 80);
 /// assert_eq!(decode_state(encode_state(&[Low, High, Medium, Low])), [Low, High, Medium, Low]);
 /// ```
+#[must_use]
 pub fn encode_state(labels: &[Label; N_MODULES]) -> usize {
     labels
         .iter()
@@ -270,6 +281,10 @@ pub fn encode_state(labels: &[Label; N_MODULES]) -> usize {
 }
 
 /// Inverse of [`encode_state`].
+///
+/// # Panics
+/// If `state` is not below [`N_STATES`].
+#[must_use]
 pub fn decode_state(state: usize) -> [Label; N_MODULES] {
     assert!(state < N_STATES, "state {state} out of 0..{N_STATES}");
     let mut labels = [Label::Low; N_MODULES];

@@ -153,6 +153,7 @@ pub fn enable_stage_timers() -> Result<()> {
 }
 
 /// The MuJoCo library's version string, e.g. `"2.2.2"`.
+#[must_use]
 pub fn version_string() -> String {
     // SAFETY: returns a pointer to a static string.
     unsafe { CStr::from_ptr(ffi::mj_versionString()) }
@@ -184,6 +185,7 @@ impl ObjectKind {
     }
 
     /// Lower-case name used in messages.
+    #[must_use]
     pub fn label(self) -> &'static str {
         match self {
             ObjectKind::Body => "body",
@@ -222,6 +224,7 @@ impl Integrator {
     }
 
     /// The MJCF name (`<option integrator="...">`): `Euler`, `RK4` or `implicit`.
+    #[must_use]
     pub fn name(self) -> &'static str {
         match self {
             Integrator::Euler => "Euler",
@@ -348,46 +351,55 @@ impl Model {
     }
 
     /// The file this model was loaded from.
+    #[must_use]
     pub fn path(&self) -> &Path {
         &self.path
     }
 
     /// Number of generalised coordinates (`nq`).
+    #[must_use]
     pub fn nq(&self) -> usize {
         self.raw().nq as usize
     }
 
     /// Number of degrees of freedom (`nv`).
+    #[must_use]
     pub fn nv(&self) -> usize {
         self.raw().nv as usize
     }
 
     /// Number of actuators (`nu`).
+    #[must_use]
     pub fn nu(&self) -> usize {
         self.raw().nu as usize
     }
 
     /// Number of joints (`njnt`).
+    #[must_use]
     pub fn njnt(&self) -> usize {
         self.raw().njnt as usize
     }
 
     /// Number of bodies including the world (`nbody`).
+    #[must_use]
     pub fn nbody(&self) -> usize {
         self.raw().nbody as usize
     }
 
     /// Number of geoms (`ngeom`).
+    #[must_use]
     pub fn ngeom(&self) -> usize {
         self.raw().ngeom as usize
     }
 
     /// Physics timestep in seconds (`opt.timestep`).
+    #[must_use]
     pub fn timestep(&self) -> f64 {
         self.raw().opt.timestep
     }
 
     /// The integrator (`opt.integrator`).
+    #[must_use]
     pub fn integrator(&self) -> Integrator {
         Integrator::from_raw(self.raw().opt.integrator)
     }
@@ -433,71 +445,86 @@ impl Model {
     }
 
     /// Gravity vector in m/s^2 (`opt.gravity`).
+    #[must_use]
     pub fn gravity(&self) -> [f64; 3] {
         self.raw().opt.gravity
     }
 
     /// Body masses in kg (`body_mass`, index 0 is the world).
+    #[must_use]
     pub fn body_mass(&self) -> &[f64] {
         // SAFETY: nbody elements owned by the model.
         unsafe { raw_slice(self.raw().body_mass, self.nbody()) }
     }
 
     /// Position of each body's frame in its parent's frame (`body_pos`).
+    #[must_use]
     pub fn body_pos(&self) -> &[[f64; 3]] {
         // SAFETY: nbody x 3 contiguous doubles.
         unsafe { raw_slice(self.raw().body_pos as *const [f64; 3], self.nbody()) }
     }
 
     /// Joint types (`jnt_type`, values of `mjtJoint`: 0 free, 1 ball, 2 slide, 3 hinge).
+    #[must_use]
     pub fn jnt_type(&self) -> &[i32] {
         // SAFETY: njnt elements owned by the model.
         unsafe { raw_slice(self.raw().jnt_type, self.njnt()) }
     }
 
     /// Start of each joint's coordinates in `qpos` (`jnt_qposadr`).
+    #[must_use]
     pub fn jnt_qposadr(&self) -> &[i32] {
         // SAFETY: njnt elements owned by the model.
         unsafe { raw_slice(self.raw().jnt_qposadr, self.njnt()) }
     }
 
     /// Start of each joint's degrees of freedom in `qvel` (`jnt_dofadr`).
+    #[must_use]
     pub fn jnt_dofadr(&self) -> &[i32] {
         // SAFETY: njnt elements owned by the model.
         unsafe { raw_slice(self.raw().jnt_dofadr, self.njnt()) }
     }
 
     /// Joint ranges, `[lo, hi]` per joint in radians or metres (`jnt_range`).
+    #[must_use]
     pub fn jnt_range(&self) -> &[[f64; 2]] {
         // SAFETY: njnt x 2 contiguous doubles; [f64; 2] has the same layout.
         unsafe { raw_slice(self.raw().jnt_range as *const [f64; 2], self.njnt()) }
     }
 
     /// Whether each joint's range is enforced (`jnt_limited`).
+    #[must_use]
     pub fn jnt_limited(&self) -> &[u8] {
         // SAFETY: njnt elements owned by the model.
         unsafe { raw_slice(self.raw().jnt_limited, self.njnt()) }
     }
 
     /// Transmission target of each actuator, `[id, secondary id]` (`actuator_trnid`).
+    #[must_use]
     pub fn actuator_trnid(&self) -> &[[i32; 2]] {
         // SAFETY: nu x 2 contiguous ints.
         unsafe { raw_slice(self.raw().actuator_trnid as *const [i32; 2], self.nu()) }
     }
 
     /// Actuator force limits `[lo, hi]` (`actuator_forcerange`).
+    #[must_use]
     pub fn actuator_forcerange(&self) -> &[[f64; 2]] {
         // SAFETY: nu x 2 contiguous doubles.
         unsafe { raw_slice(self.raw().actuator_forcerange as *const [f64; 2], self.nu()) }
     }
 
     /// Whether each actuator's force is clipped (`actuator_forcelimited`).
+    #[must_use]
     pub fn actuator_forcelimited(&self) -> &[u8] {
         // SAFETY: nu elements owned by the model.
         unsafe { raw_slice(self.raw().actuator_forcelimited, self.nu()) }
     }
 
     /// First gain parameter of each actuator (`actuator_gainprm[.][0]`, the `kp` of a position servo).
+    ///
+    /// # Panics
+    /// If `actuator` is not below `nu`.
+    #[must_use]
     pub fn actuator_gain(&self, actuator: usize) -> f64 {
         let nu = self.nu();
         assert!(
@@ -510,6 +537,7 @@ impl Model {
     }
 
     /// Id of the named element (`mj_name2id`), if it exists.
+    #[must_use]
     pub fn id(&self, kind: ObjectKind, name: &str) -> Option<usize> {
         let c_name = CString::new(name).ok()?;
         // SAFETY: valid model and NUL-terminated name.
@@ -527,6 +555,7 @@ impl Model {
     }
 
     /// Name of an element (`mj_id2name`); empty for unnamed elements.
+    #[must_use]
     pub fn name(&self, kind: ObjectKind, id: usize) -> String {
         // SAFETY: valid model; MuJoCo returns null for an out-of-range id or no name.
         let ptr = unsafe { ffi::mj_id2name(self.raw.as_ptr(), kind.raw(), id as c_int) };
@@ -596,6 +625,7 @@ impl Data {
     }
 
     /// The model this data belongs to.
+    #[must_use]
     pub fn model(&self) -> &Arc<Model> {
         &self.model
     }
@@ -654,16 +684,19 @@ impl Data {
     }
 
     /// Simulated time in seconds.
+    #[must_use]
     pub fn time(&self) -> f64 {
         self.raw().time
     }
 
     /// Number of active contacts after the last step (`ncon`).
+    #[must_use]
     pub fn ncon(&self) -> usize {
         self.raw().ncon as usize
     }
 
     /// Generalised positions (`qpos`).
+    #[must_use]
     pub fn qpos(&self) -> &[f64] {
         // SAFETY: nq doubles owned by the data.
         unsafe { raw_slice(self.raw().qpos, self.model.nq()) }
@@ -678,12 +711,14 @@ impl Data {
     }
 
     /// Generalised velocities (`qvel`).
+    #[must_use]
     pub fn qvel(&self) -> &[f64] {
         // SAFETY: nv doubles owned by the data.
         unsafe { raw_slice(self.raw().qvel, self.model.nv()) }
     }
 
     /// Actuator controls (`ctrl`).
+    #[must_use]
     pub fn ctrl(&self) -> &[f64] {
         // SAFETY: nu doubles owned by the data.
         unsafe { raw_slice(self.raw().ctrl, self.model.nu()) }
@@ -698,30 +733,35 @@ impl Data {
     }
 
     /// Actuator forces in actuation space after clipping (`actuator_force`), N m for our hinges.
+    #[must_use]
     pub fn actuator_force(&self) -> &[f64] {
         // SAFETY: nu doubles owned by the data.
         unsafe { raw_slice(self.raw().actuator_force, self.model.nu()) }
     }
 
     /// World position of each body frame (`xpos`).
+    #[must_use]
     pub fn xpos(&self) -> &[[f64; 3]] {
         // SAFETY: nbody x 3 contiguous doubles.
         unsafe { raw_slice(self.raw().xpos as *const [f64; 3], self.model.nbody()) }
     }
 
     /// World orientation of each body frame as a unit quaternion `w, x, y, z` (`xquat`).
+    #[must_use]
     pub fn xquat(&self) -> &[[f64; 4]] {
         // SAFETY: nbody x 4 contiguous doubles.
         unsafe { raw_slice(self.raw().xquat as *const [f64; 4], self.model.nbody()) }
     }
 
     /// World orientation of each body frame as a row-major 3x3 matrix (`xmat`).
+    #[must_use]
     pub fn xmat(&self) -> &[[f64; 9]] {
         // SAFETY: nbody x 9 contiguous doubles.
         unsafe { raw_slice(self.raw().xmat as *const [f64; 9], self.model.nbody()) }
     }
 
     /// World position of each body's centre of mass (`xipos`).
+    #[must_use]
     pub fn xipos(&self) -> &[[f64; 3]] {
         // SAFETY: nbody x 3 contiguous doubles.
         unsafe { raw_slice(self.raw().xipos as *const [f64; 3], self.model.nbody()) }
@@ -729,11 +769,13 @@ impl Data {
 
     /// Each pipeline stage's accumulated wall time since the last reset, microseconds, indexed
     /// like [`STAGE_NAMES`] (all zero unless [`enable_stage_timers`] was called).
+    #[must_use]
     pub fn stage_times_us(&self) -> [f64; STAGE_NAMES.len()] {
         std::array::from_fn(|k| self.raw().timer[k].duration)
     }
 
     /// Total count of simulation warnings raised since the last reset.
+    #[must_use]
     pub fn warning_count(&self) -> i64 {
         self.raw().warning.iter().map(|w| i64::from(w.number)).sum()
     }

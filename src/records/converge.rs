@@ -23,16 +23,19 @@ pub struct SettingRecord {
 
 impl SettingRecord {
     /// Physics steps per wall second on one core (environment stage included).
+    #[must_use]
     pub fn steps_per_s(&self) -> f64 {
         self.physics_steps as f64 / self.wall_s
     }
 
     /// Simulated seconds per wall second on one core.
+    #[must_use]
     pub fn sim_s_per_wall_s(&self) -> f64 {
         self.sim_s / self.wall_s
     }
 
     /// `Euler 1 ms`, for tables and messages.
+    #[must_use]
     pub fn label(&self) -> String {
         format!("{} {} ms", self.integrator, self.timestep_s * 1e3)
     }
@@ -74,6 +77,7 @@ pub struct Ladder {
 
 impl Ladder {
     /// The actions of setting `setting`, in action order.
+    #[must_use]
     pub fn actions_of(&self, setting: usize) -> Vec<&ActionRecord> {
         self.actions
             .iter()

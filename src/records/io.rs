@@ -6,7 +6,7 @@ use polars::prelude::*;
 use std::path::Path;
 
 /// A frame from columns of equal length.
-pub fn frame(columns: Vec<Column>) -> Result<DataFrame> {
+pub(crate) fn frame(columns: Vec<Column>) -> Result<DataFrame> {
     Ok(DataFrame::new_infer_height(columns)?)
 }
 
@@ -32,7 +32,7 @@ fn key_columns<R>(
 }
 
 /// The `episodes` (or `greedy`) table: one row per record, columns as in the README.
-pub fn episodes_frame(records: &[EpisodeRecord], run: &RunDescription) -> Result<DataFrame> {
+pub(crate) fn episodes_frame(records: &[EpisodeRecord], run: &RunDescription) -> Result<DataFrame> {
     let col_f64 = |name: &str, f: fn(&EpisodeRecord) -> f64| {
         Column::new(name.into(), records.iter().map(f).collect::<Vec<f64>>())
     };
@@ -65,7 +65,7 @@ pub fn episodes_frame(records: &[EpisodeRecord], run: &RunDescription) -> Result
 
 /// Opens `path` for reading only if it is a regular file: a FIFO would block the reader forever,
 /// a device or a planted symlink would read what snakegait did not write.
-pub fn open_regular(path: &Path) -> Result<std::fs::File> {
+pub(crate) fn open_regular(path: &Path) -> Result<std::fs::File> {
     let meta = std::fs::symlink_metadata(path).map_err(|err| Error::io(path, err))?;
     if !meta.file_type().is_file() {
         return Err(Error::Results {
@@ -77,7 +77,7 @@ pub fn open_regular(path: &Path) -> Result<std::fs::File> {
 }
 
 /// Reads a regular file's text (see [`open_regular`]).
-pub fn read_regular_to_string(path: &Path) -> Result<String> {
+pub(crate) fn read_regular_to_string(path: &Path) -> Result<String> {
     let mut text = String::new();
     std::io::Read::read_to_string(&mut open_regular(path)?, &mut text)
         .map_err(|err| Error::io(path, err))?;
@@ -85,7 +85,7 @@ pub fn read_regular_to_string(path: &Path) -> Result<String> {
 }
 
 /// Reads a Parquet file, failing with its path.
-pub fn read_parquet(path: &Path) -> Result<DataFrame> {
+pub(crate) fn read_parquet(path: &Path) -> Result<DataFrame> {
     let file = open_regular(path)?;
     ParquetReader::new(file)
         .finish()
@@ -96,14 +96,14 @@ pub fn read_parquet(path: &Path) -> Result<DataFrame> {
 }
 
 /// Typed access to one frame's columns, every error naming the file and the column.
-pub struct Columns<'a> {
+pub(crate) struct Columns<'a> {
     path: &'a Path,
     frame: &'a DataFrame,
 }
 
 impl<'a> Columns<'a> {
     /// Columns of `frame`, read from `path`.
-    pub fn new(path: &'a Path, frame: &'a DataFrame) -> Self {
+    pub(crate) fn new(path: &'a Path, frame: &'a DataFrame) -> Self {
         Columns { path, frame }
     }
 
@@ -143,12 +143,12 @@ impl<'a> Columns<'a> {
     }
 
     /// A Float64 column without nulls.
-    pub fn f64(&self, name: &str) -> Result<Vec<f64>> {
+    pub(crate) fn f64(&self, name: &str) -> Result<Vec<f64>> {
         self.typed(name, "Float64", |c| Ok(c.f64()?.iter().collect()))
     }
 
     /// Several Float64 columns without nulls, in the order named; the first bad one is the error.
-    pub fn f64s<const N: usize>(&self, names: [&str; N]) -> Result<[Vec<f64>; N]> {
+    pub(crate) fn f64s<const N: usize>(&self, names: [&str; N]) -> Result<[Vec<f64>; N]> {
         let mut columns = Vec::with_capacity(N);
         for name in names {
             columns.push(self.f64(name)?);
@@ -157,24 +157,24 @@ impl<'a> Columns<'a> {
     }
 
     /// An Int64 column without nulls.
-    pub fn i64(&self, name: &str) -> Result<Vec<i64>> {
+    pub(crate) fn i64(&self, name: &str) -> Result<Vec<i64>> {
         self.typed(name, "Int64", |c| Ok(c.i64()?.iter().collect()))
     }
 
     /// A Boolean column without nulls.
-    pub fn bool(&self, name: &str) -> Result<Vec<bool>> {
+    pub(crate) fn bool(&self, name: &str) -> Result<Vec<bool>> {
         self.typed(name, "Boolean", |c| Ok(c.bool()?.iter().collect()))
     }
 
     /// A String column without nulls.
-    pub fn str(&self, name: &str) -> Result<Vec<String>> {
+    pub(crate) fn str(&self, name: &str) -> Result<Vec<String>> {
         self.typed(name, "String", |c| {
             Ok(c.str()?.iter().map(|v| v.map(str::to_string)).collect())
         })
     }
 
     /// An Int64 column whose values fit `u32`.
-    pub fn u32(&self, name: &str) -> Result<Vec<u32>> {
+    pub(crate) fn u32(&self, name: &str) -> Result<Vec<u32>> {
         self.i64(name)?
             .into_iter()
             .map(|v| {
@@ -185,7 +185,7 @@ impl<'a> Columns<'a> {
 }
 
 /// The records of an `episodes` / `greedy` Parquet file written by [`episodes_frame`].
-pub fn read_episodes(path: &Path, run: &RunDescription) -> Result<Vec<EpisodeRecord>> {
+pub(crate) fn read_episodes(path: &Path, run: &RunDescription) -> Result<Vec<EpisodeRecord>> {
     let frame = read_parquet(path)?;
     let columns = Columns::new(path, &frame);
     let keys = Keys::read(&columns, run)?;
@@ -232,7 +232,7 @@ pub fn read_episodes(path: &Path, run: &RunDescription) -> Result<Vec<EpisodeRec
 
 /// The `oracle` table: `weight, freq_deg, return_u, return_u_ci_low, return_u_ci_high, starts,
 /// power_w, velocity_mps, f_p, f_v`.
-pub fn oracle_frame(records: &[OracleRecord]) -> Result<DataFrame> {
+pub(crate) fn oracle_frame(records: &[OracleRecord]) -> Result<DataFrame> {
     let col = |name: &str, f: fn(&OracleRecord) -> f64| {
         Column::new(name.into(), records.iter().map(f).collect::<Vec<f64>>())
     };
@@ -258,7 +258,7 @@ pub fn oracle_frame(records: &[OracleRecord]) -> Result<DataFrame> {
 
 /// The records of an `oracle` Parquet file written by [`oracle_frame`]. A folder written before
 /// the oracle had start ensembles (no `starts` column) reads as one start each.
-pub fn read_oracle(path: &Path) -> Result<Vec<OracleRecord>> {
+pub(crate) fn read_oracle(path: &Path) -> Result<Vec<OracleRecord>> {
     let frame = read_parquet(path)?;
     let columns = Columns::new(path, &frame);
     let [weight, freq_deg, return_u, power_w, velocity_mps, f_p, f_v] = columns.f64s([
@@ -295,7 +295,7 @@ pub fn read_oracle(path: &Path) -> Result<Vec<OracleRecord>> {
 
 /// The `front` table: `method, scenario, seed, phase, episode, w_trained, w_eval, power_w,
 /// velocity_mps, f_p, f_v, return_u`.
-pub fn front_frame(records: &[FrontRecord], run: &RunDescription) -> Result<DataFrame> {
+pub(crate) fn front_frame(records: &[FrontRecord], run: &RunDescription) -> Result<DataFrame> {
     let col = |name: &str, f: fn(&FrontRecord) -> f64| {
         Column::new(name.into(), records.iter().map(f).collect::<Vec<f64>>())
     };
@@ -339,7 +339,7 @@ pub fn front_frame(records: &[FrontRecord], run: &RunDescription) -> Result<Data
 }
 
 /// The records of a `front` Parquet file written by [`front_frame`].
-pub fn read_front(path: &Path, run: &RunDescription) -> Result<Vec<FrontRecord>> {
+pub(crate) fn read_front(path: &Path, run: &RunDescription) -> Result<Vec<FrontRecord>> {
     let frame = read_parquet(path)?;
     let columns = Columns::new(path, &frame);
     let keys = Keys::read(&columns, run)?;
@@ -400,7 +400,7 @@ impl Keys {
 }
 
 /// The `poses` table: `method, scenario, episode, frame, link, x_m, z_m`.
-pub fn poses_frame(records: &[PoseRecord], run: &RunDescription) -> Result<DataFrame> {
+pub(crate) fn poses_frame(records: &[PoseRecord], run: &RunDescription) -> Result<DataFrame> {
     let [method, scenario] = key_columns(records, |r| (r.method, r.scenario), run);
     let int = |name: &str, f: fn(&PoseRecord) -> u32| {
         Column::new(
@@ -429,7 +429,7 @@ pub fn poses_frame(records: &[PoseRecord], run: &RunDescription) -> Result<DataF
 }
 
 /// The records of a `poses` Parquet file written by [`poses_frame`].
-pub fn read_poses(path: &Path, run: &RunDescription) -> Result<Vec<PoseRecord>> {
+pub(crate) fn read_poses(path: &Path, run: &RunDescription) -> Result<Vec<PoseRecord>> {
     let frame = read_parquet(path)?;
     let columns = Columns::new(path, &frame);
     let keys = Keys::read(&columns, run)?;

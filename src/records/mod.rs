@@ -4,10 +4,10 @@
 //! neither.
 //!
 //! A results folder holds the records as `episodes.parquet` and `greedy.parquet` and the
-//! [`RunDescription`] in `manifest.json` (key `records`); [`io`] converts between the two forms.
+//! [`RunDescription`] in `manifest.json` (key `records`); `io` converts between the two forms.
 
 pub mod converge;
-pub mod io;
+pub(crate) mod io;
 pub mod manifest;
 
 use serde::{Deserialize, Serialize};
@@ -26,6 +26,7 @@ pub const MAX_NAME_LEN: usize = 64;
 ///     assert!(!is_identifier(bad), "{bad}");
 /// }
 /// ```
+#[must_use]
 pub fn is_identifier(name: &str) -> bool {
     (1..=MAX_NAME_LEN).contains(&name.len())
         && !name.starts_with('.')
@@ -67,6 +68,7 @@ impl Method {
     ];
 
     /// The method's name (`FI-MORL`, `FI-SORL`, ...).
+    #[must_use]
     pub fn name(self) -> &'static str {
         match self {
             Method::FiMorl => "FI-MORL",
@@ -85,6 +87,7 @@ impl Method {
     /// assert_eq!(Method::from_name("FI-MORL"), Some(Method::FiMorl));
     /// assert_eq!(Method::from_name("fi-morl"), None);
     /// ```
+    #[must_use]
     pub fn from_name(name: &str) -> Option<Method> {
         Method::ALL.into_iter().find(|m| m.name() == name)
     }
@@ -127,11 +130,16 @@ pub struct Scenario {
 
 impl Scenario {
     /// The phases of this scenario over `episodes` episodes.
+    #[must_use]
     pub fn phases(&self, episodes: u32) -> Vec<Phase> {
         phases(&self.schedule, episodes)
     }
 
     /// The phase that contains `episode`.
+    ///
+    /// # Panics
+    /// If the schedule is empty (a validated description has at least one phase).
+    #[must_use]
     pub fn phase_of(&self, episode: u32, episodes: u32) -> Phase {
         self.phases(episodes)
             .into_iter()
@@ -148,6 +156,7 @@ impl Scenario {
 /// let schedule = [WeightChange { episode: 0, w: 0.5 }, WeightChange { episode: 10, w: 0.9 }];
 /// assert_eq!((weight_at(&schedule, 9), weight_at(&schedule, 10)), (0.5, 0.9));
 /// ```
+#[must_use]
 pub fn weight_at(schedule: &[WeightChange], episode: u32) -> f64 {
     schedule
         .iter()
@@ -178,6 +187,7 @@ pub struct Phase {
 /// assert_eq!((p[0].name.as_str(), p[0].start, p[0].end), ("before", 0, 30));
 /// assert_eq!((p[1].name.as_str(), p[1].start, p[1].end, p[1].weight), ("after", 30, 100, 0.9));
 /// ```
+#[must_use]
 pub fn phases(schedule: &[WeightChange], episodes: u32) -> Vec<Phase> {
     let count = schedule.len();
     schedule
@@ -238,10 +248,10 @@ pub const MAX_EPISODES: u32 = 1_000_000;
 pub const MAX_SCENARIOS: usize = 1_000;
 
 /// The rule every action set meets, in a config (`gait.actions_deg`) and in a manifest's
-/// description (`setup.actions_deg`): 1 to [`crate::agents::nn::MAX_ACTIONS`] frequencies, each in
+/// description (`setup.actions_deg`): 1 to [`crate::agents::MAX_ACTIONS`] frequencies, each in
 /// (0, [`crate::robot::MAX_ACTION_DEG`]] degrees per control step.
 pub fn validate_actions(key: &str, actions: &[f64]) -> crate::error::Result<()> {
-    use crate::agents::nn::MAX_ACTIONS;
+    use crate::agents::MAX_ACTIONS;
     use crate::robot::MAX_ACTION_DEG;
     crate::ensure!(
         !actions.is_empty(),
@@ -373,6 +383,7 @@ impl RunDescription {
     }
 
     /// Index of the scenario called `name`.
+    #[must_use]
     pub fn scenario_index(&self, name: &str) -> Option<usize> {
         self.scenarios.iter().position(|s| s.name == name)
     }
@@ -545,6 +556,7 @@ pub struct OracleRecord {
 /// assert_eq!(oracle_at(&[row(10.0, 0.6), row(31.0, 0.7)], 0.5), Some((0.7, 31.0)));
 /// assert_eq!(oracle_at(&[row(10.0, 0.6)], 0.9), None);
 /// ```
+#[must_use]
 pub fn oracle_at(oracle: &[OracleRecord], weight: f64) -> Option<(f64, f64)> {
     oracle
         .iter()

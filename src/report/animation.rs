@@ -6,7 +6,7 @@ use crate::records::{PoseRecord, RunDescription};
 use std::fmt::Write;
 
 /// One frame: the links' (x, z), head first, metres.
-pub type Frame = Vec<[f64; 2]>;
+pub(crate) type Frame = Vec<[f64; 2]>;
 
 const WIDTH_PX: f64 = 900.0;
 
@@ -17,6 +17,7 @@ const WIDTH_PX: f64 = 900.0;
 /// let svg = snakegait::report::animation::animated_svg("test", &frames, 0.05);
 /// assert!(svg.contains("<animate") && svg.contains("dur=\"0.100s\""));
 /// ```
+#[must_use]
 pub fn animated_svg(title: &str, frames: &[Frame], dt_s: f64) -> String {
     let points = frames.iter().flatten();
     let (x_lo, x_hi) = points
@@ -67,7 +68,7 @@ pub fn animated_svg(title: &str, frames: &[Frame], dt_s: f64) -> String {
 
 /// The frames of every recorded episode in `poses` (sorted by method, scenario, episode, frame,
 /// link), with a file stem and title each.
-pub fn animations(run: &RunDescription, poses: &[PoseRecord]) -> Vec<OutputFile> {
+pub(crate) fn animations(run: &RunDescription, poses: &[PoseRecord]) -> Vec<OutputFile> {
     let mut out = Vec::new();
     for episode in poses
         .chunk_by(|a, b| (a.method, a.scenario, a.episode) == (b.method, b.scenario, b.episode))

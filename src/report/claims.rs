@@ -15,7 +15,7 @@ const DEEP: [Method; 4] = [Method::Dqn, Method::Ppo, Method::Ac, Method::Vpg];
 
 /// One row of `claims.csv`.
 #[derive(Debug, Clone, PartialEq)]
-pub struct ClaimRow {
+pub(crate) struct ClaimRow {
     /// `C1` .. `C6`.
     pub claim: &'static str,
     /// Scenario the numbers come from (empty when skipped).
@@ -39,7 +39,7 @@ pub struct ClaimRow {
 
 /// The numbers behind a verdict.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ClaimNumbers {
+pub(crate) struct ClaimNumbers {
     /// A's mean and 95 % interval.
     pub a: stats::Summary,
     /// B's mean and 95 % interval.
@@ -373,7 +373,7 @@ fn epsilon_sweep(cx: &Context<'_>) -> Vec<ClaimRow> {
 }
 
 /// Every claim's rows, C1 to C6.
-pub fn claims<'a>(
+pub(crate) fn claims<'a>(
     run: &'a RunDescription,
     settings: &'a Settings,
     records: &'a RunRecords,
@@ -448,7 +448,7 @@ pub fn claims<'a>(
 }
 
 /// `claims.csv` (columns in the README) of [`claims`]' rows.
-pub fn claims_frame(rows: &[ClaimRow]) -> Result<DataFrame> {
+pub(crate) fn claims_frame(rows: &[ClaimRow]) -> Result<DataFrame> {
     let text = |name: &str, f: fn(&ClaimRow) -> String| {
         Column::new(name.into(), rows.iter().map(f).collect::<Vec<String>>())
     };

@@ -34,6 +34,7 @@ pub const STEADY_SPREAD: f64 = 0.01;
 
 /// Whether an action's rollout is steady: its power and velocity ensembles both spread less than
 /// [`STEADY_SPREAD`].
+#[must_use]
 pub fn steady(action: &ActionRecord) -> bool {
     action.power_w.spread < STEADY_SPREAD && action.velocity_mps.spread < STEADY_SPREAD
 }
@@ -55,6 +56,7 @@ pub struct Judgement {
 
 impl Judgement {
     /// Whether the setting meets the criterion.
+    #[must_use]
     pub fn meets(&self) -> bool {
         self.failures.is_empty()
     }
@@ -102,6 +104,7 @@ fn passes(error: f64, tolerance: f64, reference: &Ensemble, value: &Ensemble) ->
 }
 
 /// Every setting of the ladder judged against the finest (`settings[0]`), in ladder order.
+#[must_use]
 pub fn judge(ladder: &Ladder) -> Vec<Judgement> {
     let reference = ladder.actions_of(0);
     (0..ladder.settings.len())
@@ -176,18 +179,8 @@ pub fn judge(ladder: &Ladder) -> Vec<Judgement> {
         .collect()
 }
 
-/// The cheapest setting that meets the criterion (least wall time per simulated second).
-pub fn cheapest_passing(ladder: &Ladder, judgements: &[Judgement]) -> Option<usize> {
-    (0..ladder.settings.len())
-        .filter(|&s| judgements[s].meets())
-        .max_by(|&a, &b| {
-            let cost = |s: usize| ladder.settings[s].sim_s_per_wall_s();
-            cost(a).total_cmp(&cost(b))
-        })
-}
-
 /// `converge_settings.csv`, `converge_actions.csv`, `converge_returns.csv` and the figure.
-pub fn files(ladder: &Ladder, judgements: &[Judgement]) -> Result<Vec<OutputFile>> {
+pub(crate) fn files(ladder: &Ladder, judgements: &[Judgement]) -> Result<Vec<OutputFile>> {
     let settings = &ladder.settings;
     let f64s = |name: &str, v: Vec<f64>| Column::new(name.into(), v);
     let strs = |name: &str, v: Vec<String>| Column::new(name.into(), v);
@@ -371,6 +364,7 @@ pub fn files(ladder: &Ladder, judgements: &[Judgement]) -> Result<Vec<OutputFile
 }
 
 /// The terminal table: one line per setting, then each action's ensemble at every setting.
+#[must_use]
 pub fn table(ladder: &Ladder, judgements: &[Judgement]) -> String {
     let mut out = String::new();
     let _ = writeln!(

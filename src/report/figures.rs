@@ -37,7 +37,7 @@ pub(super) const SERIES_COLOURS: [RGBColor; 8] = [
 
 /// Most scatter points per method and panel in Fig. 7: every k-th episode, k the smallest step
 /// that keeps the count at or below this.
-pub const SCATTER_POINTS: usize = 1000;
+pub(crate) const SCATTER_POINTS: usize = 1000;
 
 fn colour(method: Method) -> RGBColor {
     METHOD_COLOURS[Method::ALL
@@ -74,7 +74,7 @@ pub(super) trait Figure {
 }
 
 /// One drawn figure: its files and caption.
-pub struct FigureFiles {
+pub(crate) struct FigureFiles {
     /// File stem, e.g. `fig8_learning_curves`.
     pub stem: &'static str,
     /// One line for the report page.
@@ -137,13 +137,13 @@ pub(super) fn render(figure: &impl Figure, caption: String) -> Result<FigureFile
 }
 
 /// A figure that was not drawn: its stem and why.
-pub type Skipped = (&'static str, String);
+pub(crate) type Skipped = (&'static str, String);
 
 /// A block curve point: (episode at the block's middle, mean over seeds, CI low, CI high).
 type BlockPoint = (f64, f64, f64, f64);
 
 /// Every figure the records support, and (stem, reason) for each one they do not.
-pub fn figures(
+pub(crate) fn figures(
     run: &RunDescription,
     settings: &Settings,
     records: &RunRecords,
@@ -506,7 +506,7 @@ struct Scatter<'a> {
 }
 
 /// Every k-th of `records`, k the smallest step that keeps at most [`SCATTER_POINTS`].
-pub fn subsample<'a>(records: &[&'a EpisodeRecord]) -> Vec<&'a EpisodeRecord> {
+pub(crate) fn subsample<'a>(records: &[&'a EpisodeRecord]) -> Vec<&'a EpisodeRecord> {
     let step = records.len().div_ceil(SCATTER_POINTS).max(1);
     records.iter().step_by(step).copied().collect()
 }

@@ -8,21 +8,21 @@ use polars::prelude::*;
 use std::path::Path;
 
 /// `frame` as CSV.
-pub fn csv_bytes(frame: &mut DataFrame) -> Result<Vec<u8>> {
+pub(crate) fn csv_bytes(frame: &mut DataFrame) -> Result<Vec<u8>> {
     let mut bytes = Vec::new();
     CsvWriter::new(&mut bytes).finish(frame)?;
     Ok(bytes)
 }
 
 /// `frame` as Parquet.
-pub fn parquet_bytes(frame: &mut DataFrame) -> Result<Vec<u8>> {
+pub(crate) fn parquet_bytes(frame: &mut DataFrame) -> Result<Vec<u8>> {
     let mut bytes = Vec::new();
     ParquetWriter::new(&mut bytes).finish(frame)?;
     Ok(bytes)
 }
 
 /// `manifest.json`'s bytes: pretty JSON and a final newline.
-pub fn manifest_file(manifest: &crate::records::manifest::Manifest) -> Result<OutputFile> {
+pub(crate) fn manifest_file(manifest: &crate::records::manifest::Manifest) -> Result<OutputFile> {
     let text = serde_json::to_string_pretty(manifest)?;
     Ok(OutputFile {
         name: "manifest.json".into(),
@@ -56,7 +56,7 @@ const RESULTS_FILES: [&str; 19] = [
 
 /// The entries of results folder `dir` that snakegait did not write, relative to `dir` (empty
 /// when there are none): replacing the folder would delete them.
-pub fn foreign_entries(dir: &Path) -> Result<Vec<String>> {
+pub(crate) fn foreign_entries(dir: &Path) -> Result<Vec<String>> {
     let mut foreign = Vec::new();
     for entry in std::fs::read_dir(dir).map_err(|err| Error::io(dir, err))? {
         let entry = entry.map_err(|err| Error::io(dir, err))?;
@@ -138,7 +138,7 @@ fn write_into(dir: &Path, files: &[OutputFile]) -> Result<()> {
 /// Writes `files` as the folder `dir` atomically: into `staging` (a fresh folder on the same file
 /// system), then renamed into place; an earlier folder `dir` is moved aside first and removed
 /// only once the new one is in place.
-pub fn write_folder(dir: &Path, staging: &Path, files: &[OutputFile]) -> Result<()> {
+pub(crate) fn write_folder(dir: &Path, staging: &Path, files: &[OutputFile]) -> Result<()> {
     let _ = std::fs::remove_dir_all(staging);
     std::fs::create_dir_all(staging).map_err(|err| Error::io(staging, err))?;
     write_into(staging, files)?;

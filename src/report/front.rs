@@ -10,11 +10,11 @@ use crate::records::{FrontRecord, OracleRecord, RunDescription, RunRecords};
 use polars::prelude::DataFrame;
 
 /// Method name of the constant actions' row.
-pub const CONSTANT_ACTIONS: &str = "constant actions";
+pub(crate) const CONSTANT_ACTIONS: &str = "constant actions";
 
 /// The `(f_p, f_v)` points of the constant actions (one per action; the oracle holds each action
 /// once per weight, with the same objectives).
-pub fn constant_action_points(oracle: &[OracleRecord]) -> Vec<(f64, f64, f64)> {
+pub(crate) fn constant_action_points(oracle: &[OracleRecord]) -> Vec<(f64, f64, f64)> {
     let Some(first) = oracle.first() else {
         return Vec::new();
     };
@@ -26,7 +26,7 @@ pub fn constant_action_points(oracle: &[OracleRecord]) -> Vec<(f64, f64, f64)> {
 }
 
 /// Front records grouped by (method, scenario, phase-end episode), then by seed.
-pub fn front_groups(front: &[FrontRecord]) -> Vec<Vec<&[FrontRecord]>> {
+pub(crate) fn front_groups(front: &[FrontRecord]) -> Vec<Vec<&[FrontRecord]>> {
     let mut out: Vec<Vec<&[FrontRecord]>> = Vec::new();
     for seed in front.chunk_by(|a, b| {
         (a.method, a.scenario, a.seed, a.episode) == (b.method, b.scenario, b.seed, b.episode)
@@ -42,7 +42,7 @@ pub fn front_groups(front: &[FrontRecord]) -> Vec<Vec<&[FrontRecord]>> {
 
 /// `hypervolume.csv`: per (method, scenario, phase), the hypervolume of each seed's front (mean,
 /// SD, 95 % bootstrap interval and IQM over seeds), and one row for the constant actions.
-pub fn hypervolume_table(
+pub(crate) fn hypervolume_table(
     run: &RunDescription,
     settings: &Settings,
     records: &RunRecords,

@@ -6,13 +6,13 @@
 //! bytes from the folder's Parquet files and manifest, with no simulation.
 
 pub mod animation;
-pub mod claims;
+pub(crate) mod claims;
 pub mod converge;
-pub mod figures;
+pub(crate) mod figures;
 pub mod files;
-pub mod front;
+pub(crate) mod front;
 pub mod page;
-pub mod series;
+pub(crate) mod series;
 pub mod stats;
 pub mod tables;
 
@@ -32,12 +32,12 @@ pub use crate::records::ReportSettings as Settings;
 
 /// Most resamples of a bootstrap interval: far above the 10,000 used, low enough that no
 /// interval's resampling runs for hours.
-pub const MAX_BOOTSTRAP_RESAMPLES: u64 = 1_000_000;
+pub(crate) const MAX_BOOTSTRAP_RESAMPLES: u64 = 1_000_000;
 
 impl Settings {
     /// The rules every setting meets (config validation and `report` reading a manifest both
     /// check them); an error names the `report.<key>` and the value.
-    pub fn validate(&self) -> Result<()> {
+    pub(crate) fn validate(&self) -> Result<()> {
         let max_resamples = MAX_BOOTSTRAP_RESAMPLES;
         let checks = [
             (
@@ -107,7 +107,7 @@ pub struct Derived {
 
 impl OutputFile {
     /// `<stem>.parquet` and `<stem>.csv` of one frame.
-    pub fn parquet_and_csv(stem: &str, frame: &mut DataFrame) -> Result<[OutputFile; 2]> {
+    pub(crate) fn parquet_and_csv(stem: &str, frame: &mut DataFrame) -> Result<[OutputFile; 2]> {
         Ok([
             OutputFile {
                 name: format!("{stem}.parquet"),
@@ -118,7 +118,7 @@ impl OutputFile {
     }
 
     /// `<stem>.csv` of one frame.
-    pub fn csv(stem: &str, frame: &mut DataFrame) -> Result<OutputFile> {
+    pub(crate) fn csv(stem: &str, frame: &mut DataFrame) -> Result<OutputFile> {
         Ok(OutputFile {
             name: format!("{stem}.csv"),
             bytes: csv_bytes(frame)?,
@@ -128,7 +128,7 @@ impl OutputFile {
 
 /// The record tables of a run, encoded: `episodes`, `greedy`, `oracle` and `front`, Parquet
 /// and CSV, and `poses` (Parquet only: only animations read it).
-pub fn record_files(run: &RunDescription, records: &RunRecords) -> Result<Vec<OutputFile>> {
+pub(crate) fn record_files(run: &RunDescription, records: &RunRecords) -> Result<Vec<OutputFile>> {
     let mut files = Vec::new();
     for (stem, mut frame) in [
         ("episodes", episodes_frame(&records.episodes, run)?),
@@ -200,7 +200,7 @@ pub struct ResultsFolder {
 
 impl ResultsFolder {
     /// Whether `dir` looks like a results folder snakegait wrote (a manifest with its records).
-    pub fn is_results_folder(dir: &Path) -> bool {
+    pub(crate) fn is_results_folder(dir: &Path) -> bool {
         crate::records::io::read_regular_to_string(&dir.join("manifest.json"))
             .ok()
             .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())

@@ -15,6 +15,7 @@ use std::path::Path;
 /// ```
 /// assert_eq!(snakegait::report::page::escape("a<b & \"c\""), "a&lt;b &amp; &quot;c&quot;");
 /// ```
+#[must_use]
 pub fn escape(text: &str) -> String {
     text.replace('&', "&amp;")
         .replace('<', "&lt;")
@@ -130,7 +131,7 @@ fn claims_table(claims: &[ClaimRow]) -> String {
 }
 
 /// Everything the page shows.
-pub struct PageInputs<'a> {
+pub(crate) struct PageInputs<'a> {
     /// `manifest.json`.
     pub manifest: &'a crate::records::manifest::Manifest,
     /// Table 4.
@@ -148,7 +149,7 @@ pub struct PageInputs<'a> {
 }
 
 /// The page.
-pub fn page(inputs: &PageInputs<'_>) -> String {
+pub(crate) fn page(inputs: &PageInputs<'_>) -> String {
     let m = inputs.manifest;
     let name = &m.records.name;
     let methods: Vec<&str> = m.records.methods.iter().map(|x| x.name()).collect();

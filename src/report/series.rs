@@ -8,7 +8,7 @@ use super::stats::{self, Evaluation};
 use crate::records::{EpisodeRecord, Method, Phase, RunDescription, RunRecords};
 
 /// A numeric field of an episode record.
-pub type Field = fn(&EpisodeRecord) -> f64;
+pub(crate) type Field = fn(&EpisodeRecord) -> f64;
 
 /// Records of one (method, scenario), grouped by seed and ordered by episode.
 struct MethodScenario<'a> {
@@ -43,7 +43,7 @@ fn series(records: &[EpisodeRecord]) -> Vec<MethodScenario<'_>> {
 }
 
 /// One seed's records within one phase.
-pub struct SeedPhase<'a> {
+pub(crate) struct SeedPhase<'a> {
     /// The phase's training episodes, in order.
     pub episodes: Vec<&'a EpisodeRecord>,
     /// The greedy evaluations that followed them, in order.
@@ -51,7 +51,7 @@ pub struct SeedPhase<'a> {
 }
 
 /// The records of one (method, scenario, phase), seed by seed.
-pub struct PhaseSeries<'a> {
+pub(crate) struct PhaseSeries<'a> {
     /// Learner.
     pub method: Method,
     /// Index into the description's scenarios.
@@ -64,7 +64,7 @@ pub struct PhaseSeries<'a> {
 
 impl PhaseSeries<'_> {
     /// Per seed, the mean of `f` over the phase's last `window` training episodes.
-    pub fn tail_means(&self, window: usize, f: Field) -> Vec<f64> {
+    pub(crate) fn tail_means(&self, window: usize, f: Field) -> Vec<f64> {
         self.seeds
             .iter()
             .map(|seed| {
@@ -76,7 +76,7 @@ impl PhaseSeries<'_> {
 
     /// Per seed, the mean of `f` over the greedy evaluations that followed the phase's last
     /// `window` training episodes; `None` if a seed has none.
-    pub fn greedy_tail_means(&self, window: u32, f: Field) -> Option<Vec<f64>> {
+    pub(crate) fn greedy_tail_means(&self, window: u32, f: Field) -> Option<Vec<f64>> {
         let from = self.phase.end.saturating_sub(window).max(self.phase.start);
         self.seeds
             .iter()
@@ -94,7 +94,7 @@ impl PhaseSeries<'_> {
 
     /// Per seed, the greedy evaluations as (training episodes of the phase so far, return);
     /// `None` if a seed has none.
-    pub fn evaluations(&self) -> Option<Vec<Vec<Evaluation>>> {
+    pub(crate) fn evaluations(&self) -> Option<Vec<Vec<Evaluation>>> {
         self.seeds
             .iter()
             .map(|seed| {
@@ -123,7 +123,10 @@ impl PhaseSeries<'_> {
 }
 
 /// Every (method, scenario, phase) of the records, in table order.
-pub fn phase_series<'a>(run: &RunDescription, records: &'a RunRecords) -> Vec<PhaseSeries<'a>> {
+pub(crate) fn phase_series<'a>(
+    run: &RunDescription,
+    records: &'a RunRecords,
+) -> Vec<PhaseSeries<'a>> {
     let greedy = series(&records.greedy);
     let mut out = Vec::new();
     for s in series(&records.episodes) {
@@ -164,7 +167,7 @@ pub fn phase_series<'a>(run: &RunDescription, records: &'a RunRecords) -> Vec<Ph
 }
 
 /// One block of a phase: episodes `start..end` (absolute episode numbers) of every seed.
-pub struct Block<'s, 'a> {
+pub(crate) struct Block<'s, 'a> {
     /// First episode of the block.
     pub start: u32,
     /// One past its last episode.
@@ -174,7 +177,7 @@ pub struct Block<'s, 'a> {
 
 impl Block<'_, '_> {
     /// Per seed, the mean of `f` over the block's episodes.
-    pub fn seed_means(&self, f: Field) -> Vec<f64> {
+    pub(crate) fn seed_means(&self, f: Field) -> Vec<f64> {
         self.seeds
             .iter()
             .map(|episodes| episodes.iter().map(|r| f(r)).sum::<f64>() / episodes.len() as f64)
@@ -182,7 +185,7 @@ impl Block<'_, '_> {
     }
 
     /// The block's middle, as an x coordinate.
-    pub fn middle(&self) -> f64 {
+    pub(crate) fn middle(&self) -> f64 {
         f64::from(self.start) + f64::from(self.end - self.start) / 2.0
     }
 }
@@ -190,7 +193,7 @@ impl Block<'_, '_> {
 impl<'a> PhaseSeries<'a> {
     /// The phase's blocks of `block` episodes from its start (the last one may be shorter),
     /// over the episodes every seed has.
-    pub fn blocks(&self, block: usize) -> Vec<Block<'_, 'a>> {
+    pub(crate) fn blocks(&self, block: usize) -> Vec<Block<'_, 'a>> {
         let len = self
             .seeds
             .iter()

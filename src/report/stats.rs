@@ -8,7 +8,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// Confidence level of every interval.
-pub const CONFIDENCE: f64 = 0.95;
+pub(crate) const CONFIDENCE: f64 = 0.95;
 
 /// The random stream of one statistic: seeded from the experiment seed and a label naming the
 /// statistic, so each interval is reproducible and independent of the order tables are built in.
@@ -20,6 +20,7 @@ pub const CONFIDENCE: f64 = 0.95;
 /// assert_eq!(a.random::<u64>(), b.random::<u64>());
 /// assert_ne!(stream(0, "x").random::<u64>(), stream(1, "x").random::<u64>());
 /// ```
+#[must_use]
 pub fn stream(experiment_seed: u64, label: &str) -> ChaCha8Rng {
     let hash = label.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
         (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
@@ -28,7 +29,7 @@ pub fn stream(experiment_seed: u64, label: &str) -> ChaCha8Rng {
 }
 
 /// Sample mean and standard deviation (`None` for fewer than two values).
-pub fn mean_sd(values: &[f64]) -> (f64, Option<f64>) {
+pub(crate) fn mean_sd(values: &[f64]) -> (f64, Option<f64>) {
     let n = values.len() as f64;
     let mean = values.iter().sum::<f64>() / n;
     let sd = (values.len() > 1)
@@ -60,6 +61,7 @@ pub fn median(values: &[f64]) -> f64 {
 /// let returns = [0.0, 0.2, 0.4, 0.5, 0.5, 0.5, 0.5, 0.5];
 /// assert_eq!(episodes_to_steady(&returns, 1, 0.02), 3);
 /// ```
+#[must_use]
 pub fn episodes_to_steady(returns: &[f64], window: usize, tolerance: f64) -> usize {
     let moving: Vec<f64> = (0..returns.len())
         .map(|i| {
@@ -88,6 +90,7 @@ pub fn episodes_to_steady(returns: &[f64], window: usize, tolerance: f64) -> usi
 ///     .collect();
 /// assert_eq!(greedy_episodes_to_steady(&evals, 0.02), 150);
 /// ```
+#[must_use]
 pub fn greedy_episodes_to_steady(evaluations: &[Evaluation], tolerance: f64) -> u32 {
     let returns: Vec<f64> = evaluations.iter().map(|e| e.return_u).collect();
     let settled = episodes_to_steady(&returns, 1, tolerance);
@@ -95,7 +98,7 @@ pub fn greedy_episodes_to_steady(evaluations: &[Evaluation], tolerance: f64) -> 
 }
 
 /// Arithmetic mean (NaN for no values).
-pub fn mean(values: &[f64]) -> f64 {
+pub(crate) fn mean(values: &[f64]) -> f64 {
     values.iter().sum::<f64>() / values.len() as f64
 }
 
@@ -177,7 +180,7 @@ pub fn bootstrap_ci(values: &[f64], resamples: u32, rng: &mut ChaCha8Rng) -> Opt
 /// Mean, 95 % bootstrap interval and IQM of a sample: the columns `_mean`, `_ci_low`,
 /// `_ci_high`, `_iqm` of the tables.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Summary {
+pub(crate) struct Summary {
     /// Mean.
     pub mean: f64,
     /// Lower end of the 95 % bootstrap interval of the mean.
@@ -189,7 +192,7 @@ pub struct Summary {
 }
 
 /// [`Summary`] of `values`; `None` for no values.
-pub fn summarize(values: &[f64], resamples: u32, rng: &mut ChaCha8Rng) -> Option<Summary> {
+pub(crate) fn summarize(values: &[f64], resamples: u32, rng: &mut ChaCha8Rng) -> Option<Summary> {
     let (ci_low, ci_high) = bootstrap_ci(values, resamples, rng)?;
     Some(Summary {
         mean: mean(values),
@@ -307,7 +310,7 @@ pub enum Verdict {
 
 impl Verdict {
     /// `holds`, `fails` or `inconclusive`, as in `claims.csv`.
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             Verdict::Holds => "holds",
             Verdict::Fails => "fails",
@@ -323,6 +326,7 @@ impl Verdict {
     /// assert_eq!(Verdict::of_difference(-0.3, -0.1), Verdict::Fails);
     /// assert_eq!(Verdict::of_difference(-0.1, 0.1), Verdict::Inconclusive);
     /// ```
+    #[must_use]
     pub fn of_difference(ci_low: f64, ci_high: f64) -> Verdict {
         if ci_low > 0.0 {
             Verdict::Holds
@@ -341,6 +345,7 @@ impl Verdict {
     /// assert_eq!(Verdict::of_bound(0.04, 0.05, 0.03), Verdict::Fails);
     /// assert_eq!(Verdict::of_bound(0.02, 0.04, 0.03), Verdict::Inconclusive);
     /// ```
+    #[must_use]
     pub fn of_bound(ci_low: f64, ci_high: f64, bound: f64) -> Verdict {
         if ci_high < bound {
             Verdict::Holds
@@ -386,6 +391,7 @@ pub struct ToOracle {
 /// // (0.6 + 0.7) / 2 < 0.68: the first window that reaches it starts at the third evaluation
 /// assert_eq!((to.episodes, to.censored), (150, false));
 /// ```
+#[must_use]
 pub fn episodes_to_oracle(
     evaluations: &[Evaluation],
     oracle_u: f64,
@@ -420,6 +426,7 @@ pub fn episodes_to_oracle(
 /// assert!((regret(&evals, 0.7, Some(500)).unwrap() - 0.3).abs() < 1e-12);
 /// assert_eq!(regret(&evals[1..], 0.7, Some(500)), None);
 /// ```
+#[must_use]
 pub fn regret(evaluations: &[Evaluation], oracle_u: f64, within: Option<u32>) -> Option<f64> {
     let gaps: Vec<f64> = evaluations
         .iter()
@@ -438,6 +445,7 @@ pub fn regret(evaluations: &[Evaluation], oracle_u: f64, within: Option<u32>) ->
 /// assert_eq!(hypervolume(&[(0.5, 0.5), (0.5, 0.5)]), 0.25);
 /// assert_eq!(hypervolume(&[(1.0, 0.5), (0.5, 1.0), (0.25, 0.25)]), 0.75);
 /// ```
+#[must_use]
 pub fn hypervolume(points: &[(f64, f64)]) -> f64 {
     let mut sorted: Vec<(f64, f64)> = points
         .iter()

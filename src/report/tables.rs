@@ -10,7 +10,7 @@ use crate::records::{oracle_at, RunDescription, RunRecords};
 use polars::prelude::*;
 
 /// Table 4's three quantities.
-pub const TABLE4_METRICS: [(&str, Field); 3] = [
+pub(crate) const TABLE4_METRICS: [(&str, Field); 3] = [
     ("power_w", |r| r.power_w),
     ("velocity_mps", |r| r.velocity_mps),
     ("return_u", |r| r.return_u),
@@ -18,7 +18,7 @@ pub const TABLE4_METRICS: [(&str, Field); 3] = [
 
 /// Rows of string keys and float (nullable) and integer columns, in the order first pushed.
 #[derive(Default)]
-pub struct Rows {
+pub(crate) struct Rows {
     keys: Vec<(String, Vec<String>)>,
     floats: Vec<(String, Vec<Option<f64>>)>,
     counts: Vec<(String, Vec<Option<i64>>)>,
@@ -26,7 +26,7 @@ pub struct Rows {
 
 impl Rows {
     /// Appends one row; every row must name the same columns in the same order.
-    pub fn push(
+    pub(crate) fn push(
         &mut self,
         keys: &[(&str, String)],
         floats: &[(String, Option<f64>)],
@@ -58,7 +58,7 @@ impl Rows {
     }
 
     /// The frame: keys, then floats, then counts.
-    pub fn into_frame(self) -> Result<DataFrame> {
+    pub(crate) fn into_frame(self) -> Result<DataFrame> {
         let keys = self
             .keys
             .into_iter()
@@ -77,7 +77,7 @@ impl Rows {
 
 /// The columns `<name>_mean, _sd, _ci_low, _ci_high, _iqm` of per-seed `values` (null without
 /// values, SD null for one seed); the interval's stream is named by `label`.
-pub fn summary_columns(
+pub(crate) fn summary_columns(
     name: &str,
     values: Option<&[f64]>,
     run: &RunDescription,
@@ -111,7 +111,7 @@ fn keys(run: &RunDescription, p: &PhaseSeries<'_>) -> [(&'static str, String); 3
 /// episodes of the phase, then over seeds the mean, sample SD, 95 % bootstrap interval and IQM;
 /// the `greedy_*` columns do the same over the greedy evaluations in that window (null when
 /// there are none).
-pub fn table4(
+pub(crate) fn table4(
     run: &RunDescription,
     settings: &Settings,
     series: &[PhaseSeries<'_>],
@@ -149,7 +149,7 @@ pub fn table4(
 /// "Statistics"): the moving-average counts of the training and greedy returns (mean, SD,
 /// median, interval), and, against the oracle of the phase's weight, `episodes_to_oracle` (with
 /// the number of censored seeds), `regret` and `regret_500`.
-pub fn steady_state(
+pub(crate) fn steady_state(
     run: &RunDescription,
     settings: &Settings,
     records: &RunRecords,
@@ -255,7 +255,7 @@ pub fn steady_state(
 /// Learning curves: per (method, scenario, block of `curve_block` episodes counted from each
 /// phase's start, [`PhaseSeries::blocks`]), means over the block and the seeds, and the SD over
 /// seeds of the block's mean return. Blocks are numbered through the scenario.
-pub fn curves(
+pub(crate) fn curves(
     run: &RunDescription,
     settings: &Settings,
     series: &[PhaseSeries<'_>],

@@ -31,6 +31,7 @@ pub struct Serpenoid {
 
 impl Serpenoid {
     /// A gait from its four shape parameters (degrees).
+    #[must_use]
     pub fn new(
         amp_male_deg: f64,
         amp_female_deg: f64,
@@ -46,11 +47,13 @@ impl Serpenoid {
     }
 
     /// Eq. (5): target angle of joint `i` (1-based) at control step `t` for frequency `F`, degrees.
+    #[must_use]
     pub fn joint_angle_deg(&self, joint: usize, t: u64, freq_deg: f64) -> f64 {
         self.joint_angle_at_wave_deg(joint, freq_deg * t as f64)
     }
 
     /// Eq. (5) with the travelling phase `F t` given directly (see [`GaitClock`]), degrees.
+    #[must_use]
     pub fn joint_angle_at_wave_deg(&self, joint: usize, wave: f64) -> f64 {
         let i = joint as f64;
         if joint % 2 == 1 {
@@ -138,6 +141,7 @@ pub struct GaitClock {
 
 impl GaitClock {
     /// A clock at `t = 0`, phase 0.
+    #[must_use]
     pub fn new(mode: PhaseMode) -> GaitClock {
         GaitClock {
             mode,
@@ -168,6 +172,7 @@ impl GaitClock {
     }
 
     /// Control steps ticked since the start.
+    #[must_use]
     pub fn t(&self) -> u64 {
         self.t
     }
@@ -230,6 +235,7 @@ impl GaitPreset {
     ];
 
     /// The preset's name in configs and on the command line.
+    #[must_use]
     pub fn name(self) -> &'static str {
         match self {
             GaitPreset::Paper => "paper",
@@ -271,6 +277,7 @@ impl GaitPreset {
     }
 
     /// The preset's eq. (5) parameters.
+    #[must_use]
     pub fn gait(self) -> Serpenoid {
         let (amp_male, amp_female, phase) = match self {
             GaitPreset::Paper => (30.0, 30.0, 180.0),

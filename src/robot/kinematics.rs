@@ -8,6 +8,7 @@ use nalgebra::{Point2, Rotation2, Vector2};
 
 /// `Theta` of a body from its row-major world rotation matrix (`xmat`): the angle of its local x
 /// axis in the global x-z plane.
+#[must_use]
 pub fn link_angle(xmat: &[f64; 9]) -> f64 {
     // The local x axis in world coordinates is the matrix's first column.
     xmat[6].atan2(xmat[0])
@@ -20,6 +21,7 @@ pub fn link_angle(xmat: &[f64; 9]) -> f64 {
 /// let phi = snakegait::robot::kinematics::joint_angles(&[0.3, 0.1, 0.4]);
 /// assert!((phi[0] - 0.2).abs() < 1e-12 && (phi[1] + 0.3).abs() < 1e-12);
 /// ```
+#[must_use]
 pub fn joint_angles(link_angles: &[f64]) -> Vec<f64> {
     link_angles
         .windows(2)
@@ -28,17 +30,20 @@ pub fn joint_angles(link_angles: &[f64]) -> Vec<f64> {
 }
 
 /// Eq. (2): heading of the robot, the mean link angle.
+#[must_use]
 pub fn heading(link_angles: &[f64]) -> f64 {
     link_angles.iter().sum::<f64>() / link_angles.len() as f64
 }
 
 /// Eq. (3): rotation from link `i`'s local frame to the global x-z frame.
+#[must_use]
 pub fn link_rotation(link_angle: f64) -> Rotation2<f64> {
     Rotation2::new(link_angle)
 }
 
 /// Eq. (4): position of the robot as the mean of its link centres of mass in the ground plane;
 /// `link_com` holds world `[x, y, z]` centres.
+#[must_use]
 pub fn centre_of_mass_xy(link_com: &[[f64; 3]]) -> Point2<f64> {
     let sum = link_com.iter().fold(Vector2::zeros(), |acc, com| {
         acc + Vector2::new(com[0], com[1])
@@ -57,6 +62,7 @@ pub fn centre_of_mass_xy(link_com: &[[f64; 3]]) -> Point2<f64> {
 /// let centres = chain_centres([0.0, 0.0].into(), 0.0, &[0.0, 0.0], 0.1);
 /// assert!((centres[2].x + 0.2).abs() < 1e-12);
 /// ```
+#[must_use]
 pub fn chain_centres(
     head: Point2<f64>,
     head_angle: f64,

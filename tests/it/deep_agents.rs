@@ -121,29 +121,33 @@ fn agents(actions: usize, rng: &mut ChaCha8Rng) -> Vec<(&'static str, Box<dyn Ag
     vec![
         (
             "DQN",
-            Box::new(Dqn::new(
-                DqnConfig {
-                    learning_rate: 1e-3,
-                    exploration_slots: 2000,
-                    ..DqnConfig::default()
-                },
-                actions,
-                rng,
-            )
-            .expect("a valid config")),
+            Box::new(
+                Dqn::new(
+                    DqnConfig {
+                        learning_rate: 1e-3,
+                        exploration_slots: 2000,
+                        ..DqnConfig::default()
+                    },
+                    actions,
+                    rng,
+                )
+                .expect("a valid config"),
+            ),
         ),
         (
             "PPO",
-            Box::new(OnPolicy::new(
-                OnPolicyConfig {
-                    learning_rate: 1e-3,
-                    value_learning_rate: 1e-3,
-                    ..OnPolicyConfig::ppo()
-                },
-                actions,
-                rng,
-            )
-            .expect("a valid config")),
+            Box::new(
+                OnPolicy::new(
+                    OnPolicyConfig {
+                        learning_rate: 1e-3,
+                        value_learning_rate: 1e-3,
+                        ..OnPolicyConfig::ppo()
+                    },
+                    actions,
+                    rng,
+                )
+                .expect("a valid config"),
+            ),
         ),
         (
             "AC",
@@ -151,15 +155,17 @@ fn agents(actions: usize, rng: &mut ChaCha8Rng) -> Vec<(&'static str, Box<dyn Ag
         ),
         (
             "VPG",
-            Box::new(OnPolicy::new(
-                OnPolicyConfig {
-                    learning_rate: 1e-3,
-                    ..OnPolicyConfig::vpg()
-                },
-                actions,
-                rng,
-            )
-            .expect("a valid config")),
+            Box::new(
+                OnPolicy::new(
+                    OnPolicyConfig {
+                        learning_rate: 1e-3,
+                        ..OnPolicyConfig::vpg()
+                    },
+                    actions,
+                    rng,
+                )
+                .expect("a valid config"),
+            ),
         ),
     ]
 }

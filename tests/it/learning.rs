@@ -196,7 +196,9 @@ fn a_greedy_evaluation_measures_the_policy_exactly() {
     let config = config(&[W05, TABULAR]);
     let experiment = experiment(&config);
     let mut rng = <ChaCha8Rng as rand::SeedableRng>::seed_from_u64(7);
-    let mut agent = experiment.new_agent(Method::FiMorl, &config.tabular, &mut rng);
+    let mut agent = experiment
+        .new_agent(Method::FiMorl, &config.tabular, &mut rng)
+        .unwrap();
     let mut env = experiment.new_env().unwrap();
     for _ in 0..10 {
         experiment

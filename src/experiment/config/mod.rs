@@ -36,7 +36,7 @@ pub struct ScenarioConfig {
 
 impl ScenarioConfig {
     /// The weight in force at `episode`.
-    pub fn weight_at(&self, episode: u32) -> f64 {
+    pub(crate) fn weight_at(&self, episode: u32) -> f64 {
         weight_at(&self.schedule, episode)
     }
 }
@@ -77,7 +77,7 @@ impl Default for GaitConfig {
 
 impl GaitConfig {
     /// The resolved eq. (5) parameters.
-    pub fn serpenoid(&self) -> Result<Serpenoid> {
+    pub(crate) fn serpenoid(&self) -> Result<Serpenoid> {
         let base = GaitPreset::from_name(&self.preset)?.gait();
         Ok(Serpenoid {
             amp_male_deg: self.amp_male_deg.unwrap_or(base.amp_male_deg),
@@ -220,7 +220,7 @@ impl Default for ReportConfig {
 
 impl ReportConfig {
     /// The settings the report aggregates with.
-    pub fn settings(&self) -> crate::report::Settings {
+    pub(crate) fn settings(&self) -> crate::report::Settings {
         crate::report::Settings {
             steady_window: self.steady_window,
             steady_tolerance: self.steady_tolerance,
@@ -234,7 +234,7 @@ impl ReportConfig {
 
 /// The largest config file read (a config is a few kilobytes; this refuses `/dev/zero` and
 /// other files that are not configs before reading them).
-pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
+pub(crate) const MAX_CONFIG_BYTES: u64 = 1 << 20;
 
 fn read_config_text(path: &Path) -> Result<String> {
     let meta = std::fs::metadata(path).map_err(|err| Error::io(path, err))?;
@@ -339,7 +339,7 @@ fn is_default<T: Default + PartialEq>(value: &T) -> bool {
 impl ExperimentConfig {
     /// Loads the config's model with the `[physics]` overrides applied; a bad override is
     /// attributed to the config file `file`.
-    pub fn load_model(&self, file: &Path) -> Result<std::sync::Arc<crate::mujoco::Model>> {
+    pub(crate) fn load_model(&self, file: &Path) -> Result<std::sync::Arc<crate::mujoco::Model>> {
         let model = crate::mujoco::Model::from_xml(&self.model)?;
         let physics = &self.physics;
         if physics == &PhysicsSection::default() {
@@ -383,7 +383,7 @@ impl ExperimentConfig {
 
     /// Every weight any schedule uses, ascending, each once (the oracle's and the convergence
     /// ladder's weights).
-    pub fn schedule_weights(&self) -> Vec<f64> {
+    pub(crate) fn schedule_weights(&self) -> Vec<f64> {
         let mut weights: Vec<f64> = self
             .scenarios
             .iter()
@@ -395,7 +395,7 @@ impl ExperimentConfig {
     }
 
     /// The parsed methods (validated by [`ExperimentConfig::validate`]).
-    pub fn methods(&self) -> Vec<Method> {
+    pub(crate) fn methods(&self) -> Vec<Method> {
         self.methods
             .iter()
             .filter_map(|name| Method::from_name(name))
@@ -403,7 +403,7 @@ impl ExperimentConfig {
     }
 
     /// The environment configuration.
-    pub fn env_config(&self) -> Result<EnvConfig> {
+    pub(crate) fn env_config(&self) -> Result<EnvConfig> {
         Ok(EnvConfig {
             gait: self.gait.serpenoid()?,
             phase: self.gait.phase,
@@ -417,7 +417,7 @@ impl ExperimentConfig {
     }
 
     /// Tabular hyperparameters of a scenario (its own, or the top-level ones).
-    pub fn tabular_for(&self, scenario: &ScenarioConfig) -> TabularConfig {
+    pub(crate) fn tabular_for(&self, scenario: &ScenarioConfig) -> TabularConfig {
         scenario
             .tabular
             .clone()
@@ -426,7 +426,7 @@ impl ExperimentConfig {
 
     /// What the run's records are about, for the report (manifest key `records`), with the
     /// calibrated membership scale `joint_p_max_w`.
-    pub fn describe(&self, joint_p_max_w: f64) -> Result<RunDescription> {
+    pub(crate) fn describe(&self, joint_p_max_w: f64) -> Result<RunDescription> {
         Ok(RunDescription {
             name: self.name.clone(),
             methods: self.methods(),

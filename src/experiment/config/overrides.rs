@@ -9,7 +9,7 @@ use std::path::Path;
 
 /// The config of `text` (read from `path`) with `overrides` applied, deserialised but not yet
 /// validated.
-pub fn resolve(path: &Path, text: &str, overrides: &[String]) -> Result<ExperimentConfig> {
+pub(crate) fn resolve(path: &Path, text: &str, overrides: &[String]) -> Result<ExperimentConfig> {
     let mut table: toml::Table =
         toml::from_str(text).map_err(|err| parse_error(path, text, &err))?;
     if overrides.is_empty() {
@@ -40,6 +40,7 @@ pub fn resolve(path: &Path, text: &str, overrides: &[String]) -> Result<Experime
 ///     "x.toml: --set tabular.alpha=0: tabular.alpha = 0: must be in (0, 1]"
 /// );
 /// ```
+#[must_use]
 pub fn attribute(err: Error, file: &Path, overrides: &[String]) -> Error {
     match err.in_config(file) {
         Error::ConfigValue {
@@ -115,7 +116,7 @@ fn blame(path: &Path, mut table: toml::Table, overrides: &[String]) -> Option<St
 /// Applies one `KEY=VALUE`: the value is parsed as TOML (a bare word falls back to a string) and
 /// written at the dotted path, creating tables as needed. Unknown keys are caught by
 /// `deny_unknown_fields` afterwards.
-pub fn apply(path: &Path, table: &mut toml::Table, assignment: &str) -> Result<()> {
+pub(crate) fn apply(path: &Path, table: &mut toml::Table, assignment: &str) -> Result<()> {
     let invalid = |message: String| Error::Config {
         file: path.to_path_buf(),
         key: format!("--set {assignment}"),

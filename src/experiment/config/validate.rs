@@ -116,7 +116,7 @@ fn size_bounds(c: &ExperimentConfig) -> Vec<(String, u64, u64)> {
 
 /// Most episode records a run may hold (each about 1 kB in memory until the final write, measured
 /// on the full run: 535 MB for 600,000 rows): the start-up estimate refuses more.
-pub const MAX_EPISODE_ROWS: u64 = 20_000_000;
+pub(crate) const MAX_EPISODE_ROWS: u64 = 20_000_000;
 
 impl ExperimentConfig {
     /// Checks every value; the first problem is an `Error::InvalidValue` naming key and value.
