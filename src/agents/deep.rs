@@ -9,7 +9,7 @@
 
 use super::nn::{self, Activation, Adam, Mlp, MlpGrads, Workspace};
 use super::{check_at_least_one, check_discount, check_positive, check_unit_interval};
-use super::{Agent, Observation, Transition};
+use super::{top_gap, Agent, Belief, Observation, Transition};
 use crate::env::OBSERVATION_LEN;
 use crate::error::Result;
 use rand::Rng;
@@ -185,6 +185,19 @@ impl Agent for Dqn {
     /// network are untouched.
     fn greedy_action(&self, observation: &Observation, _weight: f64) -> usize {
         self.q.argmax_output(&observation.continuous)
+    }
+
+    fn belief(&self, observation: &Observation, _weight: f64) -> Option<Belief> {
+        let q = self
+            .q
+            .forward(&observation.continuous, &mut self.q.workspace())
+            .clone();
+        Some(Belief {
+            value_u: q.max(),
+            discount: self.config.gamma,
+            q_gap_u: Some(top_gap(q.iter().copied())),
+            entropy_nats: None,
+        })
     }
 
     fn learn(&mut self, t: &Transition<'_>, _weight: f64, rng: &mut ChaCha8Rng) {
@@ -544,6 +557,22 @@ impl Agent for OnPolicy {
     /// Evaluation only: a fresh workspace, so training's buffers and the network are untouched.
     fn greedy_action(&self, observation: &Observation, _weight: f64) -> usize {
         self.policy.argmax_output(&observation.continuous)
+    }
+
+    fn belief(&self, observation: &Observation, _weight: f64) -> Option<Belief> {
+        let logits = self
+            .policy
+            .forward(&observation.continuous, &mut self.policy.workspace())
+            .clone();
+        let value = self
+            .value
+            .forward(&observation.continuous, &mut self.value.workspace())[0];
+        Some(Belief {
+            value_u: value,
+            discount: self.config.gamma,
+            q_gap_u: None,
+            entropy_nats: Some(nn::softmax_entropy(logits.as_slice())),
+        })
     }
 
     fn learn(&mut self, t: &Transition<'_>, _weight: f64, rng: &mut ChaCha8Rng) {

@@ -94,6 +94,62 @@ pub trait Agent: Send {
     fn end_episode(&mut self, _rng: &mut ChaCha8Rng) {}
     /// A deep copy, used to fork a shared schedule prefix into several scenarios.
     fn boxed_clone(&self) -> Box<dyn Agent>;
+    /// What the learner believes about `observation` under `weight` (`diagnostics.parquet`);
+    /// `None` (the default) for an agent without a value estimate, which gets no diagnostics.
+    fn belief(&self, _observation: &Observation, _weight: f64) -> Option<Belief> {
+        None
+    }
+    /// Per fuzzy state, what a tabular learner knows (empty for the deep learners).
+    fn state_beliefs(&self, _weight: f64) -> Vec<StateBelief> {
+        Vec::new()
+    }
+}
+
+/// A learner's own view of one observation (docs/DESIGN.md, "Learner diagnostics").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Belief {
+    /// The learner's estimate of the discounted return of acting greedily from here, in units of
+    /// U: `max_a [w Q1 + (1 - w) Q2]` (FI-MORL, FI-MORL-S), `max_a Q` (FI-SORL, DQN), `V` (PPO,
+    /// AC, VPG).
+    pub value_u: f64,
+    /// The discount the estimate uses.
+    pub discount: f64,
+    /// Best minus second-best action value (value learners), U.
+    pub q_gap_u: Option<f64>,
+    /// Entropy of the policy's action distribution (policy learners), nats.
+    pub entropy_nats: Option<f64>,
+}
+
+/// What a tabular learner knows about one fuzzy state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StateBelief {
+    /// Learning updates made from this state so far.
+    pub visits: u64,
+    /// Greedy action at the weight asked for.
+    pub greedy_action: usize,
+    /// Estimated value of the greedy action, U (as [`Belief::value_u`]).
+    pub value_u: f64,
+    /// Eq. (21)'s bootstrap bias at this state (FI-MORL's two tables only):
+    /// `w max Q1 + (1 - w) max Q2 - max [w Q1 + (1 - w) Q2]`, U.
+    pub bias_u: Option<f64>,
+}
+
+/// Best minus second-best of `values` (0 for a single value).
+fn top_gap(values: impl IntoIterator<Item = f64>) -> f64 {
+    let (mut best, mut second) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+    for v in values {
+        if v > best {
+            second = best;
+            best = v;
+        } else if v > second {
+            second = v;
+        }
+    }
+    if second.is_finite() {
+        best - second
+    } else {
+        0.0
+    }
 }
 
 impl Clone for Box<dyn Agent> {

@@ -365,6 +365,11 @@ fn log_probs(logits: &[f64]) -> [f64; MAX_ACTIONS] {
     logp
 }
 
+/// Entropy of `softmax(logits)`, nats.
+pub(crate) fn softmax_entropy(logits: &[f64]) -> f64 {
+    entropy(&log_probs(logits)[..logits.len()])
+}
+
 /// Entropy `H = -sum p log p` from log-probabilities.
 fn entropy(logp: &[f64]) -> f64 {
     -logp.iter().map(|l| l.exp() * l).sum::<f64>()

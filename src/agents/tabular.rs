@@ -1,7 +1,7 @@
-//! FI-MORL (two Q-tables, eq. 21) and FI-SORL (one Q-table, eq. 16 with reward eq. 22) on the 81
-//! fuzzy states.
+//! FI-MORL (two Q-tables, eq. 21), FI-MORL-S (the same tables with the scalarised bootstrap) and
+//! FI-SORL (one Q-table, eq. 16 with reward eq. 22) on the 81 fuzzy states.
 
-use super::{Agent, Observation, Transition};
+use super::{top_gap, Agent, Belief, Observation, StateBelief, Transition};
 use crate::error::Result;
 use crate::fuzzy::N_STATES;
 use crate::math::argmax;
@@ -9,7 +9,8 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-/// How FI-MORL's two tables bootstrap the next state's value.
+/// How a two-table learner bootstraps the next state's value: the difference between FI-MORL
+/// (the paper's) and FI-MORL-S (docs/DESIGN.md, "Equations to code").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Bootstrap {
@@ -33,19 +34,18 @@ pub struct TabularConfig {
     /// paper's gamma, is the largest discounted value a `[0, 1]` reward can reach: optimistic, so
     /// every action is tried in every visited state before the values settle.
     pub init_scale: f64,
-    /// FI-MORL's bootstrap rule.
-    pub bootstrap: Bootstrap,
 }
 
 impl Default for TabularConfig {
-    /// The paper's values: alpha 0.1, gamma 0.9, epsilon 0.1; optimistic random initial values.
+    /// The paper's epsilon 0.1; alpha 0.1 and gamma 0.9 are this project's choice (the paper
+    /// states no values for them; docs/DESIGN.md, "Learning set-up"); optimistic random initial
+    /// values.
     fn default() -> Self {
         TabularConfig {
             alpha: 0.1,
             gamma: 0.9,
             epsilon: 0.1,
             init_scale: 10.0,
-            bootstrap: Bootstrap::PerObjective,
         }
     }
 }
@@ -119,24 +119,39 @@ fn epsilon_greedy(
     }
 }
 
+/// Learning updates per fuzzy state.
+fn visit_counts() -> Vec<u64> {
+    vec![0; N_STATES]
+}
+
 /// FI-MORL: `Q1` learns `R1 = f_p`, `Q2` learns `R2 = f_v`; actions are epsilon-greedy on
-/// `w Q1 + (1 - w) Q2` (Algorithm 1), so a weight change needs no relearning.
+/// `w Q1 + (1 - w) Q2` (Algorithm 1), so a weight change needs no relearning. With
+/// [`Bootstrap::Scalarized`] it is FI-MORL-S.
 #[derive(Debug, Clone)]
 pub struct FiMorl {
     config: TabularConfig,
+    bootstrap: Bootstrap,
     tables: [QTable; 2],
+    visits: Vec<u64>,
 }
 
 impl FiMorl {
     /// Both tables randomly initialised from `rng`; `config` is validated first.
-    pub fn new(config: TabularConfig, actions: usize, rng: &mut ChaCha8Rng) -> Result<FiMorl> {
+    pub fn new(
+        config: TabularConfig,
+        bootstrap: Bootstrap,
+        actions: usize,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<FiMorl> {
         config.validate("tabular")?;
         super::check_action_count(actions)?;
         let q1 = QTable::random(actions, config.init_scale, rng);
         let q2 = QTable::random(actions, config.init_scale, rng);
         Ok(FiMorl {
             config,
+            bootstrap,
             tables: [q1, q2],
+            visits: visit_counts(),
         })
     }
 
@@ -156,6 +171,35 @@ impl FiMorl {
     pub fn tables(&self) -> &[QTable; 2] {
         &self.tables
     }
+
+    /// How much eq. (21)'s target overvalues `state` at weight `w`: each table bootstraps its own
+    /// maximum, so the weighted sum values a continuation no single action achieves,
+    /// `w max Q1 + (1 - w) max Q2 - max_a [w Q1 + (1 - w) Q2]` (never negative; 0 when one action
+    /// is best for both objectives).
+    ///
+    /// ```
+    /// use rand::SeedableRng;
+    /// use snakegait::agents::tabular::{Bootstrap, FiMorl, TabularConfig};
+    /// let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    /// let config = TabularConfig { init_scale: 0.0, ..TabularConfig::default() };
+    /// let agent = FiMorl::new(config, Bootstrap::PerObjective, 5, &mut rng).unwrap();
+    /// assert_eq!(agent.bootstrap_bias(0, 0.5), 0.0);
+    /// ```
+    #[must_use]
+    pub fn bootstrap_bias(&self, state: usize, weight: f64) -> f64 {
+        let max = |t: &QTable| {
+            t.row(state)
+                .iter()
+                .copied()
+                .fold(f64::NEG_INFINITY, f64::max)
+        };
+        let [q1, q2] = &self.tables;
+        let scalarized = self
+            .scalarized(state, weight)
+            .into_iter()
+            .fold(f64::NEG_INFINITY, f64::max);
+        weight * max(q1) + (1.0 - weight) * max(q2) - scalarized
+    }
 }
 
 impl Agent for FiMorl {
@@ -173,10 +217,12 @@ impl Agent for FiMorl {
         argmax(self.scalarized(observation.state, weight))
     }
 
-    /// Eq. (21) for `i = 1, 2`.
+    /// Eq. (21) for `i = 1, 2` (FI-MORL); FI-MORL-S bootstraps both tables at the next state's
+    /// scalarised greedy action instead.
     fn learn(&mut self, t: &Transition<'_>, weight: f64, _rng: &mut ChaCha8Rng) {
+        self.visits[t.observation.state] += 1;
         let next = t.next_observation.state;
-        let bootstrap_action = match self.config.bootstrap {
+        let bootstrap_action = match self.bootstrap {
             Bootstrap::PerObjective => None,
             Bootstrap::Scalarized => Some(argmax(self.scalarized(next, weight))),
         };
@@ -205,6 +251,37 @@ impl Agent for FiMorl {
     fn boxed_clone(&self) -> Box<dyn Agent> {
         Box::new(self.clone())
     }
+
+    fn belief(&self, observation: &Observation, weight: f64) -> Option<Belief> {
+        Some(tabular_belief(
+            &self.scalarized(observation.state, weight),
+            self.config.gamma,
+        ))
+    }
+
+    fn state_beliefs(&self, weight: f64) -> Vec<StateBelief> {
+        (0..N_STATES)
+            .map(|state| {
+                let values = self.scalarized(state, weight);
+                StateBelief {
+                    visits: self.visits[state],
+                    greedy_action: argmax(values.iter().copied()),
+                    value_u: values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                    bias_u: Some(self.bootstrap_bias(state, weight)),
+                }
+            })
+            .collect()
+    }
+}
+
+/// A table's view of one state: its best value and the gap to the runner-up.
+fn tabular_belief(values: &[f64], discount: f64) -> Belief {
+    Belief {
+        value_u: values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        discount,
+        q_gap_u: Some(top_gap(values.iter().copied())),
+        entropy_nats: None,
+    }
 }
 
 /// FI-SORL: one Q-table learning the scalarised reward `U` (eqs. 16, 22).
@@ -212,6 +289,7 @@ impl Agent for FiMorl {
 pub struct FiSorl {
     config: TabularConfig,
     table: QTable,
+    visits: Vec<u64>,
 }
 
 impl FiSorl {
@@ -220,7 +298,11 @@ impl FiSorl {
         config.validate("tabular")?;
         super::check_action_count(actions)?;
         let table = QTable::random(actions, config.init_scale, rng);
-        Ok(FiSorl { config, table })
+        Ok(FiSorl {
+            config,
+            table,
+            visits: visit_counts(),
+        })
     }
 
     /// The Q-table.
@@ -247,6 +329,7 @@ impl Agent for FiSorl {
 
     /// Eq. (16) with `R = U` (eq. 22).
     fn learn(&mut self, t: &Transition<'_>, _weight: f64, _rng: &mut ChaCha8Rng) {
+        self.visits[t.observation.state] += 1;
         let next = self.table.row(t.next_observation.state);
         let future = if t.terminal {
             0.0
@@ -263,6 +346,27 @@ impl Agent for FiSorl {
 
     fn boxed_clone(&self) -> Box<dyn Agent> {
         Box::new(self.clone())
+    }
+
+    fn belief(&self, observation: &Observation, _weight: f64) -> Option<Belief> {
+        Some(tabular_belief(
+            self.table.row(observation.state),
+            self.config.gamma,
+        ))
+    }
+
+    fn state_beliefs(&self, _weight: f64) -> Vec<StateBelief> {
+        (0..N_STATES)
+            .map(|state| {
+                let values = self.table.row(state);
+                StateBelief {
+                    visits: self.visits[state],
+                    greedy_action: argmax(values.iter().copied()),
+                    value_u: values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                    bias_u: None,
+                }
+            })
+            .collect()
     }
 }
 
@@ -296,13 +400,75 @@ mod tests {
     }
 
     #[test]
+    fn the_bootstrap_bias_has_known_answers_on_a_hand_made_table() {
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let config = TabularConfig {
+            init_scale: 0.0,
+            ..TabularConfig::default()
+        };
+        let mut agent = FiMorl::new(config, Bootstrap::PerObjective, 2, &mut rng).unwrap();
+        // state 0: action 0 best for power, action 1 for speed; state 1: action 0 best for both
+        let [q1, q2] = &mut agent.tables;
+        q1.values[..4].copy_from_slice(&[1.0, 0.0, 2.0, 1.0]);
+        q2.values[..4].copy_from_slice(&[0.0, 1.0, 3.0, 1.0]);
+        // w max Q1 + (1 - w) max Q2 - max_a [w Q1 + (1 - w) Q2]
+        assert_eq!(agent.bootstrap_bias(0, 0.5), 1.0 - 0.5);
+        assert_eq!(agent.bootstrap_bias(0, 0.25), 1.0 - 0.75);
+        assert_eq!(agent.bootstrap_bias(0, 1.0), 0.0);
+        assert_eq!(agent.bootstrap_bias(1, 0.5), 0.0);
+        let states = agent.state_beliefs(0.5);
+        assert_eq!(states.len(), N_STATES);
+        assert_eq!(states[0].bias_u, Some(0.5));
+        assert_eq!((states[1].greedy_action, states[1].value_u), (0, 2.5));
+    }
+
+    #[test]
+    fn the_scalarised_bootstrap_takes_the_weighted_argmax_for_both_tables() {
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let config = TabularConfig {
+            init_scale: 0.0,
+            alpha: 1.0,
+            ..TabularConfig::default()
+        };
+        let (obs, next) = (
+            Observation::initial(),
+            Observation {
+                state: 1,
+                ..Observation::initial()
+            },
+        );
+        let transition = Transition {
+            observation: &obs,
+            action: 0,
+            rewards: [0.0, 0.0],
+            reward_u: 0.0,
+            next_observation: &next,
+            terminal: false,
+            episode_end: false,
+        };
+        let mut targets = Vec::new();
+        for bootstrap in [Bootstrap::PerObjective, Bootstrap::Scalarized] {
+            let mut agent = FiMorl::new(config.clone(), bootstrap, 2, &mut rng).unwrap();
+            // at the next state action 0 is best for power (Q1), action 1 for speed (Q2) and for
+            // w = 0.5 overall
+            agent.tables[0].values[2..4].copy_from_slice(&[1.0, 0.0]);
+            agent.tables[1].values[2..4].copy_from_slice(&[0.0, 3.0]);
+            agent.learn(&transition, 0.5, &mut rng);
+            targets.push([agent.tables[0].row(0)[0], agent.tables[1].row(0)[0]]);
+        }
+        // eq. (21): each table its own max; scalarised: both at action 1
+        assert_eq!(targets[0], [0.9 * 1.0, 0.9 * 3.0]);
+        assert_eq!(targets[1], [0.9 * 0.0, 0.9 * 3.0]);
+    }
+
+    #[test]
     fn fi_morl_follows_a_weight_change_without_relearning() {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let config = TabularConfig {
             epsilon: 0.3,
             ..TabularConfig::default()
         };
-        let mut agent = FiMorl::new(config, 5, &mut rng).unwrap();
+        let mut agent = FiMorl::new(config, Bootstrap::PerObjective, 5, &mut rng).unwrap();
         for _ in 0..2000 {
             pull(&mut agent, 0.5, &mut rng);
         }
@@ -339,7 +505,7 @@ mod tests {
             init_scale: 0.0,
             ..TabularConfig::default()
         };
-        let mut agent = FiMorl::new(config, 5, &mut rng).unwrap();
+        let mut agent = FiMorl::new(config, Bootstrap::PerObjective, 5, &mut rng).unwrap();
         let (obs, next) = (
             Observation::initial(),
             Observation {

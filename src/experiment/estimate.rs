@@ -19,6 +19,8 @@ pub(crate) const BENCHMARK_STEPS_PER_S: f64 = 76_000.0;
 /// Bytes one episode record (with its share of greedy, front and pose records) holds until the
 /// final write, measured on the full run: 535 MB for 600,000 episode rows.
 pub(crate) const BYTES_PER_EPISODE_RECORD: u64 = 1_000;
+/// Bytes of one `diagnostics` row held until the final write (17 columns, most of them null).
+pub(crate) const BYTES_PER_DIAGNOSTIC_ROW: u64 = 200;
 
 /// What a config will cost at most.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -58,19 +60,26 @@ impl Estimate {
             .map(|s| s.schedule.len() as u64)
             .sum();
         let front = learners * phase_ends * (report.front_weights.len() as u64 + 1);
+        // a diagnostic rollout after every greedy evaluation and at every phase end
+        let diagnostic_rollouts = greedy + learners * phase_ends;
+        let horizon = super::runner::diagnostic_horizon(max_discount(config)) as u64;
+        let diagnostic_rows =
+            diagnostic_rollouts + learners * phase_ends * (horizon + crate::fuzzy::N_STATES as u64);
         let actions = config.gait.actions_deg.len() as u64;
         let oracle = actions * u64::from(report.oracle_starts);
         let evaluated = training + greedy + front + oracle;
-        let slots =
-            evaluated * config.env.max_slots as u64 + actions * config.calibration.slots as u64;
+        let slots = evaluated * config.env.max_slots as u64
+            + diagnostic_rollouts * horizon
+            + actions * config.calibration.slots as u64;
         let per_learner = methods
             .iter()
             .map(|&method| learner_bytes(config, method))
             .max()
             .unwrap_or(0);
-        let records = (training + greedy + front) * BYTES_PER_EPISODE_RECORD;
+        let records = (training + greedy + front) * BYTES_PER_EPISODE_RECORD
+            + diagnostic_rows * BYTES_PER_DIAGNOSTIC_ROW;
         Estimate {
-            episodes: evaluated + actions,
+            episodes: evaluated + diagnostic_rollouts + actions,
             physics_steps: slots.saturating_mul(physics_steps_per_slot),
             memory_bytes: records + per_learner * threads.min(learners.max(1) as usize) as u64,
             threads,
@@ -127,6 +136,24 @@ impl std::fmt::Display for Estimate {
     }
 }
 
+/// The largest discount of any learner of `config`, which sets the longest diagnostic rollout.
+fn max_discount(config: &ExperimentConfig) -> f64 {
+    let tabular = std::iter::once(config.tabular.gamma).chain(
+        config
+            .scenarios
+            .iter()
+            .filter_map(|s| s.tabular.as_ref().map(|t| t.gamma)),
+    );
+    tabular
+        .chain([
+            config.dqn.gamma,
+            config.ppo.gamma,
+            config.ac.gamma,
+            config.vpg.gamma,
+        ])
+        .fold(0.0, f64::max)
+}
+
 /// Bytes one learner of `method` holds in its buffers (replay buffer or rollout), at most.
 fn learner_bytes(config: &ExperimentConfig, method: Method) -> u64 {
     let transition = ((2 * OBSERVATION_LEN + 4) * std::mem::size_of::<f64>()) as u64;
@@ -135,7 +162,7 @@ fn learner_bytes(config: &ExperimentConfig, method: Method) -> u64 {
         Method::Ppo => config.ppo.n_steps,
         Method::Ac => config.ac.n_steps,
         Method::Vpg => config.vpg.n_steps,
-        Method::FiMorl | Method::FiSorl => 0,
+        Method::FiMorl | Method::FiMorlS | Method::FiSorl => 0,
     };
     transitions as u64 * transition
 }
@@ -177,16 +204,23 @@ mod tests {
     fn the_estimate_of_a_small_config_is_counted_by_hand() {
         let estimate = Estimate::of(&small(), 10 * 25, 1);
         // 2 learners x 100 episodes; greedy after episodes 50, 100 (and the last): 2 x 3; the
-        // front at the one phase end: 2 x (2 weights + the pose episode); oracle 5 actions x 8
-        assert_eq!(estimate.episodes, 200 + 6 + 6 + 40 + 5);
-        // 252 episodes x 400 slots + 5 x 40 calibration slots, 10 x 25 physics steps each
-        assert_eq!(estimate.physics_steps, (252 * 400 + 5 * 40) * 10 * 25);
-        // 212 learner records x 1 kB + one replay buffer of 100,000 x (2 x 24 + 4) f64 (3 x 8 joints observed)
-        assert_eq!(estimate.memory_bytes, 212 * 1_000 + 100_000 * 52 * 8);
+        // front at the one phase end: 2 x (2 weights + the pose episode); oracle 5 actions x 8;
+        // a diagnostic rollout after each greedy evaluation and at the phase end: 2 x (3 + 1)
+        assert_eq!(estimate.episodes, 200 + 6 + 6 + 40 + 8 + 5);
+        // 252 episodes x 400 slots + 8 rollouts x 66 slots (gamma 0.9) + 5 x 40 calibration
+        // slots, 10 x 25 physics steps each
+        assert_eq!(
+            estimate.physics_steps,
+            (252 * 400 + 8 * 66 + 5 * 40) * 10 * 25
+        );
+        // 212 learner records x 1 kB, 8 estimate rows and 2 x (66 path + 81 state) rows x 200 B,
+        // one replay buffer of 100,000 x (2 x 24 + 4) f64 (3 x 8 joints observed)
+        let records = 212 * 1_000 + (8 + 2 * (66 + 81)) * 200;
+        assert_eq!(estimate.memory_bytes, records + 100_000 * 52 * 8);
         // a second worker holds the second learner's buffer
         assert_eq!(
             Estimate::of(&small(), 10 * 25, 8).memory_bytes,
-            212 * 1_000 + 2 * 100_000 * 52 * 8
+            records + 2 * 100_000 * 52 * 8
         );
     }
 

@@ -7,8 +7,8 @@
 use super::runner::Task;
 use crate::error::{Error, Result};
 use crate::records::io::{
-    episodes_frame, front_frame, oracle_frame, poses_frame, read_episodes, read_front, read_oracle,
-    read_poses,
+    diagnostics_frame, episodes_frame, front_frame, oracle_frame, poses_frame, read_episodes,
+    read_front, read_optional_diagnostics, read_oracle, read_poses,
 };
 use crate::records::{RunDescription, RunRecords};
 use crate::report::files::parquet_bytes;
@@ -241,6 +241,10 @@ impl Partial {
             ("greedy.parquet", episodes_frame(&records.greedy, run)?),
             ("front.parquet", front_frame(&records.front, run)?),
             ("poses.parquet", poses_frame(&records.poses, run)?),
+            (
+                "diagnostics.parquet",
+                diagnostics_frame(&records.diagnostics, run)?,
+            ),
         ] {
             let path = tmp.join(name);
             std::fs::write(&path, parquet_bytes(&mut frame)?).map_err(io(&path))?;
@@ -269,6 +273,10 @@ impl Partial {
                     greedy: read_episodes(&folder.join("greedy.parquet"), run)?,
                     front: read_front(&folder.join("front.parquet"), run)?,
                     poses: read_poses(&folder.join("poses.parquet"), run)?,
+                    diagnostics: read_optional_diagnostics(
+                        &folder.join("diagnostics.parquet"),
+                        run,
+                    )?,
                     oracle: Vec::new(),
                 };
                 Ok((id, records))

@@ -9,14 +9,17 @@
 use super::config::{ExperimentConfig, ScenarioConfig};
 use super::constant::{self, EpisodeMeans};
 use crate::agents::deep::{Dqn, OnPolicy};
-use crate::agents::tabular::{FiMorl, FiSorl, TabularConfig};
+use crate::agents::tabular::{Bootstrap, FiMorl, FiSorl, TabularConfig};
 use crate::agents::{Agent, Transition};
 use crate::env::{EnvConfig, LearningEnv, LearningTask, Normalization};
 use crate::error::Result;
 use crate::fuzzy::StateEncoder;
 use crate::math::Ensemble;
 use crate::mujoco::Model;
-use crate::records::{EpisodeRecord, FrontRecord, Method, OracleRecord, PoseRecord, RunRecords};
+use crate::records::{
+    DiagnosticKind, DiagnosticRecord, EpisodeRecord, FrontRecord, Method, OracleRecord, PoseRecord,
+    RunRecords,
+};
 use indicatif::ProgressBar;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -222,6 +225,11 @@ impl<'a> Experiment<'a> {
                     scenario,
                     ..r.clone()
                 }));
+                out.diagnostics
+                    .extend(records.diagnostics.iter().map(|r| DiagnosticRecord {
+                        scenario,
+                        ..r.clone()
+                    }));
             }
         }
         out.sort();
@@ -344,7 +352,18 @@ impl<'a> Experiment<'a> {
     ) -> Result<Box<dyn Agent>> {
         let actions = self.config.gait.actions_deg.len();
         Ok(match method {
-            Method::FiMorl => Box::new(FiMorl::new(tabular.clone(), actions, rng)?),
+            Method::FiMorl => Box::new(FiMorl::new(
+                tabular.clone(),
+                Bootstrap::PerObjective,
+                actions,
+                rng,
+            )?),
+            Method::FiMorlS => Box::new(FiMorl::new(
+                tabular.clone(),
+                Bootstrap::Scalarized,
+                actions,
+                rng,
+            )?),
             Method::FiSorl => Box::new(FiSorl::new(tabular.clone(), actions, rng)?),
             Method::Dqn => Box::new(Dqn::new(self.config.dqn.clone(), actions, rng)?),
             Method::Ppo => Box::new(OnPolicy::new(self.config.ppo.clone(), actions, rng)?),
@@ -377,11 +396,25 @@ impl<'a> Experiment<'a> {
             let Learner { env, agent, rng } = &mut learner;
             let record = self.run_episode(env, agent.as_mut(), rng, weight)?;
             records.episodes.push(label(record, episode));
+            let phase_end = self.phase_ends_after(scenario, episode);
             if self.greedy_due(episode) {
                 let record = self.evaluate_greedy(agent.as_ref(), weight)?;
                 records.greedy.push(label(record, episode));
             }
-            if self.phase_ends_after(scenario, episode) {
+            if self.greedy_due(episode) || phase_end {
+                records.diagnostics.extend(
+                    self.diagnose(agent.as_ref(), weight, phase_end)?
+                        .into_iter()
+                        .map(|row| DiagnosticRecord {
+                            method,
+                            seed,
+                            episode,
+                            weight,
+                            ..row
+                        }),
+                );
+            }
+            if phase_end {
                 if seed == 0 {
                     records.poses.extend(self.posed_greedy(
                         agent.as_ref(),
@@ -452,6 +485,79 @@ impl<'a> Experiment<'a> {
     pub fn evaluate_greedy(&self, agent: &dyn Agent, weight: f64) -> Result<EpisodeRecord> {
         let mut env = self.new_env()?;
         self.episode(&mut env, Policy::Greedy(agent), weight, None)
+    }
+
+    /// What `agent` believes at the start state against what its greedy policy earns there
+    /// (docs/DESIGN.md, "Learner diagnostics"): the greedy policy is rolled out from rest past
+    /// the goal for [`diagnostic_horizon`] slots, so the discounted return it earns is the value
+    /// a learner estimates (the goal is no terminal state) to within 1e-3 / (1 - gamma). At a
+    /// phase end the rows also hold that path, slot by slot, and a tabular learner's states.
+    /// Method, seed, episode and weight are left for the caller.
+    fn diagnose(
+        &self,
+        agent: &dyn Agent,
+        weight: f64,
+        phase_end: bool,
+    ) -> Result<Vec<DiagnosticRecord>> {
+        let Some(belief) = agent.belief(&self.new_env()?.reset(0)?, weight) else {
+            return Ok(Vec::new());
+        };
+        let mut config = self.env_config.clone();
+        config.goal_distance_m = f64::MAX;
+        config.max_slots = diagnostic_horizon(belief.discount);
+        let mut env = LearningEnv::new(&self.model, config, Arc::clone(&self.task), weight)?;
+        let mut observation = env.reset(0)?;
+        let mut rows = Vec::new();
+        let (mut true_u, mut discount, mut slots) = (0.0, 1.0, 0u64);
+        loop {
+            slots += 1;
+            let action = agent.greedy_action(&observation, weight);
+            let step = env.step(action)?;
+            true_u += discount * step.reward_u;
+            discount *= belief.discount;
+            if phase_end {
+                rows.push(DiagnosticRecord {
+                    action: Some(action as u32),
+                    fuzzy_state: Some(observation.state as u32),
+                    reward_u: Some(step.reward_u),
+                    ..DiagnosticRecord::empty(DiagnosticKind::Path, slots as u32 - 1)
+                });
+            }
+            if step.done() {
+                break;
+            }
+            observation = step.observation;
+        }
+        self.physics_steps.fetch_add(
+            slots * env.physics_steps_per_slot() as u64,
+            Ordering::Relaxed,
+        );
+        rows.insert(
+            0,
+            DiagnosticRecord {
+                estimate_u: Some(belief.value_u),
+                true_u: Some(true_u),
+                q_gap_u: belief.q_gap_u,
+                entropy_nats: belief.entropy_nats,
+                ..DiagnosticRecord::empty(DiagnosticKind::Estimate, 0)
+            },
+        );
+        if phase_end {
+            rows.extend(
+                agent
+                    .state_beliefs(weight)
+                    .into_iter()
+                    .enumerate()
+                    .map(|(state, s)| DiagnosticRecord {
+                        action: Some(s.greedy_action as u32),
+                        visits: Some(s.visits),
+                        estimate_u: Some(s.value_u),
+                        bias_u: s.bias_u,
+                        ..DiagnosticRecord::empty(DiagnosticKind::State, state as u32)
+                    }),
+            );
+        }
+        Ok(rows)
     }
 
     /// The poses of one greedy episode (as [`Experiment::evaluate_greedy`] plays it), for the
@@ -662,9 +768,15 @@ impl EpisodeSums {
 }
 
 /// The seed of a learner's random stream, from (experiment seed, method, seed) only (SplitMix64
-/// finaliser over the three, with the method's name hashed by FNV-1a).
+/// finaliser over the three, with the method's name hashed by FNV-1a). FI-MORL-S draws FI-MORL's
+/// stream: the same initial tables and exploration draws, so the two differ by their bootstrap
+/// alone (a paired comparison).
 pub(crate) fn task_seed(experiment_seed: u64, method: Method, seed: u32) -> u64 {
-    let name_hash = method
+    let stream = match method {
+        Method::FiMorlS => Method::FiMorl,
+        other => other,
+    };
+    let name_hash = stream
         .name()
         .bytes()
         .fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
@@ -673,6 +785,27 @@ pub(crate) fn task_seed(experiment_seed: u64, method: Method, seed: u32) -> u64 
     [name_hash, u64::from(seed)]
         .iter()
         .fold(splitmix(experiment_seed), |acc, v| splitmix(acc ^ v))
+}
+
+/// Slots of a diagnostic rollout: the first `H` with `gamma^H <= 1e-3`, so the return beyond it is
+/// at most `1e-3 / (1 - gamma)` (U is at most 1 per slot); at most 1000.
+///
+/// ```
+/// use snakegait::experiment::runner::diagnostic_horizon;
+/// assert_eq!(diagnostic_horizon(0.9), 66);
+/// assert_eq!(diagnostic_horizon(0.0), 1);
+/// ```
+#[must_use]
+pub fn diagnostic_horizon(gamma: f64) -> usize {
+    if gamma <= 0.0 {
+        return 1;
+    }
+    let slots = (1e-3f64.ln() / gamma.ln()).ceil();
+    if slots.is_finite() {
+        (slots as usize).clamp(1, 1000)
+    } else {
+        1000
+    }
 }
 
 fn splitmix(x: u64) -> u64 {

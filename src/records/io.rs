@@ -1,6 +1,9 @@
 //! Records as polars frames and back: the `episodes` / `greedy` tables of a results folder.
 
-use super::{EpisodeRecord, FrontRecord, Method, OracleRecord, PoseRecord, RunDescription};
+use super::{
+    DiagnosticKind, DiagnosticRecord, EpisodeRecord, FrontRecord, Method, OracleRecord, PoseRecord,
+    RunDescription,
+};
 use crate::error::{Error, Result};
 use polars::prelude::*;
 use std::path::Path;
@@ -171,6 +174,33 @@ impl<'a> Columns<'a> {
         self.typed(name, "String", |c| {
             Ok(c.str()?.iter().map(|v| v.map(str::to_string)).collect())
         })
+    }
+
+    /// A Float64 column that may hold nulls.
+    pub(crate) fn optional_f64(&self, name: &str) -> Result<Vec<Option<f64>>> {
+        let column = self.column(name)?;
+        column
+            .f64()
+            .map(|c| c.iter().collect())
+            .map_err(|_| self.error(name, format!("expected Float64, found {}", column.dtype())))
+    }
+
+    /// An Int64 column that may hold nulls, its values at least 0.
+    pub(crate) fn optional_u64(&self, name: &str) -> Result<Vec<Option<u64>>> {
+        let column = self.column(name)?;
+        let values = column
+            .i64()
+            .map_err(|_| self.error(name, format!("expected Int64, found {}", column.dtype())))?;
+        values
+            .iter()
+            .map(|v| {
+                v.map(|v| {
+                    u64::try_from(v)
+                        .map_err(|_| self.error(name, format!("value {v} out of range")))
+                })
+                .transpose()
+            })
+            .collect()
     }
 
     /// An Int64 column whose values fit `u32`.
@@ -450,4 +480,158 @@ pub(crate) fn read_poses(path: &Path, run: &RunDescription) -> Result<Vec<PoseRe
             z_m: z_m[i],
         })
         .collect())
+}
+
+/// The `diagnostics` table: `method, scenario, seed, phase, episode, w, kind, index, action,
+/// fuzzy_state, visits, reward_u, estimate_u, true_u, bias_u, q_gap_u, entropy_nats` (README).
+pub(crate) fn diagnostics_frame(
+    records: &[DiagnosticRecord],
+    run: &RunDescription,
+) -> Result<DataFrame> {
+    let int = |name: &str, f: fn(&DiagnosticRecord) -> u32| {
+        Column::new(
+            name.into(),
+            records
+                .iter()
+                .map(|r| i64::from(f(r)))
+                .collect::<Vec<i64>>(),
+        )
+    };
+    let optional_int = |name: &str, f: fn(&DiagnosticRecord) -> Option<u64>| {
+        Column::new(
+            name.into(),
+            records
+                .iter()
+                .map(|r| f(r).map(|v| i64::try_from(v).unwrap_or(i64::MAX)))
+                .collect::<Vec<Option<i64>>>(),
+        )
+    };
+    let optional = |name: &str, f: fn(&DiagnosticRecord) -> Option<f64>| {
+        Column::new(
+            name.into(),
+            records.iter().map(f).collect::<Vec<Option<f64>>>(),
+        )
+    };
+    let [method, scenario] = key_columns(records, |r| (r.method, r.scenario), run);
+    frame(vec![
+        method,
+        scenario,
+        int("seed", |r| r.seed),
+        Column::new(
+            "phase".into(),
+            records
+                .iter()
+                .map(|r| {
+                    run.scenarios[r.scenario]
+                        .phase_of(r.episode, run.episodes)
+                        .name
+                })
+                .collect::<Vec<_>>(),
+        ),
+        int("episode", |r| r.episode),
+        Column::new(
+            "w".into(),
+            records.iter().map(|r| r.weight).collect::<Vec<f64>>(),
+        ),
+        Column::new(
+            "kind".into(),
+            records.iter().map(|r| r.kind.name()).collect::<Vec<_>>(),
+        ),
+        int("index", |r| r.index),
+        optional_int("action", |r| r.action.map(u64::from)),
+        optional_int("fuzzy_state", |r| r.fuzzy_state.map(u64::from)),
+        optional_int("visits", |r| r.visits),
+        optional("reward_u", |r| r.reward_u),
+        optional("estimate_u", |r| r.estimate_u),
+        optional("true_u", |r| r.true_u),
+        optional("bias_u", |r| r.bias_u),
+        optional("q_gap_u", |r| r.q_gap_u),
+        optional("entropy_nats", |r| r.entropy_nats),
+    ])
+}
+
+/// The records of a `diagnostics` Parquet file written by [`diagnostics_frame`].
+pub(crate) fn read_diagnostics(path: &Path, run: &RunDescription) -> Result<Vec<DiagnosticRecord>> {
+    let frame = read_parquet(path)?;
+    let columns = Columns::new(path, &frame);
+    let keys = Keys::read(&columns, run)?;
+    let (seed, episode, index) = (
+        columns.u32("seed")?,
+        columns.u32("episode")?,
+        columns.u32("index")?,
+    );
+    let weight = columns.f64("w")?;
+    let kinds = columns
+        .str("kind")?
+        .into_iter()
+        .map(|name| {
+            DiagnosticKind::ALL
+                .into_iter()
+                .find(|k| k.name() == name)
+                .ok_or_else(|| columns.error("kind", format!("unknown kind {name:?}")))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let narrow = |name: &str| -> Result<Vec<Option<u32>>> {
+        columns
+            .optional_u64(name)?
+            .into_iter()
+            .map(|v| {
+                v.map(|v| {
+                    u32::try_from(v)
+                        .map_err(|_| columns.error(name, format!("value {v} out of range")))
+                })
+                .transpose()
+            })
+            .collect()
+    };
+    let (action, fuzzy_state, visits) = (
+        narrow("action")?,
+        narrow("fuzzy_state")?,
+        columns.optional_u64("visits")?,
+    );
+    let mut optional = Vec::new();
+    for name in [
+        "reward_u",
+        "estimate_u",
+        "true_u",
+        "bias_u",
+        "q_gap_u",
+        "entropy_nats",
+    ] {
+        optional.push(columns.optional_f64(name)?);
+    }
+    let [reward_u, estimate_u, true_u, bias_u, q_gap_u, entropy_nats]: [Vec<Option<f64>>; 6] =
+        optional.try_into().expect("one column per name");
+    Ok((0..frame.height())
+        .map(|i| DiagnosticRecord {
+            method: keys.methods[i],
+            scenario: keys.scenarios[i],
+            seed: seed[i],
+            episode: episode[i],
+            weight: weight[i],
+            kind: kinds[i],
+            index: index[i],
+            action: action[i],
+            fuzzy_state: fuzzy_state[i],
+            visits: visits[i],
+            reward_u: reward_u[i],
+            estimate_u: estimate_u[i],
+            true_u: true_u[i],
+            bias_u: bias_u[i],
+            q_gap_u: q_gap_u[i],
+            entropy_nats: entropy_nats[i],
+        })
+        .collect())
+}
+
+/// [`read_diagnostics`], or no records when `path` does not exist (a folder written before the
+/// diagnostics existed).
+pub(crate) fn read_optional_diagnostics(
+    path: &Path,
+    run: &RunDescription,
+) -> Result<Vec<DiagnosticRecord>> {
+    if std::fs::symlink_metadata(path).is_err() {
+        return Ok(Vec::new());
+    }
+    read_diagnostics(path, run)
 }

@@ -42,8 +42,10 @@ pub const IDENTIFIER_RULE: &str =
 /// The learners, by their names in configs and outputs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Method {
-    /// Fuzzy-inference multi-objective Q-learning (the paper's method).
+    /// Fuzzy-inference multi-objective Q-learning (the paper's method, eq. 21).
     FiMorl,
+    /// FI-MORL with the scalarised bootstrap (this project's variant, docs/DESIGN.md).
+    FiMorlS,
     /// Fuzzy-inference single-objective Q-learning.
     FiSorl,
     /// Deep Q-network.
@@ -58,8 +60,9 @@ pub enum Method {
 
 impl Method {
     /// Every method, in Table 4 order.
-    pub const ALL: [Method; 6] = [
+    pub const ALL: [Method; 7] = [
         Method::FiMorl,
+        Method::FiMorlS,
         Method::FiSorl,
         Method::Dqn,
         Method::Ppo,
@@ -72,6 +75,7 @@ impl Method {
     pub fn name(self) -> &'static str {
         match self {
             Method::FiMorl => "FI-MORL",
+            Method::FiMorlS => "FI-MORL-S",
             Method::FiSorl => "FI-SORL",
             Method::Dqn => "DQN",
             Method::Ppo => "PPO",
@@ -495,6 +499,101 @@ pub struct RunRecords {
     pub front: Vec<FrontRecord>,
     /// Seed 0's greedy episode at the end of every phase, pose by pose (`poses.parquet`).
     pub poses: Vec<PoseRecord>,
+    /// What each learner believes against what its greedy policy earns (`diagnostics.parquet`).
+    pub diagnostics: Vec<DiagnosticRecord>,
+}
+
+/// What a row of `diagnostics.parquet` describes (docs/DESIGN.md, "Learner diagnostics").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum DiagnosticKind {
+    /// At a greedy evaluation or a phase end: the learner's estimate at the start state against
+    /// the discounted return its greedy episode from rest earned.
+    Estimate,
+    /// At a phase end: one slot of the greedy episode from rest (action, fuzzy state, U).
+    Path,
+    /// At a phase end, tabular learners: one fuzzy state (visits, greedy action, value, bias).
+    State,
+}
+
+impl DiagnosticKind {
+    /// Every kind, in table order.
+    pub const ALL: [DiagnosticKind; 3] = [
+        DiagnosticKind::Estimate,
+        DiagnosticKind::Path,
+        DiagnosticKind::State,
+    ];
+
+    /// The `kind` column's value.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            DiagnosticKind::Estimate => "estimate",
+            DiagnosticKind::Path => "path",
+            DiagnosticKind::State => "state",
+        }
+    }
+}
+
+/// One row of `diagnostics.parquet`; the columns a kind does not use are null.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DiagnosticRecord {
+    /// Learner.
+    pub method: Method,
+    /// Index into [`RunDescription::scenarios`].
+    pub scenario: usize,
+    /// Seed index.
+    pub seed: u32,
+    /// The training episode after which the learner was examined.
+    pub episode: u32,
+    /// Weight `w` in force.
+    pub weight: f64,
+    /// What the row describes.
+    pub kind: DiagnosticKind,
+    /// Slot (path) or fuzzy state (state); 0 for an estimate.
+    pub index: u32,
+    /// Action taken (path) or greedy (state).
+    pub action: Option<u32>,
+    /// Fuzzy state the action was chosen in (path).
+    pub fuzzy_state: Option<u32>,
+    /// Learning updates from the state so far (state).
+    pub visits: Option<u64>,
+    /// U earned in the slot (path).
+    pub reward_u: Option<f64>,
+    /// The learner's value estimate: at the start state (estimate) or of the state (state), U.
+    pub estimate_u: Option<f64>,
+    /// Discounted return `sum_t gamma^t U_t` of the greedy episode from rest (estimate), U.
+    pub true_u: Option<f64>,
+    /// Eq. (21)'s bootstrap bias at the state (state, FI-MORL and FI-MORL-S), U.
+    pub bias_u: Option<f64>,
+    /// Best minus second-best action value at the start state (estimate, value learners), U.
+    pub q_gap_u: Option<f64>,
+    /// Entropy of the policy at the start state (estimate, policy learners), nats.
+    pub entropy_nats: Option<f64>,
+}
+
+impl DiagnosticRecord {
+    /// A row of `kind` with every optional column null.
+    #[must_use]
+    pub fn empty(kind: DiagnosticKind, index: u32) -> DiagnosticRecord {
+        DiagnosticRecord {
+            method: Method::FiMorl,
+            scenario: 0,
+            seed: 0,
+            episode: 0,
+            weight: 0.0,
+            kind,
+            index,
+            action: None,
+            fuzzy_state: None,
+            visits: None,
+            reward_u: None,
+            estimate_u: None,
+            true_u: None,
+            bias_u: None,
+            q_gap_u: None,
+            entropy_nats: None,
+        }
+    }
 }
 
 impl RunRecords {
@@ -505,6 +604,7 @@ impl RunRecords {
         self.oracle.extend(other.oracle);
         self.front.extend(other.front);
         self.poses.extend(other.poses);
+        self.diagnostics.extend(other.diagnostics);
     }
 
     /// Sorts the learners' lists by (method, scenario, seed, episode), the order of every table;
@@ -517,6 +617,8 @@ impl RunRecords {
             .sort_by_key(|r| (r.method, r.scenario, r.seed, r.episode));
         self.poses
             .sort_by_key(|r| (r.method, r.scenario, r.episode, r.frame, r.link));
+        self.diagnostics
+            .sort_by_key(|r| (r.method, r.scenario, r.seed, r.episode, r.kind, r.index));
     }
 }
 

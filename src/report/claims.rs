@@ -170,13 +170,13 @@ fn changes(run: &RunDescription) -> Vec<(usize, String, f64, f64)> {
     out
 }
 
-/// C1 / C2 / C3: re-convergence after each change in `direction` (`1.0` up, `-1.0` down, `0.0`
-/// both), FI-MORL against each of `rivals`.
+/// C1 / C2 / C3 (and S2): re-convergence after each change in `direction` (`1.0` up, `-1.0`
+/// down, `0.0` both), `subject` against each of `rivals`.
 fn reconvergence(
     cx: &Context<'_>,
     claim: &'static str,
     direction: f64,
-    rivals: &[Method],
+    (subject, rivals): (Method, &[Method]),
     paper_value: &str,
 ) -> Vec<ClaimRow> {
     let mut rows = Vec::new();
@@ -186,11 +186,11 @@ fn reconvergence(
         .filter(|(_, _, old, new)| direction == 0.0 || (new - old) * direction > 0.0)
         .collect();
     let rivals: Vec<Method> = rivals.iter().copied().filter(|&m| present(m)).collect();
-    if !present(Method::FiMorl) || rivals.is_empty() {
+    if !present(subject) || rivals.is_empty() {
         return vec![skipped(
             claim,
             paper_value,
-            "needs FI-MORL and its rivals in `methods`",
+            &format!("needs {} and its rivals in `methods`", subject.name()),
         )];
     }
     if wanted.is_empty() {
@@ -203,7 +203,7 @@ fn reconvergence(
     for (scenario, phase, old, new) in wanted {
         let name = &cx.run.scenarios[scenario].name;
         let a = cx
-            .phase(Method::FiMorl, scenario, &phase)
+            .phase(subject, scenario, &phase)
             .and_then(|p| cx.to_oracle(p));
         for &rival in &rivals {
             let b = cx
@@ -218,7 +218,7 @@ fn reconvergence(
                 claim,
                 name,
                 "episodes_to_oracle",
-                (Method::FiMorl.name(), rival.name()),
+                (subject.name(), rival.name()),
                 paper_value,
                 numbers,
                 format!("after w {old} -> {new}; fewer episodes is better"),
@@ -228,12 +228,13 @@ fn reconvergence(
     rows
 }
 
-/// C4 / C5: steady values at w = 0.5 (the first scenario's first phase with that weight).
+/// C4 / C5 (and S1): steady values at w = 0.5 (the first scenario's first phase with that
+/// weight), `subject` against each of `rivals`.
 fn steady_at_half(
     cx: &Context<'_>,
     claim: &'static str,
     metric: (&str, Field, Better),
-    rivals: &[(Method, &str)],
+    (subject, rivals): (Method, &[(Method, &str)]),
 ) -> Vec<ClaimRow> {
     let found = cx.run.scenarios.iter().enumerate().find_map(|(index, s)| {
         s.phases(cx.run.episodes)
@@ -250,8 +251,12 @@ fn steady_at_half(
         cx.phase(m, scenario, &phase)
             .map(|p| p.tail_means(window, f))
     };
-    let Some(a) = values(Method::FiMorl) else {
-        return vec![skipped(claim, rivals[0].1, "needs FI-MORL in `methods`")];
+    let Some(a) = values(subject) else {
+        return vec![skipped(
+            claim,
+            rivals[0].1,
+            &format!("needs {} in `methods`", subject.name()),
+        )];
     };
     let scenario_name = &cx.run.scenarios[scenario].name;
     let rows: Vec<ClaimRow> = rivals
@@ -263,7 +268,7 @@ fn steady_at_half(
                 claim,
                 scenario_name,
                 name,
-                (Method::FiMorl.name(), rival.name()),
+                (subject.name(), rival.name()),
                 paper_value,
                 cx.compare(&label, &a, &b, better),
                 format!(
@@ -372,7 +377,7 @@ fn epsilon_sweep(cx: &Context<'_>) -> Vec<ClaimRow> {
     }
 }
 
-/// Every claim's rows, C1 to C6.
+/// Every claim's rows: the paper's C1 to C6, then ours (S1, S2).
 pub(crate) fn claims<'a>(
     run: &'a RunDescription,
     settings: &'a Settings,
@@ -389,34 +394,37 @@ pub(crate) fn claims<'a>(
         &cx,
         "C1",
         1.0,
-        &[Method::FiSorl],
+        (Method::FiMorl, &[Method::FiSorl]),
         "after 0.5 -> 0.9 FI-SORL needs about 1000 episodes; FI-MORL is faster",
     );
     rows.extend(reconvergence(
         &cx,
         "C2",
         -1.0,
-        &[Method::FiSorl],
+        (Method::FiMorl, &[Method::FiSorl]),
         "after 0.5 -> 0.1 FI-SORL needs about 2000 episodes; FI-MORL is faster",
     ));
     rows.extend(reconvergence(
         &cx,
         "C3",
         0.0,
-        &DEEP,
+        (Method::FiMorl, &DEEP),
         "after a weight change FI-MORL reaches the best weighted sum faster than the deep learners",
     ));
     rows.extend(steady_at_half(
         &cx,
         "C4",
         ("return_u", |r| r.return_u, Better::Higher),
-        &[
-            (Method::Dqn, "FI-MORL's return 14 % above DQN, PPO, VPG"),
-            (Method::Ppo, "FI-MORL's return 14 % above DQN, PPO, VPG"),
-            (Method::Vpg, "FI-MORL's return 14 % above DQN, PPO, VPG"),
-            (Method::Ac, "FI-MORL's return 1 % above AC and FI-SORL"),
-            (Method::FiSorl, "FI-MORL's return 1 % above AC and FI-SORL"),
-        ],
+        (
+            Method::FiMorl,
+            &[
+                (Method::Dqn, "FI-MORL's return 14 % above DQN, PPO, VPG"),
+                (Method::Ppo, "FI-MORL's return 14 % above DQN, PPO, VPG"),
+                (Method::Vpg, "FI-MORL's return 14 % above DQN, PPO, VPG"),
+                (Method::Ac, "FI-MORL's return 1 % above AC and FI-SORL"),
+                (Method::FiSorl, "FI-MORL's return 1 % above AC and FI-SORL"),
+            ],
+        ),
     ));
     for (metric, f, better, paper) in [
         (
@@ -436,16 +444,41 @@ pub(crate) fn claims<'a>(
             &cx,
             "C5",
             (metric, f, better),
-            &[
-                (Method::Dqn, paper),
-                (Method::Ppo, paper),
-                (Method::Vpg, paper),
-            ],
+            (
+                Method::FiMorl,
+                &[
+                    (Method::Dqn, paper),
+                    (Method::Ppo, paper),
+                    (Method::Vpg, paper),
+                ],
+            ),
         ));
     }
     rows.extend(epsilon_sweep(&cx));
+    rows.extend(steady_at_half(
+        &cx,
+        "S1",
+        ("return_u", |r| r.return_u, Better::Higher),
+        (
+            Method::FiMorlS,
+            &[(Method::FiMorl, OURS_S1), (Method::FiSorl, OURS_S1)],
+        ),
+    ));
+    rows.extend(reconvergence(
+        &cx,
+        "S2",
+        0.0,
+        (Method::FiMorlS, &[Method::FiMorl, Method::FiSorl]),
+        OURS_S2,
+    ));
     rows
 }
+
+/// Our claims, not the paper's (docs/RESULTS.md, "Our claims"): the scalarised bootstrap removes
+/// eq. (21)'s bias without giving up the re-weighting.
+const OURS_S1: &str =
+    "ours, not the paper's: at w = 0.5 FI-MORL-S's return is at least FI-MORL's and FI-SORL's";
+const OURS_S2: &str = "ours, not the paper's: after each change FI-MORL-S reaches the oracle no later than FI-MORL and FI-SORL";
 
 /// `claims.csv` (columns in the README) of [`claims`]' rows.
 pub(crate) fn claims_frame(rows: &[ClaimRow]) -> Result<DataFrame> {

@@ -7,15 +7,18 @@ use super::series::{Field, PhaseSeries};
 use super::stats;
 use super::{OutputFile, Settings};
 use crate::error::{Error, Result};
-use crate::records::{oracle_at, EpisodeRecord, FrontRecord, Method, RunDescription, RunRecords};
+use crate::records::{
+    oracle_at, DiagnosticKind, EpisodeRecord, FrontRecord, Method, RunDescription, RunRecords,
+};
 use crate::robot::N_JOINTS;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::fmt::Display;
 
-/// Okabe-Ito colours, one per method in Table 4 order.
-const METHOD_COLOURS: [RGBColor; 6] = [
+/// Okabe-Ito colours and black, one per method in Table 4 order.
+const METHOD_COLOURS: [RGBColor; 7] = [
     RGBColor(0xD5, 0x5E, 0x00),
+    RGBColor(0x00, 0x00, 0x00),
     RGBColor(0x00, 0x72, 0xB2),
     RGBColor(0x00, 0x9E, 0x73),
     RGBColor(0xE6, 0x9F, 0x00),
@@ -196,6 +199,19 @@ pub(crate) fn figures(
             "the run is not an epsilon sweep (one-weight scenarios that differ in tabular.epsilon)"
                 .to_string(),
         ));
+    }
+    let estimates = Estimates::new(run, records);
+    if estimates.is_empty() {
+        skipped.push((
+            "diagnostics_estimates",
+            "the records hold no learner diagnostics (a folder written before they existed)"
+                .to_string(),
+        ));
+    } else {
+        drawn.push(render(
+            &estimates,
+            "Learner diagnostics: each learner's own value estimate at the start state (dashed) against the discounted return its greedy policy earns from rest (solid), mean over seeds, at every greedy evaluation.".into(),
+        )?);
     }
     if records.front.is_empty() {
         skipped.push(("front", "report.front_weights is empty".to_string()));
@@ -767,7 +783,8 @@ impl Figure for Boxplots<'_> {
         ];
         let areas = root.split_evenly((1, 2));
         for (area, (title, unit, f)) in areas.iter().zip(panels) {
-            let values: Vec<Vec<f64>> = methods
+            // per method, per seed, the seed's last `window` episodes
+            let by_seed: Vec<Vec<Vec<f64>>> = methods
                 .iter()
                 .map(|&m| {
                     self.series
@@ -780,16 +797,18 @@ impl Figure for Boxplots<'_> {
                         .map(|p| {
                             p.seeds
                                 .iter()
-                                .flat_map(|s| {
+                                .map(|s| {
                                     s.episodes[s.episodes.len().saturating_sub(window)..]
                                         .iter()
                                         .map(|r| f(r))
+                                        .collect()
                                 })
                                 .collect()
                         })
                         .unwrap_or_default()
                 })
                 .collect();
+            let values: Vec<Vec<f64>> = by_seed.iter().map(|seeds| seeds.concat()).collect();
             let y = range(values.iter().flatten().copied(), 0.05);
             let mut chart = ChartBuilder::on(area)
                 .caption(title, (FONT, 18))
@@ -815,7 +834,9 @@ impl Figure for Boxplots<'_> {
                 .label_style((FONT, 13))
                 .draw()
                 .map_err(err)?;
-            for (index, (method, values)) in methods.iter().zip(&values).enumerate() {
+            for (index, ((method, values), seeds)) in
+                methods.iter().zip(&values).zip(&by_seed).enumerate()
+            {
                 if values.is_empty() {
                     continue;
                 }
@@ -828,7 +849,145 @@ impl Figure for Boxplots<'_> {
                     .width(30)
                     .style(c.stroke_width(2))])
                     .map_err(err)?;
+                // the per-seed strip: each seed's mean, so a split of the seeds shows
+                let seed_means = seeds
+                    .iter()
+                    .filter(|tail| !tail.is_empty())
+                    .map(|tail| tail.iter().sum::<f64>() / tail.len() as f64);
+                chart
+                    .draw_series(seed_means.map(|m| {
+                        Circle::new(
+                            (SegmentValue::CenterOf(index as i32), m as f32),
+                            4,
+                            BLACK.mix(0.6).filled(),
+                        )
+                    }))
+                    .map_err(err)?;
             }
+        }
+        Ok(())
+    }
+}
+
+/// The learners' value estimates at the start state against the discounted return their greedy
+/// policy earns there (`diagnostics.parquet`, kind `estimate`), mean over seeds, per scenario.
+struct Estimates<'a> {
+    run: &'a RunDescription,
+    /// Per scenario, per method, in episode order.
+    curves: Vec<Vec<(Method, Vec<EstimatePoint>)>>,
+}
+
+/// (episode, mean estimate over seeds, mean truth over seeds).
+type EstimatePoint = (f64, f64, f64);
+
+impl<'a> Estimates<'a> {
+    fn new(run: &'a RunDescription, records: &RunRecords) -> Estimates<'a> {
+        let curves = (0..run.scenarios.len())
+            .map(|scenario| {
+                run.methods
+                    .iter()
+                    .map(|&method| {
+                        let mut points: Vec<(u32, f64, f64, u32)> = Vec::new();
+                        for r in records.diagnostics.iter().filter(|r| {
+                            r.kind == DiagnosticKind::Estimate
+                                && r.method == method
+                                && r.scenario == scenario
+                        }) {
+                            let (Some(estimate), Some(truth)) = (r.estimate_u, r.true_u) else {
+                                continue;
+                            };
+                            match points.iter_mut().find(|p| p.0 == r.episode) {
+                                Some(p) => {
+                                    p.1 += estimate;
+                                    p.2 += truth;
+                                    p.3 += 1;
+                                }
+                                None => points.push((r.episode, estimate, truth, 1)),
+                            }
+                        }
+                        points.sort_by_key(|p| p.0);
+                        let means = points
+                            .into_iter()
+                            .map(|(episode, e, t, n)| {
+                                (f64::from(episode), e / f64::from(n), t / f64::from(n))
+                            })
+                            .collect();
+                        (method, means)
+                    })
+                    .collect()
+            })
+            .collect();
+        Estimates { run, curves }
+    }
+
+    fn is_empty(&self) -> bool {
+        self.curves
+            .iter()
+            .flatten()
+            .all(|(_, points)| points.is_empty())
+    }
+}
+
+impl Figure for Estimates<'_> {
+    fn stem(&self) -> &'static str {
+        "diagnostics_estimates"
+    }
+    fn size(&self) -> (u32, u32) {
+        (560 * self.run.scenarios.len().max(1) as u32, 460)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
+        let areas = root.split_evenly((1, self.run.scenarios.len().max(1)));
+        for ((area, scenario), curves) in areas.iter().zip(&self.run.scenarios).zip(&self.curves) {
+            let values = curves
+                .iter()
+                .flat_map(|(_, points)| points.iter().flat_map(|p| [p.1, p.2]));
+            let y = with_legend_room_below(range(values, 0.05), curves.len());
+            let mut chart = ChartBuilder::on(area)
+                .caption(
+                    format!("{}: estimate (dashed) and truth (solid)", scenario.name),
+                    (FONT, 16),
+                )
+                .margin(10)
+                .x_label_area_size(45)
+                .y_label_area_size(55)
+                .build_cartesian_2d(0.0..f64::from(self.run.episodes), y)
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc("episode")
+                .x_label_formatter(&episode_label)
+                .y_desc("discounted return from rest (U)")
+                .label_style((FONT, 12))
+                .draw()
+                .map_err(err)?;
+            for (method, points) in curves.iter().filter(|(_, p)| !p.is_empty()) {
+                let c = colour(*method);
+                chart
+                    .draw_series(LineSeries::new(
+                        points.iter().map(|p| (p.0, p.2)),
+                        c.stroke_width(2),
+                    ))
+                    .map_err(err)?
+                    .label(method.name())
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                    });
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        points.iter().map(|p| (p.0, p.1)),
+                        6,
+                        4,
+                        c.stroke_width(2),
+                    ))
+                    .map_err(err)?;
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::LowerRight)
+                .background_style(WHITE.mix(0.8))
+                .label_font((FONT, 12))
+                .draw()
+                .map_err(err)?;
         }
         Ok(())
     }

@@ -32,7 +32,7 @@ pub(crate) fn manifest_file(manifest: &crate::records::manifest::Manifest) -> Re
 
 /// The top-level files a results folder holds (README, "Results folder"); `figures/` holds only
 /// `.svg` and `.png` files.
-const RESULTS_FILES: [&str; 19] = [
+const RESULTS_FILES: [&str; 21] = [
     "episodes.parquet",
     "episodes.csv",
     "greedy.parquet",
@@ -42,6 +42,8 @@ const RESULTS_FILES: [&str; 19] = [
     "front.parquet",
     "front.csv",
     "poses.parquet",
+    "diagnostics.parquet",
+    "diagnostics.csv",
     "table4.parquet",
     "table4.csv",
     "steady_state.csv",

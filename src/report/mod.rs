@@ -18,8 +18,8 @@ pub mod tables;
 
 use crate::error::{Error, Result};
 use crate::records::io::{
-    episodes_frame, front_frame, oracle_frame, poses_frame, read_episodes, read_front, read_oracle,
-    read_poses,
+    diagnostics_frame, episodes_frame, front_frame, oracle_frame, poses_frame, read_episodes,
+    read_front, read_optional_diagnostics, read_oracle, read_poses,
 };
 use crate::records::manifest::Manifest;
 use crate::records::{RunDescription, RunRecords};
@@ -126,8 +126,8 @@ impl OutputFile {
     }
 }
 
-/// The record tables of a run, encoded: `episodes`, `greedy`, `oracle` and `front`, Parquet
-/// and CSV, and `poses` (Parquet only: only animations read it).
+/// The record tables of a run, encoded: `episodes`, `greedy`, `oracle`, `front` and
+/// `diagnostics`, Parquet and CSV, and `poses` (Parquet only: only animations read it).
 pub(crate) fn record_files(run: &RunDescription, records: &RunRecords) -> Result<Vec<OutputFile>> {
     let mut files = Vec::new();
     for (stem, mut frame) in [
@@ -135,6 +135,7 @@ pub(crate) fn record_files(run: &RunDescription, records: &RunRecords) -> Result
         ("greedy", episodes_frame(&records.greedy, run)?),
         ("oracle", oracle_frame(&records.oracle)?),
         ("front", front_frame(&records.front, run)?),
+        ("diagnostics", diagnostics_frame(&records.diagnostics, run)?),
     ] {
         files.extend(OutputFile::parquet_and_csv(stem, &mut frame)?);
     }
@@ -150,7 +151,7 @@ pub(crate) fn record_files(run: &RunDescription, records: &RunRecords) -> Result
 pub fn derive(records: &RunRecords, manifest: &Manifest) -> Result<Derived> {
     let (run, settings) = (&manifest.records, &manifest.report_settings);
     let series = series::phase_series(run, records);
-    let mut table4 = tables::table4(run, settings, &series)?;
+    let mut table4 = tables::table4(run, settings, &records.oracle, &series)?;
     let mut steady_state = tables::steady_state(run, settings, records, &series)?;
     let claims = claims::claims(run, settings, records, &series);
     let (figures, skipped) = figures::figures(run, settings, records, &series)?;
@@ -236,6 +237,7 @@ impl ResultsFolder {
             oracle: read_oracle(&dir.join("oracle.parquet"))?,
             front: read_front(&dir.join("front.parquet"), run)?,
             poses: read_poses(&dir.join("poses.parquet"), run)?,
+            diagnostics: read_optional_diagnostics(&dir.join("diagnostics.parquet"), run)?,
         };
         Ok(ResultsFolder { manifest, records })
     }

@@ -6,7 +6,7 @@ use super::stats::{self, episodes_to_steady, greedy_episodes_to_steady, mean_sd,
 use super::Settings;
 use crate::error::Result;
 use crate::records::io::frame;
-use crate::records::{oracle_at, RunDescription, RunRecords};
+use crate::records::{oracle_at, OracleRecord, RunDescription, RunRecords};
 use polars::prelude::*;
 
 /// Table 4's three quantities.
@@ -107,13 +107,37 @@ fn keys(run: &RunDescription, p: &PhaseSeries<'_>) -> [(&'static str, String); 3
     ]
 }
 
+/// How close to the oracle's return a seed's final greedy policy must come to count in
+/// `seeds_at_oracle`, U per slot.
+pub(crate) const SEEDS_AT_ORACLE_TOLERANCE_U: f64 = 0.01;
+
+/// Seeds whose last greedy evaluation of the phase returns at least the oracle's return of the
+/// phase's weight minus [`SEEDS_AT_ORACLE_TOLERANCE_U`]; `None` without an oracle or greedy
+/// evaluations.
+fn seeds_at_oracle(p: &PhaseSeries<'_>, oracle: &[OracleRecord]) -> Option<i64> {
+    let (oracle_u, _) = oracle_at(oracle, p.phase.weight)?;
+    let last: Option<Vec<f64>> = p
+        .seeds
+        .iter()
+        .map(|s| s.greedy.last().map(|r| r.return_u))
+        .collect();
+    Some(
+        last?
+            .into_iter()
+            .filter(|&u| u >= oracle_u - SEEDS_AT_ORACLE_TOLERANCE_U)
+            .count() as i64,
+    )
+}
+
 /// Table 4: per (method, scenario, phase), each seed's mean over the last `steady_window`
 /// episodes of the phase, then over seeds the mean, sample SD, 95 % bootstrap interval and IQM;
 /// the `greedy_*` columns do the same over the greedy evaluations in that window (null when
-/// there are none).
+/// there are none); `seeds_at_oracle` counts the seeds whose final greedy policy is within 0.01
+/// of the oracle.
 pub(crate) fn table4(
     run: &RunDescription,
     settings: &Settings,
+    oracle: &[OracleRecord],
     series: &[PhaseSeries<'_>],
 ) -> Result<DataFrame> {
     let window = settings.steady_window;
@@ -139,7 +163,10 @@ pub(crate) fn table4(
         rows.push(
             &keys(run, p),
             &floats,
-            &[("n_seeds", Some(p.seeds.len() as i64))],
+            &[
+                ("seeds_at_oracle", seeds_at_oracle(p, oracle)),
+                ("n_seeds", Some(p.seeds.len() as i64)),
+            ],
         );
     }
     rows.into_frame()
@@ -245,6 +272,7 @@ pub(crate) fn steady_state(
             &floats,
             &[
                 ("episodes_to_oracle_censored", censored),
+                ("seeds_at_oracle", seeds_at_oracle(p, &records.oracle)),
                 ("n_seeds", Some(p.seeds.len() as i64)),
             ],
         );

@@ -155,7 +155,7 @@ fn table4_columns() -> Vec<String> {
         .map(|n| n.to_string())
         .chain(metrics.iter().flat_map(|m| summary(m)))
         .chain(metrics.iter().flat_map(|m| summary(&format!("greedy_{m}"))))
-        .chain(["n_seeds".to_string()])
+        .chain(["seeds_at_oracle".to_string(), "n_seeds".to_string()])
         .collect()
 }
 
@@ -203,12 +203,12 @@ fn results_folder_has_the_documented_schema() {
         .map(|(n, t)| (n.to_string(), t.clone()))
         .collect();
     assert_eq!(schema, expected);
-    // 6 methods x 2 scenarios x 2 seeds x 40 episodes
-    assert_eq!(episodes.height(), 960);
+    // 7 methods x 2 scenarios x 2 seeds x 40 episodes
+    assert_eq!(episodes.height(), 1120);
     // the greedy evaluations have the episodes' schema, one row after every 10th episode
     let greedy = read_parquet(&out.join("greedy.parquet"));
     assert_eq!(greedy.schema(), episodes.schema());
-    assert_eq!(greedy.height(), 6 * 2 * 2 * 4);
+    assert_eq!(greedy.height(), 7 * 2 * 2 * 4);
     let evaluated: Vec<i64> = greedy
         .column("episode")
         .unwrap()
@@ -225,8 +225,8 @@ fn results_folder_has_the_documented_schema() {
         .map(|n| n.to_string())
         .collect();
     assert_eq!(names, table4_columns());
-    // 6 methods x 2 scenarios x (before, after)
-    assert_eq!(table4.height(), 24);
+    // 7 methods x 2 scenarios x (before, after)
+    assert_eq!(table4.height(), 28);
     let methods: Vec<&str> = table4
         .column("method")
         .unwrap()
@@ -236,7 +236,10 @@ fn results_folder_has_the_documented_schema() {
         .step_by(4)
         .map(|m| m.unwrap())
         .collect();
-    assert_eq!(methods, ["FI-MORL", "FI-SORL", "DQN", "PPO", "AC", "VPG"]);
+    assert_eq!(
+        methods,
+        ["FI-MORL", "FI-MORL-S", "FI-SORL", "DQN", "PPO", "AC", "VPG"]
+    );
     assert!(table4
         .column("n_seeds")
         .unwrap()
@@ -261,16 +264,20 @@ fn results_folder_has_the_documented_schema() {
             )
             .chain(summary("regret"))
             .chain(summary("regret_500"))
-            .chain(["episodes_to_oracle_censored".into(), "n_seeds".into()])
+            .chain([
+                "episodes_to_oracle_censored".into(),
+                "seeds_at_oracle".into(),
+                "n_seeds".into(),
+            ])
             .collect();
     assert_eq!(
         steady_state.lines().next().unwrap(),
         steady_columns.join(",")
     );
-    assert_eq!(read_csv("steady_state.csv").lines().count(), 1 + 24);
+    assert_eq!(read_csv("steady_state.csv").lines().count(), 1 + 28);
     assert!(read_csv("curves.csv")
         .starts_with("method,scenario,block,episode_start,episode_end,weight,return_u_mean"));
-    assert_eq!(read_csv("curves.csv").lines().count(), 1 + 6 * 2 * 4);
+    assert_eq!(read_csv("curves.csv").lines().count(), 1 + 7 * 2 * 4);
     let normalization = read_csv("normalization.csv");
     assert!(normalization.starts_with("p_min_w,p_max_w,v_min_mps,v_max_mps,joint_p_max_w\n"));
     assert_eq!(normalization.lines().count(), 2);
@@ -291,11 +298,31 @@ fn results_folder_has_the_documented_schema() {
         header(&out.join("front.csv")),
         "method,scenario,seed,phase,episode,w_trained,w_eval,power_w,velocity_mps,f_p,f_v,return_u"
     );
-    // 6 methods x 2 scenarios x 2 seeds x 2 phase ends x 5 front weights
+    // 7 methods x 2 scenarios x 2 seeds x 2 phase ends x 5 front weights
     assert_eq!(
         read_parquet(&out.join("front.parquet")).height(),
-        6 * 2 * 2 * 2 * 5
+        7 * 2 * 2 * 2 * 5
     );
+    assert_eq!(
+        header(&out.join("diagnostics.csv")),
+        "method,scenario,seed,phase,episode,w,kind,index,action,fuzzy_state,visits,reward_u,estimate_u,true_u,bias_u,q_gap_u,entropy_nats"
+    );
+    let diagnostics = read_parquet(&out.join("diagnostics.parquet"));
+    let kinds: Vec<&str> = diagnostics
+        .column("kind")
+        .unwrap()
+        .str()
+        .unwrap()
+        .iter()
+        .map(|k| k.unwrap())
+        .collect();
+    let count = |kind: &str| kinds.iter().filter(|&&k| k == kind).count();
+    // an estimate after every greedy evaluation (episodes 9, 19, 29, 39; the phase ends among them)
+    assert_eq!(count("estimate"), 7 * 2 * 2 * 4);
+    // at each phase end the greedy path over the 66-slot horizon of gamma = 0.9, and the 81 fuzzy
+    // states of the three tabular learners
+    assert_eq!(count("path"), 7 * 2 * 2 * 2 * 66);
+    assert_eq!(count("state"), 3 * 2 * 2 * 2 * 81);
     assert_eq!(
         header(&out.join("hypervolume.csv")),
         ["method,scenario,phase,w_trained".to_string()]

@@ -216,3 +216,52 @@ fn a_greedy_evaluation_measures_the_policy_exactly() {
     );
     assert!(constant.terminated && constant.distance_m >= 0.5);
 }
+
+/// Eq. (21) overvalues the start state; the scalarised bootstrap's estimate is close to the truth
+/// (docs/DESIGN.md, "What the learning tests assert"). Measured on this set-up (4 seeds x 200
+/// episodes at w = 0.5, coarse model), |estimate - true discounted return| at the last episode:
+/// FI-MORL 2.25-3.29 (mean 2.90, always above the truth), FI-MORL-S 0.33-1.53 (mean 0.74).
+#[test]
+fn the_scalarised_bootstrap_estimates_its_return_better_than_eq_21() {
+    use snakegait::records::DiagnosticKind;
+    let config = config(&[
+        "episodes=200",
+        "seeds=4",
+        W05,
+        r#"methods=["FI-MORL", "FI-MORL-S"]"#,
+        "report.greedy_every=50",
+    ]);
+    let records = experiment(&config)
+        .run(&indicatif::ProgressBar::hidden())
+        .unwrap();
+    let final_estimates = |method: Method| -> Vec<(f64, f64)> {
+        records
+            .diagnostics
+            .iter()
+            .filter(|r| {
+                r.method == method && r.kind == DiagnosticKind::Estimate && r.episode == 199
+            })
+            .map(|r| (r.estimate_u.unwrap(), r.true_u.unwrap()))
+            .collect()
+    };
+    let (eq21, scalarised) = (
+        final_estimates(Method::FiMorl),
+        final_estimates(Method::FiMorlS),
+    );
+    assert_eq!((eq21.len(), scalarised.len()), (4, 4));
+    let error = |(estimate, truth): &(f64, f64)| (estimate - truth).abs();
+    for (seed, (a, b)) in eq21.iter().zip(&scalarised).enumerate() {
+        assert!(
+            a.0 > a.1 + 1.5,
+            "seed {seed}: eq. (21) overvalues by > 1.5: {a:?}"
+        );
+        assert!(error(b) < error(a), "seed {seed}: {b:?} against {a:?}");
+    }
+    let mean_error = |v: &[(f64, f64)]| v.iter().map(error).sum::<f64>() / v.len() as f64;
+    assert!(
+        mean_error(&scalarised) < 0.5 * mean_error(&eq21),
+        "{} against {}",
+        mean_error(&scalarised),
+        mean_error(&eq21)
+    );
+}

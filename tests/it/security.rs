@@ -446,7 +446,6 @@ mod properties {
         "tabular.gamma",
         "tabular.epsilon",
         "tabular.init_scale",
-        "tabular.bootstrap",
         "gait.preset",
         "gait.amp_male_deg",
         "gait.phase_female_deg",
