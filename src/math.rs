@@ -18,6 +18,20 @@ pub fn argmax(values: impl IntoIterator<Item = f64>) -> usize {
     best.0
 }
 
+/// 64-bit FNV-1a hash of `bytes`: a cheap, stable fingerprint (not a cryptographic one).
+///
+/// ```
+/// use snakegait::math::fnv1a;
+/// assert_eq!(fnv1a(b""), 0xcbf2_9ce4_8422_2325);
+/// assert_eq!(fnv1a(b"a"), 0xaf63_dc4c_8601_ec8c);
+/// ```
+#[must_use]
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
 /// Two-sided 95 % quantiles of Student's t for 1..=30 degrees of freedom (beyond 30 the normal
 /// 1.96 is within 2 %).
 const T_975: [f64; 30] = [

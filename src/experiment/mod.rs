@@ -120,11 +120,26 @@ fn check_output(out_dir: &Path, shard: bool) -> Result<()> {
     }
 }
 
-/// What a run is, for `--resume` and `merge`: the resolved config and the shard.
-fn identity(config: &ExperimentConfig, shard: Option<(usize, usize)>) -> partial::RunIdentity {
-    partial::RunIdentity {
+/// What a run is, for `--resume` and `merge`: the resolved config, the shard and the model file.
+fn identity(
+    config: &ExperimentConfig,
+    shard: Option<(usize, usize)>,
+) -> Result<partial::RunIdentity> {
+    let bytes = std::fs::read(&config.model).map_err(|err| Error::io(&config.model, err))?;
+    Ok(partial::RunIdentity {
         config: config.clone(),
         shard: shard.map(|(index, count)| partial::Shard { index, count }),
+        model_fnv1a: format!("{:016x}", crate::math::fnv1a(&bytes)),
+    })
+}
+
+/// Task ids for a message: every id up to eight, else the first eight and a count.
+fn task_list(ids: &[&String]) -> String {
+    let shown: Vec<&str> = ids.iter().take(8).map(|s| s.as_str()).collect();
+    match ids.len() {
+        0 => "none".into(),
+        n if n <= 8 => shown.join(", "),
+        n => format!("{}, and {} more", shown.join(", "), n - 8),
     }
 }
 
@@ -169,8 +184,27 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         Some(_) => out_dir.clone(),
         None => partial::beside(&out_dir)?,
     };
+    let identity = identity(&config, options.shard)?;
     let partial = Partial::open(&partial_dir)?;
-    partial.claim(&identity(&config, options.shard), options.resume)?;
+    let extending = options.resume
+        && options.shard.is_none()
+        && !partial.has_identity()
+        && report::ResultsFolder::is_results_folder(&out_dir);
+    // extending a finished run: its records become the finished tasks, in a partial folder that
+    // goes again if the new config is refused (the results folder is never touched then)
+    let claimed = if extending {
+        report::ResultsFolder::read(&out_dir)
+            .and_then(|results| partial.adopt(&results))
+            .and_then(|()| partial.claim(&identity, true))
+    } else {
+        partial.claim(&identity, options.resume)
+    };
+    if let Err(err) = claimed {
+        if extending {
+            let _ = partial.remove();
+        }
+        return Err(err);
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -203,13 +237,26 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         Some((index, count)) => partial::shard_of(&all, index, count),
         None => all,
     };
-    let finished = partial.finished(&run)?;
+    let mine_ids: Vec<String> = mine.iter().map(|t| t.id(&config)).collect();
+    // a finished task of a method or seed the config no longer has is dropped
+    let mut finished = partial.finished(&run)?;
+    finished.retain(|(id, _)| mine_ids.contains(id));
     let done_ids: Vec<&String> = finished.iter().map(|(id, _)| id).collect();
     let todo: Vec<Task> = mine
         .iter()
         .filter(|t| !done_ids.contains(&&t.id(&config)))
         .cloned()
         .collect();
+    if options.progress && !finished.is_empty() {
+        let todo_ids: Vec<String> = todo.iter().map(|t| t.id(&config)).collect();
+        eprintln!(
+            "resuming: {} finished task(s) reused ({}), {} to compute ({})",
+            finished.len(),
+            task_list(&done_ids),
+            todo_ids.len(),
+            task_list(&todo_ids.iter().collect::<Vec<_>>())
+        );
+    }
     let progress = progress_bar(
         options.progress,
         todo.iter().map(|t| experiment.task_episodes(t)).sum(),
@@ -268,6 +315,7 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
             integrator: model.integrator().name().to_string(),
             physics_steps: experiment.physics_steps() + calibration_steps,
         }),
+        model_fnv1a: Some(identity.model_fnv1a.clone()),
         merged_from: None,
     };
     if options.shard.is_some() {

@@ -10,7 +10,7 @@ use crate::records::io::{
     diagnostics_frame, episodes_frame, front_frame, oracle_frame, poses_frame, read_episodes,
     read_front, read_optional_diagnostics, read_oracle, read_poses,
 };
-use crate::records::{RunDescription, RunRecords};
+use crate::records::{Method, RunDescription, RunRecords};
 use crate::report::files::parquet_bytes;
 use serde_json::Value;
 use std::io::Write;
@@ -24,6 +24,46 @@ pub struct RunIdentity {
     pub config: super::config::ExperimentConfig,
     /// The shard, or `None` for a whole run.
     pub shard: Option<Shard>,
+    /// FNV-1a of the model file's bytes (`math::fnv1a`, hex): a changed model file under the same
+    /// name is another run.
+    pub model_fnv1a: String,
+}
+
+/// What `--resume` may change about a run without touching a finished task (README, "Long
+/// runs"): the lists of methods and seeds, the report's settings that only the derived tables
+/// read, and the section of a method none of whose tasks has finished. `used` names the methods
+/// with finished tasks.
+fn may_differ(key: &str, used: &[Method]) -> bool {
+    const REPORT_ONLY: [&str; 7] = [
+        "steady_window",
+        "steady_tolerance",
+        "curve_block",
+        "oracle_tolerance",
+        "hold_evaluations",
+        "bootstrap_resamples",
+        "oracle_starts",
+    ];
+    let Some(key) = key.strip_prefix("config.") else {
+        return false;
+    };
+    let section = key.split('.').next().unwrap_or(key);
+    matches!(key, "methods" | "seeds")
+        || key
+            .strip_prefix("report.")
+            .is_some_and(|k| REPORT_ONLY.contains(&k))
+        || (Method::ALL.iter().any(|m| method_section(*m) == section)
+            && !used.iter().any(|m| method_section(*m) == section))
+}
+
+/// The config section holding `method`'s hyperparameters.
+pub(crate) fn method_section(method: Method) -> &'static str {
+    match method {
+        Method::FiMorl | Method::FiMorlS | Method::FiSorl => "tabular",
+        Method::Dqn => "dqn",
+        Method::Ppo => "ppo",
+        Method::Ac => "ac",
+        Method::Vpg => "vpg",
+    }
 }
 
 /// One shard of a run split across machines (`--shard INDEX/COUNT`).
@@ -167,8 +207,9 @@ impl Partial {
     }
 
     /// Records what this run is. A new run starts from an empty folder (a killed run's leftovers
-    /// are removed); `--resume` keeps them, but only for the same identity: otherwise it fails
-    /// naming the keys that differ.
+    /// are removed); `--resume` keeps them if the identity differs at most in what
+    /// [`may_differ`] allows (added or removed methods and seeds): otherwise it fails naming the
+    /// keys that differ.
     pub(crate) fn claim(&self, identity: &RunIdentity, resume: bool) -> Result<()> {
         let path = self.dir.join(IDENTITY);
         let existing: Option<Value> = crate::records::io::read_regular_to_string(&path)
@@ -179,14 +220,23 @@ impl Partial {
         let identity = serde_json::to_value(identity)?;
         match existing {
             Some(old) if resume => {
-                if old != identity {
+                let used = self.finished_methods();
+                let refused: Vec<String> = differing_keys(&old, &identity)
+                    .into_iter()
+                    .filter(|key| !may_differ(key, &used))
+                    .collect();
+                if !refused.is_empty() {
                     return Err(Error::Results {
                         path: path.clone(),
                         message: format!(
-                            "--resume: the interrupted run had a different config ({} differ); run without --resume to start over",
-                            differing_keys(&old, &identity).join(", ")
+                            "--resume: the interrupted run had a different config ({} differ; only methods, seeds and the report's own settings may change); run without --resume to start over",
+                            refused.join(", ")
                         ),
                     });
+                }
+                if old != identity {
+                    let text = serde_json::to_string_pretty(&identity)?;
+                    crate::report::write_atomically(&path, format!("{text}\n").as_bytes())?;
                 }
                 Ok(())
             }
@@ -206,6 +256,86 @@ impl Partial {
                 crate::report::write_atomically(&path, format!("{text}\n").as_bytes())
             }
         }
+    }
+
+    /// Whether a run has claimed this folder (its `run.json` exists).
+    pub(crate) fn has_identity(&self) -> bool {
+        std::fs::symlink_metadata(self.dir.join(IDENTITY)).is_ok()
+    }
+
+    /// The ids of the finished tasks in this folder.
+    fn finished_ids(&self) -> Vec<String> {
+        std::fs::read_dir(self.dir.join(TASKS))
+            .map(|entries| {
+                entries
+                    .filter_map(|e| e.ok())
+                    .map(|e| e.file_name().to_string_lossy().into_owned())
+                    .filter(|name| !name.starts_with('.'))
+                    .collect()
+            })
+            .unwrap_or_default()
+    }
+
+    /// The methods with a finished task in this folder (task ids start with `<method>_seed`).
+    fn finished_methods(&self) -> Vec<Method> {
+        let ids = self.finished_ids();
+        Method::ALL
+            .into_iter()
+            .filter(|m| {
+                let prefix = format!("{}_seed", m.name());
+                ids.iter().any(|id| id.starts_with(&prefix))
+            })
+            .collect()
+    }
+
+    /// Takes a finished results folder's records as this folder's finished tasks, with the
+    /// identity they were computed under, so that `--resume` can extend a finished run. Each
+    /// task's records are those of its method, seed and scenarios (poses: seed 0's).
+    pub(crate) fn adopt(&self, results: &crate::report::ResultsFolder) -> Result<()> {
+        let manifest = &results.manifest;
+        let config: super::config::ExperimentConfig =
+            serde_json::from_value(manifest.config.clone()).map_err(|err| Error::Results {
+                path: self.dir.clone(),
+                message: format!("the results folder's manifest config: {err}"),
+            })?;
+        let identity = RunIdentity {
+            config,
+            shard: None,
+            model_fnv1a: manifest.info.model_fnv1a.clone().unwrap_or_default(),
+        };
+        self.claim(&identity, false)?;
+        let run = &manifest.records;
+        let records = &results.records;
+        for task in super::runner::tasks(&identity.config) {
+            let mine = |method: Method, seed: u32, scenario: usize| {
+                method == task.method && seed == task.seed && task.group.contains(&scenario)
+            };
+            let owned = RunRecords {
+                episodes: (records.episodes.iter())
+                    .filter(|r| mine(r.method, r.seed, r.scenario))
+                    .cloned()
+                    .collect(),
+                greedy: (records.greedy.iter())
+                    .filter(|r| mine(r.method, r.seed, r.scenario))
+                    .cloned()
+                    .collect(),
+                front: (records.front.iter())
+                    .filter(|r| mine(r.method, r.seed, r.scenario))
+                    .cloned()
+                    .collect(),
+                poses: (records.poses.iter())
+                    .filter(|r| mine(r.method, 0, r.scenario))
+                    .cloned()
+                    .collect(),
+                diagnostics: (records.diagnostics.iter())
+                    .filter(|r| mine(r.method, r.seed, r.scenario))
+                    .cloned()
+                    .collect(),
+                oracle: Vec::new(),
+            };
+            self.save_task(&task.id(&identity.config), run, &owned)?;
+        }
+        Ok(())
     }
 
     /// The identity recorded by [`Partial::claim`] in the partial folder `dir` (for `merge`).
@@ -315,13 +445,14 @@ impl Partial {
     }
 }
 
-/// The top-level keys (and `config.<key>`s) whose values differ between two identities.
+/// The dotted paths of the values that differ between two identities, down to the leaves of
+/// nested tables (a list is one value).
 ///
 /// ```
 /// use snakegait::experiment::partial::differing_keys;
-/// let a = serde_json::json!({"config": {"seeds": 2, "episodes": 40}, "shard": null});
-/// let b = serde_json::json!({"config": {"seeds": 2, "episodes": 50}, "shard": null});
-/// assert_eq!(differing_keys(&a, &b), ["config.episodes"]);
+/// let a = serde_json::json!({"config": {"seeds": 2, "episodes": 40, "dqn": {"gamma": 0.9}}});
+/// let b = serde_json::json!({"config": {"seeds": 2, "episodes": 50, "dqn": {"gamma": 0.8}}});
+/// assert_eq!(differing_keys(&a, &b), ["config.dqn.gamma", "config.episodes"]);
 /// ```
 #[must_use]
 pub fn differing_keys(a: &Value, b: &Value) -> Vec<String> {
@@ -340,10 +471,10 @@ pub fn differing_keys(a: &Value, b: &Value) -> Vec<String> {
     for name in names {
         match (&a[&name], &b[&name]) {
             (x, y) if x == y => {}
-            (Value::Object(_), Value::Object(_)) if name == "config" => out.extend(
-                differing_keys(&a[&name], &b[&name])
+            (x @ Value::Object(_), y @ Value::Object(_)) => out.extend(
+                differing_keys(x, y)
                     .into_iter()
-                    .map(|k| format!("config.{k}")),
+                    .map(|k| format!("{name}.{k}")),
             ),
             _ => out.push(name),
         }

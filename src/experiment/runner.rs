@@ -776,12 +776,7 @@ pub(crate) fn task_seed(experiment_seed: u64, method: Method, seed: u32) -> u64 
         Method::FiMorlS => Method::FiMorl,
         other => other,
     };
-    let name_hash = stream
-        .name()
-        .bytes()
-        .fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
-            (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
-        });
+    let name_hash = crate::math::fnv1a(stream.name().as_bytes());
     [name_hash, u64::from(seed)]
         .iter()
         .fold(splitmix(experiment_seed), |acc, v| splitmix(acc ^ v))

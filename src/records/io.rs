@@ -34,6 +34,20 @@ fn key_columns<R>(
     ]
 }
 
+/// The `phase` column of a learner's records: the name of the phase of (scenario, episode).
+fn phase_column<R>(records: &[R], key: fn(&R) -> (usize, u32), run: &RunDescription) -> Column {
+    Column::new(
+        "phase".into(),
+        records
+            .iter()
+            .map(|r| {
+                let (scenario, episode) = key(r);
+                run.scenarios[scenario].phase_of(episode, run.episodes).name
+            })
+            .collect::<Vec<_>>(),
+    )
+}
+
 /// The `episodes` (or `greedy`) table: one row per record, columns as in the README.
 pub(crate) fn episodes_frame(records: &[EpisodeRecord], run: &RunDescription) -> Result<DataFrame> {
     let col_f64 = |name: &str, f: fn(&EpisodeRecord) -> f64| {
@@ -340,17 +354,7 @@ pub(crate) fn front_frame(records: &[FrontRecord], run: &RunDescription) -> Resu
                 .map(|r| i64::from(r.seed))
                 .collect::<Vec<_>>(),
         ),
-        Column::new(
-            "phase".into(),
-            records
-                .iter()
-                .map(|r| {
-                    run.scenarios[r.scenario]
-                        .phase_of(r.episode, run.episodes)
-                        .name
-                })
-                .collect::<Vec<_>>(),
-        ),
+        phase_column(records, |r| (r.scenario, r.episode), run),
         Column::new(
             "episode".into(),
             records
@@ -517,17 +521,7 @@ pub(crate) fn diagnostics_frame(
         method,
         scenario,
         int("seed", |r| r.seed),
-        Column::new(
-            "phase".into(),
-            records
-                .iter()
-                .map(|r| {
-                    run.scenarios[r.scenario]
-                        .phase_of(r.episode, run.episodes)
-                        .name
-                })
-                .collect::<Vec<_>>(),
-        ),
+        phase_column(records, |r| (r.scenario, r.episode), run),
         int("episode", |r| r.episode),
         Column::new(
             "w".into(),

@@ -53,6 +53,10 @@ pub struct RunInfo {
     /// Integration (absent from folders written before it was recorded).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub physics: Option<PhysicsInfo>,
+    /// FNV-1a of the model file's bytes, hex (absent from folders written before it was
+    /// recorded): `--resume` on a finished folder extends it only with the same model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_fnv1a: Option<String>,
     /// A merged folder: the partial folders it came from.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub merged_from: Option<Vec<String>>,

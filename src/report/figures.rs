@@ -303,6 +303,39 @@ fn range(values: impl Iterator<Item = f64>, pad: f64) -> std::ops::Range<f64> {
     (lo - pad * span)..(hi + pad * span)
 }
 
+/// A panel over the run's `episodes` (x) and `y`, with its mesh drawn.
+fn episode_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    title: &str,
+    episodes: u32,
+    y: std::ops::Range<f64>,
+    y_desc: &str,
+) -> std::result::Result<
+    ChartContext<
+        'a,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    String,
+> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (FONT, 18))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(65)
+        .build_cartesian_2d(0.0..f64::from(episodes), y)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("episode")
+        .x_label_formatter(&episode_label)
+        .y_desc(y_desc)
+        .label_style((FONT, 13))
+        .draw()
+        .map_err(err)?;
+    Ok(chart)
+}
+
 /// Episode ticks as whole numbers: "2500.0" is clipped at the plot's right edge.
 fn episode_label(episode: &f64) -> String {
     format!("{episode:.0}")
@@ -942,24 +975,13 @@ impl Figure for Estimates<'_> {
                 .iter()
                 .flat_map(|(_, points)| points.iter().flat_map(|p| [p.1, p.2]));
             let y = with_legend_room_below(range(values, 0.05), curves.len());
-            let mut chart = ChartBuilder::on(area)
-                .caption(
-                    format!("{}: estimate (dashed) and truth (solid)", scenario.name),
-                    (FONT, 16),
-                )
-                .margin(10)
-                .x_label_area_size(45)
-                .y_label_area_size(55)
-                .build_cartesian_2d(0.0..f64::from(self.run.episodes), y)
-                .map_err(err)?;
-            chart
-                .configure_mesh()
-                .x_desc("episode")
-                .x_label_formatter(&episode_label)
-                .y_desc("discounted return from rest (U)")
-                .label_style((FONT, 12))
-                .draw()
-                .map_err(err)?;
+            let mut chart = episode_chart(
+                area,
+                &format!("{}: estimate (dashed) and truth (solid)", scenario.name),
+                self.run.episodes,
+                y,
+                "discounted return from rest (U)",
+            )?;
             for (method, points) in curves.iter().filter(|(_, p)| !p.is_empty()) {
                 let c = colour(*method);
                 chart
@@ -1059,21 +1081,7 @@ impl Figure for EpsilonSweep<'_> {
                 ),
                 curves.len(),
             );
-            let mut chart = ChartBuilder::on(area)
-                .caption(title, (FONT, 18))
-                .margin(12)
-                .x_label_area_size(45)
-                .y_label_area_size(65)
-                .build_cartesian_2d(0.0..f64::from(self.run.episodes), y)
-                .map_err(err)?;
-            chart
-                .configure_mesh()
-                .x_desc("episode")
-                .x_label_formatter(&episode_label)
-                .y_desc(unit)
-                .label_style((FONT, 13))
-                .draw()
-                .map_err(err)?;
+            let mut chart = episode_chart(area, title, self.run.episodes, y, unit)?;
             for (k, (s, curve)) in curves.iter().enumerate() {
                 let c = SERIES_COLOURS[k % SERIES_COLOURS.len()];
                 let band: Vec<(f64, f64, f64)> =

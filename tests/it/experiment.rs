@@ -111,11 +111,15 @@ fn forked_scenario_equals_the_scenario_run_alone() {
     };
     let forked = only(read_parquet(&both.join("episodes.parquet")));
     let separate = only(read_parquet(&alone.join("episodes.parquet")));
-    assert_eq!(forked.height(), 6 * 2 * 40);
+    assert_eq!(forked.height(), 7 * 2 * 40);
     assert!(forked.equals_missing(&separate));
     let forked = only(read_parquet(&both.join("greedy.parquet")));
     let separate = only(read_parquet(&alone.join("greedy.parquet")));
-    assert_eq!(forked.height(), 6 * 2 * 4);
+    assert_eq!(forked.height(), 7 * 2 * 4);
+    assert!(forked.equals_missing(&separate));
+    let forked = only(read_parquet(&both.join("diagnostics.parquet")));
+    let separate = only(read_parquet(&alone.join("diagnostics.parquet")));
+    assert!(forked.height() > 0);
     assert!(forked.equals_missing(&separate));
     // the shared prefix really is shared: both scenarios agree before the change, not after
     let all = read_parquet(&both.join("episodes.parquet"));
@@ -332,7 +336,7 @@ fn results_folder_has_the_documented_schema() {
             .collect::<Vec<_>>()
             .join(",")
     );
-    assert_eq!(read_csv("hypervolume.csv").lines().count(), 1 + 24 + 1);
+    assert_eq!(read_csv("hypervolume.csv").lines().count(), 1 + 28 + 1);
     assert_eq!(
         header(&out.join("claims.csv")),
         "claim,scenario,metric,method_a,method_b,paper_value,a_mean,a_ci_low,a_ci_high,b_mean,\
@@ -340,7 +344,7 @@ fn results_folder_has_the_documented_schema() {
     );
     // every claim has a row, and every verdict is one of the documented words
     let claims = read_parquet_csv(&out.join("claims.csv"));
-    for claim in ["C1", "C2", "C3", "C4", "C5", "C6"] {
+    for claim in ["C1", "C2", "C3", "C4", "C5", "C6", "S1", "S2"] {
         assert!(claims.iter().any(|row| row[0] == claim), "{claim} missing");
     }
     for row in &claims {

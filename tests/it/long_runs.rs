@@ -43,6 +43,7 @@ fn assert_same_results(a: &Path, b: &Path) {
         "oracle.parquet",
         "front.parquet",
         "poses.parquet",
+        "diagnostics.parquet",
         "table4.parquet",
     ] {
         assert!(
@@ -276,6 +277,79 @@ fn a_killed_run_resumes_to_the_uninterrupted_result() {
         ["resumed", "whole"],
         "the partial folder was left behind"
     );
+}
+
+/// The `N tasks run, M resumed` counts of a run's summary line.
+fn task_counts(output: &Output) -> (usize, usize) {
+    let text = String::from_utf8_lossy(&output.stdout).into_owned()
+        + &String::from_utf8_lossy(&output.stderr);
+    let number_before = |word: &str| -> usize {
+        let at = text
+            .find(word)
+            .unwrap_or_else(|| panic!("no '{word}' in {text}"));
+        text[..at]
+            .split_whitespace()
+            .last()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    (number_before(" tasks run"), number_before(" resumed"))
+}
+
+#[test]
+fn a_finished_run_grows_by_the_new_tasks_only_and_equals_a_run_from_scratch() {
+    let dir = scratch("extend");
+    let (grown, fresh) = (dir.join("grown"), dir.join("fresh"));
+    let small = ["--set", r#"methods=["FI-MORL", "PPO"]"#, "--set", "seeds=1"];
+    let large = [
+        "--set",
+        r#"methods=["FI-MORL", "FI-MORL-S", "PPO"]"#,
+        "--set",
+        "seeds=2",
+    ];
+    ok(smoke(&grown, &small));
+    // one task per (method, seed): the two scenarios share their first phase
+    let resumed = |extra: &[&str]| {
+        let mut args: Vec<&str> = extra.to_vec();
+        args.push("--resume");
+        smoke(&grown, &args)
+    };
+    // a change to what a finished task used is refused, naming the key; the folder is untouched
+    let before = crate::common::snapshot(&dir);
+    let mut changed = large.to_vec();
+    changed.extend(["--set", "tabular.alpha=0.2"]);
+    assert_one_line_error(&resumed(&changed), &["--resume", "config.tabular.alpha"]);
+    changed = large.to_vec();
+    changed.extend(["--set", "episodes=31"]);
+    assert_one_line_error(&resumed(&changed), &["--resume", "config.episodes"]);
+    assert_eq!(
+        crate::common::snapshot(&dir),
+        before,
+        "a refused resume changed files"
+    );
+    // adding a method and a seed computes only the four new tasks
+    assert_eq!(task_counts(&ok(resumed(&large))), (4, 2));
+    ok(smoke(&fresh, &large));
+    assert_same_results(&grown, &fresh);
+    assert_eq!(
+        entries(&dir),
+        ["fresh", "grown"],
+        "a partial folder was left behind"
+    );
+    // removing a method drops its tasks and computes nothing
+    let fewer = ["--set", r#"methods=["FI-MORL", "PPO"]"#, "--set", "seeds=2"];
+    assert_eq!(task_counts(&ok(resumed(&fewer))), (0, 4));
+    let methods: Vec<String> = read_parquet(&grown.join("episodes.parquet"))
+        .column("method")
+        .unwrap()
+        .str()
+        .unwrap()
+        .iter()
+        .map(|m| m.unwrap().to_string())
+        .collect();
+    assert!(methods.iter().all(|m| m != "FI-MORL-S"));
+    assert_eq!(methods.len(), 2 * 2 * 2 * 30);
 }
 
 #[test]
