@@ -31,8 +31,8 @@ pub struct TabularConfig {
     /// Exploration rate `epsilon`.
     pub epsilon: f64,
     /// Q-values start uniform in `[0, init_scale)`. The default, 10 = 1 / (1 - gamma) for the
-    /// paper's gamma, is the largest discounted value a `[0, 1]` reward can reach: optimistic, so
-    /// every action is tried in every visited state before the values settle.
+    /// default gamma, is the largest discounted value a `[0, 1]` reward can reach: optimistic,
+    /// so every action is tried in every visited state before the values settle.
     pub init_scale: f64,
 }
 
