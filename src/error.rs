@@ -125,6 +125,7 @@ pub enum Error {
         failures: String,
     },
     /// polars failed to build, encode or decode a table.
+    #[cfg(feature = "report")]
     #[error("results table: {}", one_line(&.0.to_string()))]
     Polars(#[from] polars::prelude::PolarsError),
     /// JSON could not be encoded or decoded.

@@ -23,6 +23,7 @@ pub mod fuzzy;
 pub mod math;
 pub mod mujoco;
 pub mod records;
+#[cfg(feature = "report")]
 pub mod report;
 pub mod robot;
 

@@ -5,8 +5,6 @@ use super::config::{Bounds, CalibrationConfig, ExperimentConfig, VelocityMeasure
 use crate::env::{EnvConfig, Normalization, SlotReport, SnakeEnv};
 use crate::error::Result;
 use crate::mujoco::Model;
-use crate::records::io::frame;
-use polars::prelude::{Column, DataFrame};
 use rayon::prelude::*;
 use std::sync::Arc;
 
@@ -135,15 +133,4 @@ pub(crate) fn normalization(
         }
     }
     Ok(n)
-}
-
-/// `normalization.csv`: the bounds in use, one row.
-pub(crate) fn normalization_frame(n: &Normalization) -> Result<DataFrame> {
-    frame(vec![
-        Column::new("p_min_w".into(), [n.p_min_w]),
-        Column::new("p_max_w".into(), [n.p_max_w]),
-        Column::new("v_min_mps".into(), [n.v_min_mps]),
-        Column::new("v_max_mps".into(), [n.v_max_mps]),
-        Column::new("joint_p_max_w".into(), [n.joint_p_max_w]),
-    ])
 }

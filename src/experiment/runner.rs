@@ -143,16 +143,19 @@ impl<'a> Experiment<'a> {
         })
     }
 
+    #[cfg(feature = "report")]
     /// Physics steps this experiment has simulated so far.
     pub(crate) fn physics_steps(&self) -> u64 {
         self.physics_steps.load(Ordering::Relaxed)
     }
 
+    #[cfg(feature = "report")]
     /// The model in use.
     pub(crate) fn model(&self) -> &Arc<Model> {
         &self.model
     }
 
+    #[cfg(feature = "report")]
     /// Episodes one task simulates (shared prefixes counted once), for progress.
     pub(crate) fn task_episodes(&self, task: &Task) -> u64 {
         self.tree_episodes(&task.group, 0)
@@ -318,6 +321,7 @@ impl<'a> Experiment<'a> {
         parts.into_iter().map(|(_, part)| part).collect()
     }
 
+    #[cfg(feature = "report")]
     fn tree_episodes(&self, group: &[usize], start: u32) -> u64 {
         let end = self.shared_until(group, start);
         let own = u64::from(end - start);
@@ -603,6 +607,7 @@ impl<'a> Experiment<'a> {
         )
     }
 
+    #[cfg(feature = "report")]
     /// The normalisation in use.
     pub(crate) fn normalization(&self) -> &Normalization {
         &self.task.normalization

@@ -30,64 +30,6 @@ use std::path::Path;
 
 pub use crate::records::ReportSettings as Settings;
 
-/// Most resamples of a bootstrap interval: far above the 10,000 used, low enough that no
-/// interval's resampling runs for hours.
-pub(crate) const MAX_BOOTSTRAP_RESAMPLES: u64 = 1_000_000;
-
-impl Settings {
-    /// The rules every setting meets (config validation and `report` reading a manifest both
-    /// check them); an error names the `report.<key>` and the value.
-    pub(crate) fn validate(&self) -> Result<()> {
-        let max_resamples = MAX_BOOTSTRAP_RESAMPLES;
-        let checks = [
-            (
-                "report.steady_window",
-                self.steady_window.to_string(),
-                self.steady_window >= 1,
-                "must be at least 1".to_string(),
-            ),
-            (
-                "report.curve_block",
-                self.curve_block.to_string(),
-                self.curve_block >= 1,
-                "must be at least 1".into(),
-            ),
-            (
-                "report.steady_tolerance",
-                self.steady_tolerance.to_string(),
-                self.steady_tolerance > 0.0 && self.steady_tolerance < 1.0,
-                "must be in (0, 1)".into(),
-            ),
-            (
-                "report.oracle_tolerance",
-                self.oracle_tolerance.to_string(),
-                self.oracle_tolerance.is_finite() && self.oracle_tolerance >= 0.0,
-                "must be >= 0".into(),
-            ),
-            (
-                "report.hold_evaluations",
-                self.hold_evaluations.to_string(),
-                self.hold_evaluations >= 1,
-                "must be at least 1".into(),
-            ),
-            (
-                "report.bootstrap_resamples",
-                self.bootstrap_resamples.to_string(),
-                (1..=max_resamples).contains(&u64::from(self.bootstrap_resamples)),
-                format!("must be in 1..={max_resamples}"),
-            ),
-        ];
-        match checks.into_iter().find(|check| !check.2) {
-            Some((key, value, _, reason)) => Err(Error::InvalidValue {
-                key: key.into(),
-                value,
-                reason,
-            }),
-            None => Ok(()),
-        }
-    }
-}
-
 /// A file of a results folder, by name, with its bytes.
 pub struct OutputFile {
     /// File name inside the results folder.

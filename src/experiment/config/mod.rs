@@ -10,9 +10,11 @@ use crate::agents::tabular::TabularConfig;
 use crate::env::{EnvConfig, VelocityPoint};
 use crate::error::{Error, Result};
 use crate::fuzzy::FuzzyConfig;
+use crate::records::weight_at;
 use crate::records::Method;
 pub use crate::records::WeightChange;
-use crate::records::{weight_at, RunDescription, Scenario, Setup};
+#[cfg(feature = "report")]
+use crate::records::{RunDescription, Scenario, Setup};
 use crate::robot::gait::PhaseMode;
 use crate::robot::{GaitPreset, Serpenoid, PAPER_ACTIONS_DEG};
 use serde::{Deserialize, Serialize};
@@ -220,8 +222,8 @@ impl Default for ReportConfig {
 
 impl ReportConfig {
     /// The settings the report aggregates with.
-    pub(crate) fn settings(&self) -> crate::report::Settings {
-        crate::report::Settings {
+    pub(crate) fn settings(&self) -> crate::records::ReportSettings {
+        crate::records::ReportSettings {
             steady_window: self.steady_window,
             steady_tolerance: self.steady_tolerance,
             curve_block: self.curve_block,
@@ -424,6 +426,7 @@ impl ExperimentConfig {
             .unwrap_or_else(|| self.tabular.clone())
     }
 
+    #[cfg(feature = "report")]
     /// What the run's records are about, for the report (manifest key `records`), with the
     /// calibrated membership scale `joint_p_max_w`.
     pub(crate) fn describe(&self, joint_p_max_w: f64) -> Result<RunDescription> {

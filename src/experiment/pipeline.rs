@@ -1,0 +1,537 @@
+//! A run from config to results folder, and `merge`: output checks, the partial folder, the
+//! parallel runner, the manifest and the report (the `report` feature).
+
+use super::calibration::ActionSummary;
+use super::config::ExperimentConfig;
+use super::partial::{self, Partial};
+use super::runner::{self, Task};
+use super::{estimate, prepare, threads};
+use crate::env::Normalization;
+use crate::error::{Context, Error, Result};
+use crate::records::io::frame;
+use crate::records::manifest::{
+    CalibratedAction, Calibration, Manifest, PhysicsInfo, RunInfo, Versions, BUILD_COMMIT,
+};
+use crate::records::RunRecords;
+use crate::report::{self, files, OutputFile};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use polars::prelude::{Column, DataFrame};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// How to run a config.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// `--set KEY=VALUE` overrides.
+    pub overrides: Vec<String>,
+    /// Results folder instead of `<output_dir>/<name>`.
+    pub out: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    pub threads: Option<usize>,
+    /// Draw the progress bar on stderr.
+    pub progress: bool,
+    /// Continue an interrupted run of the same resolved config.
+    pub resume: bool,
+    /// Run only shard `(index, count)` of the tasks into a partial folder.
+    pub shard: Option<(usize, usize)>,
+}
+
+/// What a finished run reports.
+pub struct RunSummary {
+    /// The results folder (a shard: its partial folder).
+    pub out_dir: PathBuf,
+    /// Table 4, as written (none for a shard).
+    pub table4: Option<DataFrame>,
+    /// Wall time of the whole run, seconds.
+    pub wall_s: f64,
+    /// Threads used.
+    pub threads: usize,
+    /// Tasks computed by this process, and tasks found finished (resumed).
+    pub tasks_run: usize,
+    /// Tasks a resumed run found finished.
+    pub tasks_resumed: usize,
+}
+/// Refuses an output location that is a file or a folder snakegait did not write (it is left
+/// untouched); an empty folder, a results folder (replaced at the end) or, for a shard, a partial
+/// folder are fine.
+fn check_output(out_dir: &Path, shard: bool) -> Result<()> {
+    let refuse = |message: &str| {
+        Err(Error::Results {
+            path: out_dir.to_path_buf(),
+            message: message.into(),
+        })
+    };
+    if !out_dir.exists() {
+        return Ok(());
+    }
+    if !out_dir.is_dir() {
+        return refuse(
+            "exists and is not a folder; snakegait leaves it alone (choose another --out)",
+        );
+    }
+    let empty = std::fs::read_dir(out_dir)
+        .map_err(|err| Error::io(out_dir, err))?
+        .next()
+        .is_none();
+    let results = report::ResultsFolder::is_results_folder(out_dir);
+    let partial = out_dir.join("run.json").is_file();
+    if !shard && results {
+        let foreign = files::foreign_entries(out_dir)?;
+        if !foreign.is_empty() {
+            let shown: Vec<&str> = foreign.iter().take(5).map(String::as_str).collect();
+            return Err(Error::Results {
+                path: out_dir.to_path_buf(),
+                message: format!(
+                    "holds {} file(s) snakegait did not write ({}{}), which replacing the folder would delete; move them or choose another --out",
+                    foreign.len(),
+                    shown.join(", "),
+                    if foreign.len() > shown.len() { ", ..." } else { "" }
+                ),
+            });
+        }
+    }
+    if empty || (!shard && results) || (shard && partial) {
+        Ok(())
+    } else if shard {
+        refuse("exists and is not a snakegait partial folder; snakegait leaves it alone (choose another --out)")
+    } else {
+        refuse("exists and is not a snakegait results folder (no manifest.json); snakegait leaves it alone (choose another --out)")
+    }
+}
+
+/// What a run is, for `--resume` and `merge`: the resolved config, the shard and the model file.
+fn identity(
+    config: &ExperimentConfig,
+    shard: Option<(usize, usize)>,
+) -> Result<partial::RunIdentity> {
+    let bytes = std::fs::read(&config.model).map_err(|err| Error::io(&config.model, err))?;
+    Ok(partial::RunIdentity {
+        config: config.clone(),
+        shard: shard.map(|(index, count)| partial::Shard { index, count }),
+        model_fnv1a: format!("{:016x}", crate::math::fnv1a(&bytes)),
+    })
+}
+
+/// Task ids for a message: every id up to eight, else the first eight and a count.
+fn task_list(ids: &[&String]) -> String {
+    let shown: Vec<&str> = ids.iter().take(8).map(|s| s.as_str()).collect();
+    match ids.len() {
+        0 => "none".into(),
+        n if n <= 8 => shown.join(", "),
+        n => format!("{}, and {} more", shown.join(", "), n - 8),
+    }
+}
+
+fn progress_bar(show: bool, episodes: u64) -> ProgressBar {
+    let progress = if show {
+        ProgressBar::with_draw_target(Some(episodes), ProgressDrawTarget::stderr())
+    } else {
+        ProgressBar::hidden()
+    };
+    progress.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} episodes, ETA {eta}",
+        )
+        .expect("static template"),
+    );
+    progress
+}
+
+/// Runs the experiment in `config_path` and writes its results folder (or, with a shard, its
+/// partial folder). The output location is checked and locked before any simulation; every
+/// finished task is saved at once, so a killed run continues with `--resume`.
+pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
+    let started = Instant::now();
+    let config = ExperimentConfig::load(config_path, &options.overrides)?;
+    let out_dir = options
+        .out
+        .clone()
+        .unwrap_or_else(|| config.output_dir.join(&config.name));
+    let threads = threads(options.threads)?;
+    if let Some((index, count)) = options.shard {
+        if count == 0 || index >= count {
+            return Err(crate::invalid!(
+                "--shard",
+                format!("{index}/{count}"),
+                "must be I/N with 0 <= I < N"
+            ));
+        }
+    }
+    partial::refuse_inside_partial(&out_dir)?;
+    check_output(&out_dir, options.shard.is_some())?;
+    let partial_dir = match options.shard {
+        Some(_) => out_dir.clone(),
+        None => partial::beside(&out_dir)?,
+    };
+    let identity = identity(&config, options.shard)?;
+    let partial = Partial::open(&partial_dir)?;
+    let extending = options.resume
+        && options.shard.is_none()
+        && !partial.has_identity()
+        && report::ResultsFolder::is_results_folder(&out_dir);
+    // extending a finished run: its records become the finished tasks, in a partial folder that
+    // goes again if the new config is refused (the results folder is never touched then)
+    let claimed = if extending {
+        report::ResultsFolder::read(&out_dir)
+            .and_then(|results| partial.adopt(&results))
+            .and_then(|()| partial.claim(&identity, true))
+    } else {
+        partial.claim(&identity, options.resume)
+    };
+    if let Err(err) = claimed {
+        if extending {
+            let _ = partial.remove();
+        }
+        return Err(err);
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|err| Error::io("rayon thread pool", std::io::Error::other(err.to_string())))?;
+    let (experiment, summaries) = match pool.install(|| prepare(&config, config_path)) {
+        Ok(prepared) => prepared,
+        Err(err) => {
+            // Nothing was computed: a fresh partial folder beside the results goes again (a
+            // resumed one keeps its tasks; a shard's folder is the user's --out).
+            if !options.resume && options.shard.is_none() {
+                let _ = partial.remove();
+            }
+            return Err(err);
+        }
+    };
+    if options.progress {
+        eprintln!(
+            "{}",
+            estimate::Estimate::of(
+                &config,
+                experiment.new_env()?.physics_steps_per_slot() as u64,
+                threads
+            )
+        );
+    }
+    let normalization = *experiment.normalization();
+    let run = config.describe(normalization.joint_p_max_w)?;
+    let all = runner::tasks(&config);
+    let mine = match options.shard {
+        Some((index, count)) => partial::shard_of(&all, index, count),
+        None => all,
+    };
+    let mine_ids: Vec<String> = mine.iter().map(|t| t.id(&config)).collect();
+    // a finished task of a method or seed the config no longer has is dropped
+    let mut finished = partial.finished(&run)?;
+    finished.retain(|(id, _)| mine_ids.contains(id));
+    let done_ids: Vec<&String> = finished.iter().map(|(id, _)| id).collect();
+    let todo: Vec<Task> = mine
+        .iter()
+        .filter(|t| !done_ids.contains(&&t.id(&config)))
+        .cloned()
+        .collect();
+    if options.progress && !finished.is_empty() {
+        let todo_ids: Vec<String> = todo.iter().map(|t| t.id(&config)).collect();
+        eprintln!(
+            "resuming: {} finished task(s) reused ({}), {} to compute ({})",
+            finished.len(),
+            task_list(&done_ids),
+            todo_ids.len(),
+            task_list(&todo_ids.iter().collect::<Vec<_>>())
+        );
+    }
+    let progress = progress_bar(
+        options.progress,
+        todo.iter().map(|t| experiment.task_episodes(t)).sum(),
+    );
+    // Finished tasks are written by a thread of their own: polars' writer blocking inside a rayon
+    // worker would let that worker steal a whole other task before the write completes.
+    let (sender, receiver) = std::sync::mpsc::channel::<(String, RunRecords)>();
+    let (computed, oracle, saved) = std::thread::scope(|scope| {
+        let writer = scope.spawn(|| -> Result<()> {
+            for (id, records) in receiver {
+                partial
+                    .save_task(&id, &run, &records)
+                    .context(|| format!("saving finished task {id}"))?;
+            }
+            Ok(())
+        });
+        let computed = pool.install(|| -> Result<_> {
+            let computed = experiment.run_tasks(&todo, &progress, &|task, records| {
+                sender
+                    .send((task.id(&config), records.clone()))
+                    .map_err(|_| Error::WorkerStopped("task writer"))
+            })?;
+            Ok((computed, experiment.oracle()?))
+        });
+        drop(sender);
+        let saved = writer
+            .join()
+            .unwrap_or(Err(Error::WorkerStopped("task writer")));
+        computed.map(|(c, o)| (c, o, saved))
+    })?;
+    saved?;
+    progress.finish_and_clear();
+    let (tasks_run, tasks_resumed) = (computed.len(), finished.len());
+    let mut records = RunRecords {
+        oracle,
+        ..RunRecords::default()
+    };
+    for (_, r) in finished {
+        records.extend(r);
+    }
+    for (_, r) in computed {
+        records.extend(r);
+    }
+    records.sort();
+    let wall_s = started.elapsed().as_secs_f64();
+    let model = experiment.model();
+    let calibration_steps = (summaries.len()
+        * config.calibration.slots
+        * experiment.new_env()?.physics_steps_per_slot()) as u64;
+    let info = RunInfo {
+        config_file: config_path.display().to_string(),
+        overrides: options.overrides.clone(),
+        calibration: calibration_info(&summaries, &normalization),
+        physics: Some(PhysicsInfo {
+            timestep_s: model.timestep(),
+            integrator: model.integrator().name().to_string(),
+            physics_steps: experiment.physics_steps() + calibration_steps,
+        }),
+        model_fnv1a: Some(identity.model_fnv1a.clone()),
+        merged_from: None,
+    };
+    if options.shard.is_some() {
+        partial.save_oracle(&records)?;
+        let path = partial.dir().join("info.json");
+        report::write_atomically(&path, format!("{}\n", to_json(&info)?).as_bytes())?;
+        return Ok(RunSummary {
+            out_dir,
+            table4: None,
+            wall_s,
+            threads,
+            tasks_run,
+            tasks_resumed,
+        });
+    }
+    let manifest = manifest(&config, info, threads, wall_s)?;
+    let table4 = finish(&out_dir, partial, &records, &manifest)?;
+    Ok(RunSummary {
+        out_dir,
+        table4: Some(table4),
+        wall_s,
+        threads,
+        tasks_run,
+        tasks_resumed,
+    })
+}
+
+/// Derives every table, figure and the page, writes the results folder through the partial
+/// folder's staging area, renames it into place (replacing an earlier results folder) and removes
+/// the partial folder.
+fn finish(
+    out_dir: &Path,
+    partial: Partial,
+    records: &RunRecords,
+    manifest: &Manifest,
+) -> Result<DataFrame> {
+    let derived = report::derive(records, manifest)?;
+    let mut output = report::record_files(&manifest.records, records)?;
+    output.extend(derived.files);
+    output.push(OutputFile::csv(
+        "normalization",
+        &mut normalization_frame(&manifest.info.calibration.normalization)?,
+    )?);
+    output.push(files::manifest_file(manifest)?);
+    files::write_folder(out_dir, &partial.staging(), &output)?;
+    partial.remove()?;
+    Ok(derived.table4)
+}
+
+/// Pretty JSON of a manifest part.
+fn to_json(value: &impl serde::Serialize) -> Result<String> {
+    Ok(serde_json::to_string_pretty(value)?)
+}
+
+/// `snakegait merge OUT PARTIAL...`: checks that the partial folders come from the same config and
+/// shard count and hold every task exactly once, then writes the results folder `out`.
+pub fn merge(out_dir: &Path, partials: &[PathBuf]) -> Result<RunSummary> {
+    let started = Instant::now();
+    let Some(first) = partials.first() else {
+        return Err(crate::invalid!(
+            "PARTIAL",
+            "none",
+            "name the shards' partial folders"
+        ));
+    };
+    let identity = Partial::identity_of(first)?;
+    let config = identity.config.clone();
+    let mut info = shard_info(first)?;
+    let run = config.describe(info.calibration.normalization.joint_p_max_w)?;
+    run.validate().map_err(|err| Error::Results {
+        path: first.join("run.json"),
+        message: err.to_string(),
+    })?;
+    let expected = partial::ids(&runner::tasks(&config), &config);
+    let mut seen: Vec<(String, PathBuf)> = Vec::new();
+    let mut records = Partial::oracle_in(first)?;
+    let mut physics_steps = 0;
+    for dir in partials {
+        let other = Partial::identity_of(dir)?;
+        let count = |i: &partial::RunIdentity| i.shard.map(|s| s.count);
+        if other.config != identity.config || count(&other) != count(&identity) {
+            let as_json = |i: &partial::RunIdentity| serde_json::to_value(i).unwrap_or_default();
+            let mut keys = partial::differing_keys(&as_json(&identity), &as_json(&other));
+            keys.retain(|k| k != "shard" || count(&other) != count(&identity));
+            return Err(Error::Results {
+                path: dir.clone(),
+                message: format!(
+                    "comes from a different run than {} ({} differ)",
+                    first.display(),
+                    keys.join(", ")
+                ),
+            });
+        }
+        let other_info = shard_info(dir)?;
+        let integration = |i: &RunInfo| {
+            i.physics
+                .as_ref()
+                .map(|p| (p.timestep_s.to_bits(), p.integrator.clone()))
+        };
+        for (key, differs) in [
+            ("calibration", other_info.calibration != info.calibration),
+            (
+                "physics (timestep, integrator)",
+                integration(&other_info) != integration(&info),
+            ),
+        ] {
+            if differs {
+                return Err(Error::Results {
+                    path: dir.join("info.json"),
+                    message: format!(
+                        "its {key} differs from {}'s (a shard of another model or build)",
+                        first.display()
+                    ),
+                });
+            }
+        }
+        physics_steps += other_info.physics.as_ref().map_or(0, |p| p.physics_steps);
+        if Partial::oracle_in(dir)?.oracle != records.oracle {
+            return Err(Error::Results {
+                path: dir.join(partial::ORACLE),
+                message: format!("differs from {}'s oracle", first.display()),
+            });
+        }
+        for (id, task) in Partial::tasks_in(dir, &run)? {
+            if let Some((_, earlier)) = seen.iter().find(|(seen_id, _)| *seen_id == id) {
+                return Err(Error::Results {
+                    path: dir.clone(),
+                    message: format!("task {id} is also in {}", earlier.display()),
+                });
+            }
+            seen.push((id, dir.clone()));
+            records.extend(task);
+        }
+    }
+    let found: Vec<String> = seen.into_iter().map(|(id, _)| id).collect();
+    let (missing, foreign) = partial::missing_and_foreign(&expected, &found);
+    if let Some(id) = foreign.first() {
+        return Err(Error::Results {
+            path: first.clone(),
+            message: format!("task {id} does not belong to this config"),
+        });
+    }
+    if !missing.is_empty() {
+        return Err(Error::Results {
+            path: out_dir.to_path_buf(),
+            message: format!(
+                "the partial folders miss {} task(s), e.g. {} (a shard missing or unfinished)",
+                missing.len(),
+                missing[0]
+            ),
+        });
+    }
+    records.sort();
+    partial::refuse_inside_partial(out_dir)?;
+    check_output(out_dir, false)?;
+    let partial = Partial::open(&partial::beside(out_dir)?)?;
+    partial.claim(&identity, false)?;
+    if let Some(physics) = &mut info.physics {
+        physics.physics_steps = physics_steps;
+    }
+    info.merged_from = Some(partials.iter().map(|p| p.display().to_string()).collect());
+    let wall_s = started.elapsed().as_secs_f64();
+    let manifest = manifest(&config, info, 0, wall_s)?;
+    let table4 = finish(out_dir, partial, &records, &manifest)?;
+    Ok(RunSummary {
+        out_dir: out_dir.to_path_buf(),
+        table4: Some(table4),
+        wall_s,
+        threads: 0,
+        tasks_run: 0,
+        tasks_resumed: found.len(),
+    })
+}
+
+/// A finished shard's `info.json` (calibration, physics), read as a regular file.
+fn shard_info(dir: &Path) -> Result<RunInfo> {
+    let path = dir.join("info.json");
+    if std::fs::symlink_metadata(&path).is_err() {
+        return Err(Error::Results {
+            path: dir.to_path_buf(),
+            message: "the shard has not finished (no info.json)".into(),
+        });
+    }
+    let text = crate::records::io::read_regular_to_string(&path)?;
+    serde_json::from_str(&text).map_err(|err| Error::Results {
+        path,
+        message: crate::error::one_line(&err.to_string()),
+    })
+}
+
+/// The calibration's per-action means and the bounds in use, for the manifest.
+fn calibration_info(summaries: &[ActionSummary], normalization: &Normalization) -> Calibration {
+    Calibration {
+        actions: summaries
+            .iter()
+            .map(|s| CalibratedAction {
+                freq_deg: s.freq_deg,
+                power_w: s.power_w,
+                velocity_mps: s.velocity_mps,
+                max_joint_power_w: s.joint_power_w,
+            })
+            .collect(),
+        normalization: *normalization,
+    }
+}
+
+/// `manifest.json`: `info` (config file, overrides, calibration, physics; `merged_from` for a
+/// merge) with the resolved config, its records description and report settings, versions,
+/// threads, wall time and the commit the binary was built from.
+fn manifest(
+    config: &ExperimentConfig,
+    info: RunInfo,
+    threads: usize,
+    wall_s: f64,
+) -> Result<Manifest> {
+    Ok(Manifest {
+        records: config.describe(info.calibration.normalization.joint_p_max_w)?,
+        report_settings: config.report.settings(),
+        info,
+        config: serde_json::to_value(config)?,
+        versions: Versions {
+            snakegait: env!("CARGO_PKG_VERSION").to_string(),
+            mujoco: crate::mujoco::version_string(),
+        },
+        git_commit: BUILD_COMMIT.map(str::to_string),
+        threads,
+        wall_time_s: wall_s,
+    })
+}
+
+/// `normalization.csv`: the bounds in use, one row.
+pub(crate) fn normalization_frame(n: &Normalization) -> Result<DataFrame> {
+    frame(vec![
+        Column::new("p_min_w".into(), [n.p_min_w]),
+        Column::new("p_max_w".into(), [n.p_max_w]),
+        Column::new("v_min_mps".into(), [n.v_min_mps]),
+        Column::new("v_max_mps".into(), [n.v_max_mps]),
+        Column::new("joint_p_max_w".into(), [n.joint_p_max_w]),
+    ])
+}
