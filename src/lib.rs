@@ -22,6 +22,8 @@ pub mod experiment;
 pub mod fuzzy;
 pub mod math;
 pub mod mujoco;
+#[cfg(feature = "python")]
+mod python;
 pub mod records;
 #[cfg(feature = "report")]
 pub mod report;

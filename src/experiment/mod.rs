@@ -9,10 +9,14 @@ pub(crate) mod estimate;
 pub mod partial;
 pub mod runner;
 
+use crate::env::{EnvConfig, LearningEnv, LearningTask, Normalization};
 use crate::error::Result;
+use crate::fuzzy::{ModuleFis, StateEncoder};
+use crate::mujoco::Model;
 use calibration::ActionSummary;
 use config::ExperimentConfig;
 use std::path::Path;
+use std::sync::Arc;
 
 #[cfg(feature = "report")]
 mod pipeline;
@@ -54,8 +58,74 @@ pub fn prepare<'a>(
     .check(estimate::machine_memory_bytes())
     .map_err(|err| err.in_config(config_path))?;
     let (summaries, normalization) = calibration::calibrate(config, config_path, &model)?;
-    Ok((
-        runner::Experiment::new(config, model, normalization)?,
-        summaries,
-    ))
+    let factory = EnvFactory::new(config, model, normalization)?;
+    Ok((runner::Experiment::new(config, factory), summaries))
+}
+
+/// A config's learning environment without a run: its model (with `[physics]` applied), time
+/// structure, actions, calibrated eq. (14) bounds and fuzzy states, shared by every environment
+/// made from it. The runner's experiments hold one, and so does each Python environment.
+#[derive(Clone)]
+pub struct EnvFactory {
+    model: Arc<Model>,
+    env_config: EnvConfig,
+    task: Arc<LearningTask>,
+}
+
+impl EnvFactory {
+    /// Loads the model of `config` (read from `config_path`, which errors name) and calibrates
+    /// its bounds (README, `[calibration]`): no start-up estimate, no results folder.
+    pub fn calibrated(config: &ExperimentConfig, config_path: &Path) -> Result<EnvFactory> {
+        let model = config.load_model(config_path)?;
+        let (_, normalization) = calibration::calibrate(config, config_path, &model)?;
+        EnvFactory::new(config, model, normalization)
+    }
+
+    /// Binds a validated config to its model and normalisation.
+    pub(crate) fn new(
+        config: &ExperimentConfig,
+        model: Arc<Model>,
+        normalization: Normalization,
+    ) -> Result<EnvFactory> {
+        let variable = config.fuzzy.variable(normalization.joint_p_max_w);
+        Ok(EnvFactory {
+            env_config: config.env_config()?,
+            task: Arc::new(LearningTask {
+                actions_deg: config.gait.actions_deg.clone(),
+                normalization,
+                velocity: config.velocity,
+                terminal_at_goal: config.terminal_at_goal,
+                encoder: StateEncoder::new(ModuleFis::table3(variable)),
+            }),
+            model,
+        })
+    }
+
+    /// A fresh environment at weight `weight`, reset to start 0.
+    pub fn env(&self, weight: f64) -> Result<LearningEnv> {
+        LearningEnv::new(
+            &self.model,
+            self.env_config.clone(),
+            Arc::clone(&self.task),
+            weight,
+        )
+    }
+
+    /// The model in use.
+    #[must_use]
+    pub fn model(&self) -> &Arc<Model> {
+        &self.model
+    }
+
+    /// The environment configuration.
+    #[must_use]
+    pub fn env_config(&self) -> &EnvConfig {
+        &self.env_config
+    }
+
+    /// What turns slots into a learning problem (actions, normalisation, fuzzy states).
+    #[must_use]
+    pub fn task(&self) -> &Arc<LearningTask> {
+        &self.task
+    }
 }

@@ -8,13 +8,16 @@
 
 use super::config::{ExperimentConfig, ScenarioConfig};
 use super::constant::{self, EpisodeMeans};
+use super::EnvFactory;
 use crate::agents::deep::{Dqn, OnPolicy};
 use crate::agents::tabular::{Bootstrap, FiMorl, FiSorl, TabularConfig};
 use crate::agents::{Agent, Transition};
-use crate::env::{EnvConfig, LearningEnv, LearningTask, Normalization};
+use crate::env::LearningEnv;
+#[cfg(feature = "report")]
+use crate::env::Normalization;
 use crate::error::Result;
-use crate::fuzzy::StateEncoder;
 use crate::math::Ensemble;
+#[cfg(feature = "report")]
 use crate::mujoco::Model;
 use crate::records::{
     DiagnosticKind, DiagnosticRecord, EpisodeRecord, FrontRecord, Method, OracleRecord, PoseRecord,
@@ -31,9 +34,7 @@ use std::time::Instant;
 /// Everything a learner needs that does not change between tasks.
 pub struct Experiment<'a> {
     config: &'a ExperimentConfig,
-    model: Arc<Model>,
-    env_config: EnvConfig,
-    task: Arc<LearningTask>,
+    factory: EnvFactory,
     /// Physics steps simulated so far by this experiment (episodes, evaluations, the oracle):
     /// the numerator of a run's physics lower bound (BENCHMARKS.md).
     physics_steps: AtomicU64,
@@ -121,26 +122,13 @@ pub fn tasks(config: &ExperimentConfig) -> Vec<Task> {
 }
 
 impl<'a> Experiment<'a> {
-    /// Binds a validated config to its model and calibrated normalisation.
-    pub(crate) fn new(
-        config: &'a ExperimentConfig,
-        model: Arc<Model>,
-        normalization: Normalization,
-    ) -> Result<Self> {
-        let variable = config.fuzzy.variable(normalization.joint_p_max_w);
-        Ok(Experiment {
-            env_config: config.env_config()?,
-            task: Arc::new(LearningTask {
-                actions_deg: config.gait.actions_deg.clone(),
-                normalization,
-                velocity: config.velocity,
-                terminal_at_goal: config.terminal_at_goal,
-                encoder: StateEncoder::new(crate::fuzzy::ModuleFis::table3(variable)),
-            }),
+    /// Binds a validated config to the environments of its model and calibration.
+    pub(crate) fn new(config: &'a ExperimentConfig, factory: EnvFactory) -> Self {
+        Experiment {
             config,
-            model,
+            factory,
             physics_steps: AtomicU64::new(0),
-        })
+        }
     }
 
     #[cfg(feature = "report")]
@@ -152,7 +140,7 @@ impl<'a> Experiment<'a> {
     #[cfg(feature = "report")]
     /// The model in use.
     pub(crate) fn model(&self) -> &Arc<Model> {
-        &self.model
+        self.factory.model()
     }
 
     #[cfg(feature = "report")]
@@ -253,15 +241,15 @@ impl<'a> Experiment<'a> {
             .par_iter()
             .map(|&(action, member)| {
                 let run = constant::run(
-                    &self.model,
-                    &self.env_config,
+                    self.factory.model(),
+                    self.factory.env_config(),
                     actions[action],
                     constant::lift_of(member),
                     0,
                 )?;
                 self.physics_steps
                     .fetch_add(run.physics_steps, Ordering::Relaxed);
-                Ok(run.episode(&self.task.normalization, self.config.velocity))
+                Ok(run.episode(&self.factory.task().normalization, self.config.velocity))
             })
             .collect::<Result<_>>()?;
         let mut out = Vec::new();
@@ -506,10 +494,15 @@ impl<'a> Experiment<'a> {
         let Some(belief) = agent.belief(&self.new_env()?.reset(0)?, weight) else {
             return Ok(Vec::new());
         };
-        let mut config = self.env_config.clone();
+        let mut config = self.factory.env_config().clone();
         config.goal_distance_m = f64::MAX;
         config.max_slots = diagnostic_horizon(belief.discount);
-        let mut env = LearningEnv::new(&self.model, config, Arc::clone(&self.task), weight)?;
+        let mut env = LearningEnv::new(
+            self.factory.model(),
+            config,
+            Arc::clone(self.factory.task()),
+            weight,
+        )?;
         let mut observation = env.reset(0)?;
         let mut rows = Vec::new();
         let (mut true_u, mut discount, mut slots) = (0.0, 1.0, 0u64);
@@ -599,18 +592,13 @@ impl<'a> Experiment<'a> {
     /// A fresh learning environment with this experiment's model, time structure, actions,
     /// normalisation and fuzzy states, at weight 0.5.
     pub fn new_env(&self) -> Result<LearningEnv> {
-        LearningEnv::new(
-            &self.model,
-            self.env_config.clone(),
-            Arc::clone(&self.task),
-            0.5,
-        )
+        self.factory.env(0.5)
     }
 
     #[cfg(feature = "report")]
     /// The normalisation in use.
     pub(crate) fn normalization(&self) -> &Normalization {
-        &self.task.normalization
+        &self.factory.task().normalization
     }
 
     /// One episode of `agent` from rest until the goal or the slot cap (Algorithm 1, lines 2-8).

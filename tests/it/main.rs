@@ -13,6 +13,7 @@ mod learning;
 mod long_runs;
 mod mujoco_safety;
 mod physics;
+mod python;
 mod reference;
 mod report;
 mod security;

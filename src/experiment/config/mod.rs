@@ -2,6 +2,7 @@
 //! defaults. [`validate`] holds every rule a value must meet and [`overrides`] the `--set`
 //! machinery; every error names the file, the key (or the override) and the bad value.
 
+mod environment;
 pub mod overrides;
 pub mod validate;
 
@@ -17,6 +18,7 @@ pub use crate::records::WeightChange;
 use crate::records::{RunDescription, Scenario, Setup};
 use crate::robot::gait::PhaseMode;
 use crate::robot::{GaitPreset, Serpenoid, PAPER_ACTIONS_DEG};
+pub use environment::ENV_KEYS;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 

@@ -89,7 +89,9 @@ fn parse_error(path: &Path, text: &str, err: &toml::de::Error) -> Error {
 
 /// The config of a parsed (and overridden) table: scenario tables merged, the on-policy sections'
 /// per-algorithm defaults filled in.
-fn from_table(mut table: toml::Table) -> std::result::Result<ExperimentConfig, toml::de::Error> {
+pub(super) fn from_table(
+    mut table: toml::Table,
+) -> std::result::Result<ExperimentConfig, toml::de::Error> {
     merge_scenario_tables(&mut table);
     for (section, defaults) in [
         ("ppo", OnPolicyConfig::ppo()),

@@ -1,0 +1,1 @@
+../../../models/snake8.xml

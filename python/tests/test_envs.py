@@ -1,0 +1,193 @@
+"""The Python package's contract (README, "Python"): Gymnasium's and MO-Gymnasium's checkers, the
+runner's oracle, the vector environment against single ones, pickling and bad arguments.
+
+Run by `cargo test --release` (tests/it/python.rs), which builds the package with maturin into
+a virtualenv under target/ first.
+"""
+
+import pickle
+
+import gymnasium as gym
+import mo_gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from mo_gymnasium.wrappers import LinearReward
+
+import snakegait
+from snakegait import MOSnakeGaitEnv, SnakeGaitEnv
+
+# Short episodes keep the suite fast where the episode length is not what is tested.
+SHORT = {"env": {"max_slots": 12}}
+
+
+def play(env, actions, seed=None):
+    """(observation, reward, terminated, truncated, info) of each step of one episode."""
+    env.reset(seed=seed)
+    steps = []
+    for action in actions:
+        steps.append(env.step(action))
+        if steps[-1][2] or steps[-1][3]:
+            break
+    return steps
+
+
+def test_gymnasium_checker_passes_on_the_scalar_environment():
+    check_env(SnakeGaitEnv(**SHORT), skip_render_check=True)
+
+
+def test_mo_gymnasium_checker_passes_through_linear_reward():
+    env = MOSnakeGaitEnv(**SHORT)
+    assert env.reward_space.shape == (2,) and env.reward_space.dtype == np.float32
+    check_env(LinearReward(env, weight=np.array([0.3, 0.7], dtype=np.float32)), skip_render_check=True)
+
+
+def test_both_environments_are_registered():
+    env = gym.make("snakegait/SnakeGait-v0", w=0.9, **SHORT)
+    env.reset(seed=0)
+    _, reward, _, _, info = env.step(1)
+    assert reward == pytest.approx(0.9 * info["f_p"] + 0.1 * info["f_v"], abs=1e-15)
+    mo = mo_gymnasium.make("snakegait/MOSnakeGait-v0", **SHORT)
+    mo.reset(seed=0)
+    _, vector, _, _, info = mo.step(1)
+    assert vector.dtype == np.float32 and vector.shape == (2,)
+    assert vector.tolist() == [np.float32(info["f_p"]), np.float32(info["f_v"])]
+
+
+def test_info_holds_power_both_velocities_fuzzy_state_and_objectives():
+    env = SnakeGaitEnv(w=0.25)
+    env.reset()
+    _, reward, _, _, info = env.step(4)
+    assert info["power_w"] == pytest.approx(sum(info["joint_power_w"]), rel=1e-12)
+    assert info["velocity_mps"] == info["com_velocity_mps"], "the default velocity point is the CoM"
+    assert info["head_velocity_mps"] != info["com_velocity_mps"]
+    assert 0 <= info["fuzzy_state"] < 81
+    assert 0.0 <= info["f_p"] <= 1.0 and 0.0 <= info["f_v"] <= 1.0
+    assert reward == info["reward_u"] == 0.25 * info["f_p"] + 0.75 * info["f_v"]
+
+
+def test_a_constant_action_episode_equals_the_runners_oracle_episode_exactly():
+    env = SnakeGaitEnv()
+    for action in range(5):
+        steps = play(env, [action] * 1000)
+        sums = [0.0, 0.0, 0.0, 0.0]
+        for _, _, _, _, info in steps:
+            for k, key in enumerate(["power_w", "velocity_mps", "f_p", "f_v"]):
+                sums[k] += info[key]
+        oracle = env.constant_action_episode(action)
+        assert oracle["slots"] == len(steps)
+        means = [s / len(steps) for s in sums]
+        assert means == [oracle[k] for k in ["power_w", "velocity_mps", "f_p", "f_v"]], action
+
+
+def test_the_weight_changes_through_reset_options():
+    env = SnakeGaitEnv(w=0.5, **SHORT)
+    env.reset(options={"w": 0.9})
+    assert env.w == 0.9
+    _, reward, _, _, info = env.step(0)
+    assert reward == 0.9 * info["f_p"] + (1 - 0.9) * info["f_v"]
+
+
+def test_seeded_random_starts_repeat_and_differ_between_seeds():
+    actions = [3] * 12
+    first = play(SnakeGaitEnv(start="random", **SHORT), actions, seed=11)
+    again = play(SnakeGaitEnv(start="random", **SHORT), actions, seed=11)
+    other = play(SnakeGaitEnv(start="random", **SHORT), actions, seed=12)
+    assert [s[4] for s in first] == [s[4] for s in again]
+    assert [s[4]["power_w"] for s in first] != [s[4]["power_w"] for s in other]
+
+
+def test_the_vector_environment_equals_single_environments_stepped_in_turn():
+    n, seed = 3, 5
+    settings = {"env": {"max_slots": 9}, "start": "random"}
+    vector = gym.make_vec(
+        "snakegait/SnakeGait-v0", num_envs=n, vectorization_mode="vector_entry_point", **settings
+    )
+    singles = [SnakeGaitEnv(**settings) for _ in range(n)]
+    observations, _ = vector.reset(seed=seed)
+    expected = [env.reset(seed=seed + i)[0] for i, env in enumerate(singles)]
+    np.testing.assert_array_equal(observations, np.stack(expected))
+    rng = np.random.default_rng(0)
+    ended = [False] * n
+    autoresets = 0
+    for _ in range(25):
+        actions = rng.integers(0, 5, n)
+        observations, rewards, terminated, truncated, info = vector.step(actions)
+        for i, env in enumerate(singles):
+            if ended[i]:
+                # Gymnasium's next-step autoreset: the action is ignored, the episode restarts
+                expected_obs, reward, term, trunc = env.reset()[0], 0.0, False, False
+                assert not info["_power_w"][i]
+                autoresets += 1
+            else:
+                expected_obs, reward, term, trunc, single_info = env.step(actions[i])
+                assert info["_power_w"][i] and info["power_w"][i] == single_info["power_w"]
+                assert info["fuzzy_state"][i] == single_info["fuzzy_state"]
+            np.testing.assert_array_equal(observations[i], expected_obs)
+            assert (rewards[i], terminated[i], truncated[i]) == (reward, term, trunc)
+            ended[i] = term or trunc
+    assert autoresets >= n, "every environment went through an autoreset"
+    vector.close()
+
+
+def test_the_vector_environment_reports_its_spaces_and_autoreset_mode():
+    vector = snakegait.SnakeGaitVectorEnv(num_envs=2, **SHORT)
+    assert vector.action_space == gym.spaces.MultiDiscrete([5, 5])
+    assert vector.observation_space.shape == (2, 24)
+    assert vector.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
+
+
+def test_a_pickled_environment_replays_the_same_episode():
+    env = SnakeGaitEnv(w=0.7, start=3, env={"max_slots": 6}, calibration={"slots": 10})
+    copy = pickle.loads(pickle.dumps(env))
+    assert copy.w == 0.7 and copy.normalization() == env.normalization()
+    assert [s[4] for s in play(copy, [1, 2, 3, 4, 0, 1])] == [s[4] for s in play(env, [1, 2, 3, 4, 0, 1])]
+
+
+def test_environments_run_in_subprocesses():
+    make = [lambda: SnakeGaitEnv(**SHORT)] * 2
+    vector = gym.vector.AsyncVectorEnv(make, context="spawn")
+    vector.reset(seed=0)
+    _, rewards, _, _, _ = vector.step(np.array([0, 4]))
+    local = SnakeGaitEnv(**SHORT)
+    expected = []
+    for action in [0, 4]:
+        local.reset(seed=0)
+        expected.append(local.step(action)[1])
+    assert rewards.tolist() == expected
+    vector.close()
+
+
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (lambda: SnakeGaitEnv(seeds=3), "seeds: not an environment setting"),
+        (lambda: SnakeGaitEnv(env={"max_slot": 3}), "unknown field `max_slot`"),
+        (lambda: SnakeGaitEnv(w=1.5), "invalid value for w: 1.5 (must be in [0, 1])"),
+        (lambda: SnakeGaitEnv(model="no/such/model.xml"), 'model = "no/such/model.xml": model file not found'),
+        (lambda: SnakeGaitEnv(env={"max_slots": 0}), "env.max_slots = 0: must be at least 1"),
+        (lambda: SnakeGaitEnv(start=-1), "start = -1"),
+        (lambda: SnakeGaitEnv(config="no/such/config.toml"), "no/such/config.toml"),
+    ],
+)
+def test_bad_arguments_raise_one_line_errors(make, message):
+    with pytest.raises(ValueError) as raised:
+        make()
+    assert message in str(raised.value)
+    assert "\n" not in str(raised.value)
+
+
+@pytest.mark.parametrize("action", [5, -1])
+def test_an_action_outside_the_five_raises(action):
+    env = SnakeGaitEnv(**SHORT)
+    env.reset()
+    with pytest.raises(ValueError, match=rf"^invalid value for action: {action} \(must be in 0\.\.5\)$"):
+        env.step(action)
+    with pytest.raises(ValueError, match="must be in \\[0, 1\\]"):
+        env.reset(options={"w": -0.1})
+
+
+def test_a_config_file_is_the_base_that_keywords_override():
+    env = SnakeGaitEnv(config="experiments/smoke.toml", env={"max_slots": 4})
+    steps = play(env, [2] * 10)
+    assert len(steps) == 4 and steps[-1][3], "truncated at the overridden slot cap"

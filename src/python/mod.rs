@@ -1,0 +1,425 @@
+//! The Python extension module `snakegait._snakegait` (README, "Python"): the environments of
+//! [`EnvFactory`] for the Gymnasium classes of the `snakegait` package (`python/snakegait/`),
+//! which hold these objects. Built by maturin with the `python` feature and without `report`.
+//!
+//! Every slot is simulated with the interpreter released (`Python::detach`), so other Python
+//! threads run meanwhile; the vector environment steps its environments on rayon's threads.
+//! Observations leave as lists of `f64` that the package turns into `float32` arrays: a slot
+//! costs about a millisecond of physics, the conversion about a microsecond (BENCHMARKS.md), so
+//! a zero-copy array type (the `numpy` crate) would buy nothing measurable.
+
+use crate::env::learning::MAX_START;
+use crate::env::{LearningEnv, Step};
+use crate::error::Error;
+use crate::experiment::config::ExperimentConfig;
+use crate::experiment::EnvFactory;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// What bad input raises ([`PyValueError`], with the one-line message) and what a failing
+/// simulation raises ([`PyRuntimeError`]).
+fn to_python(err: Error) -> PyErr {
+    match err {
+        Error::InvalidValue { .. }
+        | Error::Config { .. }
+        | Error::ConfigValue { .. }
+        | Error::ModelLoad { .. }
+        | Error::UnknownName { .. }
+        | Error::ModelStructure { .. }
+        | Error::Io { .. } => PyValueError::new_err(err.to_string()),
+        other => PyRuntimeError::new_err(other.to_string()),
+    }
+}
+
+/// The environments' factory of JSON `settings` (config keys, [`crate::experiment::config::ENV_KEYS`])
+/// over the config file `config`, calibrated.
+fn factory(settings: &str, config: Option<PathBuf>) -> PyResult<EnvFactory> {
+    let origin = Path::new("snakegait environment");
+    let json: serde_json::Value = serde_json::from_str(settings)
+        .map_err(|err| PyValueError::new_err(format!("settings are not JSON: {err}")))?;
+    let table = match toml::Value::try_from(json) {
+        Ok(toml::Value::Table(table)) => table,
+        Ok(other) => {
+            return Err(PyValueError::new_err(format!(
+                "settings must be a mapping, got {other}"
+            )))
+        }
+        Err(err) => {
+            return Err(PyValueError::new_err(format!(
+                "settings: {err} (None is not a setting value)"
+            )))
+        }
+    };
+    let file = config.as_deref().unwrap_or(origin);
+    let config =
+        ExperimentConfig::of_environment(origin, config.as_deref(), table).map_err(to_python)?;
+    EnvFactory::calibrated(&config, file).map_err(to_python)
+}
+
+/// The action index `action` as the environment takes it (an error names negative ones too).
+fn action_index(action: i64, actions: usize) -> Result<usize, Error> {
+    usize::try_from(action)
+        .ok()
+        .filter(|&a| a < actions)
+        .ok_or_else(|| crate::invalid!("action", action, "must be in 0..{actions}"))
+}
+
+/// One slot as Python receives it: observation, reward U, terminated, truncated, info.
+type StepTuple<'py> = (Vec<f64>, f64, bool, bool, Bound<'py, PyDict>);
+
+/// The slot's `info` (README, "Python"): its physical quantities, fuzzy state and objectives.
+fn info<'py>(py: Python<'py>, step: &Step) -> PyResult<Bound<'py, PyDict>> {
+    let info = PyDict::new(py);
+    let slot = &step.slot;
+    info.set_item("slot", slot.slot)?;
+    info.set_item("t_end_s", slot.t_end_s)?;
+    info.set_item("power_w", slot.power_w)?;
+    info.set_item("joint_power_w", slot.joint_power_w.to_vec())?;
+    info.set_item("velocity_mps", slot.velocity_mps)?;
+    info.set_item("head_velocity_mps", slot.head_velocity_mps)?;
+    info.set_item("com_velocity_mps", slot.com_velocity_mps)?;
+    info.set_item("speed_eq10_mps", slot.speed_eq10_mps)?;
+    info.set_item("progress_m", slot.progress_m)?;
+    info.set_item("fuzzy_state", step.observation.state)?;
+    info.set_item("f_p", step.objectives[0])?;
+    info.set_item("f_v", step.objectives[1])?;
+    info.set_item("reward_u", step.reward_u)?;
+    Ok(info)
+}
+
+fn step_tuple<'py>(py: Python<'py>, step: &Step) -> PyResult<StepTuple<'py>> {
+    Ok((
+        step.observation.continuous.to_vec(),
+        step.reward_u,
+        step.terminated,
+        step.truncated,
+        info(py, step)?,
+    ))
+}
+
+/// One environment (the Rust half of `snakegait.SnakeGaitEnv`).
+#[pyclass(module = "snakegait._snakegait")]
+struct Env {
+    factory: EnvFactory,
+    // The simulation's data may move between threads but not be shared (`Data` is `Send`, not
+    // `Sync`); methods take `&mut self`, so `get_mut` reaches it without locking.
+    env: Mutex<LearningEnv>,
+}
+
+impl Env {
+    fn env(&mut self) -> &mut LearningEnv {
+        self.env
+            .get_mut()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+}
+
+#[pymethods]
+impl Env {
+    #[new]
+    #[pyo3(signature = (settings, config, w))]
+    fn new(settings: &str, config: Option<PathBuf>, w: f64) -> PyResult<Env> {
+        let factory = factory(settings, config)?;
+        let env = factory.env(w).map_err(to_python)?;
+        Ok(Env {
+            factory,
+            env: Mutex::new(env),
+        })
+    }
+
+    /// Starts an episode from start `start` of the ensemble; returns the observation.
+    fn reset(&mut self, py: Python<'_>, start: u32) -> PyResult<Vec<f64>> {
+        let env = self.env();
+        let observation = py.detach(|| env.reset(start)).map_err(to_python)?;
+        Ok(observation.continuous.to_vec())
+    }
+
+    /// Plays `action` for one slot.
+    fn step<'py>(&mut self, py: Python<'py>, action: i64) -> PyResult<StepTuple<'py>> {
+        let env = self.env();
+        let action = action_index(action, env.actions()).map_err(to_python)?;
+        let step = py.detach(|| env.step(action)).map_err(to_python)?;
+        step_tuple(py, &step)
+    }
+
+    /// The weight `w` of U = w f_p + (1 - w) f_v.
+    #[getter]
+    fn get_w(&mut self) -> f64 {
+        self.env().weight()
+    }
+
+    #[setter]
+    fn set_w(&mut self, w: f64) -> PyResult<()> {
+        self.env().set_weight(w).map_err(to_python)
+    }
+
+    /// Number of actions.
+    #[getter]
+    fn actions(&mut self) -> usize {
+        self.env().actions()
+    }
+
+    /// Physics steps per slot.
+    #[getter]
+    fn physics_steps_per_slot(&mut self) -> usize {
+        self.env().physics_steps_per_slot()
+    }
+
+    /// The eq. (14) bounds in use: `p_min_w`, `p_max_w`, `v_min_mps`, `v_max_mps`,
+    /// `joint_p_max_w`.
+    fn normalization<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let n = &self.factory.task().normalization;
+        let out = PyDict::new(py);
+        for (key, value) in [
+            ("p_min_w", n.p_min_w),
+            ("p_max_w", n.p_max_w),
+            ("v_min_mps", n.v_min_mps),
+            ("v_max_mps", n.v_max_mps),
+            ("joint_p_max_w", n.joint_p_max_w),
+        ] {
+            out.set_item(key, value)?;
+        }
+        Ok(out)
+    }
+
+    /// The oracle's episode of constant action `action` from start `start`, as the runner
+    /// computes it (its means over the episode's slots): `slots`, `power_w`, `velocity_mps`,
+    /// `f_p`, `f_v`.
+    fn constant_action_episode<'py>(
+        &self,
+        py: Python<'py>,
+        action: i64,
+        start: u32,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let task = self.factory.task();
+        let action = action_index(action, task.actions_deg.len()).map_err(to_python)?;
+        if start > MAX_START {
+            return Err(to_python(crate::invalid!(
+                "start",
+                start,
+                "must be at most {MAX_START}"
+            )));
+        }
+        let run = py
+            .detach(|| {
+                crate::experiment::constant::run(
+                    self.factory.model(),
+                    self.factory.env_config(),
+                    task.actions_deg[action],
+                    crate::experiment::constant::lift_of(start as usize),
+                    0,
+                )
+            })
+            .map_err(to_python)?;
+        let means = run.episode(&task.normalization, task.velocity);
+        let out = PyDict::new(py);
+        out.set_item("slots", run.episode_slots)?;
+        out.set_item("power_w", means.power_w)?;
+        out.set_item("velocity_mps", means.velocity_mps)?;
+        out.set_item("f_p", means.f_p)?;
+        out.set_item("f_v", means.f_v)?;
+        Ok(out)
+    }
+}
+
+/// `num_envs` environments stepped together on rayon's threads, with Gymnasium's default
+/// (next-step) autoreset: the step after an episode's end resets that environment instead of
+/// playing its action (the Rust half of `snakegait.SnakeGaitVectorEnv`).
+#[pyclass(module = "snakegait._snakegait")]
+struct VectorEnv {
+    envs: Mutex<Vec<LearningEnv>>,
+    ended: Vec<bool>,
+}
+
+/// A vector step as Python receives it: observations, rewards, terminated, truncated, which
+/// environments were reset instead of stepped, and each info key's values (0 where reset).
+type VectorStep = (
+    Vec<Vec<f64>>,
+    Vec<f64>,
+    Vec<bool>,
+    Vec<bool>,
+    Vec<bool>,
+    Vec<(&'static str, Vec<f64>)>,
+);
+
+/// What one environment of a vector step did.
+enum Outcome {
+    Stepped(Box<Step>),
+    Reset(Vec<f64>),
+}
+
+#[pymethods]
+impl VectorEnv {
+    #[new]
+    #[pyo3(signature = (settings, config, w, num_envs))]
+    fn new(settings: &str, config: Option<PathBuf>, w: f64, num_envs: usize) -> PyResult<Self> {
+        if num_envs == 0 {
+            return Err(to_python(crate::invalid!(
+                "num_envs",
+                0,
+                "must be at least 1"
+            )));
+        }
+        let factory = factory(settings, config)?;
+        let envs = (0..num_envs)
+            .map(|_| factory.env(w))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(to_python)?;
+        Ok(VectorEnv {
+            envs: Mutex::new(envs),
+            ended: vec![false; num_envs],
+        })
+    }
+
+    /// Resets every environment, environment `i` to start `starts[i]`.
+    fn reset(&mut self, py: Python<'_>, starts: Vec<u32>) -> PyResult<Vec<Vec<f64>>> {
+        let envs = self.envs.get_mut().unwrap_or_else(|p| p.into_inner());
+        check_len("starts", starts.len(), envs.len())?;
+        let observations = py
+            .detach(|| {
+                envs.par_iter_mut()
+                    .zip(&starts)
+                    .map(|(env, &start)| env.reset(start).map(|o| o.continuous.to_vec()))
+                    .collect::<Result<Vec<_>, _>>()
+            })
+            .map_err(to_python)?;
+        self.ended.fill(false);
+        Ok(observations)
+    }
+
+    /// Plays `actions[i]` in environment `i`, or resets it to `starts[i]` if its episode ended
+    /// at the previous step.
+    fn step(
+        &mut self,
+        py: Python<'_>,
+        actions: Vec<i64>,
+        starts: Vec<u32>,
+    ) -> PyResult<VectorStep> {
+        let envs = self.envs.get_mut().unwrap_or_else(|p| p.into_inner());
+        check_len("actions", actions.len(), envs.len())?;
+        check_len("starts", starts.len(), envs.len())?;
+        let actions = actions
+            .iter()
+            .map(|&a| action_index(a, envs[0].actions()))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(to_python)?;
+        let ended = &self.ended;
+        let outcomes = py
+            .detach(|| {
+                envs.par_iter_mut()
+                    .enumerate()
+                    .map(|(i, env)| {
+                        if ended[i] {
+                            env.reset(starts[i])
+                                .map(|o| Outcome::Reset(o.continuous.to_vec()))
+                        } else {
+                            env.step(actions[i]).map(|s| Outcome::Stepped(Box::new(s)))
+                        }
+                    })
+                    .collect::<Result<Vec<_>, _>>()
+            })
+            .map_err(to_python)?;
+        Ok(self.collect(outcomes))
+    }
+
+    /// Sets the weight of every environment.
+    #[setter]
+    fn set_w(&mut self, w: f64) -> PyResult<()> {
+        let envs = self.envs.get_mut().unwrap_or_else(|p| p.into_inner());
+        envs.iter_mut()
+            .try_for_each(|env| env.set_weight(w))
+            .map_err(to_python)
+    }
+}
+
+/// The info keys of a vector step, in the order of [`info`].
+const VECTOR_INFO_KEYS: [&str; 10] = [
+    "t_end_s",
+    "power_w",
+    "velocity_mps",
+    "head_velocity_mps",
+    "com_velocity_mps",
+    "speed_eq10_mps",
+    "progress_m",
+    "f_p",
+    "f_v",
+    "fuzzy_state",
+];
+
+impl VectorEnv {
+    fn collect(&mut self, outcomes: Vec<Outcome>) -> VectorStep {
+        let n = outcomes.len();
+        let mut out: VectorStep = (
+            Vec::with_capacity(n),
+            vec![0.0; n],
+            vec![false; n],
+            vec![false; n],
+            vec![false; n],
+            VECTOR_INFO_KEYS.map(|k| (k, vec![0.0; n])).to_vec(),
+        );
+        for (i, outcome) in outcomes.into_iter().enumerate() {
+            match outcome {
+                Outcome::Reset(observation) => {
+                    out.0.push(observation);
+                    out.4[i] = true;
+                    self.ended[i] = false;
+                }
+                Outcome::Stepped(step) => {
+                    let s = &step.slot;
+                    let values = [
+                        s.t_end_s,
+                        s.power_w,
+                        s.velocity_mps,
+                        s.head_velocity_mps,
+                        s.com_velocity_mps,
+                        s.speed_eq10_mps,
+                        s.progress_m,
+                        step.objectives[0],
+                        step.objectives[1],
+                        step.observation.state as f64,
+                    ];
+                    for ((_, column), value) in out.5.iter_mut().zip(values) {
+                        column[i] = value;
+                    }
+                    out.1[i] = step.reward_u;
+                    out.2[i] = step.terminated;
+                    out.3[i] = step.truncated;
+                    self.ended[i] = step.done();
+                    out.0.push(step.observation.continuous.to_vec());
+                }
+            }
+        }
+        out
+    }
+}
+
+fn check_len(key: &str, len: usize, num_envs: usize) -> PyResult<()> {
+    if len == num_envs {
+        Ok(())
+    } else {
+        Err(to_python(crate::invalid!(
+            key,
+            len,
+            "must hold one value per environment ({num_envs})"
+        )))
+    }
+}
+
+/// snakegait's environments, for the Gymnasium classes of the `snakegait` package.
+#[pymodule(name = "_snakegait")]
+mod extension {
+    #[pymodule_export]
+    use super::{Env, VectorEnv};
+
+    use pyo3::prelude::*;
+
+    #[pymodule_init]
+    fn init(module: &Bound<'_, PyModule>) -> PyResult<()> {
+        // The largest start index `reset` takes (a lift of 1 mm).
+        module.add("MAX_START", super::MAX_START)
+    }
+}
