@@ -6,9 +6,23 @@ point) and ``snakegait/MOSnakeGait-v0`` (vector reward ``[f_p, f_v]``).
 
 import gymnasium
 
-from snakegait.envs import MOSnakeGaitEnv, SnakeGaitEnv, SnakeGaitVectorEnv, default_model
+from snakegait._snakegait import hypervolume
+from snakegait.envs import (
+    MOSnakeGaitEnv,
+    SnakeGaitEnv,
+    SnakeGaitVectorEnv,
+    default_model,
+    settings_of,
+)
 
-__all__ = ["SnakeGaitEnv", "MOSnakeGaitEnv", "SnakeGaitVectorEnv", "default_model"]
+__all__ = [
+    "SnakeGaitEnv",
+    "MOSnakeGaitEnv",
+    "SnakeGaitVectorEnv",
+    "default_model",
+    "hypervolume",
+    "settings_of",
+]
 
 gymnasium.register(
     id="snakegait/SnakeGait-v0",

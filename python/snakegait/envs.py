@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import tomllib
 from importlib import resources
 from typing import Any
 
@@ -41,6 +42,28 @@ def _settings_json(config: str | os.PathLike | None, settings: dict[str, Any]) -
         if isinstance(value, os.PathLike):
             settings[key] = os.fspath(value)
     return json.dumps(settings)
+
+
+def settings_of(assignments: list[str]) -> dict[str, Any]:
+    """Keyword arguments of ``KEY=VALUE`` assignments as ``snakegait run --set`` takes them
+    (the value in TOML syntax): ``["env.max_slots=200", 'velocity_point="head"']`` gives
+    ``{"env": {"max_slots": 200}, "velocity_point": "head"}``.
+    """
+    settings: dict[str, Any] = {}
+    for assignment in assignments:
+        key, equals, value = assignment.partition("=")
+        if not equals or not key.strip():
+            raise ValueError(f"{assignment!r}: expected KEY=VALUE")
+        try:
+            parsed = tomllib.loads(f"value = {value}")["value"]
+        except tomllib.TOMLDecodeError as err:
+            raise ValueError(f"{assignment!r}: the value is not TOML ({err})") from None
+        *sections, leaf = key.strip().split(".")
+        table = settings
+        for section in sections:
+            table = table.setdefault(section, {})
+        table[leaf] = parsed
+    return settings
 
 
 def _config_path(config: str | os.PathLike | None) -> str | None:

@@ -187,6 +187,21 @@ def test_an_action_outside_the_five_raises(action):
         env.reset(options={"w": -0.1})
 
 
+def test_set_assignments_become_keyword_arguments():
+    assert snakegait.settings_of(["env.max_slots=200", 'velocity_point="head"']) == {
+        "env": {"max_slots": 200},
+        "velocity_point": "head",
+    }
+    with pytest.raises(ValueError, match="expected KEY=VALUE"):
+        snakegait.settings_of(["env.max_slots"])
+
+
+def test_the_hypervolume_is_the_reports():
+    # the known answers of the Rust function's doctest (src/math.rs)
+    assert snakegait.hypervolume([(1.0, 0.0), (0.0, 1.0)]) == 0.0
+    assert snakegait.hypervolume([(1.0, 0.5), (0.5, 1.0), (0.25, 0.25)]) == 0.75
+
+
 def test_a_config_file_is_the_base_that_keywords_override():
     env = SnakeGaitEnv(config="experiments/smoke.toml", env={"max_slots": 4})
     steps = play(env, [2] * 10)

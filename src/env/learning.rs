@@ -2,7 +2,7 @@
 //! 3-7) computes around the physics — the action's gait frequency, the eq. (14) objectives, U at
 //! the current weight (eq. 15), the fuzzy state (eq. 20) — in the shape of Gymnasium's
 //! `reset` / `step`. The runner's training, greedy, oracle-free evaluation and front episodes are
-//! loops over it, and so is any external agent (`examples/pipe_agent.rs`).
+//! loops over it, and so is any external agent (the Python package, `src/python/`).
 
 use super::ENSEMBLE_LIFT_STEP_M;
 use super::{

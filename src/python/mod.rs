@@ -409,11 +409,18 @@ fn check_len(key: &str, len: usize, num_envs: usize) -> PyResult<()> {
     }
 }
 
+/// The hypervolume of `(f_p, f_v)` points against `(0, 0)`, as `hypervolume.csv` computes it
+/// ([`crate::math::hypervolume`]): external agents' fronts are measured with the same rule.
+#[pyfunction]
+fn hypervolume(points: Vec<(f64, f64)>) -> f64 {
+    crate::math::hypervolume(&points)
+}
+
 /// snakegait's environments, for the Gymnasium classes of the `snakegait` package.
 #[pymodule(name = "_snakegait")]
 mod extension {
     #[pymodule_export]
-    use super::{Env, VectorEnv};
+    use super::{hypervolume, Env, VectorEnv};
 
     use pyo3::prelude::*;
 

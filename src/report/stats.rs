@@ -436,32 +436,8 @@ pub fn regret(evaluations: &[Evaluation], oracle_u: f64, within: Option<u32>) ->
     (!gaps.is_empty()).then(|| mean(&gaps))
 }
 
-/// Hypervolume of a set of `(f_p, f_v)` points (both maximised) against the reference point
-/// `(0, 0)`: the area of the union of the rectangles `[0, f_p] x [0, f_v]`.
-///
-/// ```
-/// use snakegait::report::stats::hypervolume;
-/// assert_eq!(hypervolume(&[(1.0, 0.0), (0.0, 1.0)]), 0.0);
-/// assert_eq!(hypervolume(&[(0.5, 0.5), (0.5, 0.5)]), 0.25);
-/// assert_eq!(hypervolume(&[(1.0, 0.5), (0.5, 1.0), (0.25, 0.25)]), 0.75);
-/// ```
-#[must_use]
-pub fn hypervolume(points: &[(f64, f64)]) -> f64 {
-    let mut sorted: Vec<(f64, f64)> = points
-        .iter()
-        .map(|&(p, v)| (p.max(0.0), v.max(0.0)))
-        .collect();
-    sorted.sort_by(|a, b| b.0.total_cmp(&a.0).then(b.1.total_cmp(&a.1)));
-    let mut area = 0.0;
-    let mut covered_v = 0.0;
-    for (p, v) in sorted {
-        if v > covered_v {
-            area += p * (v - covered_v);
-            covered_v = v;
-        }
-    }
-    area
-}
+/// The front's hypervolume, shared with the Python package ([`crate::math::hypervolume`]).
+pub use crate::math::hypervolume;
 
 #[cfg(test)]
 mod tests {

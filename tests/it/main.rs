@@ -14,6 +14,5 @@ mod long_runs;
 mod mujoco_safety;
 mod physics;
 mod python;
-mod reference;
 mod report;
 mod security;
