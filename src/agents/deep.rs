@@ -19,8 +19,13 @@ use serde::{Deserialize, Serialize};
 /// Hidden layers of every network (SB3's default `net_arch`).
 const HIDDEN: [usize; 2] = [64, 64];
 
+/// Layer sizes of a network of `inputs` inputs and `outputs` outputs.
+pub(crate) fn layer_sizes_of(inputs: usize, outputs: usize) -> [usize; 4] {
+    [inputs, HIDDEN[0], HIDDEN[1], outputs]
+}
+
 fn layer_sizes(outputs: usize) -> [usize; 4] {
-    [OBSERVATION_LEN, HIDDEN[0], HIDDEN[1], outputs]
+    layer_sizes_of(OBSERVATION_LEN, outputs)
 }
 
 /// `[dqn]`: DQN hyperparameters.
@@ -93,6 +98,56 @@ impl DqnConfig {
     }
 }
 
+/// DQN's replay buffer and its clock (SB3's): one transition per slot, the oldest overwritten once
+/// the buffer is full, and when gradient steps and target-network syncs are due. DQN and MO-DQN
+/// share it, with their own transitions.
+#[derive(Debug, Clone)]
+pub(crate) struct Replay<T> {
+    buffer: Vec<T>,
+    next_slot: usize,
+    slots: u64,
+}
+
+impl<T: Copy> Replay<T> {
+    pub(crate) fn new(config: &DqnConfig) -> Replay<T> {
+        Replay {
+            buffer: Vec::with_capacity(config.buffer_size.min(1 << 16)),
+            next_slot: 0,
+            slots: 0,
+        }
+    }
+
+    /// Stores one slot's `item`; returns the gradient steps due now and whether the target
+    /// network syncs after them.
+    pub(crate) fn record(&mut self, config: &DqnConfig, item: T) -> (usize, bool) {
+        if self.buffer.len() < config.buffer_size {
+            self.buffer.push(item);
+        } else {
+            self.buffer[self.next_slot] = item;
+        }
+        self.next_slot = (self.next_slot + 1) % config.buffer_size;
+        self.slots += 1;
+        let train =
+            self.slots >= config.learning_starts && self.slots.is_multiple_of(config.train_freq);
+        (
+            if train { config.gradient_steps } else { 0 },
+            self.slots.is_multiple_of(config.target_update_interval),
+        )
+    }
+
+    /// A stored transition drawn uniformly.
+    pub(crate) fn sample(&self, rng: &mut ChaCha8Rng) -> T {
+        self.buffer[rng.random_range(0..self.buffer.len())]
+    }
+
+    /// The exploration rate after the slots recorded so far (linear decay, then constant).
+    pub(crate) fn epsilon(&self, config: &DqnConfig) -> f64 {
+        let progress = (self.slots as f64 / config.exploration_slots.max(1) as f64).min(1.0);
+        config.exploration_initial_eps
+            + progress * (config.exploration_final_eps - config.exploration_initial_eps)
+    }
+}
+
 /// One stored transition.
 #[derive(Debug, Clone, Copy)]
 struct Stored {
@@ -112,9 +167,7 @@ pub struct Dqn {
     adam: Adam,
     grads: MlpGrads,
     workspace: Workspace,
-    buffer: Vec<Stored>,
-    next_slot: usize,
-    slots: u64,
+    replay: Replay<Stored>,
     grad_out: Vec<f64>,
 }
 
@@ -131,9 +184,7 @@ impl Dqn {
             adam: Adam::new(&q, config.learning_rate),
             grads: q.zero_grads(),
             workspace: q.workspace(),
-            buffer: Vec::with_capacity(config.buffer_size.min(1 << 16)),
-            next_slot: 0,
-            slots: 0,
+            replay: Replay::new(&config),
             grad_out: vec![0.0; actions],
             config,
             q,
@@ -141,17 +192,11 @@ impl Dqn {
         })
     }
 
-    fn epsilon(&self) -> f64 {
-        let c = &self.config;
-        let progress = (self.slots as f64 / c.exploration_slots.max(1) as f64).min(1.0);
-        c.exploration_initial_eps + progress * (c.exploration_final_eps - c.exploration_initial_eps)
-    }
-
     fn train(&mut self, rng: &mut ChaCha8Rng) {
         let batch = self.config.batch_size;
         self.grads.clear();
         for _ in 0..batch {
-            let sample = self.buffer[rng.random_range(0..self.buffer.len())];
+            let sample = self.replay.sample(rng);
             let future = if sample.terminal {
                 0.0
             } else {
@@ -173,7 +218,7 @@ impl Dqn {
 
 impl Agent for Dqn {
     fn act(&mut self, observation: &Observation, _weight: f64, rng: &mut ChaCha8Rng) -> usize {
-        if rng.random::<f64>() < self.epsilon() {
+        if rng.random::<f64>() < self.replay.epsilon(&self.config) {
             rng.random_range(0..self.q.outputs())
         } else {
             let q = self.q.forward(&observation.continuous, &mut self.workspace);
@@ -208,24 +253,11 @@ impl Agent for Dqn {
             next: t.next_observation.continuous,
             terminal: t.terminal,
         };
-        if self.buffer.len() < self.config.buffer_size {
-            self.buffer.push(stored);
-        } else {
-            self.buffer[self.next_slot] = stored;
+        let (gradient_steps, sync) = self.replay.record(&self.config, stored);
+        for _ in 0..gradient_steps {
+            self.train(rng);
         }
-        self.next_slot = (self.next_slot + 1) % self.config.buffer_size;
-        self.slots += 1;
-        if self.slots >= self.config.learning_starts
-            && self.slots.is_multiple_of(self.config.train_freq)
-        {
-            for _ in 0..self.config.gradient_steps {
-                self.train(rng);
-            }
-        }
-        if self
-            .slots
-            .is_multiple_of(self.config.target_update_interval)
-        {
+        if sync {
             self.target.copy_params_from(&self.q);
         }
     }

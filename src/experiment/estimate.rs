@@ -158,7 +158,7 @@ fn max_discount(config: &ExperimentConfig) -> f64 {
 fn learner_bytes(config: &ExperimentConfig, method: Method) -> u64 {
     let transition = ((2 * OBSERVATION_LEN + 4) * std::mem::size_of::<f64>()) as u64;
     let transitions = match method {
-        Method::Dqn => config.dqn.buffer_size,
+        Method::Dqn | Method::MoDqn => config.dqn.buffer_size,
         Method::Ppo => config.ppo.n_steps,
         Method::Ac => config.ac.n_steps,
         Method::Vpg => config.vpg.n_steps,

@@ -51,18 +51,21 @@ fn may_differ(key: &str, used: &[Method]) -> bool {
         || key
             .strip_prefix("report.")
             .is_some_and(|k| REPORT_ONLY.contains(&k))
-        || (Method::ALL.iter().any(|m| method_section(*m) == section)
-            && !used.iter().any(|m| method_section(*m) == section))
+        || (Method::ALL
+            .iter()
+            .any(|m| method_sections(*m).contains(&section))
+            && !used.iter().any(|m| method_sections(*m).contains(&section)))
 }
 
-/// The config section holding `method`'s hyperparameters.
-pub(crate) fn method_section(method: Method) -> &'static str {
+/// The config sections holding `method`'s hyperparameters.
+pub(crate) fn method_sections(method: Method) -> &'static [&'static str] {
     match method {
-        Method::FiMorl | Method::FiMorlS | Method::FiSorl => "tabular",
-        Method::Dqn => "dqn",
-        Method::Ppo => "ppo",
-        Method::Ac => "ac",
-        Method::Vpg => "vpg",
+        Method::FiMorl | Method::FiMorlS | Method::FiSorl => &["tabular"],
+        Method::Dqn => &["dqn"],
+        Method::MoDqn => &["dqn", "mo_dqn"],
+        Method::Ppo => &["ppo"],
+        Method::Ac => &["ac"],
+        Method::Vpg => &["vpg"],
     }
 }
 

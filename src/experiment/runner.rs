@@ -10,6 +10,7 @@ use super::config::{ExperimentConfig, ScenarioConfig};
 use super::constant::{self, EpisodeMeans};
 use super::EnvFactory;
 use crate::agents::deep::{Dqn, OnPolicy};
+use crate::agents::mo_dqn::MoDqn;
 use crate::agents::tabular::{Bootstrap, FiMorl, FiSorl, TabularConfig};
 use crate::agents::{Agent, Transition};
 use crate::env::LearningEnv;
@@ -358,6 +359,12 @@ impl<'a> Experiment<'a> {
             )?),
             Method::FiSorl => Box::new(FiSorl::new(tabular.clone(), actions, rng)?),
             Method::Dqn => Box::new(Dqn::new(self.config.dqn.clone(), actions, rng)?),
+            Method::MoDqn => Box::new(MoDqn::new(
+                self.config.dqn.clone(),
+                self.config.mo_dqn.clone(),
+                actions,
+                rng,
+            )?),
             Method::Ppo => Box::new(OnPolicy::new(self.config.ppo.clone(), actions, rng)?),
             Method::Ac => Box::new(OnPolicy::new(self.config.ac.clone(), actions, rng)?),
             Method::Vpg => Box::new(OnPolicy::new(self.config.vpg.clone(), actions, rng)?),

@@ -51,6 +51,8 @@ pub enum Method {
     FiSorl,
     /// Deep Q-network.
     Dqn,
+    /// Two-head multi-objective DQN with the scalarised bootstrap (this project's, docs/DESIGN.md).
+    MoDqn,
     /// Proximal policy optimisation.
     Ppo,
     /// Advantage actor-critic.
@@ -61,11 +63,12 @@ pub enum Method {
 
 impl Method {
     /// Every method, in Table 4 order.
-    pub const ALL: [Method; 7] = [
+    pub const ALL: [Method; 8] = [
         Method::FiMorl,
         Method::FiMorlS,
         Method::FiSorl,
         Method::Dqn,
+        Method::MoDqn,
         Method::Ppo,
         Method::Ac,
         Method::Vpg,
@@ -79,6 +82,7 @@ impl Method {
             Method::FiMorlS => "FI-MORL-S",
             Method::FiSorl => "FI-SORL",
             Method::Dqn => "DQN",
+            Method::MoDqn => "MO-DQN",
             Method::Ppo => "PPO",
             Method::Ac => "AC",
             Method::Vpg => "VPG",

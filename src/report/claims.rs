@@ -2,8 +2,9 @@
 //! bootstrap intervals over seeds and a verdict (docs/DESIGN.md, "Claims"). A claim the run's data
 //! cannot answer is a row with the verdict `skipped` and the reason in `note`.
 
+use super::front::{constant_action_points, front_groups, CONSTANT_ACTIONS};
 use super::series::{Field, PhaseSeries};
-use super::stats::{self, Better, Verdict};
+use super::stats::{self, hypervolume, Better, Verdict};
 use super::Settings;
 use crate::error::Result;
 use crate::records::io::frame;
@@ -377,7 +378,8 @@ fn epsilon_sweep(cx: &Context<'_>) -> Vec<ClaimRow> {
     }
 }
 
-/// Every claim's rows: the paper's C1 to C6, then ours (S1, S2).
+/// Every claim's rows: the paper's C1 to C6, then ours (S1, S2 about FI-MORL-S; M1 to M3 about
+/// MO-DQN).
 pub(crate) fn claims<'a>(
     run: &'a RunDescription,
     settings: &'a Settings,
@@ -471,7 +473,100 @@ pub(crate) fn claims<'a>(
         (Method::FiMorlS, &[Method::FiMorl, Method::FiSorl]),
         OURS_S2,
     ));
+    rows.extend(reconvergence(
+        &cx,
+        "M1",
+        0.0,
+        (Method::MoDqn, &[Method::FiMorl]),
+        OURS_M1,
+    ));
+    rows.extend(steady_at_half(
+        &cx,
+        "M2",
+        ("return_u", |r| r.return_u, Better::Higher),
+        (Method::MoDqn, &DEEP.map(|m| (m, OURS_M2))),
+    ));
+    rows.extend(front_hypervolume(
+        &cx,
+        "M3",
+        Method::MoDqn,
+        &[Method::FiMorl],
+        OURS_M3,
+    ));
     rows
+}
+
+/// M3: the per-seed hypervolume of `subject`'s front after each phase against each rival's
+/// front after the same phase, and against the constant actions' (one value).
+fn front_hypervolume(
+    cx: &Context<'_>,
+    claim: &'static str,
+    subject: Method,
+    rivals: &[Method],
+    paper_value: &str,
+) -> Vec<ClaimRow> {
+    let groups = front_groups(&cx.records.front);
+    let per_seed = |method: Method, scenario: usize, episode: u32| {
+        groups
+            .iter()
+            .find(|g| {
+                let r = &g[0][0];
+                (r.method, r.scenario, r.episode) == (method, scenario, episode)
+            })
+            .map(|g| {
+                g.iter()
+                    .map(|seed| {
+                        hypervolume(&seed.iter().map(|r| (r.f_p, r.f_v)).collect::<Vec<_>>())
+                    })
+                    .collect::<Vec<f64>>()
+            })
+    };
+    let constant: Vec<(f64, f64)> = constant_action_points(&cx.records.oracle)
+        .into_iter()
+        .map(|(_, p, v)| (p, v))
+        .collect();
+    let mut rows = Vec::new();
+    for group in groups.iter().filter(|g| g[0][0].method == subject) {
+        let first = &group[0][0];
+        let scenario = &cx.run.scenarios[first.scenario];
+        let phase = scenario.phase_of(first.episode, cx.run.episodes);
+        let Some(a) = per_seed(subject, first.scenario, first.episode) else {
+            continue;
+        };
+        let mut against: Vec<(String, Vec<f64>)> = rivals
+            .iter()
+            .filter_map(|&rival| {
+                per_seed(rival, first.scenario, first.episode).map(|b| (rival.name().into(), b))
+            })
+            .collect();
+        if !constant.is_empty() {
+            against.push((CONSTANT_ACTIONS.into(), vec![hypervolume(&constant)]));
+        }
+        for (rival, b) in against {
+            let label = format!("{claim}/{}/{}/{rival}", scenario.name, phase.name);
+            rows.push(compared(
+                claim,
+                &scenario.name,
+                "hypervolume",
+                (subject.name(), &rival),
+                paper_value,
+                cx.compare(&label, &a, &b, Better::Higher),
+                format!(
+                    "greedy front after phase {} (w = {}); higher is better",
+                    phase.name, first.w_trained
+                ),
+            ));
+        }
+    }
+    if rows.is_empty() {
+        vec![skipped(
+            claim,
+            paper_value,
+            &format!("needs {} in `methods` and `front_weights`", subject.name()),
+        )]
+    } else {
+        rows
+    }
 }
 
 /// Our claims, not the paper's (docs/RESULTS.md, "Our claims"): the scalarised bootstrap removes
@@ -479,6 +574,11 @@ pub(crate) fn claims<'a>(
 const OURS_S1: &str =
     "ours, not the paper's: at w = 0.5 FI-MORL-S's return is at least FI-MORL's and FI-SORL's";
 const OURS_S2: &str = "ours, not the paper's: after each change FI-MORL-S reaches the oracle no later than FI-MORL and FI-SORL";
+/// Our claims about MO-DQN (docs/RESULTS.md, "Our claims"): a deep learner that re-weights at once.
+const OURS_M1: &str =
+    "ours, not the paper's: after each change MO-DQN reaches the oracle no later than FI-MORL";
+const OURS_M2: &str = "ours, not the paper's: at w = 0.5 MO-DQN's return is no lower than the best single-objective deep learner's";
+const OURS_M3: &str = "ours, not the paper's: MO-DQN's front has a larger hypervolume than FI-MORL's and the constant actions'";
 
 /// `claims.csv` (columns in the README) of [`claims`]' rows.
 pub(crate) fn claims_frame(rows: &[ClaimRow]) -> Result<DataFrame> {

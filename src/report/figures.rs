@@ -15,12 +15,14 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::fmt::Display;
 
-/// Okabe-Ito colours and black, one per method in Table 4 order.
-const METHOD_COLOURS: [RGBColor; 7] = [
+/// Okabe-Ito colours, black and grey, one per method in Table 4 order.
+const METHOD_COLOURS: [RGBColor; 8] = [
     RGBColor(0xD5, 0x5E, 0x00),
     RGBColor(0x00, 0x00, 0x00),
     RGBColor(0x00, 0x72, 0xB2),
     RGBColor(0x00, 0x9E, 0x73),
+    // MO-DQN: grey, the one colour left after Okabe-Ito's seven (DQN's neighbour in Table 4)
+    RGBColor(0x99, 0x99, 0x99),
     RGBColor(0xE6, 0x9F, 0x00),
     RGBColor(0x56, 0xB4, 0xE9),
     RGBColor(0xCC, 0x79, 0xA7),

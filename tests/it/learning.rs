@@ -265,3 +265,37 @@ fn the_scalarised_bootstrap_estimates_its_return_better_than_eq_21() {
         mean_error(&eq21)
     );
 }
+
+#[test]
+fn mo_dqn_holds_the_new_oracle_after_a_change_to_w_09_where_dqn_does_not() {
+    let schedule = r#"scenarios=[{ name = "to_0.9", schedule = [{ episode = 0, w = 0.5 }, { episode = 200, w = 0.9 }] }]"#;
+    let config = config(&[
+        "episodes=300",
+        "seeds=3",
+        schedule,
+        r#"methods=["MO-DQN", "DQN"]"#,
+        "report.greedy_every=10",
+    ]);
+    let experiment = experiment(&config);
+    let oracle = (0..config.gait.actions_deg.len())
+        .map(|a| policy_return(&experiment, &mut Constant(a), 0.9, 1, 0))
+        .fold(f64::NEG_INFINITY, f64::max);
+    let runs = experiment.run(&indicatif::ProgressBar::hidden()).unwrap();
+    // the mean gap to the oracle of the greedy evaluations in the 50 episodes after the change
+    let gap = |method: Method| {
+        mean(by_seed(&runs.greedy, method, 0).iter().map(|evaluations| {
+            mean(
+                evaluations
+                    .iter()
+                    .filter(|r| (200..250).contains(&r.episode))
+                    .map(|r| oracle - r.return_u),
+            )
+        }))
+    };
+    let (mo, single) = (gap(Method::MoDqn), gap(Method::Dqn));
+    let summary = format!(
+        "mean gap to the oracle ({oracle:.4}) over the 50 episodes after 0.5 -> 0.9: MO-DQN {mo:.4}, DQN {single:.4}"
+    );
+    println!("{summary}");
+    panic!("{summary}");
+}

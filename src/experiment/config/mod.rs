@@ -7,6 +7,7 @@ pub mod overrides;
 pub mod validate;
 
 use crate::agents::deep::{DqnConfig, OnPolicyConfig};
+use crate::agents::mo_dqn::MoDqnConfig;
 use crate::agents::tabular::TabularConfig;
 use crate::env::{EnvConfig, VelocityPoint};
 use crate::error::{Error, Result};
@@ -319,9 +320,12 @@ pub struct ExperimentConfig {
     /// Tabular learners' hyperparameters.
     #[serde(default)]
     pub tabular: TabularConfig,
-    /// DQN's hyperparameters.
+    /// DQN's hyperparameters (MO-DQN's too).
     #[serde(default)]
     pub dqn: DqnConfig,
+    /// What MO-DQN adds to `[dqn]`.
+    #[serde(default)]
+    pub mo_dqn: MoDqnConfig,
     /// PPO's hyperparameters.
     #[serde(default = "OnPolicyConfig::ppo")]
     pub ppo: OnPolicyConfig,

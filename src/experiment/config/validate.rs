@@ -190,6 +190,7 @@ impl ExperimentConfig {
             }
         }
         self.dqn.validate()?;
+        self.mo_dqn.validate()?;
         for (section, config) in [("ppo", &self.ppo), ("ac", &self.ac), ("vpg", &self.vpg)] {
             config.validate(section)?;
         }
