@@ -35,7 +35,7 @@ pub fn coarse_smoke(methods: &str, episodes: u32) -> String {
     let text = std::fs::read_to_string("experiments/smoke.toml").unwrap();
     let cut = text
         .replace(
-            r#"methods = ["FI-MORL", "FI-MORL-S", "FI-SORL", "DQN", "PPO", "AC", "VPG"]"#,
+            r#"methods = ["FI-MORL", "FI-MORL-S", "FI-SORL", "DQN", "MO-DQN", "PPO", "AC", "VPG"]"#,
             &format!("methods = {methods}"),
         )
         .replace("episodes = 40", &format!("episodes = {episodes}"));

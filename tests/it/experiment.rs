@@ -111,11 +111,11 @@ fn forked_scenario_equals_the_scenario_run_alone() {
     };
     let forked = only(read_parquet(&both.join("episodes.parquet")));
     let separate = only(read_parquet(&alone.join("episodes.parquet")));
-    assert_eq!(forked.height(), 7 * 2 * 40);
+    assert_eq!(forked.height(), 8 * 2 * 40);
     assert!(forked.equals_missing(&separate));
     let forked = only(read_parquet(&both.join("greedy.parquet")));
     let separate = only(read_parquet(&alone.join("greedy.parquet")));
-    assert_eq!(forked.height(), 7 * 2 * 4);
+    assert_eq!(forked.height(), 8 * 2 * 4);
     assert!(forked.equals_missing(&separate));
     let forked = only(read_parquet(&both.join("diagnostics.parquet")));
     let separate = only(read_parquet(&alone.join("diagnostics.parquet")));
@@ -207,12 +207,12 @@ fn results_folder_has_the_documented_schema() {
         .map(|(n, t)| (n.to_string(), t.clone()))
         .collect();
     assert_eq!(schema, expected);
-    // 7 methods x 2 scenarios x 2 seeds x 40 episodes
-    assert_eq!(episodes.height(), 1120);
+    // 8 methods x 2 scenarios x 2 seeds x 40 episodes
+    assert_eq!(episodes.height(), 1280);
     // the greedy evaluations have the episodes' schema, one row after every 10th episode
     let greedy = read_parquet(&out.join("greedy.parquet"));
     assert_eq!(greedy.schema(), episodes.schema());
-    assert_eq!(greedy.height(), 7 * 2 * 2 * 4);
+    assert_eq!(greedy.height(), 8 * 2 * 2 * 4);
     let evaluated: Vec<i64> = greedy
         .column("episode")
         .unwrap()
@@ -229,8 +229,8 @@ fn results_folder_has_the_documented_schema() {
         .map(|n| n.to_string())
         .collect();
     assert_eq!(names, table4_columns());
-    // 7 methods x 2 scenarios x (before, after)
-    assert_eq!(table4.height(), 28);
+    // 8 methods x 2 scenarios x (before, after)
+    assert_eq!(table4.height(), 32);
     let methods: Vec<&str> = table4
         .column("method")
         .unwrap()
@@ -242,7 +242,16 @@ fn results_folder_has_the_documented_schema() {
         .collect();
     assert_eq!(
         methods,
-        ["FI-MORL", "FI-MORL-S", "FI-SORL", "DQN", "PPO", "AC", "VPG"]
+        [
+            "FI-MORL",
+            "FI-MORL-S",
+            "FI-SORL",
+            "DQN",
+            "MO-DQN",
+            "PPO",
+            "AC",
+            "VPG"
+        ]
     );
     assert!(table4
         .column("n_seeds")
@@ -278,10 +287,10 @@ fn results_folder_has_the_documented_schema() {
         steady_state.lines().next().unwrap(),
         steady_columns.join(",")
     );
-    assert_eq!(read_csv("steady_state.csv").lines().count(), 1 + 28);
+    assert_eq!(read_csv("steady_state.csv").lines().count(), 1 + 32);
     assert!(read_csv("curves.csv")
         .starts_with("method,scenario,block,episode_start,episode_end,weight,return_u_mean"));
-    assert_eq!(read_csv("curves.csv").lines().count(), 1 + 7 * 2 * 4);
+    assert_eq!(read_csv("curves.csv").lines().count(), 1 + 8 * 2 * 4);
     let normalization = read_csv("normalization.csv");
     assert!(normalization.starts_with("p_min_w,p_max_w,v_min_mps,v_max_mps,joint_p_max_w\n"));
     assert_eq!(normalization.lines().count(), 2);
@@ -302,10 +311,10 @@ fn results_folder_has_the_documented_schema() {
         header(&out.join("front.csv")),
         "method,scenario,seed,phase,episode,w_trained,w_eval,power_w,velocity_mps,f_p,f_v,return_u"
     );
-    // 7 methods x 2 scenarios x 2 seeds x 2 phase ends x 5 front weights
+    // 8 methods x 2 scenarios x 2 seeds x 2 phase ends x 5 front weights
     assert_eq!(
         read_parquet(&out.join("front.parquet")).height(),
-        7 * 2 * 2 * 2 * 5
+        8 * 2 * 2 * 2 * 5
     );
     assert_eq!(
         header(&out.join("diagnostics.csv")),
@@ -322,10 +331,10 @@ fn results_folder_has_the_documented_schema() {
         .collect();
     let count = |kind: &str| kinds.iter().filter(|&&k| k == kind).count();
     // an estimate after every greedy evaluation (episodes 9, 19, 29, 39; the phase ends among them)
-    assert_eq!(count("estimate"), 7 * 2 * 2 * 4);
+    assert_eq!(count("estimate"), 8 * 2 * 2 * 4);
     // at each phase end the greedy path over the 66-slot horizon of gamma = 0.9, and the 81 fuzzy
     // states of the three tabular learners
-    assert_eq!(count("path"), 7 * 2 * 2 * 2 * 66);
+    assert_eq!(count("path"), 8 * 2 * 2 * 2 * 66);
     assert_eq!(count("state"), 3 * 2 * 2 * 2 * 81);
     assert_eq!(
         header(&out.join("hypervolume.csv")),
@@ -336,7 +345,7 @@ fn results_folder_has_the_documented_schema() {
             .collect::<Vec<_>>()
             .join(",")
     );
-    assert_eq!(read_csv("hypervolume.csv").lines().count(), 1 + 28 + 1);
+    assert_eq!(read_csv("hypervolume.csv").lines().count(), 1 + 32 + 1);
     assert_eq!(
         header(&out.join("claims.csv")),
         "claim,scenario,metric,method_a,method_b,paper_value,a_mean,a_ci_low,a_ci_high,b_mean,\

@@ -266,8 +266,14 @@ fn the_scalarised_bootstrap_estimates_its_return_better_than_eq_21() {
     );
 }
 
+/// MO-DQN's two heads re-rank the actions at once after a weight change, where DQN must relearn
+/// U (docs/DESIGN.md, "What the learning tests assert"). Measured (coarse model, 3 seeds x 300
+/// episodes, change at 200): mean gap to the oracle over the evaluations of the 50 episodes after
+/// 0.5 -> 0.9, MO-DQN 0.008 (the shipped, weight-conditioned variant; 0.091 without the weight
+/// input), DQN 0.155.
 #[test]
 fn mo_dqn_holds_the_new_oracle_after_a_change_to_w_09_where_dqn_does_not() {
+    const BOUND: f64 = 0.05;
     let schedule = r#"scenarios=[{ name = "to_0.9", schedule = [{ episode = 0, w = 0.5 }, { episode = 200, w = 0.9 }] }]"#;
     let config = config(&[
         "episodes=300",
@@ -281,21 +287,27 @@ fn mo_dqn_holds_the_new_oracle_after_a_change_to_w_09_where_dqn_does_not() {
         .map(|a| policy_return(&experiment, &mut Constant(a), 0.9, 1, 0))
         .fold(f64::NEG_INFINITY, f64::max);
     let runs = experiment.run(&indicatif::ProgressBar::hidden()).unwrap();
-    // the mean gap to the oracle of the greedy evaluations in the 50 episodes after the change
-    let gap = |method: Method| {
-        mean(by_seed(&runs.greedy, method, 0).iter().map(|evaluations| {
-            mean(
-                evaluations
-                    .iter()
-                    .filter(|r| (200..250).contains(&r.episode))
-                    .map(|r| oracle - r.return_u),
-            )
-        }))
+    // per seed, the mean gap to the oracle of the greedy evaluations in the 50 episodes after
+    // the change
+    let gaps = |method: Method| -> Vec<f64> {
+        by_seed(&runs.greedy, method, 0)
+            .iter()
+            .map(|evaluations| {
+                mean(
+                    evaluations
+                        .iter()
+                        .filter(|r| (200..250).contains(&r.episode))
+                        .map(|r| oracle - r.return_u),
+                )
+            })
+            .collect()
     };
-    let (mo, single) = (gap(Method::MoDqn), gap(Method::Dqn));
+    let (mo, single) = (gaps(Method::MoDqn), gaps(Method::Dqn));
     let summary = format!(
-        "mean gap to the oracle ({oracle:.4}) over the 50 episodes after 0.5 -> 0.9: MO-DQN {mo:.4}, DQN {single:.4}"
+        "gap to the oracle ({oracle:.4}) over the 50 episodes after 0.5 -> 0.9, per seed: MO-DQN {mo:.4?}, DQN {single:.4?}"
     );
     println!("{summary}");
-    panic!("{summary}");
+    assert!(mean(mo.iter().copied()) < BOUND, "{summary}");
+    assert!(mean(single.iter().copied()) > BOUND, "{summary}");
+    assert!(mo.iter().zip(&single).all(|(m, s)| m < s), "{summary}");
 }
