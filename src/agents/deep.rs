@@ -158,88 +158,134 @@ struct Stored {
     terminal: bool,
 }
 
-/// Deep Q-network: replay buffer, target network, epsilon-greedy with linear decay, Huber loss.
+/// What DQN and MO-DQN share: the Q and target networks, Adam, the gradient and activation
+/// buffers, and the replay with its clock. Each learner adds its own transitions, targets and
+/// loss (`accumulate` of [`QLearner::record`]).
 #[derive(Debug, Clone)]
-pub struct Dqn {
-    config: DqnConfig,
-    q: Mlp,
-    target: Mlp,
+pub(crate) struct QLearner<T> {
+    pub(crate) config: DqnConfig,
+    pub(crate) q: Mlp,
+    pub(crate) target: Mlp,
     adam: Adam,
-    grads: MlpGrads,
-    workspace: Workspace,
-    replay: Replay<Stored>,
-    grad_out: Vec<f64>,
+    pub(crate) grads: MlpGrads,
+    pub(crate) workspace: Workspace,
+    pub(crate) replay: Replay<T>,
 }
 
-impl Dqn {
-    /// Q and target networks (ReLU, SB3's DQN default) initialised from `rng`; `config` is
-    /// validated first (a zero `train_freq` or `batch_size` would fail later inside `learn`).
-    pub fn new(config: DqnConfig, actions: usize, rng: &mut ChaCha8Rng) -> Result<Dqn> {
-        config.validate()?;
-        super::check_action_count(actions)?;
-        let q = Mlp::new(&layer_sizes(actions), Activation::Relu, 1.0, rng);
+impl<T: Copy> QLearner<T> {
+    /// A Q network of `sizes` (ReLU, SB3's DQN default) and its target copy, from `rng`.
+    pub(crate) fn new(config: DqnConfig, sizes: &[usize], rng: &mut ChaCha8Rng) -> QLearner<T> {
+        let q = Mlp::new(sizes, Activation::Relu, 1.0, rng);
         let mut target = q.clone();
         target.copy_params_from(&q);
-        Ok(Dqn {
+        QLearner {
             adam: Adam::new(&q, config.learning_rate),
             grads: q.zero_grads(),
             workspace: q.workspace(),
             replay: Replay::new(&config),
-            grad_out: vec![0.0; actions],
             config,
             q,
             target,
+        }
+    }
+
+    /// With the current exploration rate's probability, a uniformly random one of `actions`.
+    pub(crate) fn explore(&self, actions: usize, rng: &mut ChaCha8Rng) -> Option<usize> {
+        (rng.random::<f64>() < self.replay.epsilon(&self.config))
+            .then(|| rng.random_range(0..actions))
+    }
+
+    /// Stores one slot's `item`, then runs the gradient steps now due and syncs the target
+    /// network when due. `accumulate` adds one minibatch's gradients into `grads` and returns how
+    /// many samples it added; their mean, clipped, is Adam's step.
+    pub(crate) fn record(
+        &mut self,
+        item: T,
+        rng: &mut ChaCha8Rng,
+        mut accumulate: impl FnMut(&mut Self, &mut ChaCha8Rng) -> usize,
+    ) {
+        let (gradient_steps, sync) = self.replay.record(&self.config, item);
+        for _ in 0..gradient_steps {
+            self.grads.clear();
+            let samples = accumulate(self, rng);
+            self.grads.scale(1.0 / samples as f64);
+            self.grads.clip_norm(self.config.max_grad_norm);
+            self.adam.step(&mut self.q, &self.grads);
+        }
+        if sync {
+            self.target.copy_params_from(&self.q);
+        }
+    }
+}
+
+/// Deep Q-network: replay buffer, target network, epsilon-greedy with linear decay, Huber loss.
+#[derive(Debug, Clone)]
+pub struct Dqn {
+    core: QLearner<Stored>,
+    grad_out: Vec<f64>,
+}
+
+impl Dqn {
+    /// Q and target networks initialised from `rng`; `config` is validated first (a zero
+    /// `train_freq` or `batch_size` would fail later inside `learn`).
+    pub fn new(config: DqnConfig, actions: usize, rng: &mut ChaCha8Rng) -> Result<Dqn> {
+        config.validate()?;
+        super::check_action_count(actions)?;
+        Ok(Dqn {
+            core: QLearner::new(config, &layer_sizes(actions), rng),
+            grad_out: vec![0.0; actions],
         })
     }
 
-    fn train(&mut self, rng: &mut ChaCha8Rng) {
-        let batch = self.config.batch_size;
-        self.grads.clear();
+    /// One minibatch's gradients of the Huber loss against `r + gamma max_a Q'(s', a)`.
+    fn accumulate(
+        core: &mut QLearner<Stored>,
+        grad_out: &mut [f64],
+        rng: &mut ChaCha8Rng,
+    ) -> usize {
+        let batch = core.config.batch_size;
         for _ in 0..batch {
-            let sample = self.replay.sample(rng);
+            let sample = core.replay.sample(rng);
             let future = if sample.terminal {
                 0.0
             } else {
-                self.target.forward(&sample.next, &mut self.workspace).max()
+                core.target.forward(&sample.next, &mut core.workspace).max()
             };
-            let target = sample.reward + self.config.gamma * future;
-            let q = self.q.forward(&sample.observation, &mut self.workspace)[sample.action];
+            let target = sample.reward + core.config.gamma * future;
+            let q = core.q.forward(&sample.observation, &mut core.workspace)[sample.action];
             let (_, dq) = nn::huber(q, target);
-            self.grad_out.fill(0.0);
-            self.grad_out[sample.action] = dq;
-            self.q
-                .backward(&mut self.workspace, &self.grad_out, &mut self.grads);
+            grad_out.fill(0.0);
+            grad_out[sample.action] = dq;
+            core.q
+                .backward(&mut core.workspace, grad_out, &mut core.grads);
         }
-        self.grads.scale(1.0 / batch as f64);
-        self.grads.clip_norm(self.config.max_grad_norm);
-        self.adam.step(&mut self.q, &self.grads);
+        batch
     }
 }
 
 impl Agent for Dqn {
     fn act(&mut self, observation: &Observation, _weight: f64, rng: &mut ChaCha8Rng) -> usize {
-        if rng.random::<f64>() < self.replay.epsilon(&self.config) {
-            rng.random_range(0..self.q.outputs())
-        } else {
-            let q = self.q.forward(&observation.continuous, &mut self.workspace);
+        let core = &mut self.core;
+        core.explore(core.q.outputs(), rng).unwrap_or_else(|| {
+            let q = core.q.forward(&observation.continuous, &mut core.workspace);
             crate::math::argmax(q.iter().copied())
-        }
+        })
     }
 
     /// Evaluation only: a fresh workspace (four short vectors), so training's buffers and the
     /// network are untouched.
     fn greedy_action(&self, observation: &Observation, _weight: f64) -> usize {
-        self.q.argmax_output(&observation.continuous)
+        self.core.q.argmax_output(&observation.continuous)
     }
 
     fn belief(&self, observation: &Observation, _weight: f64) -> Option<Belief> {
-        let q = self
-            .q
-            .forward(&observation.continuous, &mut self.q.workspace())
+        let q = &self.core.q;
+        let q = q
+            .forward(&observation.continuous, &mut q.workspace())
             .clone();
         Some(Belief {
             value_u: q.max(),
-            discount: self.config.gamma,
+            discount: self.core.config.gamma,
             q_gap_u: Some(top_gap(q.iter().copied())),
             entropy_nats: None,
         })
@@ -253,13 +299,10 @@ impl Agent for Dqn {
             next: t.next_observation.continuous,
             terminal: t.terminal,
         };
-        let (gradient_steps, sync) = self.replay.record(&self.config, stored);
-        for _ in 0..gradient_steps {
-            self.train(rng);
-        }
-        if sync {
-            self.target.copy_params_from(&self.q);
-        }
+        let grad_out = &mut self.grad_out;
+        self.core.record(stored, rng, |core, rng| {
+            Dqn::accumulate(core, grad_out, rng)
+        });
     }
 
     fn boxed_clone(&self) -> Box<dyn Agent> {

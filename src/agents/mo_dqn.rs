@@ -10,8 +10,8 @@
 //! (hindsight relabelling, as Envelope Q-learning and conditioned networks do), so one network
 //! serves every weight.
 
-use super::deep::{layer_sizes_of, DqnConfig, Replay};
-use super::nn::{self, Activation, Adam, Mlp, MlpGrads, Workspace};
+use super::deep::{layer_sizes_of, DqnConfig, QLearner};
+use super::nn;
 use super::{check_unit_interval, top_gap, Agent, Belief, Observation, Transition};
 use crate::env::OBSERVATION_LEN;
 use crate::error::Result;
@@ -113,17 +113,18 @@ pub fn two_head_loss(q: &[f64], action: usize, targets: [f64; 2], grad: &mut [f6
 /// MO-DQN: two Q-heads, scalarised action choice and bootstrap; optionally weight-conditioned.
 #[derive(Debug, Clone)]
 pub struct MoDqn {
-    config: DqnConfig,
+    core: QLearner<Stored>,
     options: MoDqnConfig,
-    q: Mlp,
-    target: Mlp,
-    adam: Adam,
-    grads: MlpGrads,
-    workspace: Workspace,
-    replay: Replay<Stored>,
-    grad_out: Vec<f64>,
+    scratch: Scratch,
+}
+
+/// Buffers of one training sample.
+#[derive(Debug, Clone)]
+struct Scratch {
     /// The network's input: the observation, then `w` when conditioned.
     input: Vec<f64>,
+    /// `dL/d(output)`.
+    grad_out: Vec<f64>,
 }
 
 impl MoDqn {
@@ -139,25 +140,13 @@ impl MoDqn {
         options.validate()?;
         super::check_action_count(actions)?;
         let inputs = OBSERVATION_LEN + usize::from(options.conditioned);
-        let q = Mlp::new(
-            &layer_sizes_of(inputs, 2 * actions),
-            Activation::Relu,
-            1.0,
-            rng,
-        );
-        let mut target = q.clone();
-        target.copy_params_from(&q);
         Ok(MoDqn {
-            adam: Adam::new(&q, config.learning_rate),
-            grads: q.zero_grads(),
-            workspace: q.workspace(),
-            replay: Replay::new(&config),
-            grad_out: vec![0.0; 2 * actions],
-            input: vec![0.0; inputs],
-            config,
+            core: QLearner::new(config, &layer_sizes_of(inputs, 2 * actions), rng),
+            scratch: Scratch {
+                input: vec![0.0; inputs],
+                grad_out: vec![0.0; 2 * actions],
+            },
             options,
-            q,
-            target,
         })
     }
 
@@ -171,63 +160,66 @@ impl MoDqn {
 
     /// Both heads at `observation` and `weight`, with a workspace of their own.
     fn heads(&self, observation: &[f64; OBSERVATION_LEN], weight: f64) -> Vec<f64> {
-        let mut input = self.input.clone();
+        let mut input = self.scratch.input.clone();
         Self::fill_input(&mut input, observation, weight);
-        self.q
-            .forward(&input, &mut self.q.workspace())
+        let q = &self.core.q;
+        q.forward(&input, &mut q.workspace())
             .iter()
             .copied()
             .collect()
     }
 
-    /// One gradient step on a minibatch, at `weight` (and relabelled weights when conditioned).
-    fn train(&mut self, weight: f64, rng: &mut ChaCha8Rng) {
-        let batch = self.config.batch_size;
-        let per_sample = 1 + usize::from(self.options.conditioned);
-        self.grads.clear();
+    /// One minibatch's gradients of the two-head loss at `weight`, and at one relabelled weight
+    /// per sample when conditioned; returns the number of (sample, weight) pairs.
+    fn accumulate(
+        options: &MoDqnConfig,
+        scratch: &mut Scratch,
+        weight: f64,
+        core: &mut QLearner<Stored>,
+        rng: &mut ChaCha8Rng,
+    ) -> usize {
+        let batch = core.config.batch_size;
+        let per_sample = 1 + usize::from(options.conditioned);
         for _ in 0..batch {
-            let sample = self.replay.sample(rng);
+            let sample = core.replay.sample(rng);
             for k in 0..per_sample {
                 let w = if k == 0 {
                     weight
                 } else {
-                    let grid = &self.options.relabel_weights;
+                    let grid = &options.relabel_weights;
                     grid[rng.random_range(0..grid.len())]
                 };
                 let targets = if sample.terminal {
                     sample.rewards
                 } else {
-                    Self::fill_input(&mut self.input, &sample.next, w);
-                    let next = self.target.forward(&self.input, &mut self.workspace);
+                    Self::fill_input(&mut scratch.input, &sample.next, w);
+                    let next = core.target.forward(&scratch.input, &mut core.workspace);
                     let (best, _) = scalarized_greedy(next.as_slice(), w);
                     let actions = next.len() / 2;
                     [
-                        sample.rewards[0] + self.config.gamma * next[best],
-                        sample.rewards[1] + self.config.gamma * next[actions + best],
+                        sample.rewards[0] + core.config.gamma * next[best],
+                        sample.rewards[1] + core.config.gamma * next[actions + best],
                     ]
                 };
-                Self::fill_input(&mut self.input, &sample.observation, w);
-                let q = self.q.forward(&self.input, &mut self.workspace);
-                two_head_loss(q.as_slice(), sample.action, targets, &mut self.grad_out);
-                self.q
-                    .backward(&mut self.workspace, &self.grad_out, &mut self.grads);
+                Self::fill_input(&mut scratch.input, &sample.observation, w);
+                let q = core.q.forward(&scratch.input, &mut core.workspace);
+                two_head_loss(q.as_slice(), sample.action, targets, &mut scratch.grad_out);
+                core.q
+                    .backward(&mut core.workspace, &scratch.grad_out, &mut core.grads);
             }
         }
-        self.grads.scale(1.0 / (batch * per_sample) as f64);
-        self.grads.clip_norm(self.config.max_grad_norm);
-        self.adam.step(&mut self.q, &self.grads);
+        batch * per_sample
     }
 }
 
 impl Agent for MoDqn {
     fn act(&mut self, observation: &Observation, weight: f64, rng: &mut ChaCha8Rng) -> usize {
-        if rng.random::<f64>() < self.replay.epsilon(&self.config) {
-            rng.random_range(0..self.grad_out.len() / 2)
-        } else {
-            Self::fill_input(&mut self.input, &observation.continuous, weight);
-            let q = self.q.forward(&self.input, &mut self.workspace);
+        let (core, input) = (&mut self.core, &mut self.scratch.input);
+        core.explore(core.q.outputs() / 2, rng).unwrap_or_else(|| {
+            Self::fill_input(input, &observation.continuous, weight);
+            let q = core.q.forward(input, &mut core.workspace);
             scalarized_greedy(q.as_slice(), weight).0
-        }
+        })
     }
 
     fn greedy_action(&self, observation: &Observation, weight: f64) -> usize {
@@ -239,7 +231,7 @@ impl Agent for MoDqn {
         let actions = q.len() / 2;
         Some(Belief {
             value_u: scalarized_greedy(&q, weight).1,
-            discount: self.config.gamma,
+            discount: self.core.config.gamma,
             q_gap_u: Some(top_gap((0..actions).map(|a| scalarized(&q, weight, a)))),
             entropy_nats: None,
         })
@@ -253,13 +245,10 @@ impl Agent for MoDqn {
             next: t.next_observation.continuous,
             terminal: t.terminal,
         };
-        let (gradient_steps, sync) = self.replay.record(&self.config, stored);
-        for _ in 0..gradient_steps {
-            self.train(weight, rng);
-        }
-        if sync {
-            self.target.copy_params_from(&self.q);
-        }
+        let (options, scratch) = (&self.options, &mut self.scratch);
+        self.core.record(stored, rng, |core, rng| {
+            Self::accumulate(options, scratch, weight, core, rng)
+        });
     }
 
     fn boxed_clone(&self) -> Box<dyn Agent> {
@@ -270,6 +259,7 @@ impl Agent for MoDqn {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::agents::nn::Mlp;
     use rand::SeedableRng;
 
     fn observation(seed: u64) -> Observation {
@@ -294,26 +284,26 @@ mod tests {
             let obs = observation(9).continuous;
             let (action, targets, weight) = (3, [0.4, -2.5], 0.3);
             let loss_of = |net: &Mlp| {
-                let mut input = agent.input.clone();
+                let mut input = agent.scratch.input.clone();
                 MoDqn::fill_input(&mut input, &obs, weight);
                 let q = net.forward(&input, &mut net.workspace()).clone();
                 two_head_loss(q.as_slice(), action, targets, &mut [0.0; 10])
             };
-            let mut input = agent.input.clone();
+            let mut input = agent.scratch.input.clone();
             MoDqn::fill_input(&mut input, &obs, weight);
-            let mut ws = agent.q.workspace();
-            let q = agent.q.forward(&input, &mut ws).clone();
+            let mut ws = agent.core.q.workspace();
+            let q = agent.core.q.forward(&input, &mut ws).clone();
             let mut grad_out = vec![0.0; 10];
             two_head_loss(q.as_slice(), action, targets, &mut grad_out);
             assert!(grad_out.iter().filter(|g| **g != 0.0).count() == 2);
-            let mut grads = agent.q.zero_grads();
-            agent.q.backward(&mut ws, &grad_out, &mut grads);
-            for layer in 1..agent.q.layers.len() {
-                for index in (0..agent.q.layers[layer].w.len()).step_by(7) {
+            let mut grads = agent.core.q.zero_grads();
+            agent.core.q.backward(&mut ws, &grad_out, &mut grads);
+            for layer in 1..agent.core.q.layers.len() {
+                for index in (0..agent.core.q.layers[layer].w.len()).step_by(7) {
                     let h = 1e-6;
-                    let mut plus = agent.q.clone();
+                    let mut plus = agent.core.q.clone();
                     plus.layers[layer].w.as_mut_slice()[index] += h;
-                    let mut minus = agent.q.clone();
+                    let mut minus = agent.core.q.clone();
                     minus.layers[layer].w.as_mut_slice()[index] -= h;
                     let numeric = (loss_of(&plus) - loss_of(&minus)) / (2.0 * h);
                     let analytic = grads.layers[layer].w.as_slice()[index];
@@ -338,7 +328,7 @@ mod tests {
             };
             let mut rng = ChaCha8Rng::seed_from_u64(1);
             let mut agent = MoDqn::new(DqnConfig::default(), options, 5, &mut rng).unwrap();
-            let last = agent.q.layers.last_mut().unwrap();
+            let last = agent.core.q.layers.last_mut().unwrap();
             last.w.fill(0.0);
             last.b
                 .copy_from_slice(&[1.0, 0.5, 0.4, 0.3, 0.0, 0.0, 0.3, 0.4, 0.5, 1.0]);
@@ -353,8 +343,8 @@ mod tests {
             let belief = agent.belief(&obs, 0.9).unwrap();
             assert!((belief.value_u - 0.9).abs() < 1e-12);
             let mut explore = ChaCha8Rng::seed_from_u64(3);
-            agent.config.exploration_initial_eps = 0.0;
-            agent.config.exploration_final_eps = 0.0;
+            agent.core.config.exploration_initial_eps = 0.0;
+            agent.core.config.exploration_final_eps = 0.0;
             assert_eq!(agent.act(&obs, 0.1, &mut explore), 4);
         }
     }

@@ -130,16 +130,7 @@ fn bench_times_every_method_of_a_config() {
         String::from_utf8_lossy(&output.stderr)
     );
     let text = String::from_utf8_lossy(&output.stdout);
-    for method in [
-        "FI-MORL",
-        "FI-MORL-S",
-        "FI-SORL",
-        "DQN",
-        "MO-DQN",
-        "PPO",
-        "AC",
-        "VPG",
-    ] {
+    for method in crate::common::SMOKE_METHODS {
         for key in ["agent_us_per_slot", "physics_us_per_slot"] {
             let line = format!("{key}_{method}=");
             let value: f64 = text

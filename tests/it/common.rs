@@ -28,6 +28,18 @@ pub fn assert_one_line_error(output: &Output, needles: &[&str]) {
     }
 }
 
+/// The methods of `experiments/smoke.toml`, in Table 4 order: every method.
+pub const SMOKE_METHODS: [&str; 8] = [
+    "FI-MORL",
+    "FI-MORL-S",
+    "FI-SORL",
+    "DQN",
+    "MO-DQN",
+    "PPO",
+    "AC",
+    "VPG",
+];
+
 /// The text of `experiments/smoke.toml` with other `methods` (a TOML array) and `episodes`, on
 /// the coarse 5 ms variant of the model (`[physics]`): for tests of files and processes, which
 /// need neither learning nor converged physics.

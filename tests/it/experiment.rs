@@ -240,19 +240,7 @@ fn results_folder_has_the_documented_schema() {
         .step_by(4)
         .map(|m| m.unwrap())
         .collect();
-    assert_eq!(
-        methods,
-        [
-            "FI-MORL",
-            "FI-MORL-S",
-            "FI-SORL",
-            "DQN",
-            "MO-DQN",
-            "PPO",
-            "AC",
-            "VPG"
-        ]
-    );
+    assert_eq!(methods, crate::common::SMOKE_METHODS);
     assert!(table4
         .column("n_seeds")
         .unwrap()

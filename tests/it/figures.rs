@@ -231,16 +231,7 @@ fn each_method_scenario_and_phase_has_a_gait_animation() {
     use polars::prelude::{ParquetReader, SerReader};
     let poses = std::fs::File::open(results().join("poses.parquet")).unwrap();
     let poses = ParquetReader::new(poses).finish().unwrap();
-    for method in [
-        "FI-MORL",
-        "FI-MORL-S",
-        "FI-SORL",
-        "DQN",
-        "MO-DQN",
-        "PPO",
-        "AC",
-        "VPG",
-    ] {
+    for method in crate::common::SMOKE_METHODS {
         for scenario in ["to_0.9", "to_0.1"] {
             for phase in ["before", "after"] {
                 let svg = svg(&format!("anim_{method}_{scenario}_{phase}"));
