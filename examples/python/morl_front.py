@@ -2,7 +2,14 @@
 evaluated at the weights of snakegait's `front.csv`, measured with snakegait's hypervolume.
 
     python examples/python/morl_front.py [--config experiments/weight_change.toml] \
-        [--slots 20000] [--seed 0] [--set KEY=VALUE ...]
+        [--slots 20000 | --schedule 0.5:500,0.9:500] [--seed 0] [--set KEY=VALUE ...]
+
+Without `--schedule` Envelope trains as its paper does, on a random weight per episode, for
+`--slots` slots. With `--schedule W:EPISODES,...` it trains like snakegait's runner, at each
+phase's weight for that many episodes, evaluating its greedy policy at the phase's weight every
+`--greedy-every` episodes; each phase after the first reports its episodes to the oracle by the
+rule of `episodes_to_oracle` (docs/DESIGN.md: the first window of `--hold` evaluations whose mean
+is within `--tolerance` of the best constant action's U), and every phase its front.
 
 Envelope is trained offline (`log=False`: morl-baselines' wandb set-up forces online mode) with
 snakegait's `[dqn]` network size, discount and exploration schedule. Afterwards each front weight
@@ -44,10 +51,69 @@ def greedy_point(agent, env, w):
             return sums / slots, slots
 
 
+def front_of(agent, env, weights):
+    front = []
+    for w in weights:
+        (f_p, f_v), slots = greedy_point(agent, env, w)
+        front.append({"w": w, "f_p": f_p, "f_v": f_v, "return_u": w * f_p + (1 - w) * f_v, "slots": slots})
+    return front, snakegait.hypervolume([(p["f_p"], p["f_v"]) for p in front])
+
+
+def episodes_to_oracle(evaluations, oracle_u, tolerance, hold, phase_episodes):
+    """snakegait's rule (src/report/stats.rs): (episodes, censored)."""
+    for j in range(len(evaluations) - hold + 1):
+        window = [u for _, u in evaluations[j : j + hold]]
+        if sum(window) / hold >= oracle_u - tolerance:
+            return evaluations[j][0], False
+    return phase_episodes, True
+
+
+def run_schedule(agent, env, evaluation, args):
+    constants = [evaluation.constant_action_episode(a) for a in range(evaluation.action_space.n)]
+    phases = []
+    started = time.perf_counter()
+    for index, phase in enumerate(args.schedule.split(",")):
+        w, episodes = float(phase.split(":")[0]), int(phase.split(":")[1])
+        weight = np.array([w, 1.0 - w], dtype=np.float32)
+        oracle_u = max(w * c["f_p"] + (1 - w) * c["f_v"] for c in constants)
+        evaluations = []
+        for done in range(args.greedy_every, episodes + 1, args.greedy_every):
+            agent.train(
+                total_timesteps=10**9,
+                total_episodes=args.greedy_every,
+                weight=weight,
+                reset_num_timesteps=index == 0 and done == args.greedy_every,
+                eval_env=None,
+            )
+            (f_p, f_v), _ = greedy_point(agent, evaluation, w)
+            evaluations.append((done, w * f_p + (1 - w) * f_v))
+        front, hv = front_of(agent, evaluation, front_weights(args.config))
+        to, censored = episodes_to_oracle(evaluations, oracle_u, args.tolerance, args.hold, episodes)
+        phases.append(
+            {
+                "w": w,
+                "episodes": episodes,
+                "oracle_u": oracle_u,
+                "greedy_return_u": evaluations[-1][1],
+                "episodes_to_oracle": None if index == 0 else to,
+                "censored": censored,
+                "hypervolume": hv,
+                "slots_so_far": int(agent.global_step),
+                "evaluations": evaluations,
+                "front": front,
+            }
+        )
+    return phases, time.perf_counter() - started
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--config", default=None)
     parser.add_argument("--slots", type=int, default=20_000)
+    parser.add_argument("--schedule", default=None)
+    parser.add_argument("--greedy-every", type=int, default=50)
+    parser.add_argument("--tolerance", type=float, default=0.02)
+    parser.add_argument("--hold", type=int, default=5)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--set", action="append", default=[])
     args = parser.parse_args()
@@ -70,14 +136,15 @@ def main():
         seed=args.seed,
         device="cpu",
     )
+    evaluation = snakegait.MOSnakeGaitEnv(config=args.config, **settings)
+    if args.schedule is not None:
+        phases, wall_s = run_schedule(agent, env, evaluation, args)
+        print(json.dumps({"agent": "Envelope (morl-baselines)", "seed": args.seed, "wall_s": wall_s, "phases": phases}), flush=True)
+        return
     started = time.perf_counter()
     agent.train(total_timesteps=args.slots, eval_env=None)
     wall_s = time.perf_counter() - started
-    evaluation = snakegait.MOSnakeGaitEnv(config=args.config, **settings)
-    front = []
-    for w in front_weights(args.config):
-        (f_p, f_v), slots = greedy_point(agent, evaluation, w)
-        front.append({"w": w, "f_p": f_p, "f_v": f_v, "return_u": w * f_p + (1 - w) * f_v, "slots": slots})
+    front, hv = front_of(agent, evaluation, front_weights(args.config))
     constants = [evaluation.constant_action_episode(a) for a in range(evaluation.action_space.n)]
     print(
         json.dumps(
@@ -86,7 +153,7 @@ def main():
                 "seed": args.seed,
                 "slots": args.slots,
                 "wall_s": wall_s,
-                "hypervolume": snakegait.hypervolume([(p["f_p"], p["f_v"]) for p in front]),
+                "hypervolume": hv,
                 "constant_hypervolume": snakegait.hypervolume([(c["f_p"], c["f_v"]) for c in constants]),
                 "front": front,
             }
