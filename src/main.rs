@@ -3,7 +3,7 @@
 
 use clap::{Args, Parser, Subcommand};
 use snakegait::env::{EnvConfig, SnakeEnv};
-use snakegait::experiment::RunOptions;
+use snakegait::experiment::{MergeTarget, RunOptions};
 use snakegait::mujoco::{self, Model, ObjectKind};
 use snakegait::robot::{Serpenoid, N_JOINTS};
 use snakegait::{report, Error, Result};
@@ -63,13 +63,21 @@ enum Command {
         /// A results folder written by `snakegait run`.
         results_dir: PathBuf,
     },
-    /// Join the partial folders of `run --shard I/N` into one results folder.
+    /// Join the partial folders of `run --shard I/N` into one results folder; with --config,
+    /// also finished results folders and runs of configs that differ in methods or seeds.
     Merge {
         /// The results folder to write.
         out: PathBuf,
-        /// The shards' partial folders.
+        /// The shards' partial folders (with --config: also results folders).
         #[arg(required = true)]
-        partials: Vec<PathBuf>,
+        inputs: Vec<PathBuf>,
+        /// The merged run's config, when the inputs' configs differ from it in methods, seeds or
+        /// the report's own settings (their other tasks are dropped).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Override a key of --config (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE", requires = "config")]
+        set: Vec<String>,
     },
     /// Run one constant gait and write its per-slot CSV.
     Rollout {
@@ -178,16 +186,26 @@ fn main() -> ExitCode {
 fn run(command: Command) -> Result<()> {
     match command {
         Command::Run(args) => experiment(&args),
-        Command::Merge { out, partials } => {
-            let summary = snakegait::experiment::merge(&out, &partials)?;
+        Command::Merge {
+            out,
+            inputs,
+            config,
+            set,
+        } => {
+            let target = config.map(|config_file| MergeTarget {
+                config_file,
+                overrides: set,
+            });
+            let summary = snakegait::experiment::merge(&out, &inputs, target.as_ref())?;
             if let Some(table4) = &summary.table4 {
                 print!("{}", report::tables::format_table4(table4)?);
             }
             eprintln!(
-                "results in {} ({} tasks from {} partial folders)",
+                "results in {} ({} tasks from {} inputs, {} dropped)",
                 summary.out_dir.display(),
                 summary.tasks_resumed,
-                partials.len()
+                inputs.len(),
+                summary.tasks_dropped
             );
             Ok(())
         }
@@ -312,13 +330,14 @@ fn experiment(cli: &RunArgs) -> Result<()> {
         print!("{}", report::tables::format_table4(table4)?);
     }
     eprintln!(
-        "{} in {} ({:.1} s, {} threads, {} tasks run, {} resumed)",
+        "{} in {} ({:.1} s, {} threads, {} tasks run, {} resumed, {} dropped)",
         if shard.is_some() { "shard" } else { "results" },
         summary.out_dir.display(),
         summary.wall_s,
         summary.threads,
         summary.tasks_run,
-        summary.tasks_resumed
+        summary.tasks_resumed,
+        summary.tasks_dropped
     );
     Ok(())
 }

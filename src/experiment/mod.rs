@@ -21,7 +21,7 @@ use std::sync::Arc;
 #[cfg(feature = "report")]
 mod pipeline;
 #[cfg(feature = "report")]
-pub use pipeline::{merge, run, RunOptions, RunSummary};
+pub use pipeline::{merge, run, MergeTarget, RunOptions, RunSummary};
 
 /// The most worker threads a run accepts (more than this many cores is a typo, not a machine).
 pub(crate) const MAX_THREADS: usize = 256;

@@ -10,7 +10,8 @@ use crate::records::io::{
     diagnostics_frame, episodes_frame, front_frame, oracle_frame, poses_frame, read_episodes,
     read_front, read_optional_diagnostics, read_oracle, read_poses,
 };
-use crate::records::{Method, RunDescription, RunRecords};
+use crate::records::manifest::RunInfo;
+use crate::records::{Method, OracleRecord, RunDescription, RunRecords};
 use crate::report::files::parquet_bytes;
 use serde_json::Value;
 use std::io::Write;
@@ -57,6 +58,15 @@ fn may_differ(key: &str, used: &[Method]) -> bool {
             && !used.iter().any(|m| method_sections(*m).contains(&section)))
 }
 
+/// The keys in which two identities differ that [`may_differ`] does not allow, given the methods
+/// `used` by the tasks that would be reused.
+pub(crate) fn refused_keys(old: &Value, new: &Value, used: &[Method]) -> Vec<String> {
+    differing_keys(old, new)
+        .into_iter()
+        .filter(|key| !may_differ(key, used))
+        .collect()
+}
+
 /// The config sections holding `method`'s hyperparameters.
 pub(crate) fn method_sections(method: Method) -> &'static [&'static str] {
     match method {
@@ -81,7 +91,7 @@ pub struct Shard {
 const LOCK: &str = "lock";
 const IDENTITY: &str = "run.json";
 const TASKS: &str = "tasks";
-pub(crate) const ORACLE: &str = "oracle.parquet";
+const ORACLE: &str = "oracle.parquet";
 
 /// A locked partial folder. The lock is an exclusive `flock` on `<dir>/lock`, held for as long
 /// as this value lives: exactly one of any number of simultaneous starts gets it, and the kernel
@@ -223,11 +233,7 @@ impl Partial {
         let identity = serde_json::to_value(identity)?;
         match existing {
             Some(old) if resume => {
-                let used = self.finished_methods();
-                let refused: Vec<String> = differing_keys(&old, &identity)
-                    .into_iter()
-                    .filter(|key| !may_differ(key, &used))
-                    .collect();
+                let refused = refused_keys(&old, &identity, &self.finished_methods());
                 if !refused.is_empty() {
                     return Err(Error::Results {
                         path: path.clone(),
@@ -292,51 +298,12 @@ impl Partial {
     }
 
     /// Takes a finished results folder's records as this folder's finished tasks, with the
-    /// identity they were computed under, so that `--resume` can extend a finished run. Each
-    /// task's records are those of its method, seed and scenarios (poses: seed 0's).
-    pub(crate) fn adopt(&self, results: &crate::report::ResultsFolder) -> Result<()> {
-        let manifest = &results.manifest;
-        let config: super::config::ExperimentConfig =
-            serde_json::from_value(manifest.config.clone()).map_err(|err| Error::Results {
-                path: self.dir.clone(),
-                message: format!("the results folder's manifest config: {err}"),
-            })?;
-        let identity = RunIdentity {
-            config,
-            shard: None,
-            model_fnv1a: manifest.info.model_fnv1a.clone().unwrap_or_default(),
-        };
+    /// identity they were computed under, so that `--resume` can extend a finished run.
+    pub(crate) fn adopt(&self, dir: &Path, results: &crate::report::ResultsFolder) -> Result<()> {
+        let identity = identity_of_results(dir, results)?;
         self.claim(&identity, false)?;
-        let run = &manifest.records;
-        let records = &results.records;
-        for task in super::runner::tasks(&identity.config) {
-            let mine = |method: Method, seed: u32, scenario: usize| {
-                method == task.method && seed == task.seed && task.group.contains(&scenario)
-            };
-            let owned = RunRecords {
-                episodes: (records.episodes.iter())
-                    .filter(|r| mine(r.method, r.seed, r.scenario))
-                    .cloned()
-                    .collect(),
-                greedy: (records.greedy.iter())
-                    .filter(|r| mine(r.method, r.seed, r.scenario))
-                    .cloned()
-                    .collect(),
-                front: (records.front.iter())
-                    .filter(|r| mine(r.method, r.seed, r.scenario))
-                    .cloned()
-                    .collect(),
-                poses: (records.poses.iter())
-                    .filter(|r| mine(r.method, 0, r.scenario))
-                    .cloned()
-                    .collect(),
-                diagnostics: (records.diagnostics.iter())
-                    .filter(|r| mine(r.method, r.seed, r.scenario))
-                    .cloned()
-                    .collect(),
-                oracle: Vec::new(),
-            };
-            self.save_task(&task.id(&identity.config), run, &owned)?;
+        for (id, records) in tasks_of_results(&identity, results) {
+            self.save_task(&id, &results.manifest.records, &records)?;
         }
         Ok(())
     }
@@ -347,7 +314,9 @@ impl Partial {
         if std::fs::symlink_metadata(&path).is_err() {
             return Err(Error::Results {
                 path: dir.to_path_buf(),
-                message: format!("not a snakegait partial folder (no {IDENTITY})"),
+                message: format!(
+                    "not a snakegait partial or results folder (no {IDENTITY} or manifest.json)"
+                ),
             });
         }
         let text = crate::records::io::read_regular_to_string(&path)?;
@@ -387,7 +356,7 @@ impl Partial {
     }
 
     /// The finished tasks found in partial folder `dir`, by id.
-    pub(crate) fn tasks_in(dir: &Path, run: &RunDescription) -> Result<Vec<(String, RunRecords)>> {
+    fn tasks_in(dir: &Path, run: &RunDescription) -> Result<Vec<(String, RunRecords)>> {
         let tasks = dir.join(TASKS);
         let Ok(entries) = std::fs::read_dir(&tasks) else {
             return Ok(Vec::new());
@@ -428,14 +397,6 @@ impl Partial {
         crate::report::write_atomically(&path, &parquet_bytes(&mut oracle_frame(&records.oracle)?)?)
     }
 
-    /// The oracle saved in partial folder `dir`.
-    pub(crate) fn oracle_in(dir: &Path) -> Result<RunRecords> {
-        Ok(RunRecords {
-            oracle: read_oracle(&dir.join(ORACLE))?,
-            ..RunRecords::default()
-        })
-    }
-
     /// Where the results folder is staged before it is renamed into place.
     pub(crate) fn staging(&self) -> PathBuf {
         self.dir.join("final")
@@ -446,6 +407,148 @@ impl Partial {
         let dir = self.dir.clone();
         std::fs::remove_dir_all(&dir).map_err(io(&dir))
     }
+}
+
+/// One input of `merge`: a finished shard's partial folder or a finished results folder (README,
+/// "Long runs").
+pub(crate) struct MergeInput {
+    /// The folder.
+    pub(crate) dir: PathBuf,
+    /// The run it belongs to.
+    pub(crate) identity: RunIdentity,
+    /// Its calibration and physics (a shard's `info.json`, a results folder's manifest).
+    pub(crate) info: RunInfo,
+    /// A results folder's contents, read once.
+    results: Option<crate::report::ResultsFolder>,
+}
+
+impl MergeInput {
+    /// Reads what `dir` is: a results folder if it has a manifest, else a shard's partial folder,
+    /// which must have finished (its `info.json` exists).
+    pub(crate) fn open(dir: &Path) -> Result<MergeInput> {
+        if crate::report::ResultsFolder::is_results_folder(dir) {
+            let results = crate::report::ResultsFolder::read(dir)?;
+            return Ok(MergeInput {
+                dir: dir.to_path_buf(),
+                identity: identity_of_results(dir, &results)?,
+                info: results.manifest.info.clone(),
+                results: Some(results),
+            });
+        }
+        let identity = Partial::identity_of(dir)?;
+        let path = dir.join("info.json");
+        if std::fs::symlink_metadata(&path).is_err() {
+            return Err(Error::Results {
+                path: dir.to_path_buf(),
+                message: "the shard has not finished (no info.json)".into(),
+            });
+        }
+        let text = crate::records::io::read_regular_to_string(&path)?;
+        let info = serde_json::from_str(&text).map_err(|err| Error::Results {
+            path,
+            message: crate::error::one_line(&err.to_string()),
+        })?;
+        Ok(MergeInput {
+            dir: dir.to_path_buf(),
+            identity,
+            info,
+            results: None,
+        })
+    }
+
+    /// The file that says which run it belongs to (for a message).
+    pub(crate) fn identity_file(&self) -> PathBuf {
+        self.dir.join(match self.results {
+            Some(_) => "manifest.json",
+            None => IDENTITY,
+        })
+    }
+
+    /// The file that holds its calibration and physics (for a message).
+    pub(crate) fn info_file(&self) -> PathBuf {
+        self.dir.join(match self.results {
+            Some(_) => "manifest.json",
+            None => "info.json",
+        })
+    }
+
+    /// The oracle it holds, and the file it came from (for a message).
+    pub(crate) fn oracle(&self) -> Result<(Vec<OracleRecord>, PathBuf)> {
+        let path = self.dir.join(ORACLE);
+        let oracle = match &self.results {
+            Some(results) => results.records.oracle.clone(),
+            None => read_oracle(&path)?,
+        };
+        Ok((oracle, path))
+    }
+
+    /// Its finished tasks, by id (a shard's read with `run`, the merged run's description).
+    pub(crate) fn tasks(&self, run: &RunDescription) -> Result<Vec<(String, RunRecords)>> {
+        match &self.results {
+            Some(results) => Ok(tasks_of_results(&self.identity, results)),
+            None => Partial::tasks_in(&self.dir, run),
+        }
+    }
+}
+
+/// The identity a finished results folder was computed under (its manifest's config and model
+/// fingerprint; no shard).
+pub(crate) fn identity_of_results(
+    dir: &Path,
+    results: &crate::report::ResultsFolder,
+) -> Result<RunIdentity> {
+    let manifest = &results.manifest;
+    let config = serde_json::from_value(manifest.config.clone()).map_err(|err| Error::Results {
+        path: dir.join("manifest.json"),
+        message: format!("its config: {}", crate::error::one_line(&err.to_string())),
+    })?;
+    Ok(RunIdentity {
+        config,
+        shard: None,
+        model_fnv1a: manifest.info.model_fnv1a.clone().unwrap_or_default(),
+    })
+}
+
+/// A finished results folder's records split into the tasks of the config it was computed
+/// under, by id: each task's records are those of its method, seed and scenarios (poses: seed
+/// 0's).
+pub(crate) fn tasks_of_results(
+    identity: &RunIdentity,
+    results: &crate::report::ResultsFolder,
+) -> Vec<(String, RunRecords)> {
+    let records = &results.records;
+    super::runner::tasks(&identity.config)
+        .into_iter()
+        .map(|task| {
+            let mine = |method: Method, seed: u32, scenario: usize| {
+                method == task.method && seed == task.seed && task.group.contains(&scenario)
+            };
+            let owned = RunRecords {
+                episodes: (records.episodes.iter())
+                    .filter(|r| mine(r.method, r.seed, r.scenario))
+                    .cloned()
+                    .collect(),
+                greedy: (records.greedy.iter())
+                    .filter(|r| mine(r.method, r.seed, r.scenario))
+                    .cloned()
+                    .collect(),
+                front: (records.front.iter())
+                    .filter(|r| mine(r.method, r.seed, r.scenario))
+                    .cloned()
+                    .collect(),
+                poses: (records.poses.iter())
+                    .filter(|r| mine(r.method, 0, r.scenario))
+                    .cloned()
+                    .collect(),
+                diagnostics: (records.diagnostics.iter())
+                    .filter(|r| mine(r.method, r.seed, r.scenario))
+                    .cloned()
+                    .collect(),
+                oracle: Vec::new(),
+            };
+            (task.id(&identity.config), owned)
+        })
+        .collect()
 }
 
 /// The dotted paths of the values that differ between two identities, down to the leaves of

@@ -3,7 +3,7 @@
 
 use super::calibration::ActionSummary;
 use super::config::ExperimentConfig;
-use super::partial::{self, Partial};
+use super::partial::{self, MergeInput, Partial};
 use super::runner::{self, Task};
 use super::{estimate, prepare, threads};
 use crate::env::Normalization;
@@ -12,7 +12,7 @@ use crate::records::io::frame;
 use crate::records::manifest::{
     CalibratedAction, Calibration, Manifest, PhysicsInfo, RunInfo, Versions, BUILD_COMMIT,
 };
-use crate::records::RunRecords;
+use crate::records::{Method, RunRecords};
 use crate::report::{self, files, OutputFile};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use polars::prelude::{Column, DataFrame};
@@ -48,8 +48,10 @@ pub struct RunSummary {
     pub threads: usize,
     /// Tasks computed by this process, and tasks found finished (resumed).
     pub tasks_run: usize,
-    /// Tasks a resumed run found finished.
+    /// Tasks a resumed run found finished (`merge`: the tasks it took).
     pub tasks_resumed: usize,
+    /// Finished tasks found but no longer in the config, hence left out.
+    pub tasks_dropped: usize,
 }
 /// Refuses an output location that is a file or a folder snakegait did not write (it is left
 /// untouched); an empty folder, a results folder (replaced at the end) or, for a shard, a partial
@@ -173,7 +175,7 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
     // goes again if the new config is refused (the results folder is never touched then)
     let claimed = if extending {
         report::ResultsFolder::read(&out_dir)
-            .and_then(|results| partial.adopt(&results))
+            .and_then(|results| partial.adopt(&out_dir, &results))
             .and_then(|()| partial.claim(&identity, true))
     } else {
         partial.claim(&identity, options.resume)
@@ -219,7 +221,9 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
     let mine_ids: Vec<String> = mine.iter().map(|t| t.id(&config)).collect();
     // a finished task of a method or seed the config no longer has is dropped
     let mut finished = partial.finished(&run)?;
+    let found = finished.len();
     finished.retain(|(id, _)| mine_ids.contains(id));
+    let tasks_dropped = found - finished.len();
     let done_ids: Vec<&String> = finished.iter().map(|(id, _)| id).collect();
     let todo: Vec<Task> = mine
         .iter()
@@ -308,6 +312,7 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
             threads,
             tasks_run,
             tasks_resumed,
+            tasks_dropped,
         });
     }
     let manifest = manifest(&config, info, threads, wall_s)?;
@@ -319,6 +324,7 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         threads,
         tasks_run,
         tasks_resumed,
+        tasks_dropped,
     })
 }
 
@@ -349,101 +355,141 @@ fn to_json(value: &impl serde::Serialize) -> Result<String> {
     Ok(serde_json::to_string_pretty(value)?)
 }
 
-/// `snakegait merge OUT PARTIAL...`: checks that the partial folders come from the same config and
-/// shard count and hold every task exactly once, then writes the results folder `out`.
-pub fn merge(out_dir: &Path, partials: &[PathBuf]) -> Result<RunSummary> {
+/// The config `merge` writes when its inputs come from different configs (`--config`, `--set`).
+#[derive(Debug, Clone, Default)]
+pub struct MergeTarget {
+    /// The config file.
+    pub config_file: PathBuf,
+    /// `--set KEY=VALUE` overrides.
+    pub overrides: Vec<String>,
+}
+
+/// `snakegait merge OUT INPUT...`: joins finished shards' partial folders into the results folder
+/// `out_dir`. Without `target`, every input must come from the same config and shard count. With
+/// it, an input may also be a finished results folder and may differ from the target config as
+/// `--resume` allows (methods, seeds, the report's own settings but `oracle_starts`, which the
+/// inputs' oracle was computed with, and the sections of methods the two do not share); its
+/// tasks no longer in the target are dropped, and a task found twice is taken once if both copies
+/// hold the same records. Without a target every task must be found exactly once; either way
+/// every task of the merged config must be found, and every input's calibration, physics and
+/// oracle must equal the first's.
+pub fn merge(
+    out_dir: &Path,
+    inputs: &[PathBuf],
+    target: Option<&MergeTarget>,
+) -> Result<RunSummary> {
     let started = Instant::now();
-    let Some(first) = partials.first() else {
+    let Some(first_dir) = inputs.first() else {
         return Err(crate::invalid!(
-            "PARTIAL",
+            "INPUT",
             "none",
             "name the shards' partial folders"
         ));
     };
-    let identity = Partial::identity_of(first)?;
-    let config = identity.config.clone();
-    let mut info = shard_info(first)?;
-    let run = config.describe(info.calibration.normalization.joint_p_max_w)?;
+    let first = MergeInput::open(first_dir)?;
+    let (merged, config_file, overrides) = match target {
+        Some(t) => (
+            identity(&ExperimentConfig::load(&t.config_file, &t.overrides)?, None)?,
+            t.config_file.display().to_string(),
+            t.overrides.clone(),
+        ),
+        None => (
+            partial::RunIdentity {
+                shard: None,
+                ..first.identity.clone()
+            },
+            first.info.config_file.clone(),
+            first.info.overrides.clone(),
+        ),
+    };
+    let config = &merged.config;
+    let run = config.describe(first.info.calibration.normalization.joint_p_max_w)?;
     run.validate().map_err(|err| Error::Results {
-        path: first.join("run.json"),
+        path: match target {
+            Some(t) => t.config_file.clone(),
+            None => first.identity_file(),
+        },
         message: err.to_string(),
     })?;
-    let expected = partial::ids(&runner::tasks(&config), &config);
-    let mut seen: Vec<(String, PathBuf)> = Vec::new();
-    let mut records = Partial::oracle_in(first)?;
+    let expected = partial::ids(&runner::tasks(config), config);
+    let (oracle, _) = first.oracle()?;
+    let mut records = RunRecords {
+        oracle,
+        ..RunRecords::default()
+    };
+    let mut seen: Vec<(String, PathBuf, RunRecords)> = Vec::new();
+    let mut dropped = 0;
     let mut physics_steps = 0;
-    for dir in partials {
-        let other = Partial::identity_of(dir)?;
-        let count = |i: &partial::RunIdentity| i.shard.map(|s| s.count);
-        if other.config != identity.config || count(&other) != count(&identity) {
-            let as_json = |i: &partial::RunIdentity| serde_json::to_value(i).unwrap_or_default();
-            let mut keys = partial::differing_keys(&as_json(&identity), &as_json(&other));
-            keys.retain(|k| k != "shard" || count(&other) != count(&identity));
+    for (index, dir) in inputs.iter().enumerate() {
+        let opened;
+        let input = if index == 0 {
+            &first
+        } else {
+            opened = MergeInput::open(dir)?;
+            &opened
+        };
+        let refused = if target.is_some() {
+            refused_for_merge(&input.identity, &merged)?
+        } else {
+            refused_for_shard(&input.identity, &first.identity)?
+        };
+        if !refused.is_empty() {
             return Err(Error::Results {
                 path: dir.clone(),
-                message: format!(
-                    "comes from a different run than {} ({} differ)",
-                    first.display(),
-                    keys.join(", ")
-                ),
-            });
-        }
-        let other_info = shard_info(dir)?;
-        let integration = |i: &RunInfo| {
-            i.physics
-                .as_ref()
-                .map(|p| (p.timestep_s.to_bits(), p.integrator.clone()))
-        };
-        for (key, differs) in [
-            ("calibration", other_info.calibration != info.calibration),
-            (
-                "physics (timestep, integrator)",
-                integration(&other_info) != integration(&info),
-            ),
-        ] {
-            if differs {
-                return Err(Error::Results {
-                    path: dir.join("info.json"),
-                    message: format!(
-                        "its {key} differs from {}'s (a shard of another model or build)",
-                        first.display()
+                message: match target {
+                    Some(t) => format!(
+                        "does not fit the config {}: {} differ (only methods, seeds and the report's own settings but oracle_starts may)",
+                        t.config_file.display(),
+                        refused.join(", ")
                     ),
-                });
-            }
-        }
-        physics_steps += other_info.physics.as_ref().map_or(0, |p| p.physics_steps);
-        if Partial::oracle_in(dir)?.oracle != records.oracle {
-            return Err(Error::Results {
-                path: dir.join(partial::ORACLE),
-                message: format!("differs from {}'s oracle", first.display()),
+                    None => format!(
+                        "comes from a different run than {} ({} differ; merge --config CONFIG joins runs that differ in methods or seeds)",
+                        first_dir.display(),
+                        refused.join(", ")
+                    ),
+                },
             });
         }
-        for (id, task) in Partial::tasks_in(dir, &run)? {
-            if let Some((_, earlier)) = seen.iter().find(|(seen_id, _)| *seen_id == id) {
-                return Err(Error::Results {
-                    path: dir.clone(),
-                    message: format!("task {id} is also in {}", earlier.display()),
-                });
+        check_same_build(input, &first)?;
+        physics_steps += input.info.physics.as_ref().map_or(0, |p| p.physics_steps);
+        for (id, task) in input.tasks(&run)? {
+            if !expected.contains(&id) {
+                dropped += 1;
+                continue;
             }
-            seen.push((id, dir.clone()));
-            records.extend(task);
+            match seen.iter().find(|(seen_id, _, _)| *seen_id == id) {
+                // a task computed twice (a seed added on shards that recompute the old ones) is
+                // taken once if both copies agree
+                Some((_, _, earlier)) if target.is_some() && *earlier == task => {}
+                Some((_, earlier, _)) => {
+                    return Err(Error::Results {
+                        path: dir.clone(),
+                        message: match target {
+                            None => format!("task {id} is also in {}", earlier.display()),
+                            Some(_) => format!(
+                            "task {id} is also in {}, with other records (another build or model)",
+                            earlier.display()
+                        ),
+                        },
+                    })
+                }
+                None => seen.push((id, dir.clone(), task)),
+            }
         }
     }
-    let found: Vec<String> = seen.into_iter().map(|(id, _)| id).collect();
-    let (missing, foreign) = partial::missing_and_foreign(&expected, &found);
-    if let Some(id) = foreign.first() {
-        return Err(Error::Results {
-            path: first.clone(),
-            message: format!("task {id} does not belong to this config"),
-        });
+    let mut found = Vec::new();
+    for (id, _, task) in seen {
+        found.push(id);
+        records.extend(task);
     }
+    let (missing, _) = partial::missing_and_foreign(&expected, &found);
     if !missing.is_empty() {
         return Err(Error::Results {
             path: out_dir.to_path_buf(),
             message: format!(
-                "the partial folders miss {} task(s), e.g. {} (a shard missing or unfinished)",
+                "the inputs miss {} task(s) of the merged config: {} (a shard missing or unfinished, or a method or seed no input has)",
                 missing.len(),
-                missing[0]
+                task_list(&missing.iter().collect::<Vec<_>>())
             ),
         });
     }
@@ -451,13 +497,17 @@ pub fn merge(out_dir: &Path, partials: &[PathBuf]) -> Result<RunSummary> {
     partial::refuse_inside_partial(out_dir)?;
     check_output(out_dir, false)?;
     let partial = Partial::open(&partial::beside(out_dir)?)?;
-    partial.claim(&identity, false)?;
+    partial.claim(&merged, false)?;
+    let mut info = first.info.clone();
     if let Some(physics) = &mut info.physics {
         physics.physics_steps = physics_steps;
     }
-    info.merged_from = Some(partials.iter().map(|p| p.display().to_string()).collect());
+    info.config_file = config_file;
+    info.overrides = overrides;
+    info.model_fnv1a = Some(merged.model_fnv1a.clone());
+    info.merged_from = Some(inputs.iter().map(|p| p.display().to_string()).collect());
     let wall_s = started.elapsed().as_secs_f64();
-    let manifest = manifest(&config, info, 0, wall_s)?;
+    let manifest = manifest(config, info, 0, wall_s)?;
     let table4 = finish(out_dir, partial, &records, &manifest)?;
     Ok(RunSummary {
         out_dir: out_dir.to_path_buf(),
@@ -466,23 +516,88 @@ pub fn merge(out_dir: &Path, partials: &[PathBuf]) -> Result<RunSummary> {
         threads: 0,
         tasks_run: 0,
         tasks_resumed: found.len(),
+        tasks_dropped: dropped,
     })
 }
 
-/// A finished shard's `info.json` (calibration, physics), read as a regular file.
-fn shard_info(dir: &Path) -> Result<RunInfo> {
-    let path = dir.join("info.json");
-    if std::fs::symlink_metadata(&path).is_err() {
+/// What a shard differs in from the first shard of a merge without a target config: any config
+/// key, or the shard count.
+fn refused_for_shard(
+    shard: &partial::RunIdentity,
+    first: &partial::RunIdentity,
+) -> Result<Vec<String>> {
+    let count = |i: &partial::RunIdentity| i.shard.map(|s| s.count);
+    if shard.config == first.config
+        && shard.model_fnv1a == first.model_fnv1a
+        && count(shard) == count(first)
+    {
+        return Ok(Vec::new());
+    }
+    let mut keys =
+        partial::differing_keys(&serde_json::to_value(first)?, &serde_json::to_value(shard)?);
+    keys.retain(|k| k != "shard" || count(shard) != count(first));
+    Ok(keys)
+}
+
+/// What an input differs in from the merged run beyond what `--resume` allows, given the methods
+/// both have; `report.oracle_starts` too, because the merged oracle is the inputs'.
+fn refused_for_merge(
+    input: &partial::RunIdentity,
+    merged: &partial::RunIdentity,
+) -> Result<Vec<String>> {
+    let has = |i: &partial::RunIdentity, m: &Method| i.config.methods.iter().any(|n| n == m.name());
+    let shared: Vec<Method> = (Method::ALL.into_iter())
+        .filter(|m| has(input, m) && has(merged, m))
+        .collect();
+    let as_run = |i: &partial::RunIdentity| {
+        serde_json::to_value(partial::RunIdentity {
+            shard: None,
+            ..i.clone()
+        })
+    };
+    let mut keys = partial::refused_keys(&as_run(input)?, &as_run(merged)?, &shared);
+    if input.config.report.oracle_starts != merged.config.report.oracle_starts {
+        keys.push("config.report.oracle_starts".into());
+    }
+    Ok(keys)
+}
+
+/// Refuses an input of `merge` whose calibration, physics or oracle differ from the first's (a
+/// shard of another model or build).
+fn check_same_build(input: &MergeInput, first: &MergeInput) -> Result<()> {
+    let integration = |i: &RunInfo| {
+        i.physics
+            .as_ref()
+            .map(|p| (p.timestep_s.to_bits(), p.integrator.clone()))
+    };
+    for (key, differs) in [
+        (
+            "calibration",
+            input.info.calibration != first.info.calibration,
+        ),
+        (
+            "physics (timestep, integrator)",
+            integration(&input.info) != integration(&first.info),
+        ),
+    ] {
+        if differs {
+            return Err(Error::Results {
+                path: input.info_file(),
+                message: format!(
+                    "its {key} differs from {}'s (a shard of another model or build)",
+                    first.dir.display()
+                ),
+            });
+        }
+    }
+    let (oracle, path) = input.oracle()?;
+    if oracle != first.oracle()?.0 {
         return Err(Error::Results {
-            path: dir.to_path_buf(),
-            message: "the shard has not finished (no info.json)".into(),
+            path,
+            message: format!("differs from {}'s oracle", first.dir.display()),
         });
     }
-    let text = crate::records::io::read_regular_to_string(&path)?;
-    serde_json::from_str(&text).map_err(|err| Error::Results {
-        path,
-        message: crate::error::one_line(&err.to_string()),
-    })
+    Ok(())
 }
 
 /// The calibration's per-action means and the bounds in use, for the manifest.

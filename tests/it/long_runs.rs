@@ -352,6 +352,90 @@ fn a_finished_run_grows_by_the_new_tasks_only_and_equals_a_run_from_scratch() {
     assert_eq!(methods.len(), 2 * 2 * 2 * 30);
 }
 
+/// The `N tasks from K inputs, D dropped` counts of a merge's summary line.
+fn merge_counts(output: &Output) -> (usize, usize) {
+    let text = String::from_utf8_lossy(&output.stderr).into_owned();
+    let number_before = |word: &str| -> usize {
+        let at = text
+            .find(word)
+            .unwrap_or_else(|| panic!("no '{word}' in {text}"));
+        text[..at]
+            .split_whitespace()
+            .last()
+            .and_then(|n| n.trim_start_matches('(').parse().ok())
+            .unwrap_or_else(|| panic!("no count before '{word}' in {text}"))
+    };
+    (number_before(" tasks from"), number_before(" dropped"))
+}
+
+#[test]
+fn a_merge_with_a_config_adds_shards_of_new_methods_and_seeds_to_a_finished_run() {
+    let dir = scratch("merge_extend");
+    let (base, merged, fresh) = (dir.join("base"), dir.join("merged"), dir.join("fresh"));
+    let old = [r#"methods=["FI-MORL", "PPO"]"#, "seeds=1"];
+    let grown = [r#"methods=["FI-MORL", "FI-MORL-S", "PPO"]"#, "seeds=2"];
+    let with_sets = |sets: &[&str], extra: &[&str]| -> Vec<String> {
+        let mut args: Vec<String> = sets
+            .iter()
+            .flat_map(|s| ["--set", s])
+            .map(String::from)
+            .collect();
+        args.extend(extra.iter().map(|s| s.to_string()));
+        args
+    };
+    let run_into = |out: &Path, sets: &[&str], extra: &[&str]| {
+        let args = with_sets(sets, extra);
+        ok(smoke(
+            out,
+            &args.iter().map(String::as_str).collect::<Vec<_>>(),
+        ));
+    };
+    run_into(&base, &old, &[]);
+    // the new method on two shards of a config that has only it; the new seed of the old
+    // methods on one shard, which recomputes seed 0 too (taken once: both copies agree)
+    let (method_0, method_1, seed) = (dir.join("m0"), dir.join("m1"), dir.join("s"));
+    let only_new = [r#"methods=["FI-MORL-S"]"#, "seeds=2"];
+    run_into(&method_0, &only_new, &["--shard", "0/2"]);
+    run_into(&method_1, &only_new, &["--shard", "1/2"]);
+    run_into(&seed, &[old[0], "seeds=2"], &["--shard", "0/1"]);
+    let merge = |sets: &[&str], inputs: &[&PathBuf]| {
+        let mut args = vec!["merge".to_string(), merged.display().to_string()];
+        args.extend(inputs.iter().map(|p| p.display().to_string()));
+        args.extend(["--config".to_string(), config().to_string()]);
+        args.extend(with_sets(sets, &[]));
+        snakegait(&args.iter().map(String::as_str).collect::<Vec<_>>())
+    };
+    let all = [&base, &method_0, &method_1, &seed];
+    // refused, naming the key or the missing tasks, and nothing written: another config without
+    // --config, a task input changed, the oracle's starts changed, a missing shard
+    let before = snapshot(&dir);
+    let mut plain = vec!["merge".to_string(), merged.display().to_string()];
+    plain.extend(all.iter().map(|p| p.display().to_string()));
+    assert_one_line_error(
+        &snakegait(&plain.iter().map(String::as_str).collect::<Vec<_>>()),
+        &["m0", "different run", "config.methods"],
+    );
+    let changed = [grown[0], grown[1], "tabular.alpha=0.2"];
+    assert_one_line_error(&merge(&changed, &all), &["base", "config.tabular.alpha"]);
+    let changed = [grown[0], grown[1], "report.oracle_starts=3"];
+    assert_one_line_error(
+        &merge(&changed, &all),
+        &["base", "config.report.oracle_starts"],
+    );
+    assert_one_line_error(
+        &merge(&grown, &[&base, &method_0, &seed]),
+        &["miss 1 task", "FI-MORL-S_seed1_group0"],
+    );
+    assert_eq!(snapshot(&dir), before, "a refused merge changed files");
+    // six tasks: two from the finished folder, two new-method shards, two new seeds
+    assert_eq!(merge_counts(&ok(merge(&grown, &all))), (6, 0));
+    run_into(&fresh, &grown, &[]);
+    assert_same_results(&merged, &fresh);
+    // a smaller config drops what it no longer has, and a results folder can be its own input
+    assert_eq!(merge_counts(&ok(merge(&old, &[&merged]))), (2, 4));
+    assert_same_results(&merged, &base);
+}
+
 #[test]
 fn a_kill_during_the_final_write_is_cleaned_up_by_the_next_run() {
     let dir = scratch("final-write");
