@@ -72,21 +72,32 @@ fn action_index(action: i64, actions: usize) -> Result<usize, Error> {
 type StepTuple<'py> = (Vec<f64>, f64, bool, bool, Bound<'py, PyDict>);
 
 /// The slot's `info` (README, "Python"): its physical quantities, fuzzy state and objectives.
+/// How an info field is read off a step.
+type StepField = fn(&Step) -> f64;
+
+/// The info fields that are one float per step: a single step's dict holds them with the
+/// slot, the joint powers, the fuzzy state and U; a vector step holds them (and the fuzzy state)
+/// as one array per key.
+const FLOAT_INFO: [(&str, StepField); 9] = [
+    ("t_end_s", |s| s.slot.t_end_s),
+    ("power_w", |s| s.slot.power_w),
+    ("velocity_mps", |s| s.slot.velocity_mps),
+    ("head_velocity_mps", |s| s.slot.head_velocity_mps),
+    ("com_velocity_mps", |s| s.slot.com_velocity_mps),
+    ("speed_eq10_mps", |s| s.slot.speed_eq10_mps),
+    ("progress_m", |s| s.slot.progress_m),
+    ("f_p", |s| s.objectives[0]),
+    ("f_v", |s| s.objectives[1]),
+];
+
 fn info<'py>(py: Python<'py>, step: &Step) -> PyResult<Bound<'py, PyDict>> {
     let info = PyDict::new(py);
-    let slot = &step.slot;
-    info.set_item("slot", slot.slot)?;
-    info.set_item("t_end_s", slot.t_end_s)?;
-    info.set_item("power_w", slot.power_w)?;
-    info.set_item("joint_power_w", slot.joint_power_w.to_vec())?;
-    info.set_item("velocity_mps", slot.velocity_mps)?;
-    info.set_item("head_velocity_mps", slot.head_velocity_mps)?;
-    info.set_item("com_velocity_mps", slot.com_velocity_mps)?;
-    info.set_item("speed_eq10_mps", slot.speed_eq10_mps)?;
-    info.set_item("progress_m", slot.progress_m)?;
+    info.set_item("slot", step.slot.slot)?;
+    info.set_item("joint_power_w", step.slot.joint_power_w.to_vec())?;
+    for (key, value) in FLOAT_INFO {
+        info.set_item(key, value(step))?;
+    }
     info.set_item("fuzzy_state", step.observation.state)?;
-    info.set_item("f_p", step.objectives[0])?;
-    info.set_item("f_v", step.objectives[1])?;
     info.set_item("reward_u", step.reward_u)?;
     Ok(info)
 }
@@ -336,20 +347,6 @@ impl VectorEnv {
     }
 }
 
-/// The info keys of a vector step, in the order of [`info`].
-const VECTOR_INFO_KEYS: [&str; 10] = [
-    "t_end_s",
-    "power_w",
-    "velocity_mps",
-    "head_velocity_mps",
-    "com_velocity_mps",
-    "speed_eq10_mps",
-    "progress_m",
-    "f_p",
-    "f_v",
-    "fuzzy_state",
-];
-
 impl VectorEnv {
     fn collect(&mut self, outcomes: Vec<Outcome>) -> VectorStep {
         let n = outcomes.len();
@@ -359,7 +356,10 @@ impl VectorEnv {
             vec![false; n],
             vec![false; n],
             vec![false; n],
-            VECTOR_INFO_KEYS.map(|k| (k, vec![0.0; n])).to_vec(),
+            (FLOAT_INFO.iter().map(|(key, _)| *key))
+                .chain(["fuzzy_state"])
+                .map(|key| (key, vec![0.0; n]))
+                .collect(),
         );
         for (i, outcome) in outcomes.into_iter().enumerate() {
             match outcome {
@@ -369,19 +369,8 @@ impl VectorEnv {
                     self.ended[i] = false;
                 }
                 Outcome::Stepped(step) => {
-                    let s = &step.slot;
-                    let values = [
-                        s.t_end_s,
-                        s.power_w,
-                        s.velocity_mps,
-                        s.head_velocity_mps,
-                        s.com_velocity_mps,
-                        s.speed_eq10_mps,
-                        s.progress_m,
-                        step.objectives[0],
-                        step.objectives[1],
-                        step.observation.state as f64,
-                    ];
+                    let values = (FLOAT_INFO.iter().map(|(_, value)| value(&step)))
+                        .chain([step.observation.state as f64]);
                     for ((_, column), value) in out.5.iter_mut().zip(values) {
                         column[i] = value;
                     }

@@ -438,6 +438,12 @@ fn bad_configs_are_rejected_with_key_and_value() {
         &[],
         &["seedz", "line 5"],
     );
+    // serde names the bad value only; the message adds the key on that line
+    assert_rejected(
+        &GOOD.replace("seeds = 1", "seeds = 1\nvelocity = \"sideways\""),
+        &[],
+        &["line 5 (velocity)", "sideways"],
+    );
     assert_rejected(
         &GOOD.replace("w = 0.9", "w = 1.5"),
         &[],

@@ -74,17 +74,54 @@ pub fn attribute(err: Error, file: &Path, overrides: &[String]) -> Error {
     }
 }
 
-/// A TOML syntax or schema error as one line with the line number, when the source text is known.
+/// A TOML syntax or schema error as one line with the line number, when the source text is known,
+/// and the dotted key assigned on that line (serde names the value, not the key).
 fn parse_error(path: &Path, text: &str, err: &toml::de::Error) -> Error {
-    let line = err
+    let at = err
         .span()
         .filter(|_| !text.is_empty())
-        .map(|span| text[..span.start.min(text.len())].matches('\n').count() + 1);
+        .map(|span| span.start.min(text.len()));
     Error::Config {
         file: path.to_path_buf(),
-        key: line.map_or_else(String::new, |l| format!("line {l}")),
+        key: at.map_or_else(String::new, |at| {
+            let line = text[..at].matches('\n').count() + 1;
+            match key_on_line(text, line) {
+                Some(key) => format!("line {line} ({key})"),
+                None => format!("line {line}"),
+            }
+        }),
         message: one_line(err.message()),
     }
+}
+
+/// The dotted key that line `line` (1-based) of a TOML text assigns, under the last `[table]` or
+/// `[[array]]` header above it; `None` for a line that assigns nothing.
+///
+/// ```
+/// # use snakegait::experiment::config::overrides::key_on_line;
+/// let text = "seeds = 2\n[mo_dqn]\n# a comment\nconditioned = \"yes\"\n";
+/// assert_eq!(key_on_line(text, 4).as_deref(), Some("mo_dqn.conditioned"));
+/// assert_eq!(key_on_line(text, 1).as_deref(), Some("seeds"));
+/// assert_eq!(key_on_line(text, 3), None);
+/// assert_eq!(key_on_line("[[scenarios]]\nname = 1\n", 2).as_deref(), Some("scenarios.name"));
+/// ```
+#[must_use]
+pub fn key_on_line(text: &str, line: usize) -> Option<String> {
+    let lines: Vec<&str> = text.lines().collect();
+    let (key, _) = lines.get(line.checked_sub(1)?)?.split_once('=')?;
+    let key = key.trim();
+    if key.is_empty() || key.starts_with('#') || key.starts_with('[') {
+        return None;
+    }
+    let table = lines[..line - 1].iter().rev().find_map(|l| {
+        let l = l.trim();
+        l.starts_with('[')
+            .then(|| l.trim_matches(['[', ']']).trim())
+    });
+    Some(match table {
+        Some(table) => format!("{table}.{key}"),
+        None => key.to_string(),
+    })
 }
 
 /// The config of a parsed (and overridden) table: scenario tables merged, the on-policy sections'
