@@ -148,14 +148,27 @@ impl<T: Copy> Replay<T> {
     }
 }
 
-/// One stored transition.
+/// One stored transition of a replay; `R` is its reward (DQN's U, MO-DQN's `[f_p, f_v]`).
 #[derive(Debug, Clone, Copy)]
-struct Stored {
-    observation: [f64; OBSERVATION_LEN],
-    action: usize,
-    reward: f64,
-    next: [f64; OBSERVATION_LEN],
-    terminal: bool,
+pub(crate) struct Stored<R> {
+    pub(crate) observation: [f64; OBSERVATION_LEN],
+    pub(crate) action: usize,
+    pub(crate) reward: R,
+    pub(crate) next: [f64; OBSERVATION_LEN],
+    pub(crate) terminal: bool,
+}
+
+impl<R> Stored<R> {
+    /// `t` with the reward the learner stores.
+    pub(crate) fn of(t: &Transition<'_>, reward: R) -> Stored<R> {
+        Stored {
+            observation: t.observation.continuous,
+            action: t.action,
+            reward,
+            next: t.next_observation.continuous,
+            terminal: t.terminal,
+        }
+    }
 }
 
 /// What DQN and MO-DQN share: the Q and target networks, Adam, the gradient and activation
@@ -221,7 +234,7 @@ impl<T: Copy> QLearner<T> {
 /// Deep Q-network: replay buffer, target network, epsilon-greedy with linear decay, Huber loss.
 #[derive(Debug, Clone)]
 pub struct Dqn {
-    core: QLearner<Stored>,
+    core: QLearner<Stored<f64>>,
     grad_out: Vec<f64>,
 }
 
@@ -239,7 +252,7 @@ impl Dqn {
 
     /// One minibatch's gradients of the Huber loss against `r + gamma max_a Q'(s', a)`.
     fn accumulate(
-        core: &mut QLearner<Stored>,
+        core: &mut QLearner<Stored<f64>>,
         grad_out: &mut [f64],
         rng: &mut ChaCha8Rng,
     ) -> usize {
@@ -292,13 +305,7 @@ impl Agent for Dqn {
     }
 
     fn learn(&mut self, t: &Transition<'_>, _weight: f64, rng: &mut ChaCha8Rng) {
-        let stored = Stored {
-            observation: t.observation.continuous,
-            action: t.action,
-            reward: t.reward_u,
-            next: t.next_observation.continuous,
-            terminal: t.terminal,
-        };
+        let stored = Stored::of(t, t.reward_u);
         let grad_out = &mut self.grad_out;
         self.core.record(stored, rng, |core, rng| {
             Dqn::accumulate(core, grad_out, rng)

@@ -10,7 +10,7 @@
 //! (hindsight relabelling, as Envelope Q-learning and conditioned networks do), so one network
 //! serves every weight.
 
-use super::deep::{layer_sizes_of, DqnConfig, QLearner};
+use super::deep::{layer_sizes_of, DqnConfig, QLearner, Stored};
 use super::nn;
 use super::{check_unit_interval, top_gap, Agent, Belief, Observation, Transition};
 use crate::env::OBSERVATION_LEN;
@@ -54,16 +54,6 @@ impl MoDqnConfig {
         }
         Ok(())
     }
-}
-
-/// One stored transition with both objectives' rewards.
-#[derive(Debug, Clone, Copy)]
-struct Stored {
-    observation: [f64; OBSERVATION_LEN],
-    action: usize,
-    rewards: [f64; 2],
-    next: [f64; OBSERVATION_LEN],
-    terminal: bool,
 }
 
 /// `w Q_p(a) + (1 - w) Q_v(a)` of a two-head output `[Q_p(0..A), Q_v(0..A)]`.
@@ -113,7 +103,7 @@ pub fn two_head_loss(q: &[f64], action: usize, targets: [f64; 2], grad: &mut [f6
 /// MO-DQN: two Q-heads, scalarised action choice and bootstrap; optionally weight-conditioned.
 #[derive(Debug, Clone)]
 pub struct MoDqn {
-    core: QLearner<Stored>,
+    core: QLearner<Stored<[f64; 2]>>,
     options: MoDqnConfig,
     scratch: Scratch,
 }
@@ -160,10 +150,11 @@ impl MoDqn {
 
     /// Both heads at `observation` and `weight`, with a workspace of their own.
     fn heads(&self, observation: &[f64; OBSERVATION_LEN], weight: f64) -> Vec<f64> {
-        let mut input = self.scratch.input.clone();
-        Self::fill_input(&mut input, observation, weight);
+        let mut buffer = [0.0; OBSERVATION_LEN + 1];
+        let input = &mut buffer[..self.scratch.input.len()];
+        Self::fill_input(input, observation, weight);
         let q = &self.core.q;
-        q.forward(&input, &mut q.workspace())
+        q.forward(input, &mut q.workspace())
             .iter()
             .copied()
             .collect()
@@ -175,7 +166,7 @@ impl MoDqn {
         options: &MoDqnConfig,
         scratch: &mut Scratch,
         weight: f64,
-        core: &mut QLearner<Stored>,
+        core: &mut QLearner<Stored<[f64; 2]>>,
         rng: &mut ChaCha8Rng,
     ) -> usize {
         let batch = core.config.batch_size;
@@ -190,15 +181,15 @@ impl MoDqn {
                     grid[rng.random_range(0..grid.len())]
                 };
                 let targets = if sample.terminal {
-                    sample.rewards
+                    sample.reward
                 } else {
                     Self::fill_input(&mut scratch.input, &sample.next, w);
                     let next = core.target.forward(&scratch.input, &mut core.workspace);
                     let (best, _) = scalarized_greedy(next.as_slice(), w);
                     let actions = next.len() / 2;
                     [
-                        sample.rewards[0] + core.config.gamma * next[best],
-                        sample.rewards[1] + core.config.gamma * next[actions + best],
+                        sample.reward[0] + core.config.gamma * next[best],
+                        sample.reward[1] + core.config.gamma * next[actions + best],
                     ]
                 };
                 Self::fill_input(&mut scratch.input, &sample.observation, w);
@@ -238,13 +229,7 @@ impl Agent for MoDqn {
     }
 
     fn learn(&mut self, t: &Transition<'_>, weight: f64, rng: &mut ChaCha8Rng) {
-        let stored = Stored {
-            observation: t.observation.continuous,
-            action: t.action,
-            rewards: t.rewards,
-            next: t.next_observation.continuous,
-            terminal: t.terminal,
-        };
+        let stored = Stored::of(t, t.rewards);
         let (options, scratch) = (&self.options, &mut self.scratch);
         self.core.record(stored, rng, |core, rng| {
             Self::accumulate(options, scratch, weight, core, rng)
