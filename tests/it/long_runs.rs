@@ -279,22 +279,27 @@ fn a_killed_run_resumes_to_the_uninterrupted_result() {
     );
 }
 
-/// The `N tasks run, M resumed` counts of a run's summary line.
-fn task_counts(output: &Output) -> (usize, usize) {
+/// The number just before `word` in a command's stdout and stderr (the counts of the `run` and
+/// `merge` summary lines).
+fn count_before(output: &Output, word: &str) -> usize {
     let text = String::from_utf8_lossy(&output.stdout).into_owned()
         + &String::from_utf8_lossy(&output.stderr);
-    let number_before = |word: &str| -> usize {
-        let at = text
-            .find(word)
-            .unwrap_or_else(|| panic!("no '{word}' in {text}"));
-        text[..at]
-            .split_whitespace()
-            .last()
-            .unwrap()
-            .parse()
-            .unwrap()
-    };
-    (number_before(" tasks run"), number_before(" resumed"))
+    let at = text
+        .find(word)
+        .unwrap_or_else(|| panic!("no '{word}' in {text}"));
+    text[..at]
+        .split_whitespace()
+        .last()
+        .and_then(|n| n.trim_start_matches('(').parse().ok())
+        .unwrap_or_else(|| panic!("no count before '{word}' in {text}"))
+}
+
+/// The `N tasks run, M resumed` counts of a run's summary line.
+fn task_counts(output: &Output) -> (usize, usize) {
+    (
+        count_before(output, " tasks run"),
+        count_before(output, " resumed"),
+    )
 }
 
 #[test]
@@ -354,18 +359,10 @@ fn a_finished_run_grows_by_the_new_tasks_only_and_equals_a_run_from_scratch() {
 
 /// The `N tasks from K inputs, D dropped` counts of a merge's summary line.
 fn merge_counts(output: &Output) -> (usize, usize) {
-    let text = String::from_utf8_lossy(&output.stderr).into_owned();
-    let number_before = |word: &str| -> usize {
-        let at = text
-            .find(word)
-            .unwrap_or_else(|| panic!("no '{word}' in {text}"));
-        text[..at]
-            .split_whitespace()
-            .last()
-            .and_then(|n| n.trim_start_matches('(').parse().ok())
-            .unwrap_or_else(|| panic!("no count before '{word}' in {text}"))
-    };
-    (number_before(" tasks from"), number_before(" dropped"))
+    (
+        count_before(output, " tasks from"),
+        count_before(output, " dropped"),
+    )
 }
 
 #[test]
