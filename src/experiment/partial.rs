@@ -4,7 +4,7 @@
 //! flight. A shard's partial folder is its output; `merge` joins them. An ordinary run keeps it
 //! next to the results folder as `.<name>.partial` and removes it once the results are in place.
 
-use super::runner::Task;
+use super::runner::{Task, TaskRecords};
 use crate::error::{Error, Result};
 use crate::records::io::{
     diagnostics_frame, episodes_frame, front_frame, oracle_frame, poses_frame, read_episodes,
@@ -13,6 +13,7 @@ use crate::records::io::{
 use crate::records::manifest::RunInfo;
 use crate::records::{Method, OracleRecord, RunDescription, RunRecords};
 use crate::report::files::parquet_bytes;
+use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -92,6 +93,29 @@ const LOCK: &str = "lock";
 const IDENTITY: &str = "run.json";
 const TASKS: &str = "tasks";
 const ORACLE: &str = "oracle.parquet";
+/// A finished task's physics step count, beside its records.
+const TASK_PHYSICS: &str = "physics.json";
+
+/// The contents of a finished task's [`TASK_PHYSICS`] file.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TaskPhysics {
+    physics_steps: u64,
+}
+
+/// The physics steps recorded in a finished task's `path`; `None` when the task was saved
+/// before they were recorded.
+fn read_task_physics(path: &Path) -> Result<Option<u64>> {
+    if std::fs::symlink_metadata(path).is_err() {
+        return Ok(None);
+    }
+    let text = crate::records::io::read_regular_to_string(path)?;
+    let physics: TaskPhysics = serde_json::from_str(&text).map_err(|err| Error::Results {
+        path: path.to_path_buf(),
+        message: crate::error::one_line(&err.to_string()),
+    })?;
+    Ok(Some(physics.physics_steps))
+}
 
 /// A locked partial folder. The lock is an exclusive `flock` on `<dir>/lock`, held for as long
 /// as this value lives: exactly one of any number of simultaneous starts gets it, and the kernel
@@ -302,8 +326,8 @@ impl Partial {
     pub(crate) fn adopt(&self, dir: &Path, results: &crate::report::ResultsFolder) -> Result<()> {
         let identity = identity_of_results(dir, results)?;
         self.claim(&identity, false)?;
-        for (id, records) in tasks_of_results(&identity, results) {
-            self.save_task(&id, &results.manifest.records, &records)?;
+        for (id, task) in tasks_of_results(&identity, results) {
+            self.save_task(&id, &results.manifest.records, &task)?;
         }
         Ok(())
     }
@@ -331,8 +355,9 @@ impl Partial {
         &self,
         id: &str,
         run: &RunDescription,
-        records: &RunRecords,
+        task: &TaskRecords,
     ) -> Result<()> {
+        let records = &task.records;
         let tasks = self.dir.join(TASKS);
         std::fs::create_dir_all(&tasks).map_err(io(&tasks))?;
         let tmp = tasks.join(format!(".{id}.tmp"));
@@ -351,12 +376,19 @@ impl Partial {
             let path = tmp.join(name);
             std::fs::write(&path, parquet_bytes(&mut frame)?).map_err(io(&path))?;
         }
+        if let Some(steps) = task.physics_steps {
+            let path = tmp.join(TASK_PHYSICS);
+            let text = serde_json::to_string(&TaskPhysics {
+                physics_steps: steps,
+            })?;
+            std::fs::write(&path, format!("{text}\n")).map_err(io(&path))?;
+        }
         let done = tasks.join(id);
         std::fs::rename(&tmp, &done).map_err(io(&done))
     }
 
     /// The finished tasks found in partial folder `dir`, by id.
-    fn tasks_in(dir: &Path, run: &RunDescription) -> Result<Vec<(String, RunRecords)>> {
+    fn tasks_in(dir: &Path, run: &RunDescription) -> Result<Vec<(String, TaskRecords)>> {
         let tasks = dir.join(TASKS);
         let Ok(entries) = std::fs::read_dir(&tasks) else {
             return Ok(Vec::new());
@@ -381,13 +413,20 @@ impl Partial {
                     )?,
                     oracle: Vec::new(),
                 };
-                Ok((id, records))
+                let physics_steps = read_task_physics(&folder.join(TASK_PHYSICS))?;
+                Ok((
+                    id,
+                    TaskRecords {
+                        records,
+                        physics_steps,
+                    },
+                ))
             })
             .collect()
     }
 
     /// The finished tasks of this folder.
-    pub(crate) fn finished(&self, run: &RunDescription) -> Result<Vec<(String, RunRecords)>> {
+    pub(crate) fn finished(&self, run: &RunDescription) -> Result<Vec<(String, TaskRecords)>> {
         Partial::tasks_in(&self.dir, run)
     }
 
@@ -483,7 +522,7 @@ impl MergeInput {
     }
 
     /// Its finished tasks, by id (a shard's read with `run`, the merged run's description).
-    pub(crate) fn tasks(&self, run: &RunDescription) -> Result<Vec<(String, RunRecords)>> {
+    pub(crate) fn tasks(&self, run: &RunDescription) -> Result<Vec<(String, TaskRecords)>> {
         match &self.results {
             Some(results) => Ok(tasks_of_results(&self.identity, results)),
             None => Partial::tasks_in(&self.dir, run),
@@ -511,12 +550,13 @@ pub(crate) fn identity_of_results(
 
 /// A finished results folder's records split into the tasks of the config it was computed
 /// under, by id: each task's records are those of its method, seed and scenarios (poses: seed
-/// 0's).
+/// 0's), with the physics steps its manifest recorded for it.
 pub(crate) fn tasks_of_results(
     identity: &RunIdentity,
     results: &crate::report::ResultsFolder,
-) -> Vec<(String, RunRecords)> {
+) -> Vec<(String, TaskRecords)> {
     let records = &results.records;
+    let steps = results.manifest.info.physics.as_ref();
     super::runner::tasks(&identity.config)
         .into_iter()
         .map(|task| {
@@ -546,7 +586,15 @@ pub(crate) fn tasks_of_results(
                     .collect(),
                 oracle: Vec::new(),
             };
-            (task.id(&identity.config), owned)
+            let id = task.id(&identity.config);
+            let physics_steps = steps.and_then(|p| p.task_physics_steps.get(&id).copied());
+            (
+                id,
+                TaskRecords {
+                    records: owned,
+                    physics_steps,
+                },
+            )
         })
         .collect()
 }

@@ -4,7 +4,7 @@
 use super::calibration::ActionSummary;
 use super::config::ExperimentConfig;
 use super::partial::{self, MergeInput, Partial};
-use super::runner::{self, Task};
+use super::runner::{self, Task, TaskRecords};
 use super::{estimate, prepare, threads};
 use crate::env::Normalization;
 use crate::error::{Context, Error, Result};
@@ -16,6 +16,7 @@ use crate::records::{Method, RunRecords};
 use crate::report::{self, files, OutputFile};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use polars::prelude::{Column, DataFrame};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -246,12 +247,12 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
     );
     // Finished tasks are written by a thread of their own: polars' writer blocking inside a rayon
     // worker would let that worker steal a whole other task before the write completes.
-    let (sender, receiver) = std::sync::mpsc::channel::<(String, RunRecords)>();
+    let (sender, receiver) = std::sync::mpsc::channel::<(String, TaskRecords)>();
     let (computed, oracle, saved) = std::thread::scope(|scope| {
         let writer = scope.spawn(|| -> Result<()> {
-            for (id, records) in receiver {
+            for (id, task) in receiver {
                 partial
-                    .save_task(&id, &run, &records)
+                    .save_task(&id, &run, &task)
                     .context(|| format!("saving finished task {id}"))?;
             }
             Ok(())
@@ -273,15 +274,18 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
     saved?;
     progress.finish_and_clear();
     let (tasks_run, tasks_resumed) = (computed.len(), finished.len());
+    let (oracle, oracle_steps) = oracle;
     let mut records = RunRecords {
         oracle,
         ..RunRecords::default()
     };
-    for (_, r) in finished {
-        records.extend(r);
-    }
-    for (_, r) in computed {
-        records.extend(r);
+    let mut task_physics_steps = BTreeMap::new();
+    let computed = computed.into_iter().map(|(t, r)| (t.id(&config), r));
+    for (id, task) in finished.into_iter().chain(computed) {
+        if let Some(steps) = task.physics_steps {
+            task_physics_steps.insert(id, steps);
+        }
+        records.extend(task.records);
     }
     records.sort();
     let wall_s = started.elapsed().as_secs_f64();
@@ -293,11 +297,12 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         config_file: config_path.display().to_string(),
         overrides: options.overrides.clone(),
         calibration: calibration_info(&summaries, &normalization),
-        physics: Some(PhysicsInfo {
-            timestep_s: model.timestep(),
-            integrator: model.integrator().name().to_string(),
-            physics_steps: experiment.physics_steps() + calibration_steps,
-        }),
+        physics: Some(PhysicsInfo::new(
+            model.timestep(),
+            model.integrator().name().to_string(),
+            oracle_steps + calibration_steps,
+            task_physics_steps,
+        )),
         model_fnv1a: Some(identity.model_fnv1a.clone()),
         merged_from: None,
     };
@@ -417,9 +422,8 @@ pub fn merge(
         oracle,
         ..RunRecords::default()
     };
-    let mut seen: Vec<(String, PathBuf, RunRecords)> = Vec::new();
+    let mut seen: Vec<(String, PathBuf, TaskRecords)> = Vec::new();
     let mut dropped = 0;
-    let mut physics_steps = 0;
     for (index, dir) in inputs.iter().enumerate() {
         let opened;
         let input = if index == 0 {
@@ -451,7 +455,6 @@ pub fn merge(
             });
         }
         check_same_build(input, &first)?;
-        physics_steps += input.info.physics.as_ref().map_or(0, |p| p.physics_steps);
         for (id, task) in input.tasks(&run)? {
             if !expected.contains(&id) {
                 dropped += 1;
@@ -460,7 +463,7 @@ pub fn merge(
             match seen.iter().find(|(seen_id, _, _)| *seen_id == id) {
                 // a task computed twice (a seed added on shards that recompute the old ones) is
                 // taken once if both copies agree
-                Some((_, _, earlier)) if target.is_some() && *earlier == task => {}
+                Some((_, _, earlier)) if target.is_some() && earlier.records == task.records => {}
                 Some((_, earlier, _)) => {
                     return Err(Error::Results {
                         path: dir.clone(),
@@ -478,9 +481,13 @@ pub fn merge(
         }
     }
     let mut found = Vec::new();
+    let mut task_physics_steps = BTreeMap::new();
     for (id, _, task) in seen {
+        if let Some(steps) = task.physics_steps {
+            task_physics_steps.insert(id.clone(), steps);
+        }
         found.push(id);
-        records.extend(task);
+        records.extend(task.records);
     }
     let (missing, _) = partial::missing_and_foreign(&expected, &found);
     if !missing.is_empty() {
@@ -500,7 +507,12 @@ pub fn merge(
     partial.claim(&merged, false)?;
     let mut info = first.info.clone();
     if let Some(physics) = &mut info.physics {
-        physics.physics_steps = physics_steps;
+        *physics = PhysicsInfo::new(
+            physics.timestep_s,
+            std::mem::take(&mut physics.integrator),
+            physics.setup_physics_steps,
+            task_physics_steps,
+        );
     }
     info.config_file = config_file;
     info.overrides = overrides;

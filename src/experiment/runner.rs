@@ -28,7 +28,6 @@ use indicatif::ProgressBar;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -36,9 +35,17 @@ use std::time::Instant;
 pub struct Experiment<'a> {
     config: &'a ExperimentConfig,
     factory: EnvFactory,
-    /// Physics steps simulated so far by this experiment (episodes, evaluations, the oracle):
-    /// the numerator of a run's physics lower bound (BENCHMARKS.md).
-    physics_steps: AtomicU64,
+}
+
+/// One finished task: its records and the physics steps it simulated (training, greedy and front
+/// evaluations, diagnostics rollouts; shared prefixes once), the numerator of a run's physics
+/// lower bound (BENCHMARKS.md). `None` for a task saved before the count was recorded.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct TaskRecords {
+    /// The task's records.
+    pub records: RunRecords,
+    /// Physics steps the task simulated.
+    pub physics_steps: Option<u64>,
 }
 
 /// A learner's whole mutable state; cloning it forks the run.
@@ -53,6 +60,8 @@ struct Learner {
 struct SharedRecords {
     scenarios: Vec<usize>,
     records: RunRecords,
+    /// Slots simulated for these records, once however many scenarios share them.
+    slots: u64,
 }
 
 /// What plays an episode: a learner (exploring and learning) or a frozen greedy policy.
@@ -125,17 +134,7 @@ pub fn tasks(config: &ExperimentConfig) -> Vec<Task> {
 impl<'a> Experiment<'a> {
     /// Binds a validated config to the environments of its model and calibration.
     pub(crate) fn new(config: &'a ExperimentConfig, factory: EnvFactory) -> Self {
-        Experiment {
-            config,
-            factory,
-            physics_steps: AtomicU64::new(0),
-        }
-    }
-
-    #[cfg(feature = "report")]
-    /// Physics steps this experiment has simulated so far.
-    pub(crate) fn physics_steps(&self) -> u64 {
-        self.physics_steps.load(Ordering::Relaxed)
+        Experiment { config, factory }
     }
 
     #[cfg(feature = "report")]
@@ -156,11 +155,11 @@ impl<'a> Experiment<'a> {
         let tasks = tasks(self.config);
         let done = self.run_tasks(&tasks, progress, &|_, _| Ok(()))?;
         let mut out = RunRecords {
-            oracle: self.oracle()?,
+            oracle: self.oracle()?.0,
             ..RunRecords::default()
         };
-        for (_, records) in done {
-            out.extend(records);
+        for (_, task) in done {
+            out.extend(task.records);
         }
         out.sort();
         Ok(out)
@@ -172,8 +171,8 @@ impl<'a> Experiment<'a> {
         &self,
         tasks: &[Task],
         progress: &ProgressBar,
-        finished: &(dyn Fn(&Task, &RunRecords) -> Result<()> + Sync),
-    ) -> Result<Vec<(Task, RunRecords)>> {
+        finished: &(dyn Fn(&Task, &TaskRecords) -> Result<()> + Sync),
+    ) -> Result<Vec<(Task, TaskRecords)>> {
         tasks
             .par_iter()
             .map(|task| {
@@ -186,7 +185,7 @@ impl<'a> Experiment<'a> {
 
     /// One task: a learner of one method and seed through its scenario group, forked where the
     /// schedules diverge; the records carry their scenario.
-    pub(crate) fn run_task(&self, task: &Task, progress: &ProgressBar) -> Result<RunRecords> {
+    pub(crate) fn run_task(&self, task: &Task, progress: &ProgressBar) -> Result<TaskRecords> {
         let tabular = self
             .config
             .tabular_for(&self.config.scenarios[task.group[0]]);
@@ -200,7 +199,14 @@ impl<'a> Experiment<'a> {
             progress,
         )?;
         let mut out = RunRecords::default();
-        for SharedRecords { scenarios, records } in shared {
+        let mut slots = 0;
+        for SharedRecords {
+            scenarios,
+            records,
+            slots: node_slots,
+        } in shared
+        {
+            slots += node_slots;
             for scenario in scenarios {
                 let with_scenario = |r: &EpisodeRecord| EpisodeRecord {
                     scenario,
@@ -225,20 +231,24 @@ impl<'a> Experiment<'a> {
             }
         }
         out.sort();
-        Ok(out)
+        Ok(TaskRecords {
+            records: out,
+            physics_steps: Some(slots * self.new_env()?.physics_steps_per_slot() as u64),
+        })
     }
 
     /// The oracle: every constant action's episodes from rest, one per start of its ensemble
     /// (`report.oracle_starts`), at every weight the schedules use, ordered by weight, then
-    /// action; each record holds the ensemble means and the 95 % interval of the return.
-    pub(crate) fn oracle(&self) -> Result<Vec<OracleRecord>> {
+    /// action; each record holds the ensemble means and the 95 % interval of the return. Also
+    /// returns the physics steps its episodes simulated.
+    pub(crate) fn oracle(&self) -> Result<(Vec<OracleRecord>, u64)> {
         let weights = self.config.schedule_weights();
         let actions = &self.config.gait.actions_deg;
         let starts = self.config.report.oracle_starts as usize;
         let jobs: Vec<(usize, usize)> = (0..actions.len())
             .flat_map(|a| (0..starts).map(move |k| (a, k)))
             .collect();
-        let episodes: Vec<EpisodeMeans> = jobs
+        let runs: Vec<(EpisodeMeans, u64)> = jobs
             .par_iter()
             .map(|&(action, member)| {
                 let run = constant::run(
@@ -248,11 +258,14 @@ impl<'a> Experiment<'a> {
                     constant::lift_of(member),
                     0,
                 )?;
-                self.physics_steps
-                    .fetch_add(run.physics_steps, Ordering::Relaxed);
-                Ok(run.episode(&self.factory.task().normalization, self.config.velocity))
+                Ok((
+                    run.episode(&self.factory.task().normalization, self.config.velocity),
+                    run.physics_steps,
+                ))
             })
             .collect::<Result<_>>()?;
+        let physics_steps = runs.iter().map(|(_, steps)| steps).sum();
+        let episodes: Vec<EpisodeMeans> = runs.into_iter().map(|(e, _)| e).collect();
         let mut out = Vec::new();
         for &weight in &weights {
             for (action, &freq_deg) in actions.iter().enumerate() {
@@ -281,7 +294,7 @@ impl<'a> Experiment<'a> {
                 });
             }
         }
-        Ok(out)
+        Ok((out, physics_steps))
     }
 
     /// First episode at or after `start` where the group's weights disagree, or the episode count.
@@ -384,6 +397,7 @@ impl<'a> Experiment<'a> {
         let end = self.shared_until(&group, start);
         let scenario = &self.config.scenarios[group[0]];
         let mut records = RunRecords::default();
+        let mut slots = 0;
         let label = |record: EpisodeRecord, episode: u32| EpisodeRecord {
             method,
             seed,
@@ -394,36 +408,37 @@ impl<'a> Experiment<'a> {
             let weight = scenario.weight_at(episode);
             let Learner { env, agent, rng } = &mut learner;
             let record = self.run_episode(env, agent.as_mut(), rng, weight)?;
+            slots += u64::from(record.slots);
             records.episodes.push(label(record, episode));
             let phase_end = self.phase_ends_after(scenario, episode);
             if self.greedy_due(episode) {
                 let record = self.evaluate_greedy(agent.as_ref(), weight)?;
+                slots += u64::from(record.slots);
                 records.greedy.push(label(record, episode));
             }
             if self.greedy_due(episode) || phase_end {
-                records.diagnostics.extend(
-                    self.diagnose(agent.as_ref(), weight, phase_end)?
-                        .into_iter()
-                        .map(|row| DiagnosticRecord {
-                            method,
-                            seed,
-                            episode,
-                            weight,
-                            ..row
-                        }),
-                );
+                let (rows, rollout_slots) = self.diagnose(agent.as_ref(), weight, phase_end)?;
+                slots += rollout_slots;
+                records
+                    .diagnostics
+                    .extend(rows.into_iter().map(|row| DiagnosticRecord {
+                        method,
+                        seed,
+                        episode,
+                        weight,
+                        ..row
+                    }));
             }
             if phase_end {
                 if seed == 0 {
-                    records.poses.extend(self.posed_greedy(
-                        agent.as_ref(),
-                        weight,
-                        method,
-                        episode,
-                    )?);
+                    let (poses, posed_slots) =
+                        self.posed_greedy(agent.as_ref(), weight, method, episode)?;
+                    slots += posed_slots;
+                    records.poses.extend(poses);
                 }
                 for &w_eval in &self.config.report.front_weights {
                     let record = self.evaluate_greedy(agent.as_ref(), w_eval)?;
+                    slots += u64::from(record.slots);
                     records.front.push(FrontRecord {
                         method,
                         scenario: 0,
@@ -444,6 +459,7 @@ impl<'a> Experiment<'a> {
         let mut out = vec![SharedRecords {
             scenarios: group.clone(),
             records,
+            slots,
         }];
         if end < self.config.episodes {
             let mut parts = self.split(&group, end);
@@ -491,15 +507,16 @@ impl<'a> Experiment<'a> {
     /// the goal for [`diagnostic_horizon`] slots, so the discounted return it earns is the value
     /// a learner estimates (the goal is no terminal state) to within 1e-3 / (1 - gamma). At a
     /// phase end the rows also hold that path, slot by slot, and a tabular learner's states.
-    /// Method, seed, episode and weight are left for the caller.
+    /// Method, seed, episode and weight are left for the caller. Also returns the slots rolled
+    /// out.
     fn diagnose(
         &self,
         agent: &dyn Agent,
         weight: f64,
         phase_end: bool,
-    ) -> Result<Vec<DiagnosticRecord>> {
+    ) -> Result<(Vec<DiagnosticRecord>, u64)> {
         let Some(belief) = agent.belief(&self.new_env()?.reset(0)?, weight) else {
-            return Ok(Vec::new());
+            return Ok((Vec::new(), 0));
         };
         let mut config = self.factory.env_config().clone();
         config.goal_distance_m = f64::MAX;
@@ -532,10 +549,6 @@ impl<'a> Experiment<'a> {
             }
             observation = step.observation;
         }
-        self.physics_steps.fetch_add(
-            slots * env.physics_steps_per_slot() as u64,
-            Ordering::Relaxed,
-        );
         rows.insert(
             0,
             DiagnosticRecord {
@@ -561,22 +574,22 @@ impl<'a> Experiment<'a> {
                     }),
             );
         }
-        Ok(rows)
+        Ok((rows, slots))
     }
 
     /// The poses of one greedy episode (as [`Experiment::evaluate_greedy`] plays it), for the
-    /// animation of the policy at the end of a phase.
+    /// animation of the policy at the end of a phase, and its slots.
     fn posed_greedy(
         &self,
         agent: &dyn Agent,
         weight: f64,
         method: Method,
         episode: u32,
-    ) -> Result<Vec<PoseRecord>> {
+    ) -> Result<(Vec<PoseRecord>, u64)> {
         let mut env = self.new_env()?;
         env.record_poses()?;
-        self.episode(&mut env, Policy::Greedy(agent), weight, None)?;
-        Ok(env
+        let record = self.episode(&mut env, Policy::Greedy(agent), weight, None)?;
+        let poses = env
             .take_poses()
             .iter()
             .enumerate()
@@ -593,7 +606,8 @@ impl<'a> Experiment<'a> {
                         z_m,
                     })
             })
-            .collect())
+            .collect();
+        Ok((poses, u64::from(record.slots)))
     }
 
     /// A fresh learning environment with this experiment's model, time structure, actions,
@@ -688,11 +702,6 @@ impl<'a> Experiment<'a> {
         if let Policy::Learning(agent, rng) = policy {
             agent.end_episode(rng);
         }
-        let steps_per_slot = env.physics_steps_per_slot();
-        self.physics_steps.fetch_add(
-            u64::from(sums.slots) * steps_per_slot as u64,
-            Ordering::Relaxed,
-        );
         let n = sums.slots as f64;
         let slot_s = last.t_end_s / n;
         Ok(EpisodeRecord {

@@ -4,6 +4,7 @@
 
 use super::{Normalization, ReportSettings, RunDescription};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// One constant action's calibration means.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -35,8 +36,38 @@ pub struct PhysicsInfo {
     pub timestep_s: f64,
     /// `Euler`, `RK4` or `implicit`.
     pub integrator: String,
-    /// Physics steps simulated (a merge: the sum over its shards).
+    /// Physics steps of the run: `setup_physics_steps` plus every task's, i.e. what a run of its
+    /// config from scratch simulates, however it was divided into resumed segments or shards (a
+    /// reused task whose count its folder did not record counts 0).
     pub physics_steps: u64,
+    /// Physics steps of the calibration and the oracle, which every process computes; counted
+    /// once.
+    #[serde(default)]
+    pub setup_physics_steps: u64,
+    /// Physics steps of each task, by task id (README, "Long runs"): training, greedy and front
+    /// evaluations and diagnostics rollouts, a shared first phase once.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub task_physics_steps: BTreeMap<String, u64>,
+}
+
+impl PhysicsInfo {
+    /// The physics of a run at `timestep_s` with `integrator`, whose calibration and oracle
+    /// simulated `setup_physics_steps` and whose tasks `task_physics_steps`.
+    #[must_use]
+    pub fn new(
+        timestep_s: f64,
+        integrator: String,
+        setup_physics_steps: u64,
+        task_physics_steps: BTreeMap<String, u64>,
+    ) -> PhysicsInfo {
+        PhysicsInfo {
+            timestep_s,
+            integrator,
+            physics_steps: setup_physics_steps + task_physics_steps.values().sum::<u64>(),
+            setup_physics_steps,
+            task_physics_steps,
+        }
+    }
 }
 
 /// What a run (or a shard) records about itself before the report: a shard's `info.json`, and

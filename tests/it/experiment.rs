@@ -583,3 +583,60 @@ fn the_front_is_read_off_the_greedy_policies_without_touching_training() {
     // 2 scenarios x 2 seeds x 2 phase ends
     assert_eq!(checked, 8);
 }
+
+#[test]
+fn a_tasks_physics_steps_are_its_slots_times_the_steps_per_slot() {
+    // One phase, no greedy or front evaluations: a task simulates its training episodes and one
+    // diagnostics rollout of `diagnostic_horizon(gamma)` slots at the phase end; seed 0 also
+    // plays the greedy episode whose poses are animated. A slot at 5 ms is 10 control steps of
+    // 0.05 s, 100 physics steps.
+    let out = scratch("task_steps").join("run");
+    run_smoke(
+        &out,
+        &[
+            "--set",
+            r#"methods=["FI-MORL"]"#,
+            "--set",
+            "episodes=12",
+            "--set",
+            r#"scenarios=[{ name = "w05", schedule = [{ episode = 0, w = 0.5 }] }]"#,
+            "--set",
+            "report.greedy_every=0",
+            "--set",
+            "report.front_weights=[]",
+        ],
+    );
+    let text = std::fs::read_to_string(out.join("manifest.json")).unwrap();
+    let physics = serde_json::from_str::<serde_json::Value>(&text).unwrap()["physics"].clone();
+    let episodes = read_parquet(&out.join("episodes.parquet"));
+    let training_slots = |seed: i64| -> u64 {
+        let seeds = episodes.column("seed").unwrap().i64().unwrap();
+        let slots = episodes
+            .column("slots")
+            .unwrap()
+            .cast(&DataType::UInt64)
+            .unwrap();
+        seeds
+            .iter()
+            .zip(slots.u64().unwrap().iter())
+            .filter(|(s, _)| *s == Some(seed))
+            .map(|(_, n)| n.unwrap())
+            .sum()
+    };
+    let horizon = snakegait::experiment::runner::diagnostic_horizon(0.9) as u64;
+    let task = |seed: i64| {
+        physics["task_physics_steps"][format!("FI-MORL_seed{seed}_group0")]
+            .as_u64()
+            .unwrap()
+    };
+    assert_eq!(task(1), (training_slots(1) + horizon) * 100);
+    let posed_slots = task(0) / 100 - training_slots(0) - horizon;
+    assert!(
+        task(0) % 100 == 0 && (1..=400).contains(&posed_slots),
+        "{posed_slots}"
+    );
+    assert_eq!(
+        physics["physics_steps"].as_u64().unwrap(),
+        physics["setup_physics_steps"].as_u64().unwrap() + task(0) + task(1)
+    );
+}

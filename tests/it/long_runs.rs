@@ -35,8 +35,22 @@ fn ok(output: Output) -> Output {
     output
 }
 
-/// The record and table Parquet files of two results folders hold the same contents.
+/// The record and table Parquet files of two results folders hold the same contents, and their
+/// manifests count the same physics steps, per task and in all, however each was computed.
 fn assert_same_results(a: &Path, b: &Path) {
+    let physics = |dir: &Path| {
+        let text = std::fs::read_to_string(dir.join("manifest.json")).unwrap();
+        serde_json::from_str::<serde_json::Value>(&text).unwrap()["physics"].clone()
+    };
+    let (a_physics, b_physics) = (physics(a), physics(b));
+    let tasks = a_physics["task_physics_steps"].as_object().unwrap();
+    assert!(!tasks.is_empty() && tasks.values().all(|steps| steps.as_u64().unwrap() > 0));
+    let sum: u64 = tasks.values().map(|steps| steps.as_u64().unwrap()).sum();
+    assert_eq!(
+        a_physics["physics_steps"].as_u64().unwrap(),
+        sum + a_physics["setup_physics_steps"].as_u64().unwrap()
+    );
+    assert_eq!(a_physics, b_physics, "physics steps differ");
     for table in [
         "episodes.parquet",
         "greedy.parquet",
