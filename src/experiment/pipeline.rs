@@ -279,14 +279,8 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         oracle,
         ..RunRecords::default()
     };
-    let mut task_physics_steps = BTreeMap::new();
     let computed = computed.into_iter().map(|(t, r)| (t.id(&config), r));
-    for (id, task) in finished.into_iter().chain(computed) {
-        if let Some(steps) = task.physics_steps {
-            task_physics_steps.insert(id, steps);
-        }
-        records.extend(task.records);
-    }
+    let task_physics_steps = gather(&mut records, finished.into_iter().chain(computed));
     records.sort();
     let wall_s = started.elapsed().as_secs_f64();
     let model = experiment.model();
@@ -353,6 +347,22 @@ fn finish(
     files::write_folder(out_dir, &partial.staging(), &output)?;
     partial.remove()?;
     Ok(derived.table4)
+}
+
+/// Moves the finished `tasks`' records into `records` and returns their physics step counts by
+/// task id (tasks saved before the counts were recorded have none).
+fn gather(
+    records: &mut RunRecords,
+    tasks: impl IntoIterator<Item = (String, TaskRecords)>,
+) -> BTreeMap<String, u64> {
+    let mut task_physics_steps = BTreeMap::new();
+    for (id, task) in tasks {
+        if let Some(steps) = task.physics_steps {
+            task_physics_steps.insert(id, steps);
+        }
+        records.extend(task.records);
+    }
+    task_physics_steps
 }
 
 /// Pretty JSON of a manifest part.
@@ -480,15 +490,11 @@ pub fn merge(
             }
         }
     }
-    let mut found = Vec::new();
-    let mut task_physics_steps = BTreeMap::new();
-    for (id, _, task) in seen {
-        if let Some(steps) = task.physics_steps {
-            task_physics_steps.insert(id.clone(), steps);
-        }
-        found.push(id);
-        records.extend(task.records);
-    }
+    let found: Vec<String> = seen.iter().map(|(id, _, _)| id.clone()).collect();
+    let task_physics_steps = gather(
+        &mut records,
+        seen.into_iter().map(|(id, _, task)| (id, task)),
+    );
     let (missing, _) = partial::missing_and_foreign(&expected, &found);
     if !missing.is_empty() {
         return Err(Error::Results {
@@ -509,7 +515,7 @@ pub fn merge(
     if let Some(physics) = &mut info.physics {
         *physics = PhysicsInfo::new(
             physics.timestep_s,
-            std::mem::take(&mut physics.integrator),
+            physics.integrator.clone(),
             physics.setup_physics_steps,
             task_physics_steps,
         );
