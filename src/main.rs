@@ -63,6 +63,18 @@ enum Command {
         /// A results folder written by `snakegait run`.
         results_dir: PathBuf,
     },
+    /// Add the optimum (the best sequence a search finds at every weight) to a finished results
+    /// folder, and the tables that read it.
+    Optimum {
+        /// A results folder written by `snakegait run`.
+        results_dir: PathBuf,
+        /// Override an `optimum.` key of the folder's config (repeatable).
+        #[arg(long = "set", value_name = "optimum.KEY=VALUE")]
+        set: Vec<String>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// Join the partial folders of `run --shard I/N` into one results folder; with --config,
     /// also finished results folders and runs of configs that differ in methods or seeds.
     Merge {
@@ -206,6 +218,25 @@ fn run(command: Command) -> Result<()> {
                 summary.tasks_resumed,
                 inputs.len(),
                 summary.tasks_dropped
+            );
+            Ok(())
+        }
+        Command::Optimum {
+            results_dir,
+            set,
+            threads,
+        } => {
+            let options = snakegait::experiment::OptimumOptions {
+                overrides: set,
+                threads,
+            };
+            let summary = snakegait::experiment::add_optimum(&results_dir, &options)?;
+            print!("{}", report::optimum_table(&summary.optimum));
+            eprintln!(
+                "optimum added to {} ({:.1} s; rewrote {} derived file(s))",
+                results_dir.display(),
+                summary.wall_s,
+                summary.rewritten.len()
             );
             Ok(())
         }

@@ -5,6 +5,7 @@ pub mod config;
 pub(crate) mod constant;
 pub mod converge;
 pub(crate) mod estimate;
+pub mod optimum;
 #[cfg(feature = "report")]
 pub mod partial;
 pub mod runner;
@@ -19,7 +20,11 @@ use std::path::Path;
 use std::sync::Arc;
 
 #[cfg(feature = "report")]
+mod add_optimum;
+#[cfg(feature = "report")]
 mod pipeline;
+#[cfg(feature = "report")]
+pub use add_optimum::{add_optimum, OptimumOptions, OptimumSummary};
 #[cfg(feature = "report")]
 pub use pipeline::{merge, run, MergeTarget, RunOptions, RunSummary};
 
@@ -98,6 +103,22 @@ impl EnvFactory {
                 encoder: StateEncoder::new(ModuleFis::table3(variable)),
             }),
             model,
+        })
+    }
+
+    /// The same task (actions, calibration, fuzzy states) on another integration of the model
+    /// or with other episode limits: the optimum's reference-step and long-horizon twins.
+    pub(crate) fn with_physics(
+        &self,
+        model: Arc<Model>,
+        env_config: EnvConfig,
+    ) -> Result<EnvFactory> {
+        env_config.validate()?;
+        crate::env::physics_steps_per_control(&model, &env_config)?;
+        Ok(EnvFactory {
+            model,
+            env_config,
+            task: Arc::clone(&self.task),
         })
     }
 

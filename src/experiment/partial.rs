@@ -7,11 +7,12 @@
 use super::runner::{Task, TaskRecords};
 use crate::error::{Error, Result};
 use crate::records::io::{
-    diagnostics_frame, episodes_frame, front_frame, oracle_frame, poses_frame, read_episodes,
-    read_front, read_optional_diagnostics, read_oracle, read_poses,
+    diagnostics_frame, episodes_frame, front_frame, optimum_frame, oracle_frame, poses_frame,
+    read_episodes, read_front, read_optional_diagnostics, read_optional_optimum, read_oracle,
+    read_poses,
 };
 use crate::records::manifest::RunInfo;
-use crate::records::{Method, OracleRecord, RunDescription, RunRecords};
+use crate::records::{Method, OptimumRecord, OracleRecord, RunDescription, RunRecords};
 use crate::report::files::parquet_bytes;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -36,11 +37,12 @@ pub struct RunIdentity {
 /// read, and the section of a method none of whose tasks has finished. `used` names the methods
 /// with finished tasks.
 fn may_differ(key: &str, used: &[Method]) -> bool {
-    const REPORT_ONLY: [&str; 7] = [
+    const REPORT_ONLY: [&str; 8] = [
         "steady_window",
         "steady_tolerance",
         "curve_block",
         "oracle_tolerance",
+        "optimum_tolerance",
         "hold_evaluations",
         "bootstrap_resamples",
         "oracle_starts",
@@ -93,6 +95,7 @@ const LOCK: &str = "lock";
 const IDENTITY: &str = "run.json";
 const TASKS: &str = "tasks";
 const ORACLE: &str = "oracle.parquet";
+const OPTIMUM: &str = "optimum.parquet";
 /// A finished task's physics step count, beside its records.
 const TASK_PHYSICS: &str = "physics.json";
 
@@ -329,6 +332,9 @@ impl Partial {
         for (id, task) in tasks_of_results(&identity, results) {
             self.save_task(&id, &results.manifest.records, &task)?;
         }
+        if !results.records.optimum.is_empty() {
+            self.save_optimum(&results.records.optimum)?;
+        }
         Ok(())
     }
 
@@ -412,6 +418,7 @@ impl Partial {
                         run,
                     )?,
                     oracle: Vec::new(),
+                    optimum: Vec::new(),
                 };
                 let physics_steps = read_task_physics(&folder.join(TASK_PHYSICS))?;
                 Ok((
@@ -434,6 +441,18 @@ impl Partial {
     pub(crate) fn save_oracle(&self, records: &RunRecords) -> Result<()> {
         let path = self.dir.join(ORACLE);
         crate::report::write_atomically(&path, &parquet_bytes(&mut oracle_frame(&records.oracle)?)?)
+    }
+
+    /// Saves the optimum as soon as it is computed, so that `--resume` reuses it (shard 0
+    /// computes it for every shard; `merge` takes the first input's that has one).
+    pub(crate) fn save_optimum(&self, optimum: &[OptimumRecord]) -> Result<()> {
+        let path = self.dir.join(OPTIMUM);
+        crate::report::write_atomically(&path, &parquet_bytes(&mut optimum_frame(optimum)?)?)
+    }
+
+    /// The optimum an earlier segment of this run saved.
+    pub(crate) fn saved_optimum(&self) -> Result<Option<Vec<OptimumRecord>>> {
+        read_optional_optimum(&self.dir.join(OPTIMUM))
     }
 
     /// Where the results folder is staged before it is renamed into place.
@@ -521,6 +540,14 @@ impl MergeInput {
         Ok((oracle, path))
     }
 
+    /// The optimum it holds (empty when it has none: a shard other than 0, an older folder).
+    pub(crate) fn optimum(&self) -> Result<Vec<OptimumRecord>> {
+        match &self.results {
+            Some(results) => Ok(results.records.optimum.clone()),
+            None => Ok(read_optional_optimum(&self.dir.join(OPTIMUM))?.unwrap_or_default()),
+        }
+    }
+
     /// Its finished tasks, by id (a shard's read with `run`, the merged run's description).
     pub(crate) fn tasks(&self, run: &RunDescription) -> Result<Vec<(String, TaskRecords)>> {
         match &self.results {
@@ -585,6 +612,7 @@ pub(crate) fn tasks_of_results(
                     .cloned()
                     .collect(),
                 oracle: Vec::new(),
+                optimum: Vec::new(),
             };
             let id = task.id(&identity.config);
             let physics_steps = steps.and_then(|p| p.task_physics_steps.get(&id).copied());

@@ -212,6 +212,26 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
             )
         );
     }
+    // The optimum is set-up like the oracle but costs minutes: computed once per run (by shard
+    // 0 for every shard) and saved at once, so a resumed run reuses it.
+    let optimum_started = Instant::now();
+    let optimum = match (partial.saved_optimum()?, options.shard) {
+        (Some(saved), _) => saved,
+        (None, Some((index, _))) if index > 0 => Vec::new(),
+        (None, _) => {
+            let show = options.progress;
+            let optimum = pool.install(|| {
+                experiment.optimum(&|record, wall_s| {
+                    if show {
+                        eprintln!("{}", report::optimum_line(record, wall_s));
+                    }
+                })
+            })?;
+            partial.save_optimum(&optimum)?;
+            optimum
+        }
+    };
+    let optimum_wall_s = optimum_started.elapsed().as_secs_f64();
     let normalization = *experiment.normalization();
     let run = config.describe(normalization.joint_p_max_w)?;
     let all = runner::tasks(&config);
@@ -275,8 +295,10 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
     progress.finish_and_clear();
     let (tasks_run, tasks_resumed) = (computed.len(), finished.len());
     let (oracle, oracle_steps) = oracle;
+    let optimum_steps = optimum.iter().map(|r| r.physics_steps).sum();
     let mut records = RunRecords {
         oracle,
+        optimum,
         ..RunRecords::default()
     };
     let computed = computed.into_iter().map(|(t, r)| (t.id(&config), r));
@@ -291,12 +313,15 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         config_file: config_path.display().to_string(),
         overrides: options.overrides.clone(),
         calibration: calibration_info(&summaries, &normalization),
-        physics: Some(PhysicsInfo::new(
-            model.timestep(),
-            model.integrator().name().to_string(),
-            oracle_steps + calibration_steps,
-            task_physics_steps,
-        )),
+        physics: Some(
+            PhysicsInfo::new(
+                model.timestep(),
+                model.integrator().name().to_string(),
+                oracle_steps + calibration_steps,
+                task_physics_steps,
+            )
+            .with_optimum(optimum_steps, optimum_wall_s),
+        ),
         model_fnv1a: Some(identity.model_fnv1a.clone()),
         merged_from: None,
     };
@@ -465,6 +490,9 @@ pub fn merge(
             });
         }
         check_same_build(input, &first)?;
+        if records.optimum.is_empty() {
+            records.optimum = input.optimum()?;
+        }
         for (id, task) in input.tasks(&run)? {
             if !expected.contains(&id) {
                 dropped += 1;
@@ -518,7 +546,8 @@ pub fn merge(
             physics.integrator.clone(),
             physics.setup_physics_steps,
             task_physics_steps,
-        );
+        )
+        .with_optimum(physics.optimum_physics_steps, physics.optimum_wall_s);
     }
     info.config_file = config_file;
     info.overrides = overrides;

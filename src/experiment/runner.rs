@@ -297,6 +297,33 @@ impl<'a> Experiment<'a> {
         Ok((out, physics_steps))
     }
 
+    /// The optimum (docs/DESIGN.md, "The optimum"; none when `optimum.enabled` is false) to the
+    /// goal at every weight of the schedules
+    /// and of `report.front_weights`, and over the long horizon at the schedules' weights;
+    /// `done` sees each record and its wall time (seconds) as soon as it is computed.
+    pub(crate) fn optimum(
+        &self,
+        done: &dyn Fn(&crate::records::OptimumRecord, f64),
+    ) -> Result<Vec<crate::records::OptimumRecord>> {
+        if !self.config.optimum.enabled {
+            return Ok(Vec::new());
+        }
+        let schedule = self.config.schedule_weights();
+        let mut weights: Vec<f64> = schedule
+            .iter()
+            .chain(&self.config.report.front_weights)
+            .copied()
+            .collect();
+        weights.sort_by(f64::total_cmp);
+        weights.dedup();
+        super::optimum::Search::new(
+            &self.factory,
+            &self.config.optimum,
+            self.config.report.oracle_starts,
+        )?
+        .run(&weights, &schedule, done)
+    }
+
     /// First episode at or after `start` where the group's weights disagree, or the episode count.
     fn shared_until(&self, group: &[usize], start: u32) -> u32 {
         let scenarios: Vec<&ScenarioConfig> =

@@ -1,8 +1,8 @@
 //! Records as polars frames and back: the `episodes` / `greedy` tables of a results folder.
 
 use super::{
-    DiagnosticKind, DiagnosticRecord, EpisodeRecord, FrontRecord, Method, OracleRecord, PoseRecord,
-    RunDescription,
+    DiagnosticKind, DiagnosticRecord, EpisodeRecord, FrontRecord, Method, OptimumHorizon,
+    OptimumRecord, OptimumSource, OracleRecord, PoseRecord, RunDescription,
 };
 use crate::error::{Error, Result};
 use polars::prelude::*;
@@ -333,6 +333,144 @@ pub(crate) fn read_oracle(path: &Path) -> Result<Vec<OracleRecord>> {
             velocity_mps: velocity_mps[i],
             f_p: f_p[i],
             f_v: f_v[i],
+        })
+        .collect())
+}
+
+/// The `optimum` table (README, "Results folder"): one row per (horizon, weight); the sequence
+/// as `actions_deg`, its frequencies separated by spaces.
+pub(crate) fn optimum_frame(records: &[OptimumRecord]) -> Result<DataFrame> {
+    let col = |name: &str, f: fn(&OptimumRecord) -> f64| {
+        Column::new(name.into(), records.iter().map(f).collect::<Vec<f64>>())
+    };
+    let col_i64 = |name: &str, f: fn(&OptimumRecord) -> i64| {
+        Column::new(name.into(), records.iter().map(f).collect::<Vec<i64>>())
+    };
+    let col_str = |name: &str, f: fn(&OptimumRecord) -> String| {
+        Column::new(name.into(), records.iter().map(f).collect::<Vec<String>>())
+    };
+    frame(vec![
+        col_str("horizon", |r| r.horizon.name().into()),
+        col("weight", |r| r.weight),
+        col("return_u", |r| r.return_u),
+        col("return_u_ci_low", |r| r.return_u_ci_low),
+        col("return_u_ci_high", |r| r.return_u_ci_high),
+        col("shipped_return_u", |r| r.shipped_return_u),
+        col("shipped_return_u_mean", |r| r.shipped_return_u_mean),
+        col("shipped_return_u_ci_low", |r| r.shipped_return_u_ci_low),
+        col("shipped_return_u_ci_high", |r| r.shipped_return_u_ci_high),
+        col("best_constant_u", |r| r.best_constant_u),
+        col("best_constant_freq_deg", |r| r.best_constant_freq_deg),
+        col_str("actions_deg", |r| {
+            r.actions_deg
+                .iter()
+                .map(f64::to_string)
+                .collect::<Vec<_>>()
+                .join(" ")
+        }),
+        col_i64("slots", |r| r.actions_deg.len() as i64),
+        col("power_w", |r| r.power_w),
+        col("velocity_mps", |r| r.velocity_mps),
+        col("f_p", |r| r.f_p),
+        col("f_v", |r| r.f_v),
+        col_str("source", |r| r.source.name().into()),
+        col_i64("starts", |r| i64::from(r.starts)),
+        col("reference_timestep_s", |r| r.reference_timestep_s),
+        col_i64("physics_steps", |r| {
+            i64::try_from(r.physics_steps).unwrap_or(i64::MAX)
+        }),
+    ])
+}
+
+/// The optimum records of `path`, `None` when there is no such file (a folder written before
+/// the optimum existed, a shard other than 0).
+pub(crate) fn read_optional_optimum(path: &Path) -> Result<Option<Vec<OptimumRecord>>> {
+    if std::fs::symlink_metadata(path).is_err() {
+        return Ok(None);
+    }
+    read_optimum(path).map(Some)
+}
+
+/// The records of an `optimum` Parquet file written by [`optimum_frame`].
+pub(crate) fn read_optimum(path: &Path) -> Result<Vec<OptimumRecord>> {
+    let frame = read_parquet(path)?;
+    let columns = Columns::new(path, &frame);
+    let [weight, return_u, ci_low, ci_high, shipped, shipped_mean, shipped_low, shipped_high, constant_u, constant_freq, power_w, velocity_mps, f_p, f_v, reference_timestep_s] =
+        columns.f64s([
+            "weight",
+            "return_u",
+            "return_u_ci_low",
+            "return_u_ci_high",
+            "shipped_return_u",
+            "shipped_return_u_mean",
+            "shipped_return_u_ci_low",
+            "shipped_return_u_ci_high",
+            "best_constant_u",
+            "best_constant_freq_deg",
+            "power_w",
+            "velocity_mps",
+            "f_p",
+            "f_v",
+            "reference_timestep_s",
+        ])?;
+    let bad = |column: &str, row: usize, value: &str| Error::Results {
+        path: path.to_path_buf(),
+        message: format!("column '{column}': unknown value {value:?} in row {row}"),
+    };
+    let horizon = columns
+        .str("horizon")?
+        .iter()
+        .enumerate()
+        .map(|(row, v)| OptimumHorizon::from_name(v).ok_or_else(|| bad("horizon", row, v)))
+        .collect::<Result<Vec<_>>>()?;
+    let source = columns
+        .str("source")?
+        .iter()
+        .enumerate()
+        .map(|(row, v)| OptimumSource::from_name(v).ok_or_else(|| bad("source", row, v)))
+        .collect::<Result<Vec<_>>>()?;
+    let actions = columns
+        .str("actions_deg")?
+        .iter()
+        .enumerate()
+        .map(|(row, v)| {
+            let parsed: Option<Vec<f64>> = v
+                .split_whitespace()
+                .map(|f| f.parse().ok().filter(|f: &f64| f.is_finite()))
+                .collect();
+            parsed
+                .filter(|a| !a.is_empty())
+                .ok_or_else(|| bad("actions_deg", row, v))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let starts = columns.u32("starts")?;
+    let physics_steps = columns
+        .optional_u64("physics_steps")?
+        .into_iter()
+        .map(Option::unwrap_or_default)
+        .collect::<Vec<_>>();
+    Ok((0..frame.height())
+        .map(|i| OptimumRecord {
+            horizon: horizon[i],
+            weight: weight[i],
+            return_u: return_u[i],
+            return_u_ci_low: ci_low[i],
+            return_u_ci_high: ci_high[i],
+            shipped_return_u: shipped[i],
+            shipped_return_u_mean: shipped_mean[i],
+            shipped_return_u_ci_low: shipped_low[i],
+            shipped_return_u_ci_high: shipped_high[i],
+            best_constant_u: constant_u[i],
+            best_constant_freq_deg: constant_freq[i],
+            actions_deg: actions[i].clone(),
+            power_w: power_w[i],
+            velocity_mps: velocity_mps[i],
+            f_p: f_p[i],
+            f_v: f_v[i],
+            source: source[i],
+            starts: starts[i],
+            reference_timestep_s: reference_timestep_s[i],
+            physics_steps: physics_steps[i],
         })
         .collect())
 }

@@ -48,6 +48,22 @@ pub struct PhysicsInfo {
     /// evaluations and diagnostics rollouts, a shared first phase once.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub task_physics_steps: BTreeMap<String, u64>,
+    /// Physics steps of the optimum's searches and replays (docs/DESIGN.md, "The optimum"), not
+    /// in `physics_steps`: a cost of the yardstick, not of the learners.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub optimum_physics_steps: u64,
+    /// Wall time of the optimum, seconds (here rather than in `optimum.parquet`, whose bytes do
+    /// not depend on the machine).
+    #[serde(default, skip_serializing_if = "is_zero_f64")]
+    pub optimum_wall_s: f64,
+}
+
+fn is_zero(value: &u64) -> bool {
+    *value == 0
+}
+
+fn is_zero_f64(value: &f64) -> bool {
+    *value == 0.0
 }
 
 impl PhysicsInfo {
@@ -66,6 +82,18 @@ impl PhysicsInfo {
             physics_steps: setup_physics_steps + task_physics_steps.values().sum::<u64>(),
             setup_physics_steps,
             task_physics_steps,
+            optimum_physics_steps: 0,
+            optimum_wall_s: 0.0,
+        }
+    }
+
+    /// The same with the optimum's physics steps and wall time.
+    #[must_use]
+    pub fn with_optimum(self, physics_steps: u64, wall_s: f64) -> PhysicsInfo {
+        PhysicsInfo {
+            optimum_physics_steps: physics_steps,
+            optimum_wall_s: wall_s,
+            ..self
         }
     }
 }

@@ -426,10 +426,18 @@ pub struct ReportSettings {
     pub curve_block: u32,
     /// Re-convergence: greedy returns within this much of `oracle_u(w)` count as there.
     pub oracle_tolerance: f64,
+    /// Re-convergence: greedy returns within this much of the optimum count as there.
+    #[serde(default = "default_optimum_tolerance")]
+    pub optimum_tolerance: f64,
     /// Re-convergence: consecutive greedy evaluations whose mean must be there.
     pub hold_evaluations: u32,
     /// Resamples of every bootstrap interval.
     pub bootstrap_resamples: u32,
+}
+
+/// `report.optimum_tolerance` of a manifest written before it existed.
+pub(crate) fn default_optimum_tolerance() -> f64 {
+    0.02
 }
 
 /// Most resamples of a bootstrap interval: far above the 10,000 used, low enough that no
@@ -464,6 +472,12 @@ impl ReportSettings {
                 "report.oracle_tolerance",
                 self.oracle_tolerance.to_string(),
                 self.oracle_tolerance.is_finite() && self.oracle_tolerance >= 0.0,
+                "must be >= 0".into(),
+            ),
+            (
+                "report.optimum_tolerance",
+                self.optimum_tolerance.to_string(),
+                self.optimum_tolerance.is_finite() && self.optimum_tolerance >= 0.0,
                 "must be >= 0".into(),
             ),
             (
@@ -560,6 +574,9 @@ pub struct RunRecords {
     pub oracle: Vec<OracleRecord>,
     /// The greedy policies at the end of every phase, at every front weight (`front.parquet`).
     pub front: Vec<FrontRecord>,
+    /// The best sequence a search finds at every weight (`optimum.parquet`), by horizon then
+    /// weight; empty for a folder written before the optimum existed.
+    pub optimum: Vec<OptimumRecord>,
     /// Seed 0's greedy episode at the end of every phase, pose by pose (`poses.parquet`).
     pub poses: Vec<PoseRecord>,
     /// What each learner believes against what its greedy policy earns (`diagnostics.parquet`).
@@ -665,6 +682,7 @@ impl RunRecords {
         self.episodes.extend(other.episodes);
         self.greedy.extend(other.greedy);
         self.oracle.extend(other.oracle);
+        self.optimum.extend(other.optimum);
         self.front.extend(other.front);
         self.poses.extend(other.poses);
         self.diagnostics.extend(other.diagnostics);
@@ -710,6 +728,115 @@ pub struct OracleRecord {
     pub f_p: f64,
     /// Mean f_v over the slots.
     pub f_v: f64,
+}
+
+/// Which episode end an [`OptimumRecord`] is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OptimumHorizon {
+    /// From rest to the goal (or the slot cap): the episode learners are judged on.
+    Goal,
+    /// `optimum.long_horizon_slots` slots without the goal: a better gait, not a better start.
+    Long,
+}
+
+/// Where an optimum's sequence came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OptimumSource {
+    /// A constant action (the oracle's kind).
+    Constant,
+    /// The beam search at the shipped step.
+    Beam,
+    /// The beam search at the shipped step, then the one-slot improvement.
+    BeamImproved,
+    /// The beam search at the reference step.
+    ReferenceBeam,
+    /// The beam search at the reference step, then the one-slot improvement.
+    ReferenceBeamImproved,
+}
+
+/// Names of the enums' values as the `horizon` and `source` columns write them.
+macro_rules! named_enum {
+    ($ty:ident { $($variant:ident => $name:literal),+ $(,)? }) => {
+        impl $ty {
+            /// Every value.
+            pub const ALL: &'static [$ty] = &[$($ty::$variant),+];
+
+            /// The value's name in tables.
+            #[must_use]
+            pub fn name(self) -> &'static str {
+                match self { $($ty::$variant => $name),+ }
+            }
+
+            /// The value of a table's name.
+            #[must_use]
+            pub fn from_name(name: &str) -> Option<$ty> {
+                $ty::ALL.iter().copied().find(|v| v.name() == name)
+            }
+        }
+    };
+}
+
+named_enum!(OptimumHorizon { Goal => "goal", Long => "long" });
+named_enum!(OptimumSource {
+    Constant => "constant",
+    Beam => "beam",
+    BeamImproved => "beam_improved",
+    ReferenceBeam => "reference_beam",
+    ReferenceBeamImproved => "reference_beam_improved",
+});
+
+/// The optimum at one weight (docs/DESIGN.md, "The optimum"): the sequence of the best
+/// reference-step ensemble mean among the searches' best, the constant actions included.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OptimumRecord {
+    /// The episode end.
+    pub horizon: OptimumHorizon,
+    /// Weight `w` of U.
+    pub weight: f64,
+    /// The optimum: mean over the reference-step ensemble of the episode's mean U.
+    pub return_u: f64,
+    /// Lower end of the 95 % interval of `return_u` over the starts.
+    pub return_u_ci_low: f64,
+    /// Upper end of the 95 % interval of `return_u` over the starts.
+    pub return_u_ci_high: f64,
+    /// The same sequence at the shipped step from start 0 (what a greedy episode measures).
+    pub shipped_return_u: f64,
+    /// The same sequence at the shipped step, mean over the ensemble of starts.
+    pub shipped_return_u_mean: f64,
+    /// Lower end of the 95 % interval of `shipped_return_u_mean`.
+    pub shipped_return_u_ci_low: f64,
+    /// Upper end of the 95 % interval of `shipped_return_u_mean`.
+    pub shipped_return_u_ci_high: f64,
+    /// The best constant action's reference-step ensemble mean at this weight and horizon.
+    pub best_constant_u: f64,
+    /// That constant action's frequency, degrees per control step.
+    pub best_constant_freq_deg: f64,
+    /// The open-loop sequence, one frequency per slot, the last held to the episode's end.
+    pub actions_deg: Vec<f64>,
+    /// Mean robot power over the reference ensemble, watts.
+    pub power_w: f64,
+    /// Mean objective velocity over the reference ensemble, m/s.
+    pub velocity_mps: f64,
+    /// Mean f_p over the reference ensemble.
+    pub f_p: f64,
+    /// Mean f_v over the reference ensemble.
+    pub f_v: f64,
+    /// Where the sequence came from.
+    pub source: OptimumSource,
+    /// Starts of each ensemble (`report.oracle_starts`).
+    pub starts: u32,
+    /// The reference physics timestep, seconds.
+    pub reference_timestep_s: f64,
+    /// Physics steps the searches and replays of this row simulated (both steps counted alike).
+    pub physics_steps: u64,
+}
+
+/// The optimum to the goal at `weight`, if the records hold it.
+#[must_use]
+pub fn optimum_at(optimum: &[OptimumRecord], weight: f64) -> Option<&OptimumRecord> {
+    optimum
+        .iter()
+        .find(|r| r.horizon == OptimumHorizon::Goal && r.weight == weight)
 }
 
 /// The best constant action at `weight`: its return `oracle_u(w)` and frequency; `None` when the

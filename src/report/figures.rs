@@ -223,6 +223,13 @@ pub(crate) fn figures(
             "The front from one run: each method's greedy policy at every front weight (mean over seeds, 95 % interval whiskers) against the constant actions; hypervolume in the legend.".into(),
         )?);
     }
+    match yardstick(run, settings, records)? {
+        Some(figure) => drawn.push(figure),
+        None => skipped.push((
+            "yardstick",
+            "the records hold no optimum or no front (a folder written before the optimum existed; `snakegait optimum` adds it)".to_string(),
+        )),
+    }
     Ok((drawn, skipped))
 }
 
@@ -1244,6 +1251,193 @@ impl Figure for Front<'_> {
         }
         Ok(())
     }
+}
+
+/// One method's final greedy return at one weight: mean over seeds and its 95 % interval.
+struct YardstickPoint {
+    method: Method,
+    mean: f64,
+    ci: (f64, f64),
+}
+
+/// One panel of the yardstick figure: a weight of the phases.
+struct YardstickPanel {
+    weight: f64,
+    constants: Vec<(f64, f64)>,
+    optimum: Option<(f64, f64, f64)>,
+    learners: Vec<YardstickPoint>,
+}
+
+/// Per phase weight: the constant actions' returns, the optimum with its interval and each
+/// learner's final greedy return with its interval (docs/DESIGN.md, "The optimum").
+struct Yardstick {
+    panels: Vec<YardstickPanel>,
+}
+
+impl Yardstick {
+    fn new(run: &RunDescription, settings: &Settings, records: &RunRecords) -> Yardstick {
+        let mut panels: Vec<YardstickPanel> = Vec::new();
+        for group in super::front::front_groups(&records.front) {
+            let first = &group[0][0];
+            let weight = first.w_trained;
+            let finals: Vec<f64> = group
+                .iter()
+                .filter_map(|seed| seed.iter().find(|r| r.w_eval == weight))
+                .map(|r| r.return_u)
+                .collect();
+            if finals.is_empty() {
+                continue;
+            }
+            let index = match panels.iter().position(|p| p.weight == weight) {
+                Some(index) => index,
+                None => {
+                    panels.push(YardstickPanel {
+                        weight,
+                        constants: (records.oracle.iter())
+                            .filter(|r| r.weight == weight)
+                            .map(|r| (r.freq_deg, r.return_u))
+                            .collect(),
+                        optimum: crate::records::optimum_at(&records.optimum, weight)
+                            .map(|o| (o.return_u, o.return_u_ci_low, o.return_u_ci_high)),
+                        learners: Vec::new(),
+                    });
+                    panels.len() - 1
+                }
+            };
+            let panel = &mut panels[index];
+            if panel.learners.iter().any(|l| l.method == first.method) {
+                continue; // a shared first phase, already drawn
+            }
+            let mut rng = stats::stream(
+                run.experiment_seed,
+                &format!("yardstick/{}/{weight}", first.method.name()),
+            );
+            let mean = stats::mean(&finals);
+            panel.learners.push(YardstickPoint {
+                method: first.method,
+                mean,
+                ci: stats::bootstrap_ci(&finals, settings.bootstrap_resamples, &mut rng)
+                    .unwrap_or((mean, mean)),
+            });
+        }
+        panels.sort_by(|a, b| a.weight.total_cmp(&b.weight));
+        Yardstick { panels }
+    }
+}
+
+impl Figure for Yardstick {
+    fn stem(&self) -> &'static str {
+        "yardstick"
+    }
+    fn size(&self) -> (u32, u32) {
+        (420 * self.panels.len().max(1) as u32, 460)
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
+        let areas = root.split_evenly((1, self.panels.len().max(1)));
+        for (area, panel) in areas.iter().zip(&self.panels) {
+            let values = (panel.constants.iter().map(|c| c.1))
+                .chain(panel.optimum.iter().flat_map(|o| [o.1, o.2]))
+                .chain(panel.learners.iter().flat_map(|l| [l.ci.0, l.ci.1]));
+            let columns = 2 + panel.learners.len();
+            let mut chart = ChartBuilder::on(area)
+                .caption(format!("w = {}", panel.weight), (FONT, 16))
+                .margin(10)
+                .x_label_area_size(60)
+                .y_label_area_size(55)
+                .build_cartesian_2d(-0.5..columns as f64 - 0.5, range(values, 0.1))
+                .map_err(err)?;
+            let names: Vec<String> = ["constant", "optimum"]
+                .into_iter()
+                .map(str::to_string)
+                .chain(panel.learners.iter().map(|l| l.method.name().to_string()))
+                .collect();
+            chart
+                .configure_mesh()
+                .disable_x_mesh()
+                .x_labels(columns)
+                .x_label_formatter(&|x| {
+                    let i = x.round();
+                    if (x - i).abs() < 1e-6 && i >= 0.0 {
+                        names.get(i as usize).cloned().unwrap_or_default()
+                    } else {
+                        String::new()
+                    }
+                })
+                .y_desc("mean U from rest to the goal")
+                .label_style((FONT, 11))
+                .draw()
+                .map_err(err)?;
+            chart
+                .draw_series(
+                    panel
+                        .constants
+                        .iter()
+                        .map(|&(_, u)| Cross::new((0.0, u), 5, BLACK.stroke_width(2))),
+                )
+                .map_err(err)?;
+            if let Some((u, lo, hi)) = panel.optimum {
+                chart
+                    .draw_series([ErrorBar::new_vertical(
+                        1.0,
+                        lo,
+                        u,
+                        hi,
+                        BLACK.stroke_width(2),
+                        10,
+                    )])
+                    .map_err(err)?;
+                chart
+                    .draw_series([TriangleMarker::new((1.0, u), 7, BLACK.filled())])
+                    .map_err(err)?;
+            }
+            for (k, learner) in panel.learners.iter().enumerate() {
+                let x = 2.0 + k as f64;
+                let c = colour(learner.method);
+                chart
+                    .draw_series([ErrorBar::new_vertical(
+                        x,
+                        learner.ci.0,
+                        learner.mean,
+                        learner.ci.1,
+                        c.stroke_width(2),
+                        8,
+                    )])
+                    .map_err(err)?;
+                chart
+                    .draw_series([Circle::new((x, learner.mean), 4, c.filled())])
+                    .map_err(err)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The yardstick figure, when the records hold an optimum and a front.
+fn yardstick(
+    run: &RunDescription,
+    settings: &Settings,
+    records: &RunRecords,
+) -> Result<Option<FigureFiles>> {
+    if records.optimum.is_empty() || records.front.is_empty() {
+        return Ok(None);
+    }
+    let figure = Yardstick::new(run, settings, records);
+    render(
+        &figure,
+        "The yardstick: per trained weight, the constant actions (crosses), the optimum (triangle, 95 % interval over lifted starts at the reference step) and each learner's final greedy return (mean over seeds, 95 % bootstrap interval).".into(),
+    )
+    .map(Some)
+}
+
+/// The yardstick figure's files alone (a folder without its training records).
+pub(crate) fn yardstick_figure(
+    run: &RunDescription,
+    settings: &Settings,
+    records: &RunRecords,
+) -> Result<Vec<OutputFile>> {
+    Ok(yardstick(run, settings, records)?
+        .map(|f| f.files.into())
+        .unwrap_or_default())
 }
 
 #[cfg(test)]

@@ -32,13 +32,15 @@ pub(crate) fn manifest_file(manifest: &crate::records::manifest::Manifest) -> Re
 
 /// The top-level files a results folder holds (README, "Results folder"); `figures/` holds only
 /// `.svg` and `.png` files.
-const RESULTS_FILES: [&str; 21] = [
+const RESULTS_FILES: [&str; 25] = [
     "episodes.parquet",
     "episodes.csv",
     "greedy.parquet",
     "greedy.csv",
     "oracle.parquet",
     "oracle.csv",
+    "optimum.parquet",
+    "optimum.csv",
     "front.parquet",
     "front.csv",
     "poses.parquet",
@@ -49,6 +51,8 @@ const RESULTS_FILES: [&str; 21] = [
     "steady_state.csv",
     "curves.csv",
     "hypervolume.csv",
+    "yardstick.csv",
+    "best_front.csv",
     "claims.csv",
     "normalization.csv",
     "manifest.json",

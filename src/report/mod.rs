@@ -15,11 +15,12 @@ pub mod page;
 pub(crate) mod series;
 pub mod stats;
 pub mod tables;
+pub(crate) mod yardstick;
 
 use crate::error::{Error, Result};
 use crate::records::io::{
-    diagnostics_frame, episodes_frame, front_frame, oracle_frame, poses_frame, read_episodes,
-    read_front, read_optional_diagnostics, read_oracle, read_poses,
+    diagnostics_frame, episodes_frame, front_frame, optimum_frame, oracle_frame, poses_frame,
+    read_episodes, read_front, read_optional_diagnostics, read_oracle, read_poses,
 };
 use crate::records::manifest::Manifest;
 use crate::records::{RunDescription, RunRecords};
@@ -68,7 +69,7 @@ impl OutputFile {
     }
 }
 
-/// The record tables of a run, encoded: `episodes`, `greedy`, `oracle`, `front` and
+/// The record tables of a run, encoded: `episodes`, `greedy`, `oracle`, `optimum`, `front` and
 /// `diagnostics`, Parquet and CSV, and `poses` (Parquet only: only animations read it).
 pub(crate) fn record_files(run: &RunDescription, records: &RunRecords) -> Result<Vec<OutputFile>> {
     let mut files = Vec::new();
@@ -76,6 +77,7 @@ pub(crate) fn record_files(run: &RunDescription, records: &RunRecords) -> Result
         ("episodes", episodes_frame(&records.episodes, run)?),
         ("greedy", episodes_frame(&records.greedy, run)?),
         ("oracle", oracle_frame(&records.oracle)?),
+        ("optimum", optimum_frame(&records.optimum)?),
         ("front", front_frame(&records.front, run)?),
         ("diagnostics", diagnostics_frame(&records.diagnostics, run)?),
     ] {
@@ -93,7 +95,7 @@ pub(crate) fn record_files(run: &RunDescription, records: &RunRecords) -> Result
 pub fn derive(records: &RunRecords, manifest: &Manifest) -> Result<Derived> {
     let (run, settings) = (&manifest.records, &manifest.report_settings);
     let series = series::phase_series(run, records);
-    let mut table4 = tables::table4(run, settings, &records.oracle, &series)?;
+    let mut table4 = tables::table4(run, settings, &records.oracle, &records.optimum, &series)?;
     let mut steady_state = tables::steady_state(run, settings, records, &series)?;
     let claims = claims::claims(run, settings, records, &series);
     let (figures, skipped) = figures::figures(run, settings, records, &series)?;
@@ -113,10 +115,7 @@ pub fn derive(records: &RunRecords, manifest: &Manifest) -> Result<Derived> {
         "curves",
         &mut tables::curves(run, settings, &series)?,
     )?);
-    files.push(OutputFile::csv(
-        "hypervolume",
-        &mut front::hypervolume_table(run, settings, records)?,
-    )?);
+    files.extend(optimum_tables(run, settings, records)?);
     files.push(OutputFile::csv(
         "claims",
         &mut claims::claims_frame(&claims)?,
@@ -130,6 +129,149 @@ pub fn derive(records: &RunRecords, manifest: &Manifest) -> Result<Derived> {
         bytes: html.into_bytes(),
     });
     Ok(Derived { table4, files })
+}
+
+/// The tables that read the front, oracle and optimum records alone: `hypervolume.csv`,
+/// `yardstick.csv` and `best_front.csv`.
+fn optimum_tables(
+    run: &RunDescription,
+    settings: &Settings,
+    records: &RunRecords,
+) -> Result<Vec<OutputFile>> {
+    Ok(vec![
+        OutputFile::csv(
+            "hypervolume",
+            &mut front::hypervolume_table(run, settings, records)?,
+        )?,
+        OutputFile::csv(
+            "yardstick",
+            &mut yardstick::yardstick_table(run, settings, records)?,
+        )?,
+        OutputFile::csv("best_front", &mut yardstick::best_front_table(records)?)?,
+    ])
+}
+
+/// The files derived from the records of results folder `dir` (its manifest `manifest`) with
+/// `optimum` as its optimum: every derived file when the folder holds its training records,
+/// else the tables and the figure that the front, oracle and optimum records alone give (a
+/// committed reference run keeps only those records).
+pub fn derive_available(
+    dir: &Path,
+    manifest: &Manifest,
+    optimum: &[crate::records::OptimumRecord],
+) -> Result<Vec<OutputFile>> {
+    if std::fs::symlink_metadata(dir.join("episodes.parquet")).is_ok() {
+        let mut folder = ResultsFolder::read(dir)?;
+        folder.records.optimum = optimum.to_vec();
+        return Ok(derive(&folder.records, manifest)?.files);
+    }
+    let run = &manifest.records;
+    let records = RunRecords {
+        oracle: read_oracle(&dir.join("oracle.parquet"))?,
+        front: read_front(&dir.join("front.parquet"), run)?,
+        optimum: optimum.to_vec(),
+        ..RunRecords::default()
+    };
+    let mut files = optimum_tables(run, &manifest.report_settings, &records)?;
+    files.extend(figures::yardstick_figure(
+        run,
+        &manifest.report_settings,
+        &records,
+    )?);
+    Ok(files)
+}
+
+/// Writes `files` into results folder `dir`, each atomically; every path is checked before the
+/// first write, so a refused one changes nothing.
+pub fn write_files(dir: &Path, output: &[OutputFile]) -> Result<()> {
+    let paths = output
+        .iter()
+        .map(|file| files::inside(dir, &file.name))
+        .collect::<Result<Vec<_>>>()?;
+    for (file, path) in output.iter().zip(paths) {
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent).map_err(|err| Error::io(parent, err))?;
+        }
+        write_atomically(&path, &file.bytes)?;
+    }
+    Ok(())
+}
+
+/// Reads and checks results folder `dir`'s `manifest.json`; an error names the file and key.
+pub fn read_manifest(dir: &Path) -> Result<Manifest> {
+    let manifest_path = dir.join("manifest.json");
+    if std::fs::symlink_metadata(&manifest_path).is_err() {
+        return Err(Error::Results {
+            path: dir.to_path_buf(),
+            message: "not a snakegait results folder (no manifest.json)".into(),
+        });
+    }
+    let text = crate::records::io::read_regular_to_string(&manifest_path)?;
+    let invalid = |message: String| Error::Results {
+        path: manifest_path.clone(),
+        message,
+    };
+    let manifest: Manifest = serde_json::from_str(&text)
+        .map_err(|err| invalid(crate::error::one_line(&err.to_string())))?;
+    manifest
+        .report_settings
+        .validate()
+        .map_err(|err| invalid(format!("key 'report_settings': {err}")))?;
+    manifest
+        .records
+        .validate()
+        .map_err(|err| invalid(format!("key 'records': {err}")))?;
+    Ok(manifest)
+}
+
+/// The optimum for the terminal: one line per (horizon, weight).
+#[must_use]
+pub fn optimum_table(optimum: &[crate::records::OptimumRecord]) -> String {
+    use std::fmt::Write as _;
+    let mut out = String::from(
+        "horizon  weight  optimum_u [95 % CI]         shipped_u  best_constant  slots  source                   actions_deg\n",
+    );
+    for r in optimum {
+        let _ = writeln!(
+            out,
+            "{:<7}  {:>6}  {:.4} [{:.4}, {:.4}]  {:>9.4}  {:.4} (F={:<2})  {:>5}  {:<23}  {}",
+            r.horizon.name(),
+            r.weight,
+            r.return_u,
+            r.return_u_ci_low,
+            r.return_u_ci_high,
+            r.shipped_return_u,
+            r.best_constant_u,
+            r.best_constant_freq_deg,
+            r.actions_deg.len(),
+            r.source.name(),
+            r.actions_deg
+                .iter()
+                .map(f64::to_string)
+                .collect::<Vec<_>>()
+                .join(" ")
+        );
+    }
+    out
+}
+
+/// One line of progress: an optimum just computed and its wall time.
+#[must_use]
+pub fn optimum_line(r: &crate::records::OptimumRecord, wall_s: f64) -> String {
+    format!(
+        "optimum ({}, w = {}): {:.4} [{:.4}, {:.4}] at the reference step, {:.4} shipped, best constant {:.4}; {} slots from {}; {} physics steps in {:.1} s",
+        r.horizon.name(),
+        r.weight,
+        r.return_u,
+        r.return_u_ci_low,
+        r.return_u_ci_high,
+        r.shipped_return_u,
+        r.best_constant_u,
+        r.actions_deg.len(),
+        r.source.name(),
+        r.physics_steps,
+        wall_s
+    )
 }
 
 /// What a results folder holds: its manifest (with the records' description and the report
@@ -152,31 +294,14 @@ impl ResultsFolder {
 
     /// Reads a results folder; an error names the file (and the column or key) that is wrong.
     pub fn read(dir: &Path) -> Result<ResultsFolder> {
-        let manifest_path = dir.join("manifest.json");
-        if std::fs::symlink_metadata(&manifest_path).is_err() {
-            return Err(Error::Results {
-                path: dir.to_path_buf(),
-                message: "not a snakegait results folder (no manifest.json)".into(),
-            });
-        }
-        let text = crate::records::io::read_regular_to_string(&manifest_path)?;
-        let invalid = |message: String| Error::Results {
-            path: manifest_path.clone(),
-            message,
-        };
-        let manifest: Manifest = serde_json::from_str(&text)
-            .map_err(|err| invalid(crate::error::one_line(&err.to_string())))?;
-        manifest
-            .report_settings
-            .validate()
-            .map_err(|err| invalid(format!("key 'report_settings': {err}")))?;
+        let manifest = read_manifest(dir)?;
         let run = &manifest.records;
-        run.validate()
-            .map_err(|err| invalid(format!("key 'records': {err}")))?;
         let records = RunRecords {
             episodes: read_episodes(&dir.join("episodes.parquet"), run)?,
             greedy: read_episodes(&dir.join("greedy.parquet"), run)?,
             oracle: read_oracle(&dir.join("oracle.parquet"))?,
+            optimum: crate::records::io::read_optional_optimum(&dir.join("optimum.parquet"))?
+                .unwrap_or_default(),
             front: read_front(&dir.join("front.parquet"), run)?,
             poses: read_poses(&dir.join("poses.parquet"), run)?,
             diagnostics: read_optional_diagnostics(&dir.join("diagnostics.parquet"), run)?,
@@ -191,18 +316,7 @@ impl ResultsFolder {
 pub fn rewrite(dir: &Path) -> Result<Derived> {
     let folder = ResultsFolder::read(dir)?;
     let derived = derive(&folder.records, &folder.manifest)?;
-    // Every path is checked before the first write, so a refused one changes nothing.
-    let paths = derived
-        .files
-        .iter()
-        .map(|file| files::inside(dir, &file.name))
-        .collect::<Result<Vec<_>>>()?;
-    for (file, path) in derived.files.iter().zip(paths) {
-        if let Some(parent) = path.parent() {
-            std::fs::create_dir_all(parent).map_err(|err| Error::io(parent, err))?;
-        }
-        write_atomically(&path, &file.bytes)?;
-    }
+    write_files(dir, &derived.files)?;
     Ok(derived)
 }
 

@@ -6,7 +6,9 @@ use super::stats::{self, episodes_to_steady, greedy_episodes_to_steady, mean_sd,
 use super::Settings;
 use crate::error::Result;
 use crate::records::io::frame;
-use crate::records::{oracle_at, OracleRecord, RunDescription, RunRecords};
+use crate::records::{
+    optimum_at, oracle_at, OptimumRecord, OracleRecord, RunDescription, RunRecords,
+};
 use polars::prelude::*;
 
 /// Table 4's three quantities.
@@ -129,15 +131,43 @@ fn seeds_at_oracle(p: &PhaseSeries<'_>, oracle: &[OracleRecord]) -> Option<i64> 
     )
 }
 
+/// `optimum_u`, `regret_optimum` = optimum - `greedy_u` and `gap_closed` = (`greedy_u` - oracle)
+/// / (optimum - oracle) at `weight` (each null without its inputs; `gap_closed` also when the
+/// optimum does not exceed the oracle).
+fn against_optimum(
+    weight: f64,
+    greedy_u: Option<f64>,
+    oracle: &[OracleRecord],
+    optimum: &[OptimumRecord],
+) -> [(String, Option<f64>); 3] {
+    let optimum_u = optimum_at(optimum, weight).map(|o| o.return_u);
+    let oracle_u = oracle_at(oracle, weight).map(|o| o.0);
+    let gap = |(g, (o, best)): (f64, (f64, f64))| (best > o).then(|| (g - o) / (best - o));
+    [
+        ("optimum_u".into(), optimum_u),
+        (
+            "regret_optimum".into(),
+            optimum_u.zip(greedy_u).map(|(o, g)| o - g),
+        ),
+        (
+            "gap_closed".into(),
+            greedy_u.zip(oracle_u.zip(optimum_u)).and_then(gap),
+        ),
+    ]
+}
+
 /// Table 4: per (method, scenario, phase), each seed's mean over the last `steady_window`
 /// episodes of the phase, then over seeds the mean, sample SD, 95 % bootstrap interval and IQM;
 /// the `greedy_*` columns do the same over the greedy evaluations in that window (null when
 /// there are none); `seeds_at_oracle` counts the seeds whose final greedy policy is within 0.01
-/// of the oracle.
+/// of the oracle; `optimum_u`, `regret_optimum` (optimum - greedy mean) and `gap_closed`
+/// ((greedy mean - oracle) / (optimum - oracle)) measure the greedy mean against the optimum
+/// (null without one).
 pub(crate) fn table4(
     run: &RunDescription,
     settings: &Settings,
     oracle: &[OracleRecord],
+    optimum: &[OptimumRecord],
     series: &[PhaseSeries<'_>],
 ) -> Result<DataFrame> {
     let window = settings.steady_window;
@@ -160,6 +190,10 @@ pub(crate) fn table4(
                 &label,
             ));
         }
+        let greedy_u = p
+            .greedy_tail_means(window, |r| r.return_u)
+            .map(|v| stats::mean(&v));
+        floats.extend(against_optimum(p.phase.weight, greedy_u, oracle, optimum));
         rows.push(
             &keys(run, p),
             &floats,
@@ -267,12 +301,72 @@ pub(crate) fn steady_state(
         let censored = to_oracle
             .as_ref()
             .map(|seeds| seeds.iter().filter(|t| t.censored).count() as i64);
+        let optimum_u = optimum_at(&records.optimum, p.phase.weight).map(|o| o.return_u);
+        let to_optimum = optimum_u
+            .zip(evaluations.as_ref())
+            .map(|(optimum_u, seeds)| {
+                seeds
+                    .iter()
+                    .map(|evals| {
+                        stats::episodes_to_oracle(
+                            evals,
+                            optimum_u,
+                            settings.optimum_tolerance,
+                            settings.hold_evaluations as usize,
+                            p.phase.end - p.phase.start,
+                        )
+                    })
+                    .collect::<Vec<_>>()
+            });
+        let optimum_episodes: Option<Vec<f64>> = to_optimum
+            .as_ref()
+            .map(|seeds| seeds.iter().map(|t| f64::from(t.episodes)).collect());
+        floats.extend(with_median(
+            "episodes_to_optimum",
+            optimum_episodes.as_deref(),
+        ));
+        let optimum_regrets: Option<Vec<f64>> = optimum_u.and_then(|o| {
+            evaluations
+                .as_ref()?
+                .iter()
+                .map(|evals| stats::regret(evals, o, None))
+                .collect()
+        });
+        floats.extend(summary_columns(
+            "regret_optimum",
+            optimum_regrets.as_deref(),
+            run,
+            settings,
+            &label,
+        ));
+        let last_greedy: Option<Vec<f64>> = p
+            .seeds
+            .iter()
+            .map(|s| s.greedy.last().map(|r| r.return_u))
+            .collect();
+        let [optimum_column, _, gap_closed] = against_optimum(
+            p.phase.weight,
+            last_greedy.as_deref().map(stats::mean),
+            &records.oracle,
+            &records.optimum,
+        );
+        floats.extend([optimum_column, gap_closed]);
+        let optimum_censored = to_optimum
+            .as_ref()
+            .map(|seeds| seeds.iter().filter(|t| t.censored).count() as i64);
+        let seeds_at_optimum = optimum_u.zip(last_greedy.as_ref()).map(|(o, last)| {
+            last.iter()
+                .filter(|&&u| u >= o - settings.optimum_tolerance)
+                .count() as i64
+        });
         rows.push(
             &keys(run, p),
             &floats,
             &[
                 ("episodes_to_oracle_censored", censored),
                 ("seeds_at_oracle", seeds_at_oracle(p, &records.oracle)),
+                ("episodes_to_optimum_censored", optimum_censored),
+                ("seeds_at_optimum", seeds_at_optimum),
                 ("n_seeds", Some(p.seeds.len() as i64)),
             ],
         );

@@ -41,8 +41,8 @@ pub const SMOKE_METHODS: [&str; 8] = [
 ];
 
 /// The text of `experiments/smoke.toml` with other `methods` (a TOML array) and `episodes`, on
-/// the coarse 5 ms variant of the model (`[physics]`): for tests of files and processes, which
-/// need neither learning nor converged physics.
+/// the coarse 5 ms variant of the model (`[physics]`) and without the optimum: for tests of files
+/// and processes, which need neither learning, converged physics nor the yardstick.
 pub fn coarse_smoke(methods: &str, episodes: u32) -> String {
     let text = std::fs::read_to_string("experiments/smoke.toml").unwrap();
     let cut = text
@@ -50,10 +50,12 @@ pub fn coarse_smoke(methods: &str, episodes: u32) -> String {
             r#"methods = ["FI-MORL", "FI-MORL-S", "FI-SORL", "DQN", "MO-DQN", "PPO", "AC", "VPG"]"#,
             &format!("methods = {methods}"),
         )
-        .replace("episodes = 40", &format!("episodes = {episodes}"));
+        .replace("episodes = 40", &format!("episodes = {episodes}"))
+        .replace("[optimum]\n", "[optimum]\nenabled = false\n");
     assert!(
         cut.contains(&format!("methods = {methods}"))
             && cut.contains(&format!("episodes = {episodes}"))
+            && cut.contains("enabled = false")
     );
     cut + "\n[physics]\ntimestep_s = 0.005\n"
 }

@@ -13,6 +13,8 @@ fn run_smoke(out: &Path, extra: &[&str]) {
         "--quiet",
         "--set",
         "physics.timestep_s=0.005",
+        "--set",
+        "optimum.enabled=false",
         "--out",
         out.to_str().unwrap(),
     ];

@@ -12,6 +12,7 @@ mod figures;
 mod learning;
 mod long_runs;
 mod mujoco_safety;
+mod optimum;
 mod physics;
 mod python;
 mod report;

@@ -34,6 +34,8 @@ fn smoke_with(dir: &Path, subcommand: bool) {
         "--set",
         "physics.timestep_s=0.005",
         "--set",
+        "optimum.enabled=false",
+        "--set",
         "episodes=24",
         "--set",
         "report.greedy_every=4",

@@ -195,6 +195,8 @@ pub struct ReportConfig {
     pub greedy_every: u32,
     /// Re-convergence: greedy returns within this much of `oracle_u(w)` count as there.
     pub oracle_tolerance: f64,
+    /// Re-convergence: greedy returns within this much of the optimum count as there.
+    pub optimum_tolerance: f64,
     /// Re-convergence: consecutive greedy evaluations whose mean must be there.
     pub hold_evaluations: u32,
     /// Resamples of every bootstrap interval.
@@ -215,6 +217,7 @@ impl Default for ReportConfig {
             curve_block: 100,
             greedy_every: 50,
             oracle_tolerance: 0.02,
+            optimum_tolerance: crate::records::default_optimum_tolerance(),
             hold_evaluations: 5,
             bootstrap_resamples: 10_000,
             front_weights: (0..=20).map(|k| f64::from(k) / 20.0).collect(),
@@ -231,6 +234,7 @@ impl ReportConfig {
             steady_tolerance: self.steady_tolerance,
             curve_block: self.curve_block,
             oracle_tolerance: self.oracle_tolerance,
+            optimum_tolerance: self.optimum_tolerance,
             hold_evaluations: self.hold_evaluations,
             bootstrap_resamples: self.bootstrap_resamples,
         }
@@ -338,6 +342,9 @@ pub struct ExperimentConfig {
     /// Output settings.
     #[serde(default)]
     pub report: ReportConfig,
+    /// The optimum's search (README, "`[optimum]`").
+    #[serde(default)]
+    pub optimum: super::optimum::OptimumConfig,
 }
 
 fn is_default<T: Default + PartialEq>(value: &T) -> bool {

@@ -216,6 +216,7 @@ impl ExperimentConfig {
                 ));
             }
         }
+        self.optimum.validate()?;
         let report = &self.report;
         report.settings().validate()?;
         first_violation([rule(

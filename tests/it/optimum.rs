@@ -1,0 +1,178 @@
+//! The optimum through the binary (README, "The optimum"): the same `optimum.parquet` whatever
+//! `--threads`, `snakegait optimum` adding it to a finished folder, the tables that read it, and
+//! refused inputs that change nothing.
+
+use crate::common::{assert_one_line_error, read_parquet, scratch, snakegait, snapshot};
+use std::path::{Path, PathBuf};
+
+/// A one-method run whose episodes end after 4 slots, on the coarse 5 ms model, with a small
+/// search: cheap, and every sequence of the search is a finished episode.
+fn config(dir: &Path, model: &str, optimum_enabled: bool) -> PathBuf {
+    let text = crate::common::coarse_smoke(r#"["FI-MORL"]"#, 30)
+        .replace(
+            r#"model = "models/snake8.xml""#,
+            &format!("model = {model:?}"),
+        )
+        .replace("enabled = false", &format!("enabled = {optimum_enabled}"))
+        .replace(
+            "front_weights = [0.0, 0.1, 0.5, 0.9, 1.0]",
+            "front_weights = [0.0, 0.5, 1.0]",
+        )
+        + "\n[env]\nmax_slots = 4\n";
+    let path = dir.join(format!("optimum_{optimum_enabled}.toml"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn run(config: &Path, out: &Path, extra: &[&str]) {
+    let mut args = vec![
+        "run",
+        config.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let output = snakegait(&args);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+}
+
+#[test]
+fn optimum_is_the_same_whatever_the_thread_count_and_tops_the_oracle() {
+    let dir = scratch("optimum-threads");
+    let config = config(&dir, "models/snake8.xml", true);
+    let (one, two) = (dir.join("one"), dir.join("two"));
+    run(&config, &one, &["--threads", "1"]);
+    run(&config, &two, &["--threads", "2"]);
+    for file in [
+        "optimum.parquet",
+        "optimum.csv",
+        "yardstick.csv",
+        "best_front.csv",
+    ] {
+        assert_eq!(
+            std::fs::read(one.join(file)).unwrap(),
+            std::fs::read(two.join(file)).unwrap(),
+            "{file}"
+        );
+    }
+    let optimum = read_parquet(&one.join("optimum.parquet"));
+    // goal rows at 0, 0.1, 0.5, 0.9, 1 (front and schedule weights), long rows at the schedule's
+    let horizon = optimum.column("horizon").unwrap().str().unwrap();
+    assert_eq!(horizon.iter().filter(|h| *h == Some("goal")).count(), 5);
+    assert_eq!(horizon.iter().filter(|h| *h == Some("long")).count(), 3);
+    let column = |name: &str| -> Vec<f64> {
+        optimum
+            .column(name)
+            .unwrap()
+            .f64()
+            .unwrap()
+            .into_no_null_iter()
+            .collect()
+    };
+    for (u, constant) in column("return_u").iter().zip(column("best_constant_u")) {
+        assert!(*u >= constant);
+    }
+    // every slot of an at most 4-slot episode is a slot of the sequence
+    let slots = optimum.column("slots").unwrap().i64().unwrap();
+    assert!(slots.into_no_null_iter().all(|s| (1..=4).contains(&s)));
+    let yardstick = std::fs::read_to_string(one.join("yardstick.csv")).unwrap();
+    let header = yardstick.lines().next().unwrap();
+    for column in [
+        "optimum_u",
+        "regret_optimum_mean",
+        "gap_closed",
+        "seeds_at_optimum",
+    ] {
+        assert!(header.split(',').any(|c| c == column), "{header}");
+    }
+    let hypervolume = std::fs::read_to_string(one.join("hypervolume.csv")).unwrap();
+    assert!(hypervolume.contains("best-known front"), "{hypervolume}");
+    let table4 = std::fs::read_to_string(one.join("table4.csv")).unwrap();
+    assert!(table4.lines().next().unwrap().contains("gap_closed"));
+}
+
+#[test]
+fn optimum_command_adds_the_optimum_a_run_would_have_computed() {
+    let dir = scratch("optimum-command");
+    let with = dir.join("with");
+    let without = dir.join("without");
+    run(&config(&dir, "models/snake8.xml", true), &with, &[]);
+    run(&config(&dir, "models/snake8.xml", false), &without, &[]);
+    assert_eq!(read_parquet(&without.join("optimum.parquet")).height(), 0);
+    // only optimum keys may change: the folder's tasks were computed with the rest
+    let before = snapshot(&without);
+    let refused = snakegait(&["optimum", without.to_str().unwrap(), "--set", "episodes=5"]);
+    assert_one_line_error(&refused, &["--set", "episodes=5", "optimum."]);
+    assert_eq!(snapshot(&without), before);
+    let output = snakegait(&[
+        "optimum",
+        without.to_str().unwrap(),
+        "--set",
+        "optimum.enabled=true",
+    ]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    for file in [
+        "optimum.parquet",
+        "yardstick.csv",
+        "best_front.csv",
+        "table4.csv",
+    ] {
+        assert_eq!(
+            std::fs::read(with.join(file)).unwrap(),
+            std::fs::read(without.join(file)).unwrap(),
+            "{file}"
+        );
+    }
+}
+
+#[test]
+fn optimum_command_refuses_a_folder_whose_model_changed() {
+    let dir = scratch("optimum-model");
+    let model = dir.join("snake.xml");
+    std::fs::copy("models/snake8.xml", &model).unwrap();
+    let out = dir.join("results");
+    run(&config(&dir, model.to_str().unwrap(), false), &out, &[]);
+    let text = std::fs::read_to_string(&model).unwrap();
+    std::fs::write(&model, text + "\n<!-- edited -->\n").unwrap();
+    let before = snapshot(&out);
+    let output = snakegait(&["optimum", out.to_str().unwrap()]);
+    assert_one_line_error(&output, &["manifest.json", "model_fnv1a", "changed"]);
+    assert_eq!(snapshot(&out), before);
+}
+
+#[test]
+fn bad_optimum_values_name_the_key_and_write_nothing() {
+    let dir = scratch("optimum-bad");
+    let config = config(&dir, "models/snake8.xml", true);
+    for (set, key) in [
+        ("optimum.beam_width=0", "optimum.beam_width"),
+        ("optimum.max_slots=100000", "optimum.max_slots"),
+        (
+            "optimum.reference_timestep_s=-1",
+            "optimum.reference_timestep_s",
+        ),
+        ("optimum.finalists=[1]", "optimum.finalists"),
+    ] {
+        let out = dir.join("never");
+        let output = snakegait(&[
+            "run",
+            config.to_str().unwrap(),
+            "--quiet",
+            "--set",
+            set,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_one_line_error(&output, &[key]);
+        assert!(!out.exists(), "{set} wrote {}", out.display());
+    }
+}
