@@ -141,6 +141,18 @@ enum Command {
         /// Start-up slots left out of the rollout means.
         #[arg(long, default_value_t = 4)]
         skip_slots: usize,
+        /// Seeded random switching sequences checked beside the constant actions.
+        #[arg(long, default_value_t = 12)]
+        switching: usize,
+        /// Slots of each random switching sequence (its last action is held to the goal).
+        #[arg(long, default_value_t = 12)]
+        switching_slots: usize,
+        /// Also check the sequences of FILE (one per line, frequencies separated by spaces).
+        #[arg(long, value_name = "FILE")]
+        sequences: Option<PathBuf>,
+        /// Also check the optimum's sequences of a results folder (`optimum.parquet`).
+        #[arg(long, value_name = "RESULTS_DIR")]
+        sequences_from: Option<PathBuf>,
         /// Folder for the CSV tables and the figure.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -304,9 +316,20 @@ fn run(command: Command) -> Result<()> {
             starts,
             slots,
             skip_slots,
+            switching,
+            switching_slots,
+            sequences,
+            sequences_from,
             out,
             threads,
         } => {
+            let mut given = Vec::new();
+            if let Some(file) = sequences {
+                given.extend(report::converge::sequences_of_file(&file)?);
+            }
+            if let Some(dir) = sequences_from {
+                given.extend(report::converge::sequences_of_results(&dir)?);
+            }
             let integrators = integrators
                 .iter()
                 .map(|name| {
@@ -323,6 +346,9 @@ fn run(command: Command) -> Result<()> {
                 starts,
                 rollout_slots: slots,
                 skip_slots,
+                random_sequences: switching,
+                sequence_slots: switching_slots,
+                sequences: given,
             };
             let ladder = snakegait::experiment::converge::run(&config, model, &options, threads)?;
             let judgements = report::converge::judge(&ladder);

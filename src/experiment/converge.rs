@@ -9,7 +9,7 @@ use super::constant::{self, ConstantRun};
 use crate::error::{Error, Result};
 use crate::math::Ensemble;
 use crate::mujoco::{Integrator, Model};
-use crate::records::converge::{ActionRecord, Ladder, SettingRecord};
+use crate::records::converge::{ActionRecord, Ladder, SettingRecord, SwitchingRecord};
 use rayon::prelude::*;
 use std::path::Path;
 use std::sync::Arc;
@@ -27,6 +27,12 @@ pub struct LadderOptions {
     pub rollout_slots: usize,
     /// Start-up slots left out of the rollout means.
     pub skip_slots: usize,
+    /// Seeded random switching sequences (uniform over the actions, slot by slot).
+    pub random_sequences: usize,
+    /// Slots of each random sequence (its last action is then held to the goal).
+    pub sequence_slots: usize,
+    /// Given switching sequences, frequencies per slot, each with its source's name.
+    pub sequences: Vec<(String, Vec<f64>)>,
 }
 
 impl Default for LadderOptions {
@@ -37,6 +43,9 @@ impl Default for LadderOptions {
             starts: 8,
             rollout_slots: 60,
             skip_slots: 4,
+            random_sequences: 12,
+            sequence_slots: 12,
+            sequences: Vec::new(),
         }
     }
 }
@@ -44,6 +53,7 @@ impl Default for LadderOptions {
 /// Most starts per ensemble and rollout slots `converge` accepts (bounds its work up front).
 const MAX_STARTS: usize = 64;
 const MAX_ROLLOUT_SLOTS: usize = 2000;
+const MAX_SEQUENCES: usize = 1000;
 
 impl LadderOptions {
     fn validate(&self) -> Result<()> {
@@ -71,6 +81,20 @@ impl LadderOptions {
             return invalid(
                 "--slots",
                 self.rollout_slots.to_string(),
+                format!("must be in 1..={MAX_ROLLOUT_SLOTS}"),
+            );
+        }
+        if self.random_sequences + self.sequences.len() > MAX_SEQUENCES {
+            return invalid(
+                "--switching",
+                (self.random_sequences + self.sequences.len()).to_string(),
+                format!("at most {MAX_SEQUENCES} sequences in all"),
+            );
+        }
+        if !(1..=MAX_ROLLOUT_SLOTS).contains(&self.sequence_slots) {
+            return invalid(
+                "--switching-slots",
+                self.sequence_slots.to_string(),
                 format!("must be in 1..={MAX_ROLLOUT_SLOTS}"),
             );
         }
@@ -176,6 +200,15 @@ pub(crate) fn ladder(
             });
         }
     }
+    let sequences = switching_sequences(config, options)?;
+    let switching = switching(
+        config,
+        &models,
+        normalization,
+        &sequences,
+        options.starts,
+        &weights,
+    )?;
     let settings = models
         .iter()
         .enumerate()
@@ -187,6 +220,7 @@ pub(crate) fn ladder(
                 .fold((0u64, 0.0), |(n, w), (_, r)| {
                     (n + r.physics_steps, w + r.wall_s)
                 });
+            let (physics_steps, wall_s) = (physics_steps + switching[s].1, wall_s + switching[s].2);
             SettingRecord {
                 integrator: variant.integrator().name().into(),
                 timestep_s: variant.timestep(),
@@ -206,7 +240,88 @@ pub(crate) fn ladder(
         starts: options.starts,
         rollout_slots: options.rollout_slots,
         skip_slots: options.skip_slots,
+        sequences,
+        switching: switching
+            .into_iter()
+            .flat_map(|(records, _, _)| records)
+            .collect(),
     })
+}
+
+/// The random sequences (seeded ChaCha, the same for every ladder) and the given ones.
+fn switching_sequences(
+    config: &ExperimentConfig,
+    options: &LadderOptions,
+) -> Result<Vec<(String, Vec<f64>)>> {
+    use rand::{Rng, SeedableRng};
+    let actions = &config.gait.actions_deg;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(SWITCHING_SEED);
+    let random = (0..options.random_sequences).map(|k| {
+        let sequence = (0..options.sequence_slots)
+            .map(|_| actions[rng.random_range(0..actions.len())])
+            .collect();
+        (format!("random {k}"), sequence)
+    });
+    let all: Vec<(String, Vec<f64>)> = random.chain(options.sequences.iter().cloned()).collect();
+    for (source, sequence) in &all {
+        if let Some(bad) = sequence.iter().find(|f| !actions.contains(f)) {
+            return Err(crate::invalid!(
+                "--sequences",
+                bad,
+                "{source}: every frequency must be one of the config's actions {actions:?}"
+            ));
+        }
+        if sequence.is_empty() {
+            return Err(crate::invalid!(
+                "--sequences",
+                source,
+                "holds an empty sequence"
+            ));
+        }
+    }
+    Ok(all)
+}
+
+/// Seed of the random switching sequences.
+const SWITCHING_SEED: u64 = 31;
+
+/// Per setting: every sequence's episodes from each start, with the physics steps and the wall
+/// time (summed over threads) they took.
+fn switching(
+    config: &ExperimentConfig,
+    models: &[Arc<Model>],
+    normalization: crate::env::Normalization,
+    sequences: &[(String, Vec<f64>)],
+    starts: usize,
+    weights: &[f64],
+) -> Result<Vec<(Vec<SwitchingRecord>, u64, f64)>> {
+    let actions = &config.gait.actions_deg;
+    models
+        .iter()
+        .enumerate()
+        .map(|(s, model)| {
+            let factory = super::EnvFactory::new(config, Arc::clone(model), normalization)?;
+            let per_slot = factory.env(0.5)?.physics_steps_per_slot() as u64;
+            let mut records = Vec::new();
+            let (mut steps, mut wall_s) = (0, 0.0);
+            for (k, (_, sequence)) in sequences.iter().enumerate() {
+                let indices: Vec<usize> = sequence
+                    .iter()
+                    .map(|f| actions.iter().position(|a| a == f).expect("checked"))
+                    .collect();
+                let started = std::time::Instant::now();
+                let replay = super::optimum::replay(&factory, &indices, starts as u32)?;
+                wall_s += started.elapsed().as_secs_f64() * rayon::current_num_threads() as f64;
+                steps += replay.slots * per_slot;
+                records.push(SwitchingRecord {
+                    setting: s,
+                    sequence: k,
+                    returns_u: weights.iter().map(|&w| replay.returns(w)).collect(),
+                });
+            }
+            Ok((records, steps, wall_s))
+        })
+        .collect()
 }
 
 /// `snakegait converge`: loads `config_path` (its model unless `model` names another) and runs

@@ -301,7 +301,7 @@ impl<'a> Experiment<'a> {
     /// goal at every weight of the schedules
     /// and of `report.front_weights`, and over the long horizon at the schedules' weights;
     /// `done` sees each record and its wall time (seconds) as soon as it is computed.
-    pub(crate) fn optimum(
+    pub fn optimum(
         &self,
         done: &dyn Fn(&crate::records::OptimumRecord, f64),
     ) -> Result<Vec<crate::records::OptimumRecord>> {

@@ -56,6 +56,19 @@ pub struct ActionRecord {
     pub return_u: Vec<Ensemble>,
 }
 
+/// One action sequence that switches (docs/DESIGN.md, "Converged physics": switching checks)
+/// under one setting: each start's episode from rest (the sequence played open loop, its last
+/// action held to the goal).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SwitchingRecord {
+    /// Index into the ladder's settings.
+    pub setting: usize,
+    /// Index into [`Ladder::sequences`].
+    pub sequence: usize,
+    /// Each start's mean U from rest to the goal, per weight of the ladder: `[weight][start]`.
+    pub returns_u: Vec<Vec<f64>>,
+}
+
 /// The whole ladder.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Ladder {
@@ -73,9 +86,23 @@ pub struct Ladder {
     pub rollout_slots: usize,
     /// Start-up slots left out of the rollout means.
     pub skip_slots: usize,
+    /// The switching sequences, frequencies per slot, and where each came from (`random`, a
+    /// file, a results folder).
+    pub sequences: Vec<(String, Vec<f64>)>,
+    /// Every (setting, sequence), settings in order.
+    pub switching: Vec<SwitchingRecord>,
 }
 
 impl Ladder {
+    /// The switching records of setting `setting`, in sequence order.
+    #[must_use]
+    pub fn switching_of(&self, setting: usize) -> Vec<&SwitchingRecord> {
+        self.switching
+            .iter()
+            .filter(|r| r.setting == setting)
+            .collect()
+    }
+
     /// The actions of setting `setting`, in action order.
     #[must_use]
     pub fn actions_of(&self, setting: usize) -> Vec<&ActionRecord> {

@@ -358,9 +358,188 @@ pub(crate) fn files(ladder: &Ladder, judgements: &[Judgement]) -> Result<Vec<Out
         OutputFile::csv("converge_settings", &mut settings_frame)?,
         OutputFile::csv("converge_actions", &mut actions_frame)?,
         OutputFile::csv("converge_returns", &mut returns_frame)?,
+        OutputFile::csv("converge_switching", &mut switching_frame(ladder)?)?,
         svg,
         png,
     ])
+}
+
+/// How much the mean |dU| of a setting may exceed the chaos floor and still meet the switching
+/// criterion (a factor, and an absolute slack for sequences whose floor is near 0).
+pub const SWITCHING_FLOOR_FACTOR: f64 = 1.5;
+/// The absolute slack of the switching criterion, U per slot.
+pub const SWITCHING_SLACK_U: f64 = 0.002;
+
+/// One setting's switching sequences against the finest setting's, start by start.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SwitchingJudgement {
+    /// Mean over sequences, weights and starts of |U - U_finest| at the same start.
+    pub mean_abs_err: f64,
+    /// The largest of those differences.
+    pub max_abs_err: f64,
+    /// The chaos floor: mean over sequences, weights and starts k > 0 of the finest setting's
+    /// |U(start k) - U(start 0)|, what lifting the start by 0.1 um changes.
+    pub floor: f64,
+}
+
+impl SwitchingJudgement {
+    /// Whether the setting is indistinguishable from the finest one on switching sequences:
+    /// `mean_abs_err <= SWITCHING_FLOOR_FACTOR x floor + SWITCHING_SLACK_U`.
+    #[must_use]
+    pub fn meets(&self) -> bool {
+        self.mean_abs_err <= SWITCHING_FLOOR_FACTOR * self.floor + SWITCHING_SLACK_U
+    }
+}
+
+/// Every setting's switching judgement, in setting order; `None` without switching sequences.
+#[must_use]
+pub fn judge_switching(ladder: &Ladder) -> Option<Vec<SwitchingJudgement>> {
+    let finest = ladder.switching_of(0);
+    if finest.is_empty() {
+        return None;
+    }
+    let mut floor = Vec::new();
+    for record in &finest {
+        for starts in &record.returns_u {
+            floor.extend(starts.iter().skip(1).map(|u| (u - starts[0]).abs()));
+        }
+    }
+    let floor = if floor.is_empty() {
+        0.0
+    } else {
+        floor.iter().sum::<f64>() / floor.len() as f64
+    };
+    Some(
+        (0..ladder.settings.len())
+            .map(|s| {
+                let errors: Vec<f64> = ladder
+                    .switching_of(s)
+                    .iter()
+                    .zip(&finest)
+                    .flat_map(|(record, reference)| {
+                        record.returns_u.iter().zip(&reference.returns_u).flat_map(
+                            |(starts, reference)| {
+                                starts.iter().zip(reference).map(|(u, r)| (u - r).abs())
+                            },
+                        )
+                    })
+                    .collect();
+                SwitchingJudgement {
+                    mean_abs_err: errors.iter().sum::<f64>() / errors.len().max(1) as f64,
+                    max_abs_err: errors.iter().copied().fold(0.0, f64::max),
+                    floor,
+                }
+            })
+            .collect(),
+    )
+}
+
+/// `converge_switching.csv`: per (setting, sequence, weight), the ensemble's mean U, its spread
+/// over the starts, and the mean |dU| against the finest setting, start by start.
+fn switching_frame(ladder: &Ladder) -> Result<polars::prelude::DataFrame> {
+    let finest = ladder.switching_of(0);
+    let mut rows = Vec::new();
+    for record in &ladder.switching {
+        for (w, starts) in record.returns_u.iter().enumerate() {
+            let reference = &finest[record.sequence].returns_u[w];
+            let n = starts.len() as f64;
+            let err = starts
+                .iter()
+                .zip(reference)
+                .map(|(u, r)| (u - r).abs())
+                .sum::<f64>()
+                / n;
+            rows.push((
+                record,
+                w,
+                starts.iter().sum::<f64>() / n,
+                Ensemble::of(starts).spread,
+                err,
+            ));
+        }
+    }
+    let setting = |r: &&crate::records::converge::SwitchingRecord| &ladder.settings[r.setting];
+    frame(vec![
+        Column::new(
+            "integrator".into(),
+            rows.iter()
+                .map(|r| setting(&r.0).integrator.clone())
+                .collect::<Vec<_>>(),
+        ),
+        Column::new(
+            "timestep_ms".into(),
+            rows.iter()
+                .map(|r| setting(&r.0).timestep_s * 1e3)
+                .collect::<Vec<_>>(),
+        ),
+        Column::new(
+            "source".into(),
+            rows.iter()
+                .map(|r| ladder.sequences[r.0.sequence].0.clone())
+                .collect::<Vec<_>>(),
+        ),
+        Column::new(
+            "actions_deg".into(),
+            rows.iter()
+                .map(|r| {
+                    (ladder.sequences[r.0.sequence].1.iter())
+                        .map(f64::to_string)
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                })
+                .collect::<Vec<_>>(),
+        ),
+        Column::new(
+            "weight".into(),
+            rows.iter().map(|r| ladder.weights[r.1]).collect::<Vec<_>>(),
+        ),
+        Column::new(
+            "return_u_mean".into(),
+            rows.iter().map(|r| r.2).collect::<Vec<_>>(),
+        ),
+        Column::new(
+            "return_u_spread".into(),
+            rows.iter().map(|r| r.3).collect::<Vec<_>>(),
+        ),
+        Column::new(
+            "mean_abs_err_u".into(),
+            rows.iter().map(|r| r.4).collect::<Vec<_>>(),
+        ),
+    ])
+}
+
+/// The sequences of a file: one per line, frequencies separated by spaces or commas; blank
+/// lines and `#` comments are skipped. An error names the file and line.
+pub fn sequences_of_file(path: &std::path::Path) -> Result<Vec<(String, Vec<f64>)>> {
+    let text = crate::records::io::read_regular_to_string(path)?;
+    let mut out = Vec::new();
+    for (number, line) in text.lines().enumerate() {
+        let line = line.split('#').next().unwrap_or_default().trim();
+        if line.is_empty() {
+            continue;
+        }
+        let parsed: Option<Vec<f64>> = line
+            .split(|c: char| c.is_whitespace() || c == ',')
+            .filter(|f| !f.is_empty())
+            .map(|f| f.parse().ok().filter(|f: &f64| f.is_finite()))
+            .collect();
+        let sequence = parsed.ok_or_else(|| crate::Error::Results {
+            path: path.to_path_buf(),
+            message: format!("line {}: {line:?} is not a list of frequencies", number + 1),
+        })?;
+        out.push((format!("{} line {}", path.display(), number + 1), sequence));
+    }
+    Ok(out)
+}
+
+/// The optimum's sequences of results folder `dir` (goal horizon), one per weight.
+pub fn sequences_of_results(dir: &std::path::Path) -> Result<Vec<(String, Vec<f64>)>> {
+    let records = crate::records::io::read_optimum(&dir.join("optimum.parquet"))?;
+    Ok(records
+        .into_iter()
+        .filter(|r| r.horizon == crate::records::OptimumHorizon::Goal)
+        .map(|r| (format!("optimum w = {}", r.weight), r.actions_deg))
+        .collect())
 }
 
 /// The terminal table: one line per setting, then each action's ensemble at every setting.
@@ -397,6 +576,25 @@ pub fn table(ladder: &Ladder, judgements: &[Judgement]) -> String {
             },
             if j.meets() { "meets" } else { "fails" },
         );
+    }
+    if let Some(switching) = judge_switching(ladder) {
+        let _ = writeln!(
+            out,
+            "\nswitching sequences ({}), U from rest to the goal, start by start against the finest setting; chaos floor {:.4}:",
+            ladder.sequences.len(),
+            switching[0].floor
+        );
+        for (setting, j) in ladder.settings.iter().zip(&switching) {
+            let _ = writeln!(
+                out,
+                "{:<18} mean |dU| {:.4} ({:.1} x floor), max {:.4}  {}",
+                setting.label(),
+                j.mean_abs_err,
+                j.mean_abs_err / j.floor.max(f64::MIN_POSITIVE),
+                j.max_abs_err,
+                if j.meets() { "meets" } else { "fails" },
+            );
+        }
     }
     let _ = writeln!(
         out,

@@ -4,9 +4,10 @@
 
 use crate::common::{scratch, snakegait};
 use snakegait::math::Ensemble;
-use snakegait::records::converge::{ActionRecord, Ladder, SettingRecord};
+use snakegait::records::converge::{ActionRecord, Ladder, SettingRecord, SwitchingRecord};
 use snakegait::report::converge::{
-    judge, steady, POWER_TOLERANCE, RETURN_TOLERANCE, STEADY_SPREAD, VELOCITY_TOLERANCE,
+    judge, judge_switching, steady, POWER_TOLERANCE, RETURN_TOLERANCE, STEADY_SPREAD,
+    VELOCITY_TOLERANCE,
 };
 use std::collections::HashMap;
 use std::path::Path;
@@ -57,6 +58,8 @@ fn ladder(power: f64, velocity: f64, u: f64, chaotic: bool) -> Ladder {
         starts: 3,
         rollout_slots: 60,
         skip_slots: 4,
+        sequences: Vec::new(),
+        switching: Vec::new(),
     }
 }
 
@@ -152,6 +155,10 @@ fn the_shipped_model_meets_the_criterion() {
         "0.25",
         "--starts",
         "4",
+        "--switching",
+        "2",
+        "--switching-slots",
+        "6",
         "--out",
         out.to_str().unwrap(),
     ]);
@@ -168,6 +175,16 @@ fn the_shipped_model_meets_the_criterion() {
     for file in ["converge.svg", "converge.png"] {
         assert!(out.join("figures").join(file).is_file(), "{file}");
     }
+    // the finest setting against itself: no difference, at any floor
+    assert!(
+        stdout.lines().any(|l| l.starts_with("Euler 0.25 ms")
+            && l.contains("mean |dU| 0.0000")
+            && l.ends_with("meets")),
+        "{stdout}"
+    );
+    let switching = read_csv(&out.join("converge_switching.csv"));
+    // 2 sequences x 2 settings x the schedules' 3 weights
+    assert_eq!(switching.len(), 12);
     let settings = read_csv(&out.join("converge_settings.csv"));
     let own = settings.iter().find(|r| r["model_own"] == "true").unwrap();
     assert_eq!(own["meets_criterion"], "true", "{own:?}");
@@ -302,6 +319,10 @@ fn the_5ms_euler_variant_fails_the_criterion() {
         "0.25",
         "--starts",
         "4",
+        "--switching",
+        "3",
+        "--switching-slots",
+        "8",
     ]);
     assert!(!output.status.success());
     let stderr = String::from_utf8_lossy(&output.stderr);
@@ -314,7 +335,50 @@ fn the_5ms_euler_variant_fails_the_criterion() {
     ] {
         assert!(stderr.contains(needle), "'{needle}' missing: {stderr}");
     }
-    assert!(String::from_utf8_lossy(&output.stdout).contains("fails (model)"));
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(stdout.contains("fails (model)"));
+    // switching sequences: 5 ms departs from 0.25 ms by more than the chaos floor allows
+    let switching = stdout
+        .lines()
+        .find(|l| l.starts_with("Euler 5 ms") && l.contains("mean |dU|"))
+        .unwrap_or_else(|| panic!("{stdout}"));
+    assert!(switching.ends_with("fails"), "{switching}");
+}
+
+fn switching_record(setting: usize, starts: &[f64]) -> SwitchingRecord {
+    SwitchingRecord {
+        setting,
+        sequence: 0,
+        returns_u: vec![starts.to_vec()],
+    }
+}
+
+/// The switching criterion on known answers: the floor is the finest setting's mean |U(start k)
+/// - U(start 0)|, a setting's error its mean |dU| start by start.
+#[test]
+fn switching_judgement_compares_with_the_chaos_floor() {
+    let mut ladder = ladder(0.0, 0.0, 0.0, false);
+    ladder.settings.push(setting(0.002));
+    ladder.sequences = vec![("given".into(), vec![10.0, 31.0])];
+    ladder.switching = vec![
+        switching_record(0, &[0.50, 0.52, 0.48]),
+        switching_record(1, &[0.53, 0.55, 0.51]),
+        switching_record(2, &[0.56, 0.58, 0.54]),
+    ];
+    let judged = judge_switching(&ladder).unwrap();
+    for j in &judged {
+        assert!((j.floor - 0.02).abs() < 1e-12, "{j:?}");
+    }
+    assert_eq!(judged[0].mean_abs_err, 0.0);
+    assert!((judged[1].mean_abs_err - 0.03).abs() < 1e-12);
+    assert!((judged[2].max_abs_err - 0.06).abs() < 1e-12);
+    // 0.03 <= 1.5 x 0.02 + 0.002; 0.06 is not
+    assert_eq!(
+        judged.iter().map(|j| j.meets()).collect::<Vec<_>>(),
+        [true, true, false]
+    );
+    ladder.switching.clear();
+    assert_eq!(judge_switching(&ladder), None);
 }
 
 /// The MJCF text with the `<option>` attribute `name` set to `value` (added when absent).
