@@ -8,7 +8,7 @@ use super::stats::{self, hypervolume, Better, Verdict};
 use super::Settings;
 use crate::error::Result;
 use crate::records::io::frame;
-use crate::records::{oracle_at, EpisodeRecord, Method, RunDescription, RunRecords};
+use crate::records::{optimum_at, oracle_at, EpisodeRecord, Method, RunDescription, RunRecords};
 use polars::prelude::{Column, DataFrame};
 
 /// The deep single-objective baselines.
@@ -53,6 +53,14 @@ pub(crate) struct ClaimNumbers {
     pub n_seeds: usize,
 }
 
+/// What re-convergence is measured against: the best constant action, or the optimum (a
+/// search over action sequences, docs/DESIGN.md "The optimum").
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Yardstick {
+    Oracle,
+    Optimum,
+}
+
 struct Context<'a> {
     run: &'a RunDescription,
     settings: &'a Settings,
@@ -67,10 +75,19 @@ impl<'a> Context<'a> {
             .find(|p| p.method == method && p.scenario == scenario && p.phase.name == phase)
     }
 
-    /// Per-seed episodes to the oracle of the phase's weight; `None` without evaluations or
-    /// oracle.
-    fn to_oracle(&self, p: &PhaseSeries<'_>) -> Option<Vec<f64>> {
-        let (oracle_u, _) = oracle_at(&self.records.oracle, p.phase.weight)?;
+    /// Per-seed episodes to `yardstick` at the phase's weight; `None` without evaluations or
+    /// without that yardstick.
+    fn episodes_to(&self, p: &PhaseSeries<'_>, yardstick: Yardstick) -> Option<Vec<f64>> {
+        let (target_u, tolerance) = match yardstick {
+            Yardstick::Oracle => (
+                oracle_at(&self.records.oracle, p.phase.weight)?.0,
+                self.settings.oracle_tolerance,
+            ),
+            Yardstick::Optimum => (
+                optimum_at(&self.records.optimum, p.phase.weight)?.return_u,
+                self.settings.optimum_tolerance,
+            ),
+        };
         let seeds = p.evaluations()?;
         Some(
             seeds
@@ -79,8 +96,8 @@ impl<'a> Context<'a> {
                     f64::from(
                         stats::episodes_to_oracle(
                             evals,
-                            oracle_u,
-                            self.settings.oracle_tolerance,
+                            target_u,
+                            tolerance,
                             self.settings.hold_evaluations as usize,
                             p.phase.end - p.phase.start,
                         )
@@ -201,29 +218,46 @@ fn reconvergence(
             "needs a scenario whose schedule changes w in this direction",
         )];
     }
-    for (scenario, phase, old, new) in wanted {
-        let name = &cx.run.scenarios[scenario].name;
-        let a = cx
-            .phase(subject, scenario, &phase)
-            .and_then(|p| cx.to_oracle(p));
-        for &rival in &rivals {
-            let b = cx
-                .phase(rival, scenario, &phase)
-                .and_then(|p| cx.to_oracle(p));
-            let label = format!("{claim}/{name}/{phase}/{}", rival.name());
-            let numbers = a
-                .as_ref()
-                .zip(b.as_ref())
-                .and_then(|(a, b)| cx.compare(&label, a, b, Better::Lower));
-            rows.push(compared(
-                claim,
-                name,
-                "episodes_to_oracle",
-                (subject.name(), rival.name()),
-                paper_value,
-                numbers,
-                format!("after w {old} -> {new}; fewer episodes is better"),
-            ));
+    // the optimum's rows only where the records hold one, so older folders keep their claims
+    let yardsticks: &[Yardstick] = if cx.records.optimum.is_empty() {
+        &[Yardstick::Oracle]
+    } else {
+        &[Yardstick::Oracle, Yardstick::Optimum]
+    };
+    for &yardstick in yardsticks {
+        let (metric, what) = match yardstick {
+            Yardstick::Oracle => ("episodes_to_oracle", ""),
+            Yardstick::Optimum => ("episodes_to_optimum", "; against the optimum"),
+        };
+        for (scenario, phase, old, new) in &wanted {
+            let name = &cx.run.scenarios[*scenario].name;
+            let a = cx
+                .phase(subject, *scenario, phase)
+                .and_then(|p| cx.episodes_to(p, yardstick));
+            for &rival in &rivals {
+                let b = cx
+                    .phase(rival, *scenario, phase)
+                    .and_then(|p| cx.episodes_to(p, yardstick));
+                let label = match yardstick {
+                    Yardstick::Oracle => format!("{claim}/{name}/{phase}/{}", rival.name()),
+                    Yardstick::Optimum => {
+                        format!("{claim}/{name}/{phase}/{}/optimum", rival.name())
+                    }
+                };
+                let numbers = a
+                    .as_ref()
+                    .zip(b.as_ref())
+                    .and_then(|(a, b)| cx.compare(&label, a, b, Better::Lower));
+                rows.push(compared(
+                    claim,
+                    name,
+                    metric,
+                    (subject.name(), rival.name()),
+                    paper_value,
+                    numbers,
+                    format!("after w {old} -> {new}; fewer episodes is better{what}"),
+                ));
+            }
         }
     }
     rows
