@@ -253,8 +253,12 @@ fn run(command: Command) -> Result<()> {
             Ok(())
         }
         Command::Report { results_dir } => {
-            report::rewrite(&results_dir)?;
-            eprintln!("tables rewritten in {}", results_dir.display());
+            let written = report::rewrite(&results_dir)?;
+            eprintln!(
+                "{} derived file(s) rewritten in {}",
+                written.len(),
+                results_dir.display()
+            );
             Ok(())
         }
         Command::Rollout {

@@ -365,30 +365,48 @@ pub(crate) fn files(ladder: &Ladder, judgements: &[Judgement]) -> Result<Vec<Out
 }
 
 /// How much the mean |dU| of a setting may exceed the chaos floor and still meet the switching
-/// criterion (a factor, and an absolute slack for sequences whose floor is near 0).
+/// criterion at every weight (a factor, and an absolute slack for sequences whose floor is near
+/// 0).
 pub const SWITCHING_FLOOR_FACTOR: f64 = 1.5;
 /// The absolute slack of the switching criterion, U per slot.
 pub const SWITCHING_SLACK_U: f64 = 0.002;
 
-/// One setting's switching sequences against the finest setting's, start by start.
+/// One setting's switching sequences against the finest setting's, start by start, per weight
+/// of the ladder (a chaotic fast gait's floor at w = 0.1 is not a slow gait's at w = 0.9).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SwitchingJudgement {
-    /// Mean over sequences, weights and starts of |U - U_finest| at the same start.
-    pub mean_abs_err: f64,
-    /// The largest of those differences.
-    pub max_abs_err: f64,
-    /// The chaos floor: mean over sequences, weights and starts k > 0 of the finest setting's
-    /// |U(start k) - U(start 0)|, what lifting the start by 0.1 um changes.
-    pub floor: f64,
+    /// Per weight: mean over sequences and starts of |U - U_finest| at the same start.
+    pub mean_abs_err: Vec<f64>,
+    /// Per weight: the largest of those differences.
+    pub max_abs_err: Vec<f64>,
+    /// Per weight: the chaos floor, the mean over sequences and starts k > 0 of the finest
+    /// setting's |U(start k) - U(start 0)|, what lifting the start by 0.1 um changes.
+    pub floor: Vec<f64>,
 }
 
 impl SwitchingJudgement {
-    /// Whether the setting is indistinguishable from the finest one on switching sequences:
-    /// `mean_abs_err <= SWITCHING_FLOOR_FACTOR x floor + SWITCHING_SLACK_U`.
+    /// Whether the setting is indistinguishable from the finest one on switching sequences: at
+    /// every weight `mean_abs_err <= SWITCHING_FLOOR_FACTOR x floor + SWITCHING_SLACK_U`.
     #[must_use]
     pub fn meets(&self) -> bool {
-        self.mean_abs_err <= SWITCHING_FLOOR_FACTOR * self.floor + SWITCHING_SLACK_U
+        self.mean_abs_err
+            .iter()
+            .zip(&self.floor)
+            .all(|(err, floor)| *err <= SWITCHING_FLOOR_FACTOR * floor + SWITCHING_SLACK_U)
     }
+
+    /// The weight index where the error is largest against its floor.
+    #[must_use]
+    pub fn worst(&self) -> usize {
+        let excess = |w: usize| self.mean_abs_err[w] - SWITCHING_FLOOR_FACTOR * self.floor[w];
+        (0..self.floor.len())
+            .max_by(|&a, &b| excess(a).total_cmp(&excess(b)))
+            .unwrap_or(0)
+    }
+}
+
+fn mean_of(values: &[f64]) -> f64 {
+    values.iter().sum::<f64>() / values.len().max(1) as f64
 }
 
 /// Every setting's switching judgement, in setting order; `None` without switching sequences.
@@ -398,36 +416,38 @@ pub fn judge_switching(ladder: &Ladder) -> Option<Vec<SwitchingJudgement>> {
     if finest.is_empty() {
         return None;
     }
-    let mut floor = Vec::new();
-    for record in &finest {
-        for starts in &record.returns_u {
-            floor.extend(starts.iter().skip(1).map(|u| (u - starts[0]).abs()));
-        }
-    }
-    let floor = if floor.is_empty() {
-        0.0
-    } else {
-        floor.iter().sum::<f64>() / floor.len() as f64
-    };
+    let weights = ladder.weights.len();
+    let floor: Vec<f64> = (0..weights)
+        .map(|w| {
+            let lifted: Vec<f64> = (finest.iter())
+                .flat_map(|r| {
+                    let starts = &r.returns_u[w];
+                    starts.iter().skip(1).map(|u| (u - starts[0]).abs())
+                })
+                .collect();
+            mean_of(&lifted)
+        })
+        .collect();
     Some(
         (0..ladder.settings.len())
             .map(|s| {
-                let errors: Vec<f64> = ladder
-                    .switching_of(s)
-                    .iter()
-                    .zip(&finest)
-                    .flat_map(|(record, reference)| {
-                        record.returns_u.iter().zip(&reference.returns_u).flat_map(
-                            |(starts, reference)| {
-                                starts.iter().zip(reference).map(|(u, r)| (u - r).abs())
-                            },
-                        )
+                let errors: Vec<Vec<f64>> = (0..weights)
+                    .map(|w| {
+                        (ladder.switching_of(s).iter().zip(&finest))
+                            .flat_map(|(record, reference)| {
+                                (record.returns_u[w].iter())
+                                    .zip(&reference.returns_u[w])
+                                    .map(|(u, r)| (u - r).abs())
+                            })
+                            .collect()
                     })
                     .collect();
                 SwitchingJudgement {
-                    mean_abs_err: errors.iter().sum::<f64>() / errors.len().max(1) as f64,
-                    max_abs_err: errors.iter().copied().fold(0.0, f64::max),
-                    floor,
+                    mean_abs_err: errors.iter().map(|e| mean_of(e)).collect(),
+                    max_abs_err: (errors.iter())
+                        .map(|e| e.iter().copied().fold(0.0, f64::max))
+                        .collect(),
+                    floor: floor.clone(),
                 }
             })
             .collect(),
@@ -578,20 +598,25 @@ pub fn table(ladder: &Ladder, judgements: &[Judgement]) -> String {
         );
     }
     if let Some(switching) = judge_switching(ladder) {
+        let floors: Vec<String> = (ladder.weights.iter().zip(&switching[0].floor))
+            .map(|(w, f)| format!("{f:.4} at w = {w}"))
+            .collect();
         let _ = writeln!(
             out,
-            "\nswitching sequences ({}), U from rest to the goal, start by start against the finest setting; chaos floor {:.4}:",
+            "\nswitching sequences ({}), U from rest to the goal, start by start against the finest setting; chaos floor {}:",
             ladder.sequences.len(),
-            switching[0].floor
+            floors.join(", ")
         );
         for (setting, j) in ladder.settings.iter().zip(&switching) {
+            let w = j.worst();
             let _ = writeln!(
                 out,
-                "{:<18} mean |dU| {:.4} ({:.1} x floor), max {:.4}  {}",
+                "{:<18} worst at w = {}: mean |dU| {:.4} ({:.1} x floor), max {:.4}  {}",
                 setting.label(),
-                j.mean_abs_err,
-                j.mean_abs_err / j.floor.max(f64::MIN_POSITIVE),
-                j.max_abs_err,
+                ladder.weights[w],
+                j.mean_abs_err[w],
+                j.mean_abs_err[w] / j.floor[w].max(f64::MIN_POSITIVE),
+                j.max_abs_err[w],
                 if j.meets() { "meets" } else { "fails" },
             );
         }

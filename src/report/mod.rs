@@ -153,14 +153,16 @@ fn optimum_tables(
 
 /// The files derived from the records of results folder `dir` (its manifest `manifest`) with
 /// `optimum` as its optimum: every derived file when the folder holds its training records,
-/// else the tables and the figure that the front, oracle and optimum records alone give (a
-/// committed reference run keeps only those records).
+/// else (neither `episodes.parquet` nor `greedy.parquet`) the tables and the figure that the
+/// front, oracle and optimum records alone give (a committed reference run keeps only those).
 pub fn derive_available(
     dir: &Path,
     manifest: &Manifest,
     optimum: &[crate::records::OptimumRecord],
 ) -> Result<Vec<OutputFile>> {
-    if std::fs::symlink_metadata(dir.join("episodes.parquet")).is_ok() {
+    let kept = |name: &str| std::fs::symlink_metadata(dir.join(name)).is_ok();
+    // a folder that kept either training record file must have both (a missing one is an error)
+    if kept("episodes.parquet") || kept("greedy.parquet") {
         let mut folder = ResultsFolder::read(dir)?;
         folder.records.optimum = optimum.to_vec();
         return Ok(derive(&folder.records, manifest)?.files);
@@ -311,13 +313,18 @@ impl ResultsFolder {
 }
 
 /// `snakegait report RESULTS_DIR`: recomputes every derived table of the folder from its records
-/// and rewrites them (each file atomically). Everything is read and computed before the first
-/// write, so a folder that cannot be read is left unchanged.
-pub fn rewrite(dir: &Path) -> Result<Derived> {
-    let folder = ResultsFolder::read(dir)?;
-    let derived = derive(&folder.records, &folder.manifest)?;
-    write_files(dir, &derived.files)?;
-    Ok(derived)
+/// and rewrites them (each file atomically); returns the names written. A folder whose training
+/// records are not kept (`episodes.parquet` absent: the committed reference runs) gets the tables
+/// and the figure its front, oracle and optimum records give ([`derive_available`]). Everything
+/// is read and computed before the first write, so a folder that cannot be read is left
+/// unchanged.
+pub fn rewrite(dir: &Path) -> Result<Vec<String>> {
+    let manifest = read_manifest(dir)?;
+    let optimum = crate::records::io::read_optional_optimum(&dir.join("optimum.parquet"))?
+        .unwrap_or_default();
+    let files = derive_available(dir, &manifest, &optimum)?;
+    write_files(dir, &files)?;
+    Ok(files.into_iter().map(|f| f.name).collect())
 }
 
 /// Writes `contents` to `path` through a temporary sibling file and a rename, so that a failure never

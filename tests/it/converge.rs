@@ -367,15 +367,34 @@ fn switching_judgement_compares_with_the_chaos_floor() {
     ];
     let judged = judge_switching(&ladder).unwrap();
     for j in &judged {
-        assert!((j.floor - 0.02).abs() < 1e-12, "{j:?}");
+        assert!((j.floor[0] - 0.02).abs() < 1e-12, "{j:?}");
     }
-    assert_eq!(judged[0].mean_abs_err, 0.0);
-    assert!((judged[1].mean_abs_err - 0.03).abs() < 1e-12);
-    assert!((judged[2].max_abs_err - 0.06).abs() < 1e-12);
+    assert_eq!(judged[0].mean_abs_err, [0.0]);
+    assert!((judged[1].mean_abs_err[0] - 0.03).abs() < 1e-12);
+    assert!((judged[2].max_abs_err[0] - 0.06).abs() < 1e-12);
     // 0.03 <= 1.5 x 0.02 + 0.002; 0.06 is not
     assert_eq!(
         judged.iter().map(|j| j.meets()).collect::<Vec<_>>(),
         [true, true, false]
+    );
+    // per weight: within the floor at w = 0.5, ten floors off at w = 0.1, so it fails
+    ladder.weights = vec![0.1, 0.5];
+    let two = |setting, low: &[f64], half: &[f64]| SwitchingRecord {
+        setting,
+        sequence: 0,
+        returns_u: vec![low.to_vec(), half.to_vec()],
+    };
+    ladder.switching = vec![
+        two(0, &[0.70, 0.71, 0.69], &[0.50, 0.52, 0.48]),
+        two(1, &[0.80, 0.81, 0.79], &[0.50, 0.52, 0.48]),
+        two(2, &[0.70, 0.71, 0.69], &[0.53, 0.55, 0.51]),
+    ];
+    let judged = judge_switching(&ladder).unwrap();
+    assert!((judged[1].mean_abs_err[0] - 0.1).abs() < 1e-12);
+    assert_eq!(judged[1].worst(), 0);
+    assert_eq!(
+        judged.iter().map(|j| j.meets()).collect::<Vec<_>>(),
+        [true, false, true]
     );
     ladder.switching.clear();
     assert_eq!(judge_switching(&ladder), None);
