@@ -141,8 +141,9 @@ pub fn add_optimum(dir: &Path, options: &OptimumOptions) -> Result<OptimumSummar
     manifest.config = serde_json::to_value(&config)?;
     if let Some(physics) = manifest.info.physics.take() {
         let steps = optimum.iter().map(|r| r.physics_steps).sum();
-        manifest.info.physics = Some(physics.with_optimum(steps, wall_s));
+        manifest.info.physics = Some(physics.with_optimum(steps));
     }
+    manifest.info.optimum_wall_s = Some(wall_s);
     let mut output: Vec<OutputFile> =
         OutputFile::parquet_and_csv("optimum", &mut optimum_frame(&optimum)?)?.into();
     output.push(files::manifest_file(&manifest)?);

@@ -215,6 +215,7 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
     // The optimum is set-up like the oracle but costs minutes: computed once per run (by shard
     // 0 for every shard) and saved at once, so a resumed run reuses it.
     let optimum_started = Instant::now();
+    let mut optimum_wall_s = None;
     let optimum = match (partial.saved_optimum()?, options.shard) {
         (Some(saved), _) => saved,
         (None, Some((index, _))) if index > 0 => Vec::new(),
@@ -228,10 +229,12 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
                 })
             })?;
             partial.save_optimum(&optimum)?;
+            if !optimum.is_empty() {
+                optimum_wall_s = Some(optimum_started.elapsed().as_secs_f64());
+            }
             optimum
         }
     };
-    let optimum_wall_s = optimum_started.elapsed().as_secs_f64();
     let normalization = *experiment.normalization();
     let run = config.describe(normalization.joint_p_max_w)?;
     let all = runner::tasks(&config);
@@ -320,10 +323,11 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
                 oracle_steps + calibration_steps,
                 task_physics_steps,
             )
-            .with_optimum(optimum_steps, optimum_wall_s),
+            .with_optimum(optimum_steps),
         ),
         model_fnv1a: Some(identity.model_fnv1a.clone()),
         merged_from: None,
+        optimum_wall_s,
     };
     if options.shard.is_some() {
         partial.save_oracle(&records)?;
@@ -547,7 +551,7 @@ pub fn merge(
             physics.setup_physics_steps,
             task_physics_steps,
         )
-        .with_optimum(physics.optimum_physics_steps, physics.optimum_wall_s);
+        .with_optimum(physics.optimum_physics_steps);
     }
     info.config_file = config_file;
     info.overrides = overrides;

@@ -52,18 +52,10 @@ pub struct PhysicsInfo {
     /// in `physics_steps`: a cost of the yardstick, not of the learners.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub optimum_physics_steps: u64,
-    /// Wall time of the optimum, seconds (here rather than in `optimum.parquet`, whose bytes do
-    /// not depend on the machine).
-    #[serde(default, skip_serializing_if = "is_zero_f64")]
-    pub optimum_wall_s: f64,
 }
 
 fn is_zero(value: &u64) -> bool {
     *value == 0
-}
-
-fn is_zero_f64(value: &f64) -> bool {
-    *value == 0.0
 }
 
 impl PhysicsInfo {
@@ -83,16 +75,14 @@ impl PhysicsInfo {
             setup_physics_steps,
             task_physics_steps,
             optimum_physics_steps: 0,
-            optimum_wall_s: 0.0,
         }
     }
 
-    /// The same with the optimum's physics steps and wall time.
+    /// The same with the optimum's physics steps.
     #[must_use]
-    pub fn with_optimum(self, physics_steps: u64, wall_s: f64) -> PhysicsInfo {
+    pub fn with_optimum(self, physics_steps: u64) -> PhysicsInfo {
         PhysicsInfo {
             optimum_physics_steps: physics_steps,
-            optimum_wall_s: wall_s,
             ..self
         }
     }
@@ -119,6 +109,11 @@ pub struct RunInfo {
     /// A merged folder: the partial folders it came from.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub merged_from: Option<Vec<String>>,
+    /// Wall time of the optimum's search, seconds, when the process that wrote the folder
+    /// computed it (not in `physics`, which is the same however a run was divided, nor in
+    /// `optimum.parquet`, whose bytes do not depend on the machine).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub optimum_wall_s: Option<f64>,
 }
 
 /// Versions of the code that wrote a folder.

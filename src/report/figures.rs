@@ -574,7 +574,7 @@ impl Figure for Scatter<'_> {
         "fig7_scatter"
     }
     fn size(&self) -> (u32, u32) {
-        (420 * self.panels.len().max(1) as u32, 460)
+        (420 * self.panels.len().max(1) as u32, 500)
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
         let areas = root.split_evenly((1, self.panels.len().max(1)));
@@ -1330,7 +1330,7 @@ impl Figure for Yardstick {
         "yardstick"
     }
     fn size(&self) -> (u32, u32) {
-        (420 * self.panels.len().max(1) as u32, 460)
+        (420 * self.panels.len().max(1) as u32, 500)
     }
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
         let areas = root.split_evenly((1, self.panels.len().max(1)));
@@ -1342,7 +1342,7 @@ impl Figure for Yardstick {
             let mut chart = ChartBuilder::on(area)
                 .caption(format!("w = {}", panel.weight), (FONT, 16))
                 .margin(10)
-                .x_label_area_size(60)
+                .x_label_area_size(85)
                 .y_label_area_size(55)
                 .build_cartesian_2d(-0.5..columns as f64 - 0.5, range(values, 0.1))
                 .map_err(err)?;
@@ -1365,6 +1365,10 @@ impl Figure for Yardstick {
                 })
                 .y_desc("mean U from rest to the goal")
                 .label_style((FONT, 11))
+                // method names side by side overlap: read them bottom to top
+                .x_label_style(
+                    TextStyle::from((FONT, 11).into_font()).transform(FontTransform::Rotate270),
+                )
                 .draw()
                 .map_err(err)?;
             chart

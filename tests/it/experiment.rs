@@ -161,7 +161,16 @@ fn table4_columns() -> Vec<String> {
         .map(|n| n.to_string())
         .chain(metrics.iter().flat_map(|m| summary(m)))
         .chain(metrics.iter().flat_map(|m| summary(&format!("greedy_{m}"))))
-        .chain(["seeds_at_oracle".to_string(), "n_seeds".to_string()])
+        .chain(
+            [
+                "optimum_u",
+                "regret_optimum",
+                "gap_closed",
+                "seeds_at_oracle",
+                "n_seeds",
+            ]
+            .map(String::from),
+        )
         .collect()
 }
 
@@ -267,11 +276,21 @@ fn results_folder_has_the_documented_schema() {
             )
             .chain(summary("regret"))
             .chain(summary("regret_500"))
-            .chain([
-                "episodes_to_oracle_censored".into(),
-                "seeds_at_oracle".into(),
-                "n_seeds".into(),
-            ])
+            .chain(summary("episodes_to_optimum"))
+            .chain(["episodes_to_optimum_median".into()])
+            .chain(summary("regret_optimum"))
+            .chain(
+                [
+                    "optimum_u",
+                    "gap_closed",
+                    "episodes_to_oracle_censored",
+                    "seeds_at_oracle",
+                    "episodes_to_optimum_censored",
+                    "seeds_at_optimum",
+                    "n_seeds",
+                ]
+                .map(String::from),
+            )
             .collect();
     assert_eq!(
         steady_state.lines().next().unwrap(),
@@ -331,11 +350,31 @@ fn results_folder_has_the_documented_schema() {
         ["method,scenario,phase,w_trained".to_string()]
             .into_iter()
             .chain(summary("hypervolume"))
+            .chain(summary("hypervolume_fraction"))
+            .chain(summary("expected_utility"))
+            .chain(summary("max_utility_loss"))
             .chain(["n_seeds".to_string()])
             .collect::<Vec<_>>()
             .join(",")
     );
-    assert_eq!(read_csv("hypervolume.csv").lines().count(), 1 + 32 + 1);
+    // the learners' rows, the constant actions' and the best-known front's (here, with the
+    // optimum off, the best evaluated policy at each front weight)
+    assert_eq!(read_csv("hypervolume.csv").lines().count(), 1 + 32 + 2);
+    assert_eq!(
+        header(&out.join("optimum.csv")),
+        "horizon,weight,return_u,return_u_ci_low,return_u_ci_high,shipped_return_u,\
+         shipped_return_u_mean,shipped_return_u_ci_low,shipped_return_u_ci_high,best_constant_u,\
+         best_constant_freq_deg,actions_deg,slots,power_w,velocity_mps,f_p,f_v,source,starts,\
+         reference_timestep_s,physics_steps"
+    );
+    assert_eq!(
+        header(&out.join("best_front.csv")),
+        "source,weight,best_known_u,f_p,f_v,optimum_u"
+    );
+    assert!(header(&out.join("yardstick.csv")).starts_with(
+        "method,scenario,phase,weight,greedy_u_mean,greedy_u_sd,greedy_u_ci_low,greedy_u_ci_high,\
+         greedy_u_iqm,oracle_u,optimum_u,optimum_ci_low,optimum_ci_high,optimum_shipped_u,"
+    ));
     assert_eq!(
         header(&out.join("claims.csv")),
         "claim,scenario,metric,method_a,method_b,paper_value,a_mean,a_ci_low,a_ci_high,b_mean,\
@@ -505,8 +544,8 @@ fn set_overrides_reach_the_run() {
     assert_eq!(manifest["config"]["methods"][0], "FI-SORL");
     assert_eq!(
         manifest["overrides"].as_array().unwrap().len(),
-        5,
-        "four and the coarse physics"
+        6,
+        "four, the coarse physics and no optimum"
     );
 }
 

@@ -7,13 +7,14 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
 
-const FIGURES: [&str; 6] = [
+const FIGURES: [&str; 7] = [
     "fig2_joint_angles",
     "fig3_memberships",
     "fig7_scatter",
     "fig8_learning_curves",
     "fig9_boxplots",
     "front",
+    "yardstick",
 ];
 
 /// Okabe-Ito colour of FI-MORL and FI-SORL in the figures.
