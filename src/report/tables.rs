@@ -239,22 +239,25 @@ pub(crate) fn steady_state(
                 .collect()
         });
         let oracle = oracle_at(&records.oracle, p.phase.weight);
-        let to_oracle = oracle
-            .zip(evaluations.as_ref())
-            .map(|((oracle_u, _), seeds)| {
+        // per seed, episodes until the greedy policy holds `target_u` within `tolerance`
+        let episodes_to = |target_u: f64, tolerance: f64| {
+            evaluations.as_ref().map(|seeds| {
                 seeds
                     .iter()
                     .map(|evals| {
                         stats::episodes_to_oracle(
                             evals,
-                            oracle_u,
-                            settings.oracle_tolerance,
+                            target_u,
+                            tolerance,
                             settings.hold_evaluations as usize,
                             p.phase.end - p.phase.start,
                         )
                     })
                     .collect::<Vec<_>>()
-            });
+            })
+        };
+        let to_oracle =
+            oracle.and_then(|(oracle_u, _)| episodes_to(oracle_u, settings.oracle_tolerance));
         let regrets = |within: Option<u32>| -> Option<Vec<f64>> {
             let (oracle_u, _) = oracle?;
             evaluations
@@ -302,22 +305,7 @@ pub(crate) fn steady_state(
             .as_ref()
             .map(|seeds| seeds.iter().filter(|t| t.censored).count() as i64);
         let optimum_u = optimum_at(&records.optimum, p.phase.weight).map(|o| o.return_u);
-        let to_optimum = optimum_u
-            .zip(evaluations.as_ref())
-            .map(|(optimum_u, seeds)| {
-                seeds
-                    .iter()
-                    .map(|evals| {
-                        stats::episodes_to_oracle(
-                            evals,
-                            optimum_u,
-                            settings.optimum_tolerance,
-                            settings.hold_evaluations as usize,
-                            p.phase.end - p.phase.start,
-                        )
-                    })
-                    .collect::<Vec<_>>()
-            });
+        let to_optimum = optimum_u.and_then(|o| episodes_to(o, settings.optimum_tolerance));
         let optimum_episodes: Option<Vec<f64>> = to_optimum
             .as_ref()
             .map(|seeds| seeds.iter().map(|t| f64::from(t.episodes)).collect());
