@@ -1,4 +1,5 @@
-//! `snakegait optimum RESULTS_DIR`: the optimum added to a finished results folder without
+//! `snakegait optimum RESULTS_DIR`: the optimum, the best fuzzy-state policies and the tabular
+//! learners' replays at the reference step added to a finished results folder without
 //! recomputing its tasks (README, "The optimum"). Refused, before anything is simulated or
 //! written, when the folder's model file, physics or calibration differ from what the optimum
 //! would use, since its yardstick would then be another robot's.
@@ -7,10 +8,14 @@ use super::config::ExperimentConfig;
 use super::runner::Experiment;
 use super::EnvFactory;
 use crate::error::{Error, Result};
-use crate::records::io::optimum_frame;
+use crate::records::io::{
+    front_frame, optimum_frame, read_front, read_optional_diagnostics, read_optional_optimum,
+};
 use crate::records::manifest::Manifest;
-use crate::records::OptimumRecord;
+use crate::records::{DiagnosticKind, FrontRecord, Method, OptimumPolicy, OptimumRecord};
 use crate::report::{self, files, OutputFile};
+use rayon::prelude::*;
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -118,36 +123,144 @@ fn folder_environment(
     Ok(factory)
 }
 
+/// The folder's front records with every tabular learner's phase-end greedy policy replayed at
+/// its phase's weight (docs/DESIGN.md, "The optimum"): a tabular greedy policy is its table of
+/// greedy actions, which `diagnostics.parquet` keeps, so the replay is the policy's own. Deep
+/// learners keep no policy in the records; their rows stay without replays, as do rows a run
+/// already replayed. Also returns the physics steps simulated.
+fn replay_tables(
+    dir: &Path,
+    manifest: &Manifest,
+    config: &ExperimentConfig,
+    factory: &EnvFactory,
+) -> Result<(Vec<FrontRecord>, u64)> {
+    let run = &manifest.records;
+    let mut front = read_front(&dir.join("front.parquet"), run)?;
+    let diagnostics_path = dir.join("diagnostics.parquet");
+    let diagnostics = read_optional_diagnostics(&diagnostics_path, run)?;
+    let actions = factory.task().actions_deg.len();
+    let mut tables: HashMap<(Method, usize, u32, u32), Vec<Option<usize>>> = HashMap::new();
+    for d in diagnostics
+        .iter()
+        .filter(|d| d.kind == DiagnosticKind::State)
+    {
+        let state = d.index as usize;
+        let action = d.action.map(|a| a as usize).filter(|&a| a < actions);
+        if state >= crate::fuzzy::N_STATES || action.is_none() {
+            return Err(refuse(
+                diagnostics_path,
+                format!(
+                    "a state row of {} seed {} names state {} and action {:?}, not a state below {} and an action below {actions}",
+                    d.method.name(),
+                    d.seed,
+                    d.index,
+                    d.action,
+                    crate::fuzzy::N_STATES
+                ),
+            ));
+        }
+        tables
+            .entry((d.method, d.scenario, d.seed, d.episode))
+            .or_insert_with(|| vec![None; crate::fuzzy::N_STATES])[state] = action;
+    }
+    let reference = super::optimum::reference_factory(factory, &config.optimum)?;
+    let starts = config.report.oracle_starts;
+    let wanted: Vec<(usize, Vec<usize>)> = front
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.replays.is_none() && r.w_eval == r.w_trained)
+        .filter_map(|(i, r)| {
+            let table = tables.get(&(r.method, r.scenario, r.seed, r.episode))?;
+            Some((i, table.iter().copied().collect::<Option<Vec<usize>>>()?))
+        })
+        .collect();
+    // scenarios that share a phase share its table: each distinct (table, weight) once
+    let mut distinct: Vec<(&[usize], f64)> = Vec::new();
+    for (i, table) in &wanted {
+        let key = (table.as_slice(), front[*i].w_eval);
+        if !distinct.contains(&key) {
+            distinct.push(key);
+        }
+    }
+    let replayed = distinct
+        .par_iter()
+        .map(|&(table, weight)| {
+            super::optimum::policy_replays(
+                factory,
+                &reference,
+                &|observation| table[observation.state],
+                weight,
+                starts,
+            )
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let steps = replayed.iter().map(|r| r.1).sum();
+    for (i, table) in &wanted {
+        let key = (table.as_slice(), front[*i].w_eval);
+        let found = distinct.iter().position(|d| *d == key);
+        front[*i].replays = found.map(|k| replayed[k].0);
+    }
+    Ok((front, steps))
+}
+
 /// Computes the optimum of the results folder `dir` and adds it: `optimum.parquet`,
-/// `optimum.csv`, the manifest (its `[optimum]` settings and the search's cost), and the tables
-/// that read it (every derived table when the folder holds its training records, else those the
-/// front, oracle and optimum records give: `hypervolume.csv`, `yardstick.csv` and their figure).
+/// `optimum.csv`, the tabular learners' replays in `front.parquet` / `front.csv`, the manifest
+/// (its `[optimum]` settings and the cost), and the tables that read them (every derived table
+/// when the folder holds its training records, else those the front, oracle and optimum records
+/// give: `hypervolume.csv`, `yardstick.csv` and their figure). Rows of the folder's own
+/// `optimum.parquet` whose search settings are the requested ones are kept, not searched again.
 pub fn add_optimum(dir: &Path, options: &OptimumOptions) -> Result<OptimumSummary> {
     let manifest_path = dir.join("manifest.json");
     let mut manifest = report::read_manifest(dir)?;
     let config = folder_config(&manifest_path, &manifest, &options.overrides)?;
+    let earlier = folder_config(&manifest_path, &manifest, &[])?.optimum;
+    let known: Vec<OptimumRecord> = if earlier.same_sequence_search(&config.optimum) {
+        read_optional_optimum(&dir.join("optimum.parquet"))?
+            .unwrap_or_default()
+            .into_iter()
+            .filter(|r| {
+                r.policy == OptimumPolicy::Sequence
+                    || earlier.table_passes == config.optimum.table_passes
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(super::threads(options.threads)?)
         .build()
         .map_err(|err| Error::io("rayon thread pool", std::io::Error::other(err.to_string())))?;
     let factory = pool.install(|| folder_environment(&manifest_path, &manifest, &config))?;
     let started = Instant::now();
+    let experiment = Experiment::new(&config, factory.clone());
     let optimum = pool.install(|| {
-        Experiment::new(&config, factory).optimum(&|record, wall_s| {
+        experiment.optimum(&known, &|record, wall_s| {
             eprintln!("{}", report::optimum_line(record, wall_s));
         })
     })?;
+    let (front, replay_steps) = if config.optimum.enabled {
+        pool.install(|| replay_tables(dir, &manifest, &config, &factory))?
+    } else {
+        (
+            read_front(&dir.join("front.parquet"), &manifest.records)?,
+            0,
+        )
+    };
     let wall_s = started.elapsed().as_secs_f64();
     manifest.config = serde_json::to_value(&config)?;
     if let Some(physics) = manifest.info.physics.take() {
-        let steps = optimum.iter().map(|r| r.physics_steps).sum();
+        let steps = optimum.iter().map(|r| r.physics_steps).sum::<u64>() + replay_steps;
         manifest.info.physics = Some(physics.with_optimum(steps));
     }
     manifest.info.optimum_wall_s = Some(wall_s);
     let mut output: Vec<OutputFile> =
         OutputFile::parquet_and_csv("optimum", &mut optimum_frame(&optimum)?)?.into();
+    output.extend(OutputFile::parquet_and_csv(
+        "front",
+        &mut front_frame(&front, &manifest.records)?,
+    )?);
     output.push(files::manifest_file(&manifest)?);
-    let derived = report::derive_available(dir, &manifest, &optimum)?;
+    let derived = report::derive_available(dir, &manifest, &optimum, &front)?;
     let rewritten = derived.iter().map(|f| f.name.clone()).collect();
     output.extend(derived);
     report::write_files(dir, &output)?;

@@ -21,10 +21,10 @@
 //! episode does holds its last action (so a one-action sequence is that constant action).
 
 use super::EnvFactory;
-use crate::env::{EnvConfig, LearningEnv};
+use crate::env::{EnvConfig, LearningEnv, Observation};
 use crate::error::Result;
 use crate::math::Ensemble;
-use crate::records::{OptimumRecord, OptimumSource};
+use crate::records::{OptimumPolicy, OptimumRecord, OptimumSource, PolicyReplays};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -48,6 +48,9 @@ pub struct OptimumConfig {
     /// Best finished sequences of each search replayed at the reference step (besides the
     /// improved one and the constant actions).
     pub finalists: usize,
+    /// Most passes of the coordinate ascent over fuzzy-state policies at each schedule weight
+    /// (0: no fuzzy-state search).
+    pub table_passes: usize,
     /// Longest sequence searched, slots: a sequence whose episode has not ended by then is not a
     /// candidate.
     pub max_slots: usize,
@@ -67,10 +70,24 @@ impl Default for OptimumConfig {
             improve_passes: 20,
             reference_improve_passes: 3,
             finalists: 4,
+            table_passes: 20,
             max_slots: 200,
             long_horizon_slots: 60,
             reference_timestep_s: 0.000_25,
         }
+    }
+}
+
+impl OptimumConfig {
+    /// Whether `other`'s sequence searches are this config's (the fuzzy-state search aside), so
+    /// that their records can be taken over.
+    #[must_use]
+    pub fn same_sequence_search(&self, other: &OptimumConfig) -> bool {
+        *self
+            == OptimumConfig {
+                table_passes: self.table_passes,
+                ..other.clone()
+            }
     }
 }
 
@@ -94,6 +111,7 @@ impl OptimumConfig {
                 0..=10_000,
             ),
             ("optimum.finalists", self.finalists, 1..=64),
+            ("optimum.table_passes", self.table_passes, 0..=10_000),
             ("optimum.max_slots", self.max_slots, 1..=10_000),
             (
                 "optimum.long_horizon_slots",
@@ -171,17 +189,26 @@ impl Scored {
     }
 }
 
-/// A search node: a sequence and the environment it left (its snapshot).
+/// A search node: a sequence, the environment it left (its snapshot) and the observation there.
 #[derive(Clone)]
 struct Node {
     env: LearningEnv,
+    observation: Observation,
     scored: Scored,
 }
 
 impl Node {
     fn root(factory: &EnvFactory, weight: f64) -> Result<Node> {
+        Node::at_start(factory, weight, 0)
+    }
+
+    /// The node at rest at lifted start `start` of the ensemble.
+    fn at_start(factory: &EnvFactory, weight: f64, start: u32) -> Result<Node> {
+        let mut env = factory.env(weight)?;
+        let observation = env.reset(start)?;
         Ok(Node {
-            env: factory.env(weight)?,
+            env,
+            observation,
             scored: Scored {
                 actions: Vec::new(),
                 sums: Sums::default(),
@@ -210,6 +237,22 @@ impl Node {
         self.scored.sums.add(&step, factory.task().velocity);
         self.scored.actions.push(action);
         self.scored.done = step.done();
+        self.observation = step.observation;
+        Ok(())
+    }
+
+    /// Plays `policy` (closed loop: an action for each observation) until the episode ends or
+    /// the node holds `max_slots` slots.
+    fn play_policy(
+        &mut self,
+        policy: &dyn Fn(&Observation) -> usize,
+        max_slots: usize,
+        factory: &EnvFactory,
+    ) -> Result<()> {
+        while !self.scored.done && self.scored.actions.len() < max_slots {
+            let action = policy(&self.observation);
+            self.play(action, factory)?;
+        }
         Ok(())
     }
 
@@ -337,6 +380,91 @@ pub(crate) fn improve(
     Ok((best, slots))
 }
 
+/// Coordinate ascent over deterministic fuzzy-state policies (tables state -> action) at
+/// `weight`, from rest: each pass tries every other action in every state the current table's
+/// episode visits (its episode re-simulated from the snapshot at that state's first visit, which
+/// is where the change first matters) and keeps the best strict improvement; stops when a pass
+/// finds none or after `passes` passes. Returns the table, its episode and the slots simulated.
+pub(crate) fn ascend_table(
+    factory: &EnvFactory,
+    weight: f64,
+    start: Vec<usize>,
+    passes: usize,
+    max_slots: usize,
+) -> Result<(Vec<usize>, Scored, u64)> {
+    let actions = factory.task().actions_deg.len();
+    let mut table = start;
+    let mut root = Node::root(factory, weight)?;
+    root.play_policy(&|o| table[o.state], max_slots, factory)?;
+    let mut best = root.scored;
+    let mut slots = best.actions.len() as u64;
+    for _ in 0..passes {
+        let mut node = Node::root(factory, weight)?;
+        let mut first_visits = Vec::new();
+        let mut seen = [false; crate::fuzzy::N_STATES];
+        while !node.scored.done && node.scored.actions.len() < max_slots {
+            let state = node.observation.state;
+            if !std::mem::replace(&mut seen[state], true) {
+                first_visits.push(node.clone());
+            }
+            node.play(table[state], factory)?;
+        }
+        slots += node.scored.actions.len() as u64;
+        let current = &table;
+        let tried: Vec<(Vec<usize>, Scored, u64)> = first_visits
+            .into_par_iter()
+            .map(|snapshot| {
+                let state = snapshot.observation.state;
+                let played = snapshot.scored.actions.len();
+                (0..actions)
+                    .filter(|&a| a != current[state])
+                    .map(|a| {
+                        let mut changed = current.clone();
+                        changed[state] = a;
+                        let mut node = snapshot.clone();
+                        node.play_policy(&|o| changed[o.state], max_slots, factory)?;
+                        let cost = (node.scored.actions.len() - played) as u64;
+                        Ok((changed, node.scored, cost))
+                    })
+                    .collect::<Result<Vec<_>>>()
+            })
+            .collect::<Result<Vec<_>>>()?
+            .into_iter()
+            .flatten()
+            .collect();
+        slots += tried.iter().map(|t| t.2).sum::<u64>();
+        // the first of equally good changes, in (first visit, action) order
+        let Some((better_table, better, _)) = tried
+            .into_iter()
+            .filter(|(_, s, _)| s.done && s.return_u() > best.return_u() + IMPROVEMENT_EPS)
+            .min_by(|a, b| b.1.return_u().total_cmp(&a.1.return_u()))
+        else {
+            break;
+        };
+        table = better_table;
+        best = better;
+    }
+    Ok((table, best, slots))
+}
+
+/// The fuzzy-state table that plays `actions` from rest: each state takes the action of the
+/// slot where the sequence's episode first visits it, every other state the last action. A
+/// sequence found at another step may outlast its episode here; its slots after the episode's
+/// end are not visited.
+fn table_of_sequence(factory: &EnvFactory, weight: f64, actions: &[usize]) -> Result<Vec<usize>> {
+    let last = *actions.last().expect("a sequence has an action");
+    let mut table = vec![None; crate::fuzzy::N_STATES];
+    let mut node = Node::root(factory, weight)?;
+    for &action in actions {
+        if node.scored.done {
+            break;
+        }
+        table[node.observation.state].get_or_insert(action);
+        node.play(action, factory)?;
+    }
+    Ok(table.into_iter().map(|a| a.unwrap_or(last)).collect())
+}
+
 /// The first slot where two sequences differ.
 fn first_change(a: &[usize], b: &[usize]) -> usize {
     a.iter().zip(b).take_while(|(x, y)| x == y).count()
@@ -378,28 +506,111 @@ impl Replay {
     }
 }
 
-/// Replays `actions` from `starts` lifted starts in `factory`'s environment.
+impl Replay {
+    /// The replay made of `episodes`, one per start.
+    fn of(episodes: &[Scored]) -> Replay {
+        Replay {
+            episodes: episodes
+                .iter()
+                .map(|e| {
+                    let n = e.actions.len() as f64;
+                    [e.sums.power_w, e.sums.velocity_mps, e.sums.f_p, e.sums.f_v].map(|sum| sum / n)
+                })
+                .collect(),
+            slots: episodes.iter().map(|e| e.actions.len() as u64).sum(),
+        }
+    }
+}
+
+/// One episode from lifted start `start`, `policy` choosing each slot's action from the slot
+/// index and the observation, until the episode ends.
+fn episode_from(
+    factory: &EnvFactory,
+    start: u32,
+    policy: &dyn Fn(usize, &Observation) -> usize,
+) -> Result<Scored> {
+    // the weight only scales U, which a replay does not keep
+    let mut node = Node::at_start(factory, 0.5, start)?;
+    while !node.scored.done {
+        let action = policy(node.scored.actions.len(), &node.observation);
+        node.play(action, factory)?;
+    }
+    Ok(node.scored)
+}
+
+/// Replays `actions` open loop (the last held) from `starts` lifted starts in `factory`'s
+/// environment.
 pub(crate) fn replay(factory: &EnvFactory, actions: &[usize], starts: u32) -> Result<Replay> {
+    let hold = *actions.last().expect("a sequence has an action");
     let episodes: Vec<Scored> = (0..starts)
         .into_par_iter()
         .map(|start| {
-            // the weight only scales U, which a replay does not keep
-            let mut node = Node::root(factory, 0.5)?;
-            node.env.reset(start)?;
-            node.play_out(actions, usize::MAX, factory)?;
-            Ok(node.scored)
+            episode_from(factory, start, &|k, _| {
+                actions.get(k).copied().unwrap_or(hold)
+            })
         })
         .collect::<Result<_>>()?;
-    Ok(Replay {
-        episodes: episodes
-            .iter()
-            .map(|e| {
-                let n = e.actions.len() as f64;
-                [e.sums.power_w, e.sums.velocity_mps, e.sums.f_p, e.sums.f_v].map(|sum| sum / n)
-            })
-            .collect(),
-        slots: episodes.iter().map(|e| e.actions.len() as u64).sum(),
-    })
+    Ok(Replay::of(&episodes))
+}
+
+/// Replays the fuzzy-state policy `table` (state -> action) from `starts` lifted starts.
+pub(crate) fn replay_table(factory: &EnvFactory, table: &[usize], starts: u32) -> Result<Replay> {
+    let episodes: Vec<Scored> = (0..starts)
+        .into_par_iter()
+        .map(|start| episode_from(factory, start, &|_, o| table[o.state]))
+        .collect::<Result<_>>()?;
+    Ok(Replay::of(&episodes))
+}
+
+/// Replays a closed-loop `policy` from `starts` lifted starts, one start after another (a
+/// learner is not shared between threads).
+pub(crate) fn replay_policy(
+    factory: &EnvFactory,
+    policy: &dyn Fn(&Observation) -> usize,
+    starts: u32,
+) -> Result<Replay> {
+    let episodes: Vec<Scored> = (0..starts)
+        .map(|start| episode_from(factory, start, &|_, o| policy(o)))
+        .collect::<Result<_>>()?;
+    Ok(Replay::of(&episodes))
+}
+
+/// `policy` at `weight` from `starts` lifted starts in `shipped` and `reference`, and the
+/// physics steps simulated.
+pub(crate) fn policy_replays(
+    shipped: &EnvFactory,
+    reference: &EnvFactory,
+    policy: &dyn Fn(&Observation) -> usize,
+    weight: f64,
+    starts: u32,
+) -> Result<(PolicyReplays, u64)> {
+    let mut steps = 0;
+    let mut ensemble = |factory: &EnvFactory| -> Result<Ensemble> {
+        let replayed = replay_policy(factory, policy, starts)?;
+        steps += replayed.slots * factory.env(weight)?.physics_steps_per_slot() as u64;
+        Ok(Ensemble::of(&replayed.returns(weight)))
+    };
+    let (at_reference, at_shipped) = (ensemble(reference)?, ensemble(shipped)?);
+    let replays = PolicyReplays {
+        reference_return_u: at_reference.mean,
+        reference_return_u_ci_low: at_reference.ci_low,
+        reference_return_u_ci_high: at_reference.ci_high,
+        ensemble_return_u: at_shipped.mean,
+        ensemble_return_u_ci_low: at_shipped.ci_low,
+        ensemble_return_u_ci_high: at_shipped.ci_high,
+    };
+    Ok((replays, steps))
+}
+
+/// The reference-step twin of `shipped` (`optimum.reference_timestep_s`, the same integrator).
+pub(crate) fn reference_factory(
+    shipped: &EnvFactory,
+    settings: &OptimumConfig,
+) -> Result<EnvFactory> {
+    let model = shipped.model();
+    let reference_model =
+        model.with_integration(settings.reference_timestep_s, model.integrator())?;
+    shipped.with_physics(reference_model, shipped.env_config().clone())
 }
 
 /// The two episode ends a yardstick is computed for.
@@ -444,12 +655,10 @@ impl<'a> Search<'a> {
         settings: &'a OptimumConfig,
         starts: u32,
     ) -> Result<Search<'a>> {
-        let model = shipped.model();
-        let reference_model =
-            model.with_integration(settings.reference_timestep_s, model.integrator())?;
+        let reference = reference_factory(shipped, settings)?;
         Ok(Search {
-            same_physics: reference_model.timestep() == model.timestep(),
-            reference: shipped.with_physics(reference_model, shipped.env_config().clone())?,
+            same_physics: reference.model().timestep() == shipped.model().timestep(),
+            reference,
             shipped,
             settings,
             starts,
@@ -486,13 +695,26 @@ impl<'a> Search<'a> {
     /// The optimum at every weight of `weights` (to the goal) and the long-horizon optimum at
     /// every weight of `schedule_weights`, where the reference step is searched too; ordered by
     /// horizon (goal first), then weight.
-    /// `done` sees each record as soon as it is computed, with its wall time in seconds.
+    /// `done` sees each record as soon as it is computed, with its wall time in seconds (`None`
+    /// for a record of `known`).
+    /// A record of `known` with the same policy, horizon and weight is taken as it is.
     pub(crate) fn run(
         &self,
         weights: &[f64],
         schedule_weights: &[f64],
-        done: &dyn Fn(&OptimumRecord, f64),
+        known: &[OptimumRecord],
+        done: &dyn Fn(&OptimumRecord, Option<f64>),
     ) -> Result<Vec<OptimumRecord>> {
+        let known_as = |policy: OptimumPolicy, horizon: Horizon, weight: f64| {
+            let horizon = match horizon {
+                Horizon::Goal => crate::records::OptimumHorizon::Goal,
+                Horizon::Long(_) => crate::records::OptimumHorizon::Long,
+            };
+            known
+                .iter()
+                .find(|r| r.policy == policy && r.horizon == horizon && r.weight == weight)
+                .cloned()
+        };
         let long = Horizon::Long(self.settings.long_horizon_slots);
         let jobs = (weights
             .iter()
@@ -501,11 +723,49 @@ impl<'a> Search<'a> {
         let mut out = Vec::new();
         for (weight, horizon, search_reference) in jobs {
             let started = std::time::Instant::now();
-            let record = self.at(weight, horizon, search_reference)?;
-            done(&record, started.elapsed().as_secs_f64());
+            let (record, wall_s) = match known_as(OptimumPolicy::Sequence, horizon, weight) {
+                Some(record) => (record, None),
+                None => {
+                    let record = self.at(weight, horizon, search_reference)?;
+                    (record, Some(started.elapsed().as_secs_f64()))
+                }
+            };
+            done(&record, wall_s);
             out.push(record);
         }
+        if self.settings.table_passes > 0 {
+            for &weight in schedule_weights {
+                let started = std::time::Instant::now();
+                let sequence = crate::records::optimum_at(&out, weight)
+                    .map(|r| self.action_indices(&r.actions_deg))
+                    .expect("every schedule weight's optimum is searched first");
+                let (record, wall_s) =
+                    match known_as(OptimumPolicy::FuzzyTable, Horizon::Goal, weight) {
+                        Some(record) => (record, None),
+                        None => {
+                            let record = self.table_at(weight, &sequence)?;
+                            (record, Some(started.elapsed().as_secs_f64()))
+                        }
+                    };
+                done(&record, wall_s);
+                out.push(record);
+            }
+        }
         Ok(out)
+    }
+
+    /// Action indices of frequencies the task's actions hold.
+    fn action_indices(&self, frequencies_deg: &[f64]) -> Vec<usize> {
+        let actions = &self.shipped.task().actions_deg;
+        frequencies_deg
+            .iter()
+            .map(|f| {
+                actions
+                    .iter()
+                    .position(|a| a == f)
+                    .expect("a searched sequence plays the task's actions")
+            })
+            .collect()
     }
 
     /// The environments of `horizon`: shipped and reference.
@@ -628,13 +888,127 @@ impl<'a> Search<'a> {
         let best = best_of(&|_| true);
         let constant = best_of(&|c| c.source == OptimumSource::Constant);
         let (at_reference, at_shipped) = &replays[best];
-        let robust = Ensemble::of(&at_reference.returns(weight));
-        let shipped_returns = at_shipped.returns(weight);
+        Ok(self.record(
+            Found {
+                policy: OptimumPolicy::Sequence,
+                horizon,
+                weight,
+                source: candidates[best].source,
+                at_reference,
+                at_shipped,
+                actions: &candidates[best].actions,
+                table: &[],
+                best_constant: (mean(&replays[constant].0), candidates[constant].actions[0]),
+            },
+            physics_steps,
+        ))
+    }
+
+    /// The best fuzzy-state policy to the goal at `weight` (docs/DESIGN.md, "The optimum"):
+    /// coordinate ascent at the shipped step from every constant action's table and from the
+    /// table of `sequence` (the optimum's), each result replayed as an ensemble at both steps;
+    /// the best reference ensemble mean wins, as for sequences.
+    fn table_at(&self, weight: f64, sequence: &[usize]) -> Result<OptimumRecord> {
+        let (shipped, reference) = (self.shipped, &self.reference);
+        let per_slot =
+            |f: &EnvFactory| -> Result<u64> { Ok(f.env(weight)?.physics_steps_per_slot() as u64) };
+        let shipped_steps = per_slot(shipped)?;
+        let actions = shipped.task().actions_deg.len();
+        let starts = (0..actions)
+            .map(|a| {
+                (
+                    vec![a; crate::fuzzy::N_STATES],
+                    OptimumSource::ConstantTable,
+                )
+            })
+            .chain([(
+                table_of_sequence(shipped, weight, sequence)?,
+                OptimumSource::SequenceTable,
+            )]);
+        let mut physics_steps = 0;
+        let mut candidates: Vec<(Vec<usize>, OptimumSource)> = Vec::new();
+        // the start tables are candidates too: a constant action's table is that constant
+        // action, so the best table is never below the best constant action
+        for (start, source) in starts {
+            let (table, _, slots) = ascend_table(
+                shipped,
+                weight,
+                start.clone(),
+                self.settings.table_passes,
+                self.settings.max_slots,
+            )?;
+            physics_steps += slots * shipped_steps;
+            for table in [table, start] {
+                if candidates.iter().all(|(seen, _)| *seen != table) {
+                    candidates.push((table, source));
+                }
+            }
+        }
+        let replays = candidates
+            .par_iter()
+            .map(|(table, _)| {
+                Ok((
+                    replay_table(reference, table, self.starts)?,
+                    replay_table(shipped, table, self.starts)?,
+                ))
+            })
+            .collect::<Result<Vec<(Replay, Replay)>>>()?;
+        physics_steps += replays
+            .iter()
+            .map(|(r, s)| Ok(r.slots * per_slot(reference)? + s.slots * shipped_steps))
+            .sum::<Result<u64>>()?;
+        let mean = |r: &Replay| Ensemble::of(&r.returns(weight)).mean;
+        let best = (0..candidates.len())
+            .max_by(|&a, &b| {
+                mean(&replays[a].0)
+                    .total_cmp(&mean(&replays[b].0))
+                    .then(b.cmp(&a))
+            })
+            .expect("every constant action's table is a candidate");
+        let (table, source) = &candidates[best];
+        let played = episode_from(shipped, 0, &|_, o| table[o.state])?;
+        physics_steps += played.actions.len() as u64 * shipped_steps;
+        let constant_u = |a: usize| -> Result<(f64, u64)> {
+            let (replayed, cost) = self.replay(reference, Horizon::Goal, true, &[a])?;
+            Ok((mean(&replayed), cost))
+        };
+        let mut best_constant = (f64::NEG_INFINITY, 0);
+        for a in 0..actions {
+            let (u, cost) = constant_u(a)?;
+            physics_steps += cost;
+            if u > best_constant.0 {
+                best_constant = (u, a);
+            }
+        }
+        let (at_reference, at_shipped) = &replays[best];
+        Ok(self.record(
+            Found {
+                policy: OptimumPolicy::FuzzyTable,
+                horizon: Horizon::Goal,
+                weight,
+                source: *source,
+                at_reference,
+                at_shipped,
+                actions: &played.actions,
+                table,
+                best_constant,
+            },
+            physics_steps,
+        ))
+    }
+
+    /// The record of what a search found.
+    fn record(&self, found: Found<'_>, physics_steps: u64) -> OptimumRecord {
+        let weight = found.weight;
+        let robust = Ensemble::of(&found.at_reference.returns(weight));
+        let shipped_returns = found.at_shipped.returns(weight);
         let shipped_ensemble = Ensemble::of(&shipped_returns);
-        let means = at_reference.means();
-        let actions_deg = &shipped.task().actions_deg;
-        Ok(OptimumRecord {
-            horizon: match horizon {
+        let means = found.at_reference.means();
+        let actions_deg = &self.shipped.task().actions_deg;
+        let frequencies = |actions: &[usize]| actions.iter().map(|&a| actions_deg[a]).collect();
+        OptimumRecord {
+            policy: found.policy,
+            horizon: match found.horizon {
                 Horizon::Goal => crate::records::OptimumHorizon::Goal,
                 Horizon::Long(_) => crate::records::OptimumHorizon::Long,
             },
@@ -646,23 +1020,36 @@ impl<'a> Search<'a> {
             shipped_return_u_mean: shipped_ensemble.mean,
             shipped_return_u_ci_low: shipped_ensemble.ci_low,
             shipped_return_u_ci_high: shipped_ensemble.ci_high,
-            best_constant_u: mean(&replays[constant].0),
-            best_constant_freq_deg: actions_deg[candidates[constant].actions[0]],
-            actions_deg: candidates[best]
-                .actions
-                .iter()
-                .map(|&a| actions_deg[a])
-                .collect(),
+            best_constant_u: found.best_constant.0,
+            best_constant_freq_deg: actions_deg[found.best_constant.1],
+            actions_deg: frequencies(found.actions),
+            table_deg: frequencies(found.table),
             power_w: means[0],
             velocity_mps: means[1],
             f_p: means[2],
             f_v: means[3],
-            source: candidates[best].source,
+            source: found.source,
             starts: self.starts,
             reference_timestep_s: self.settings.reference_timestep_s,
             physics_steps,
-        })
+        }
     }
+}
+
+/// What one search found at one weight, for its record.
+struct Found<'a> {
+    policy: OptimumPolicy,
+    horizon: Horizon,
+    weight: f64,
+    source: OptimumSource,
+    at_reference: &'a Replay,
+    at_shipped: &'a Replay,
+    /// The sequence (for a table, the one it plays at the shipped step from start 0).
+    actions: &'a [usize],
+    /// The fuzzy-state policy (empty for a sequence).
+    table: &'a [usize],
+    /// The best constant action's reference ensemble mean and index.
+    best_constant: (f64, usize),
 }
 
 #[cfg(test)]
@@ -774,6 +1161,59 @@ mod tests {
             assert!(record.return_u >= record.best_constant_u);
             assert_eq!(record.starts, 3);
         }
+    }
+
+    /// `table`'s episode from rest at `weight`, at most `max_slots` slots.
+    fn play_table(factory: &EnvFactory, weight: f64, table: &[usize], max_slots: usize) -> Scored {
+        let mut node = Node::root(factory, weight).unwrap();
+        node.play_policy(&|o| table[o.state], max_slots, factory)
+            .unwrap();
+        node.scored
+    }
+
+    #[test]
+    fn table_ascent_ends_where_no_single_state_change_improves() {
+        let (_, factory) = factory(4);
+        let actions = factory.task().actions_deg.len();
+        for weight in [0.1, 0.5, 0.9] {
+            let start = vec![0; crate::fuzzy::N_STATES];
+            let (table, found, _) = ascend_table(&factory, weight, start.clone(), 50, 10).unwrap();
+            assert_eq!(play_table(&factory, weight, &table, 10), found);
+            assert!(found.return_u() >= play_table(&factory, weight, &start, 10).return_u());
+            for state in 0..crate::fuzzy::N_STATES {
+                for action in 0..actions {
+                    let mut changed = table.clone();
+                    changed[state] = action;
+                    let u = play_table(&factory, weight, &changed, 10).return_u();
+                    assert!(u <= found.return_u() + IMPROVEMENT_EPS, "w = {weight}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_sequences_table_starts_as_the_sequence_and_replays_its_own_episode() {
+        let (config, factory) = factory(6);
+        let table = table_of_sequence(&factory, 0.5, &[2, 0, 4]).unwrap();
+        let played = play_table(&factory, 0.5, &table, 10);
+        assert_eq!(
+            played.actions[0], 2,
+            "the start state takes the first slot's action"
+        );
+        // a sequence longer than its episode (found at another step) still gives a table
+        let long = table_of_sequence(&factory, 0.5, &[1; 12]).unwrap();
+        assert_eq!(long, vec![1; crate::fuzzy::N_STATES]);
+        // one start at the shipped step is the episode itself
+        let reference = reference_factory(&factory, &config.optimum).unwrap();
+        let (replays, steps) =
+            policy_replays(&factory, &reference, &|o| table[o.state], 0.5, 1).unwrap();
+        assert_eq!(replays.ensemble_return_u, played.return_u());
+        assert!(steps > 0);
+        // the best table tops every constant action (each is a table)
+        let search = Search::new(&factory, &config.optimum, 3).unwrap();
+        let best = search.table_at(0.5, &[2, 0, 4]).unwrap();
+        assert_eq!(best.table_deg.len(), crate::fuzzy::N_STATES);
+        assert!(best.return_u >= best.best_constant_u);
     }
 
     #[test]

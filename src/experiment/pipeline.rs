@@ -222,7 +222,7 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         (None, _) => {
             let show = options.progress;
             let optimum = pool.install(|| {
-                experiment.optimum(&|record, wall_s| {
+                experiment.optimum(&[], &|record, wall_s| {
                     if show {
                         eprintln!("{}", report::optimum_line(record, wall_s));
                     }

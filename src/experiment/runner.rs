@@ -60,8 +60,12 @@ struct Learner {
 struct SharedRecords {
     scenarios: Vec<usize>,
     records: RunRecords,
-    /// Slots simulated for these records, once however many scenarios share them.
+    /// Slots simulated for these records at the shipped step, once however many scenarios
+    /// share them.
     slots: u64,
+    /// Physics steps of the phase ends' replays at the reference and the shipped step, which
+    /// `slots` does not count.
+    replay_physics_steps: u64,
 }
 
 /// What plays an episode: a learner (exploring and learning) or a frozen greedy policy.
@@ -200,13 +204,16 @@ impl<'a> Experiment<'a> {
         )?;
         let mut out = RunRecords::default();
         let mut slots = 0;
+        let mut replay_steps = 0;
         for SharedRecords {
             scenarios,
             records,
             slots: node_slots,
+            replay_physics_steps,
         } in shared
         {
             slots += node_slots;
+            replay_steps += replay_physics_steps;
             for scenario in scenarios {
                 let with_scenario = |r: &EpisodeRecord| EpisodeRecord {
                     scenario,
@@ -233,7 +240,9 @@ impl<'a> Experiment<'a> {
         out.sort();
         Ok(TaskRecords {
             records: out,
-            physics_steps: Some(slots * self.new_env()?.physics_steps_per_slot() as u64),
+            physics_steps: Some(
+                slots * self.new_env()?.physics_steps_per_slot() as u64 + replay_steps,
+            ),
         })
     }
 
@@ -300,10 +309,14 @@ impl<'a> Experiment<'a> {
     /// The optimum (docs/DESIGN.md, "The optimum"; none when `optimum.enabled` is false) to the
     /// goal at every weight of the schedules
     /// and of `report.front_weights`, and over the long horizon at the schedules' weights;
-    /// `done` sees each record and its wall time (seconds) as soon as it is computed.
+    /// `done` sees each record and its wall time (seconds; `None` when taken from `known`) as soon
+    /// as it is computed. A record of
+    /// `known` (computed earlier with the same model and sequence settings) is taken, not
+    /// searched again.
     pub fn optimum(
         &self,
-        done: &dyn Fn(&crate::records::OptimumRecord, f64),
+        known: &[crate::records::OptimumRecord],
+        done: &dyn Fn(&crate::records::OptimumRecord, Option<f64>),
     ) -> Result<Vec<crate::records::OptimumRecord>> {
         if !self.config.optimum.enabled {
             return Ok(Vec::new());
@@ -321,7 +334,7 @@ impl<'a> Experiment<'a> {
             &self.config.optimum,
             self.config.report.oracle_starts,
         )?
-        .run(&weights, &schedule, done)
+        .run(&weights, &schedule, known, done)
     }
 
     /// First episode at or after `start` where the group's weights disagree, or the episode count.
@@ -425,6 +438,7 @@ impl<'a> Experiment<'a> {
         let scenario = &self.config.scenarios[group[0]];
         let mut records = RunRecords::default();
         let mut slots = 0;
+        let mut replay_physics_steps = 0;
         let label = |record: EpisodeRecord, episode: u32| EpisodeRecord {
             method,
             seed,
@@ -466,6 +480,13 @@ impl<'a> Experiment<'a> {
                 for &w_eval in &self.config.report.front_weights {
                     let record = self.evaluate_greedy(agent.as_ref(), w_eval)?;
                     slots += u64::from(record.slots);
+                    let replays = if w_eval == weight && self.config.optimum.enabled {
+                        let (replays, steps) = self.replay_greedy(agent.as_ref(), weight)?;
+                        replay_physics_steps += steps;
+                        Some(replays)
+                    } else {
+                        None
+                    };
                     records.front.push(FrontRecord {
                         method,
                         scenario: 0,
@@ -478,6 +499,7 @@ impl<'a> Experiment<'a> {
                         f_p: record.f_p,
                         f_v: record.f_v,
                         return_u: record.return_u,
+                        replays,
                     });
                 }
             }
@@ -487,6 +509,7 @@ impl<'a> Experiment<'a> {
             scenarios: group.clone(),
             records,
             slots,
+            replay_physics_steps,
         }];
         if end < self.config.episodes {
             let mut parts = self.split(&group, end);
@@ -527,6 +550,23 @@ impl<'a> Experiment<'a> {
     pub fn evaluate_greedy(&self, agent: &dyn Agent, weight: f64) -> Result<EpisodeRecord> {
         let mut env = self.new_env()?;
         self.episode(&mut env, Policy::Greedy(agent), weight, None)
+    }
+
+    /// `agent`'s greedy policy at `weight` replayed from the ensemble of lifted starts at the
+    /// optimum's reference step and at the shipped step, and the physics steps simulated.
+    pub(crate) fn replay_greedy(
+        &self,
+        agent: &dyn Agent,
+        weight: f64,
+    ) -> Result<(crate::records::PolicyReplays, u64)> {
+        let reference = super::optimum::reference_factory(&self.factory, &self.config.optimum)?;
+        super::optimum::policy_replays(
+            &self.factory,
+            &reference,
+            &|observation| agent.greedy_action(observation, weight),
+            weight,
+            self.config.report.oracle_starts,
+        )
     }
 
     /// What `agent` believes at the start state against what its greedy policy earns there

@@ -2,7 +2,8 @@
 
 use super::{
     DiagnosticKind, DiagnosticRecord, EpisodeRecord, FrontRecord, Method, OptimumHorizon,
-    OptimumRecord, OptimumSource, OracleRecord, PoseRecord, RunDescription,
+    OptimumPolicy, OptimumRecord, OptimumSource, OracleRecord, PolicyReplays, PoseRecord,
+    RunDescription,
 };
 use crate::error::{Error, Result};
 use polars::prelude::*;
@@ -199,6 +200,15 @@ impl<'a> Columns<'a> {
             .map_err(|_| self.error(name, format!("expected Float64, found {}", column.dtype())))
     }
 
+    /// [`Columns::optional_f64`], all null when the table has no such column (written before it
+    /// existed).
+    pub(crate) fn optional_f64_or_absent(&self, name: &str) -> Result<Vec<Option<f64>>> {
+        if self.frame.column(name).is_err() {
+            return Ok(vec![None; self.frame.height()]);
+        }
+        self.optional_f64(name)
+    }
+
     /// An Int64 column that may hold nulls, its values at least 0.
     pub(crate) fn optional_u64(&self, name: &str) -> Result<Vec<Option<u64>>> {
         let column = self.column(name)?;
@@ -337,8 +347,9 @@ pub(crate) fn read_oracle(path: &Path) -> Result<Vec<OracleRecord>> {
         .collect())
 }
 
-/// The `optimum` table (README, "Results folder"): one row per (horizon, weight); the sequence
-/// as `actions_deg`, its frequencies separated by spaces.
+/// The `optimum` table (README, "Results folder"): one row per (policy, horizon, weight); the
+/// sequence as `actions_deg` and a fuzzy-state policy as `table_deg`, frequencies separated by
+/// spaces.
 pub(crate) fn optimum_frame(records: &[OptimumRecord]) -> Result<DataFrame> {
     let col = |name: &str, f: fn(&OptimumRecord) -> f64| {
         Column::new(name.into(), records.iter().map(f).collect::<Vec<f64>>())
@@ -349,7 +360,15 @@ pub(crate) fn optimum_frame(records: &[OptimumRecord]) -> Result<DataFrame> {
     let col_str = |name: &str, f: fn(&OptimumRecord) -> String| {
         Column::new(name.into(), records.iter().map(f).collect::<Vec<String>>())
     };
+    let joined = |frequencies: &[f64]| {
+        frequencies
+            .iter()
+            .map(f64::to_string)
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
     frame(vec![
+        col_str("policy", |r| r.policy.name().into()),
         col_str("horizon", |r| r.horizon.name().into()),
         col("weight", |r| r.weight),
         col("return_u", |r| r.return_u),
@@ -361,14 +380,21 @@ pub(crate) fn optimum_frame(records: &[OptimumRecord]) -> Result<DataFrame> {
         col("shipped_return_u_ci_high", |r| r.shipped_return_u_ci_high),
         col("best_constant_u", |r| r.best_constant_u),
         col("best_constant_freq_deg", |r| r.best_constant_freq_deg),
-        col_str("actions_deg", |r| {
-            r.actions_deg
+        Column::new(
+            "actions_deg".into(),
+            records
                 .iter()
-                .map(f64::to_string)
-                .collect::<Vec<_>>()
-                .join(" ")
-        }),
+                .map(|r| joined(&r.actions_deg))
+                .collect::<Vec<String>>(),
+        ),
         col_i64("slots", |r| r.actions_deg.len() as i64),
+        Column::new(
+            "table_deg".into(),
+            records
+                .iter()
+                .map(|r| joined(&r.table_deg))
+                .collect::<Vec<String>>(),
+        ),
         col("power_w", |r| r.power_w),
         col("velocity_mps", |r| r.velocity_mps),
         col("f_p", |r| r.f_p),
@@ -429,20 +455,39 @@ pub(crate) fn read_optimum(path: &Path) -> Result<Vec<OptimumRecord>> {
         .enumerate()
         .map(|(row, v)| OptimumSource::from_name(v).ok_or_else(|| bad("source", row, v)))
         .collect::<Result<Vec<_>>>()?;
-    let actions = columns
-        .str("actions_deg")?
-        .iter()
-        .enumerate()
-        .map(|(row, v)| {
-            let parsed: Option<Vec<f64>> = v
-                .split_whitespace()
-                .map(|f| f.parse().ok().filter(|f: &f64| f.is_finite()))
-                .collect();
-            parsed
-                .filter(|a| !a.is_empty())
-                .ok_or_else(|| bad("actions_deg", row, v))
-        })
-        .collect::<Result<Vec<_>>>()?;
+    // folders written before fuzzy-state policies were searched hold sequences only
+    let has = |name: &str| frame.column(name).is_ok();
+    let policy = if has("policy") {
+        columns
+            .str("policy")?
+            .iter()
+            .enumerate()
+            .map(|(row, v)| OptimumPolicy::from_name(v).ok_or_else(|| bad("policy", row, v)))
+            .collect::<Result<Vec<_>>>()?
+    } else {
+        vec![OptimumPolicy::Sequence; frame.height()]
+    };
+    let frequencies = |name: &str, allow_empty: bool| -> Result<Vec<Vec<f64>>> {
+        if !has(name) && allow_empty {
+            return Ok(vec![Vec::new(); frame.height()]);
+        }
+        columns
+            .str(name)?
+            .iter()
+            .enumerate()
+            .map(|(row, v)| {
+                let parsed: Option<Vec<f64>> = v
+                    .split_whitespace()
+                    .map(|f| f.parse().ok().filter(|f: &f64| f.is_finite()))
+                    .collect();
+                parsed
+                    .filter(|a| allow_empty || !a.is_empty())
+                    .ok_or_else(|| bad(name, row, v))
+            })
+            .collect()
+    };
+    let actions = frequencies("actions_deg", false)?;
+    let tables = frequencies("table_deg", true)?;
     let starts = columns.u32("starts")?;
     let physics_steps = columns
         .optional_u64("physics_steps")?
@@ -451,6 +496,7 @@ pub(crate) fn read_optimum(path: &Path) -> Result<Vec<OptimumRecord>> {
         .collect::<Vec<_>>();
     Ok((0..frame.height())
         .map(|i| OptimumRecord {
+            policy: policy[i],
             horizon: horizon[i],
             weight: weight[i],
             return_u: return_u[i],
@@ -463,6 +509,7 @@ pub(crate) fn read_optimum(path: &Path) -> Result<Vec<OptimumRecord>> {
             best_constant_u: constant_u[i],
             best_constant_freq_deg: constant_freq[i],
             actions_deg: actions[i].clone(),
+            table_deg: tables[i].clone(),
             power_w: power_w[i],
             velocity_mps: velocity_mps[i],
             f_p: f_p[i],
@@ -480,6 +527,15 @@ pub(crate) fn read_optimum(path: &Path) -> Result<Vec<OptimumRecord>> {
 pub(crate) fn front_frame(records: &[FrontRecord], run: &RunDescription) -> Result<DataFrame> {
     let col = |name: &str, f: fn(&FrontRecord) -> f64| {
         Column::new(name.into(), records.iter().map(f).collect::<Vec<f64>>())
+    };
+    let replayed = |name: &str, f: fn(&PolicyReplays) -> f64| {
+        Column::new(
+            name.into(),
+            records
+                .iter()
+                .map(|r| r.replays.as_ref().map(f))
+                .collect::<Vec<Option<f64>>>(),
+        )
     };
     let [method, scenario] = key_columns(records, |r| (r.method, r.scenario), run);
     frame(vec![
@@ -507,6 +563,14 @@ pub(crate) fn front_frame(records: &[FrontRecord], run: &RunDescription) -> Resu
         col("f_p", |r| r.f_p),
         col("f_v", |r| r.f_v),
         col("return_u", |r| r.return_u),
+        replayed("reference_return_u", |r| r.reference_return_u),
+        replayed("reference_return_u_ci_low", |r| r.reference_return_u_ci_low),
+        replayed("reference_return_u_ci_high", |r| {
+            r.reference_return_u_ci_high
+        }),
+        replayed("ensemble_return_u", |r| r.ensemble_return_u),
+        replayed("ensemble_return_u_ci_low", |r| r.ensemble_return_u_ci_low),
+        replayed("ensemble_return_u_ci_high", |r| r.ensemble_return_u_ci_high),
     ])
 }
 
@@ -525,6 +589,27 @@ pub(crate) fn read_front(path: &Path, run: &RunDescription) -> Result<Vec<FrontR
         "f_v",
         "return_u",
     ])?;
+    let replays = [
+        "reference_return_u",
+        "reference_return_u_ci_low",
+        "reference_return_u_ci_high",
+        "ensemble_return_u",
+        "ensemble_return_u_ci_low",
+        "ensemble_return_u_ci_high",
+    ]
+    .map(|name| columns.optional_f64_or_absent(name));
+    let replays = replays.into_iter().collect::<Result<Vec<_>>>()?;
+    let replays_of = |i: usize| -> Option<PolicyReplays> {
+        let v: Vec<f64> = replays.iter().map(|c| c[i]).collect::<Option<_>>()?;
+        Some(PolicyReplays {
+            reference_return_u: v[0],
+            reference_return_u_ci_low: v[1],
+            reference_return_u_ci_high: v[2],
+            ensemble_return_u: v[3],
+            ensemble_return_u_ci_low: v[4],
+            ensemble_return_u_ci_high: v[5],
+        })
+    };
     Ok((0..frame.height())
         .map(|i| FrontRecord {
             method: keys.methods[i],
@@ -538,6 +623,7 @@ pub(crate) fn read_front(path: &Path, run: &RunDescription) -> Result<Vec<FrontR
             f_p: f_p[i],
             f_v: f_v[i],
             return_u: return_u[i],
+            replays: replays_of(i),
         })
         .collect())
 }

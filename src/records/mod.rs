@@ -730,6 +730,16 @@ pub struct OracleRecord {
     pub f_v: f64,
 }
 
+/// Which policies an [`OptimumRecord`]'s search ranged over.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OptimumPolicy {
+    /// Open-loop action sequences (the optimum).
+    Sequence,
+    /// Deterministic fuzzy-state policies, one action per state of the 81 (what a tabular
+    /// learner's greedy policy can be).
+    FuzzyTable,
+}
+
 /// Which episode end an [`OptimumRecord`] is for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum OptimumHorizon {
@@ -752,9 +762,13 @@ pub enum OptimumSource {
     ReferenceBeam,
     /// The beam search at the reference step, then the one-slot improvement.
     ReferenceBeamImproved,
+    /// Coordinate ascent over fuzzy-state policies from a constant action's table.
+    ConstantTable,
+    /// Coordinate ascent over fuzzy-state policies from the table of the optimum's sequence.
+    SequenceTable,
 }
 
-/// Names of the enums' values as the `horizon` and `source` columns write them.
+/// Names of the enums' values as the `policy`, `horizon` and `source` columns write them.
 macro_rules! named_enum {
     ($ty:ident { $($variant:ident => $name:literal),+ $(,)? }) => {
         impl $ty {
@@ -776,6 +790,7 @@ macro_rules! named_enum {
     };
 }
 
+named_enum!(OptimumPolicy { Sequence => "sequence", FuzzyTable => "fuzzy_table" });
 named_enum!(OptimumHorizon { Goal => "goal", Long => "long" });
 named_enum!(OptimumSource {
     Constant => "constant",
@@ -783,12 +798,17 @@ named_enum!(OptimumSource {
     BeamImproved => "beam_improved",
     ReferenceBeam => "reference_beam",
     ReferenceBeamImproved => "reference_beam_improved",
+    ConstantTable => "constant_table",
+    SequenceTable => "sequence_table",
 });
 
 /// The optimum at one weight (docs/DESIGN.md, "The optimum"): the sequence of the best
 /// reference-step ensemble mean among the searches' best, the constant actions included.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OptimumRecord {
+    /// What was searched: open-loop sequences, or fuzzy-state policies (what FI-MORL and FI-SORL
+    /// can express).
+    pub policy: OptimumPolicy,
     /// The episode end.
     pub horizon: OptimumHorizon,
     /// Weight `w` of U.
@@ -811,8 +831,11 @@ pub struct OptimumRecord {
     pub best_constant_u: f64,
     /// That constant action's frequency, degrees per control step.
     pub best_constant_freq_deg: f64,
-    /// The open-loop sequence, one frequency per slot, the last held to the episode's end.
+    /// The open-loop sequence, one frequency per slot, the last held to the episode's end (for a
+    /// fuzzy-state policy, the sequence it plays at the shipped step from start 0).
     pub actions_deg: Vec<f64>,
+    /// A fuzzy-state policy's frequency in each of the 81 states (empty for a sequence).
+    pub table_deg: Vec<f64>,
     /// Mean robot power over the reference ensemble, watts.
     pub power_w: f64,
     /// Mean objective velocity over the reference ensemble, m/s.
@@ -834,9 +857,23 @@ pub struct OptimumRecord {
 /// The optimum to the goal at `weight`, if the records hold it.
 #[must_use]
 pub fn optimum_at(optimum: &[OptimumRecord], weight: f64) -> Option<&OptimumRecord> {
+    policy_optimum_at(optimum, OptimumPolicy::Sequence, weight)
+}
+
+/// The best fuzzy-state policy found to the goal at `weight`, if the records hold it.
+#[must_use]
+pub fn fuzzy_optimum_at(optimum: &[OptimumRecord], weight: f64) -> Option<&OptimumRecord> {
+    policy_optimum_at(optimum, OptimumPolicy::FuzzyTable, weight)
+}
+
+fn policy_optimum_at(
+    optimum: &[OptimumRecord],
+    policy: OptimumPolicy,
+    weight: f64,
+) -> Option<&OptimumRecord> {
     optimum
         .iter()
-        .find(|r| r.horizon == OptimumHorizon::Goal && r.weight == weight)
+        .find(|r| r.policy == policy && r.horizon == OptimumHorizon::Goal && r.weight == weight)
 }
 
 /// The best constant action at `weight`: its return `oracle_u(w)` and frequency; `None` when the
@@ -887,4 +924,27 @@ pub struct FrontRecord {
     pub f_v: f64,
     /// Mean U at `w_eval` over the slots.
     pub return_u: f64,
+    /// The same policy at `w_eval` replayed as ensembles at the reference and the shipped step
+    /// (where `w_eval` is `w_trained` and the run computes the optimum; `None` elsewhere and in
+    /// folders written before it existed).
+    pub replays: Option<PolicyReplays>,
+}
+
+/// A greedy policy replayed from the ensemble of lifted starts (`report.oracle_starts`) at the
+/// optimum's reference step and at the shipped step (docs/DESIGN.md, "The optimum": which
+/// learned gaits depend on the integrator).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PolicyReplays {
+    /// Mean `return_u` of the reference-step ensemble.
+    pub reference_return_u: f64,
+    /// Lower end of its 95 % interval.
+    pub reference_return_u_ci_low: f64,
+    /// Upper end of its 95 % interval.
+    pub reference_return_u_ci_high: f64,
+    /// Mean `return_u` of the shipped-step ensemble (start 0 is `return_u`).
+    pub ensemble_return_u: f64,
+    /// Lower end of its 95 % interval.
+    pub ensemble_return_u_ci_low: f64,
+    /// Upper end of its 95 % interval.
+    pub ensemble_return_u_ci_high: f64,
 }

@@ -558,7 +558,13 @@ pub fn sequences_of_results(dir: &std::path::Path) -> Result<Vec<(String, Vec<f6
     Ok(records
         .into_iter()
         .filter(|r| r.horizon == crate::records::OptimumHorizon::Goal)
-        .map(|r| (format!("optimum w = {}", r.weight), r.actions_deg))
+        .map(|r| {
+            let name = match r.policy {
+                crate::records::OptimumPolicy::Sequence => "optimum",
+                crate::records::OptimumPolicy::FuzzyTable => "best fuzzy-state policy",
+            };
+            (format!("{name} w = {}", r.weight), r.actions_deg)
+        })
         .collect())
 }
 

@@ -152,25 +152,28 @@ fn optimum_tables(
 }
 
 /// The files derived from the records of results folder `dir` (its manifest `manifest`) with
-/// `optimum` as its optimum: every derived file when the folder holds its training records,
-/// else (neither `episodes.parquet` nor `greedy.parquet`) the tables and the figure that the
-/// front, oracle and optimum records alone give (a committed reference run keeps only those).
+/// `optimum` as its optimum and `front` as its front: every derived file when the folder holds
+/// its training records, else (neither `episodes.parquet` nor `greedy.parquet`) the tables and
+/// the figure that the front, oracle and optimum records alone give (a committed reference run
+/// keeps only those).
 pub fn derive_available(
     dir: &Path,
     manifest: &Manifest,
     optimum: &[crate::records::OptimumRecord],
+    front: &[crate::records::FrontRecord],
 ) -> Result<Vec<OutputFile>> {
     let kept = |name: &str| std::fs::symlink_metadata(dir.join(name)).is_ok();
     // a folder that kept either training record file must have both (a missing one is an error)
     if kept("episodes.parquet") || kept("greedy.parquet") {
         let mut folder = ResultsFolder::read(dir)?;
         folder.records.optimum = optimum.to_vec();
+        folder.records.front = front.to_vec();
         return Ok(derive(&folder.records, manifest)?.files);
     }
     let run = &manifest.records;
     let records = RunRecords {
         oracle: read_oracle(&dir.join("oracle.parquet"))?,
-        front: read_front(&dir.join("front.parquet"), run)?,
+        front: front.to_vec(),
         optimum: optimum.to_vec(),
         ..RunRecords::default()
     };
@@ -226,17 +229,18 @@ pub fn read_manifest(dir: &Path) -> Result<Manifest> {
     Ok(manifest)
 }
 
-/// The optimum for the terminal: one line per (horizon, weight).
+/// The optimum for the terminal: one line per (policy, horizon, weight).
 #[must_use]
 pub fn optimum_table(optimum: &[crate::records::OptimumRecord]) -> String {
     use std::fmt::Write as _;
     let mut out = String::from(
-        "horizon  weight  optimum_u [95 % CI]         shipped_u  best_constant  slots  source                   actions_deg\n",
+        "policy       horizon  weight  optimum_u [95 % CI]         shipped_u  best_constant  slots  source                   actions_deg\n",
     );
     for r in optimum {
         let _ = writeln!(
             out,
-            "{:<7}  {:>6}  {:.4} [{:.4}, {:.4}]  {:>9.4}  {:.4} (F={:<2})  {:>5}  {:<23}  {}",
+            "{:<11}  {:<7}  {:>6}  {:.4} [{:.4}, {:.4}]  {:>9.4}  {:.4} (F={:<2})  {:>5}  {:<23}  {}",
+            r.policy.name(),
             r.horizon.name(),
             r.weight,
             r.return_u,
@@ -257,11 +261,17 @@ pub fn optimum_table(optimum: &[crate::records::OptimumRecord]) -> String {
     out
 }
 
-/// One line of progress: an optimum just computed and its wall time.
+/// One line of progress: an optimum just computed and its wall time (`None`: kept from the
+/// folder, not computed).
 #[must_use]
-pub fn optimum_line(r: &crate::records::OptimumRecord, wall_s: f64) -> String {
+pub fn optimum_line(r: &crate::records::OptimumRecord, wall_s: Option<f64>) -> String {
+    let cost = match wall_s {
+        Some(wall_s) => format!("{} physics steps in {wall_s:.1} s", r.physics_steps),
+        None => format!("{} physics steps, kept from the folder", r.physics_steps),
+    };
     format!(
-        "optimum ({}, w = {}): {:.4} [{:.4}, {:.4}] at the reference step, {:.4} shipped, best constant {:.4}; {} slots from {}; {} physics steps in {:.1} s",
+        "optimum ({} {}, w = {}): {:.4} [{:.4}, {:.4}] at the reference step, {:.4} shipped, best constant {:.4}; {} slots from {}; {cost}",
+        r.policy.name(),
         r.horizon.name(),
         r.weight,
         r.return_u,
@@ -271,8 +281,6 @@ pub fn optimum_line(r: &crate::records::OptimumRecord, wall_s: f64) -> String {
         r.best_constant_u,
         r.actions_deg.len(),
         r.source.name(),
-        r.physics_steps,
-        wall_s
     )
 }
 
@@ -322,7 +330,8 @@ pub fn rewrite(dir: &Path) -> Result<Vec<String>> {
     let manifest = read_manifest(dir)?;
     let optimum = crate::records::io::read_optional_optimum(&dir.join("optimum.parquet"))?
         .unwrap_or_default();
-    let files = derive_available(dir, &manifest, &optimum)?;
+    let front = read_front(&dir.join("front.parquet"), &manifest.records)?;
+    let files = derive_available(dir, &manifest, &optimum, &front)?;
     write_files(dir, &files)?;
     Ok(files.into_iter().map(|f| f.name).collect())
 }

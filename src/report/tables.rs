@@ -339,6 +339,22 @@ pub(crate) fn steady_state(
             &records.optimum,
         );
         floats.extend([optimum_column, gap_closed]);
+        floats.extend(summary_columns(
+            "final_greedy_u",
+            last_greedy.as_deref(),
+            run,
+            settings,
+            &label,
+        ));
+        let replays = super::yardstick::phase_end_replays(
+            &records.front,
+            p.method,
+            p.scenario,
+            p.phase.end - 1,
+        );
+        floats.extend(super::yardstick::replay_columns(
+            &replays, run, settings, &label,
+        ));
         let optimum_censored = to_optimum
             .as_ref()
             .map(|seeds| seeds.iter().filter(|t| t.censored).count() as i64);

@@ -11,7 +11,7 @@ use super::tables::{summary_columns, Rows};
 use super::Settings;
 use crate::error::Result;
 use crate::records::{
-    optimum_at, oracle_at, FrontRecord, OptimumHorizon, RunDescription, RunRecords,
+    fuzzy_optimum_at, optimum_at, oracle_at, FrontRecord, Method, RunDescription, RunRecords,
 };
 use polars::prelude::DataFrame;
 
@@ -57,7 +57,7 @@ pub(crate) fn best_known(records: &RunRecords) -> Vec<BestKnown> {
     let mut weights = front_weights(&records.front);
     if weights.is_empty() {
         weights = (records.optimum.iter())
-            .filter(|r| r.horizon == OptimumHorizon::Goal)
+            .filter(|r| optimum_at(&records.optimum, r.weight) == Some(r))
             .map(|r| r.weight)
             .collect();
     }
@@ -202,6 +202,34 @@ pub(crate) fn yardstick_table(
             &label,
         ));
         floats.push(("gap_closed".to_string(), gap_closed));
+        let replays: Vec<_> = group
+            .iter()
+            .filter_map(|seed| seed.iter().find(|r| r.w_eval == weight)?.replays)
+            .collect();
+        floats.extend(replay_columns(&replays, run, settings, &label));
+        let fuzzy = fuzzy_optimum_at(&records.optimum, weight);
+        let reference_mean = (!replays.is_empty()).then(|| {
+            replays.iter().map(|r| r.reference_return_u).sum::<f64>() / replays.len() as f64
+        });
+        floats.extend([
+            ("fuzzy_optimum_u".to_string(), fuzzy.map(|f| f.return_u)),
+            (
+                "fuzzy_optimum_ci_low".to_string(),
+                fuzzy.map(|f| f.return_u_ci_low),
+            ),
+            (
+                "fuzzy_optimum_ci_high".to_string(),
+                fuzzy.map(|f| f.return_u_ci_high),
+            ),
+            (
+                "representation_gap".to_string(),
+                optimum_u.zip(fuzzy).map(|(o, f)| o - f.return_u),
+            ),
+            (
+                "regret_fuzzy_optimum".to_string(),
+                fuzzy.zip(reference_mean).map(|(f, r)| f.return_u - r),
+            ),
+        ]);
         let at_optimum = optimum_u.map(|o| {
             greedy
                 .iter()
@@ -217,11 +245,64 @@ pub(crate) fn yardstick_table(
             &floats,
             &[
                 ("seeds_at_optimum", at_optimum),
+                ("reference_seeds", Some(replays.len() as i64)),
                 ("n_seeds", Some(greedy.len() as i64)),
             ],
         );
     }
     rows.into_frame()
+}
+
+/// The summary columns of phase-end greedy policies replayed at the reference step
+/// (`reference_greedy_u`) and of what the integrator changes in each (`integrator_gap`: the
+/// shipped-step ensemble mean minus the reference one), over the seeds that have them; null
+/// without any.
+pub(crate) fn replay_columns(
+    replays: &[crate::records::PolicyReplays],
+    run: &RunDescription,
+    settings: &Settings,
+    label: &str,
+) -> Vec<(String, Option<f64>)> {
+    let reference: Vec<f64> = replays.iter().map(|r| r.reference_return_u).collect();
+    let gap: Vec<f64> = replays
+        .iter()
+        .map(|r| r.ensemble_return_u - r.reference_return_u)
+        .collect();
+    let present =
+        |values: &[f64]| -> Option<Vec<f64>> { (!values.is_empty()).then(|| values.to_vec()) };
+    let mut columns = summary_columns(
+        "reference_greedy_u",
+        present(&reference).as_deref(),
+        run,
+        settings,
+        label,
+    );
+    columns.extend(summary_columns(
+        "integrator_gap",
+        present(&gap).as_deref(),
+        run,
+        settings,
+        label,
+    ));
+    columns
+}
+
+/// The phase-end replays of `method`'s seeds in scenario `scenario` after episode `episode`,
+/// at the weight they were trained at.
+pub(crate) fn phase_end_replays(
+    front: &[FrontRecord],
+    method: Method,
+    scenario: usize,
+    episode: u32,
+) -> Vec<crate::records::PolicyReplays> {
+    front
+        .iter()
+        .filter(|r| {
+            (r.method, r.scenario, r.episode) == (method, scenario, episode)
+                && r.w_eval == r.w_trained
+        })
+        .filter_map(|r| r.replays)
+        .collect()
 }
 
 #[cfg(test)]

@@ -279,10 +279,12 @@ fn results_folder_has_the_documented_schema() {
             .chain(summary("episodes_to_optimum"))
             .chain(["episodes_to_optimum_median".into()])
             .chain(summary("regret_optimum"))
+            .chain(["optimum_u", "gap_closed"].map(String::from))
+            .chain(summary("final_greedy_u"))
+            .chain(summary("reference_greedy_u"))
+            .chain(summary("integrator_gap"))
             .chain(
                 [
-                    "optimum_u",
-                    "gap_closed",
                     "episodes_to_oracle_censored",
                     "seeds_at_oracle",
                     "episodes_to_optimum_censored",
@@ -318,7 +320,9 @@ fn results_folder_has_the_documented_schema() {
     assert_eq!(read_parquet(&out.join("oracle.parquet")).height(), 15);
     assert_eq!(
         header(&out.join("front.csv")),
-        "method,scenario,seed,phase,episode,w_trained,w_eval,power_w,velocity_mps,f_p,f_v,return_u"
+        "method,scenario,seed,phase,episode,w_trained,w_eval,power_w,velocity_mps,f_p,f_v,return_u,\
+         reference_return_u,reference_return_u_ci_low,reference_return_u_ci_high,ensemble_return_u,\
+         ensemble_return_u_ci_low,ensemble_return_u_ci_high"
     );
     // 8 methods x 2 scenarios x 2 seeds x 2 phase ends x 5 front weights
     assert_eq!(
@@ -362,10 +366,10 @@ fn results_folder_has_the_documented_schema() {
     assert_eq!(read_csv("hypervolume.csv").lines().count(), 1 + 32 + 2);
     assert_eq!(
         header(&out.join("optimum.csv")),
-        "horizon,weight,return_u,return_u_ci_low,return_u_ci_high,shipped_return_u,\
+        "policy,horizon,weight,return_u,return_u_ci_low,return_u_ci_high,shipped_return_u,\
          shipped_return_u_mean,shipped_return_u_ci_low,shipped_return_u_ci_high,best_constant_u,\
-         best_constant_freq_deg,actions_deg,slots,power_w,velocity_mps,f_p,f_v,source,starts,\
-         reference_timestep_s,physics_steps"
+         best_constant_freq_deg,actions_deg,slots,table_deg,power_w,velocity_mps,f_p,f_v,source,\
+         starts,reference_timestep_s,physics_steps"
     );
     assert_eq!(
         header(&out.join("best_front.csv")),
@@ -375,6 +379,17 @@ fn results_folder_has_the_documented_schema() {
         "method,scenario,phase,weight,greedy_u_mean,greedy_u_sd,greedy_u_ci_low,greedy_u_ci_high,\
          greedy_u_iqm,oracle_u,optimum_u,optimum_ci_low,optimum_ci_high,optimum_shipped_u,"
     ));
+    let yardstick = header(&out.join("yardstick.csv"));
+    for column in [
+        "reference_greedy_u_mean",
+        "integrator_gap_mean",
+        "fuzzy_optimum_u",
+        "representation_gap",
+        "regret_fuzzy_optimum",
+        "reference_seeds",
+    ] {
+        assert!(yardstick.split(',').any(|c| c == column), "{yardstick}");
+    }
     assert_eq!(
         header(&out.join("claims.csv")),
         "claim,scenario,metric,method_a,method_b,paper_value,a_mean,a_ci_low,a_ci_high,b_mean,\

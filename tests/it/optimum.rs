@@ -61,9 +61,10 @@ fn optimum_is_the_same_whatever_the_thread_count_and_tops_the_oracle() {
         );
     }
     let optimum = read_parquet(&one.join("optimum.parquet"));
-    // goal rows at 0, 0.1, 0.5, 0.9, 1 (front and schedule weights), long rows at the schedule's
+    // goal rows at 0, 0.1, 0.5, 0.9, 1 (front and schedule weights) and the fuzzy-state
+    // policies' at the schedule's 0.1, 0.5, 0.9; long rows at the schedule's
     let horizon = optimum.column("horizon").unwrap().str().unwrap();
-    assert_eq!(horizon.iter().filter(|h| *h == Some("goal")).count(), 5);
+    assert_eq!(horizon.iter().filter(|h| *h == Some("goal")).count(), 5 + 3);
     assert_eq!(horizon.iter().filter(|h| *h == Some("long")).count(), 3);
     let column = |name: &str| -> Vec<f64> {
         optimum
@@ -80,6 +81,36 @@ fn optimum_is_the_same_whatever_the_thread_count_and_tops_the_oracle() {
     // every slot of an at most 4-slot episode is a slot of the sequence
     let slots = optimum.column("slots").unwrap().i64().unwrap();
     assert!(slots.into_no_null_iter().all(|s| (1..=4).contains(&s)));
+    // the best fuzzy-state policy at each schedule weight: a frequency for each of the 81 states
+    let policy = optimum.column("policy").unwrap().str().unwrap();
+    let tables = optimum.column("table_deg").unwrap().str().unwrap();
+    let mut fuzzy = 0;
+    for (policy, table) in policy.iter().zip(tables.iter()) {
+        let (policy, table) = (policy.unwrap(), table.unwrap());
+        let states = table.split_whitespace().count();
+        match policy {
+            "fuzzy_table" => {
+                fuzzy += 1;
+                assert_eq!(states, 81);
+            }
+            _ => assert_eq!((policy, states), ("sequence", 0)),
+        }
+    }
+    assert_eq!(fuzzy, 3);
+    // each phase end's greedy policy replayed at the reference step, on the row of the weight
+    // it was trained at and on no other
+    let front = read_parquet(&one.join("front.parquet"));
+    let reference = front.column("reference_return_u").unwrap().f64().unwrap();
+    let trained = front.column("w_trained").unwrap().f64().unwrap();
+    let evaluated = front.column("w_eval").unwrap().f64().unwrap();
+    let mut replayed = 0;
+    for ((u, trained), evaluated) in reference.iter().zip(trained.iter()).zip(evaluated.iter()) {
+        assert_eq!(u.is_some(), trained == evaluated);
+        replayed += usize::from(u.is_some());
+    }
+    // FI-MORL x 2 scenarios x 2 seeds at the first phase's end (w = 0.5; 0.1 and 0.9, the
+    // second phases' weights, are no front weights here)
+    assert_eq!(replayed, 4);
     let yardstick = std::fs::read_to_string(one.join("yardstick.csv")).unwrap();
     let header = yardstick.lines().next().unwrap();
     for column in [
@@ -120,11 +151,15 @@ fn optimum_command_adds_the_optimum_a_run_would_have_computed() {
         "{}",
         String::from_utf8_lossy(&output.stderr)
     );
+    // the tabular learner's phase-end greedy tables, replayed by the command from the records,
+    // are the learner's own policy: the same replays as the run's, bit for bit
     for file in [
         "optimum.parquet",
+        "front.parquet",
         "yardstick.csv",
         "best_front.csv",
         "table4.csv",
+        "steady_state.csv",
     ] {
         assert_eq!(
             std::fs::read(with.join(file)).unwrap(),
