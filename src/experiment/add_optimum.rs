@@ -252,7 +252,13 @@ pub fn add_optimum(dir: &Path, options: &OptimumOptions) -> Result<OptimumSummar
         let steps = optimum.iter().map(|r| r.physics_steps).sum::<u64>() + replay_steps;
         manifest.info.physics = Some(physics.with_optimum(steps));
     }
-    manifest.info.optimum_wall_s = Some(wall_s);
+    // rows kept from the folder cost what the folder's manifest says they cost
+    let kept_wall_s = if known.is_empty() {
+        0.0
+    } else {
+        manifest.info.optimum_wall_s.unwrap_or(0.0)
+    };
+    manifest.info.optimum_wall_s = Some(kept_wall_s + wall_s);
     let mut output: Vec<OutputFile> =
         OutputFile::parquet_and_csv("optimum", &mut optimum_frame(&optimum)?)?.into();
     output.extend(OutputFile::parquet_and_csv(

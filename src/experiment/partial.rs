@@ -195,9 +195,31 @@ impl Partial {
     /// with that run's PID.
     pub(crate) fn open(dir: &Path) -> Result<Partial> {
         use std::os::unix::fs::MetadataExt;
+        // A partial folder, and its lock, are the tool's own: a symbolic link (or anything
+        // but a folder / a regular file) planted in their place is refused, never followed,
+        // and kept as it is.
+        let refuse_non = |path: &Path, kind: &str| {
+            let planted = std::fs::symlink_metadata(path).ok().filter(|m| {
+                m.file_type().is_symlink()
+                    || (kind == "folder" && !m.is_dir())
+                    || (kind == "file" && !m.is_file())
+            });
+            match planted {
+                Some(_) => Err(Error::Results {
+                    path: path.to_path_buf(),
+                    message: format!(
+                        "is not a {kind} snakegait made (a link or another kind of file); it is left as it is: remove it or choose another --out"
+                    ),
+                }),
+                None => Ok(()),
+            }
+        };
+        refuse_non(dir, "folder")?;
         std::fs::create_dir_all(dir).map_err(io(dir))?;
+        refuse_non(dir, "folder")?;
         let lock = dir.join(LOCK);
         for _ in 0..10 {
+            refuse_non(&lock, "file")?;
             let mut file = std::fs::OpenOptions::new()
                 .read(true)
                 .write(true)
@@ -221,7 +243,7 @@ impl Partial {
             }
             // The file may have been removed (a finished run removes its folder) between our
             // open and our lock: then the lock is on a file nobody else will see; start again.
-            let same = std::fs::metadata(&lock)
+            let same = std::fs::symlink_metadata(&lock)
                 .ok()
                 .zip(file.metadata().ok())
                 .is_some_and(|(path, open)| path.ino() == open.ino() && path.dev() == open.dev());

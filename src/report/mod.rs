@@ -337,18 +337,49 @@ pub fn rewrite(dir: &Path) -> Result<Vec<String>> {
 }
 
 /// Writes `contents` to `path` through a temporary sibling file and a rename, so that a failure never
-/// leaves a half-written file behind.
+/// leaves a half-written file behind. An existing `path` that is not a regular file (a link, a
+/// device, a pipe) is refused and left as it is.
 pub fn write_atomically(path: &Path, contents: &[u8]) -> Result<()> {
+    if let Ok(existing) = std::fs::symlink_metadata(path) {
+        if !existing.is_file() {
+            return Err(Error::Results {
+                path: path.to_path_buf(),
+                message: "is not a regular file (a link, a folder, a device or a pipe); it is left as it is".into(),
+            });
+        }
+    }
     let file_name = path
         .file_name()
         .ok_or_else(|| Error::io(path, std::io::Error::other("not a file path")))?;
-    let tmp = path.with_file_name(format!(
-        ".{}.tmp-{}",
-        file_name.to_string_lossy(),
-        std::process::id()
-    ));
-    let written = std::fs::File::create(&tmp)
-        .and_then(|mut file| file.write_all(contents).and_then(|()| file.sync_all()))
+    // An unpredictable name, created only if nothing is there (O_EXCL: a link planted at the
+    // name is never followed), so a temporary file never writes through to another file.
+    let (tmp, file) = (0..16)
+        .find_map(|_| {
+            let tmp = path.with_file_name(format!(
+                ".{}.tmp-{:016x}",
+                file_name.to_string_lossy(),
+                rand::random::<u64>()
+            ));
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&tmp)
+            {
+                Ok(file) => Some(Ok((tmp, file))),
+                Err(err) if err.kind() == std::io::ErrorKind::AlreadyExists => None,
+                Err(err) => Some(Err(err)),
+            }
+        })
+        .unwrap_or_else(|| {
+            Err(std::io::Error::other(
+                "no free temporary name beside it after 16 tries",
+            ))
+        })
+        .map_err(|err| Error::io(path, err))?;
+    let mut file = file;
+    let written = file
+        .write_all(contents)
+        .and_then(|()| file.sync_all())
         .and_then(|()| std::fs::rename(&tmp, path));
     written.map_err(|err| {
         let _ = std::fs::remove_file(&tmp);

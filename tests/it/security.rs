@@ -134,6 +134,90 @@ fn report_refuses_crafted_names_and_planted_links_and_changes_nothing() {
     assert_eq!(tree(&out), before, "a refused report changes nothing");
 }
 
+/// A victim outside the results folder: a folder with a file, and a file.
+fn victims(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
+    let folder = dir.join("victim_folder");
+    std::fs::create_dir_all(&folder).unwrap();
+    std::fs::write(folder.join("precious.txt"), "keep me").unwrap();
+    let file = dir.join("victim.txt");
+    std::fs::write(&file, "keep me too").unwrap();
+    (folder, file)
+}
+
+#[test]
+fn links_planted_in_tool_owned_names_are_refused_and_never_followed() {
+    let dir = scratch("planted");
+    let config = config(&dir, 24);
+    let (victim_folder, victim_file) = victims(&dir);
+    let out = dir.join("r");
+    let run = |extra: &[&str]| {
+        let mut args = vec!["run", &config, "--quiet", "--out", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        snakegait(&args)
+    };
+
+    // the partial folder planted as a link to another folder: refused, the folder kept
+    let partial = dir.join(".r.partial");
+    std::os::unix::fs::symlink(&victim_folder, &partial).unwrap();
+    let before = tree(&dir);
+    assert_one_line_error(&run(&[]), &[".r.partial", "not a folder snakegait made"]);
+    assert_eq!(tree(&dir), before);
+    std::fs::remove_file(&partial).unwrap();
+
+    // its lock planted as a link to a file: refused, the file not truncated
+    std::fs::create_dir(&partial).unwrap();
+    std::os::unix::fs::symlink(&victim_file, partial.join("lock")).unwrap();
+    let before = tree(&dir);
+    assert_one_line_error(&run(&["--resume"]), &["lock", "not a file snakegait made"]);
+    assert_eq!(tree(&dir), before);
+    std::fs::remove_dir_all(&partial).unwrap();
+
+    // a finished folder whose record file is a link: report refuses to replace it, and the
+    // file the link names keeps its bytes
+    let second = dir.join("second");
+    std::fs::create_dir(&second).unwrap();
+    let finished = finished_run(&second);
+    let table = finished.join("table4.csv");
+    std::fs::remove_file(&table).unwrap();
+    std::os::unix::fs::symlink(&victim_file, &table).unwrap();
+    let before = tree(&dir);
+    let output = snakegait(&["report", finished.to_str().unwrap()]);
+    assert_one_line_error(&output, &["table4.csv", "symbolic link"]);
+    assert_eq!(tree(&dir), before);
+    assert_eq!(
+        std::fs::read_to_string(&victim_file).unwrap(),
+        "keep me too"
+    );
+}
+
+#[test]
+fn rollout_refuses_to_replace_a_pipe_or_a_link() {
+    let dir = scratch("rollout-out");
+    let (_, victim_file) = victims(&dir);
+    let fifo = dir.join("pipe.csv");
+    assert!(Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    let link = dir.join("link.csv");
+    std::os::unix::fs::symlink(&victim_file, &link).unwrap();
+    for target in [&fifo, &link] {
+        let before = tree(&dir);
+        let output = snakegait(&[
+            "rollout",
+            "--freq-deg",
+            "12",
+            "--slots",
+            "1",
+            "--out",
+            target.to_str().unwrap(),
+        ]);
+        assert_one_line_error(&output, &["not a regular file"]);
+        assert_eq!(tree(&dir), before, "{}", target.display());
+    }
+}
+
 #[test]
 fn an_output_inside_a_partial_folder_is_refused() {
     let dir = scratch("inside-partial");
