@@ -360,12 +360,17 @@ pub(crate) fn optimum_frame(records: &[OptimumRecord]) -> Result<DataFrame> {
     let col_str = |name: &str, f: fn(&OptimumRecord) -> String| {
         Column::new(name.into(), records.iter().map(f).collect::<Vec<String>>())
     };
-    let joined = |frequencies: &[f64]| {
-        frequencies
-            .iter()
-            .map(f64::to_string)
-            .collect::<Vec<_>>()
-            .join(" ")
+    let col_frequencies = |name: &str, f: fn(&OptimumRecord) -> &[f64]| {
+        let joined = |r: &OptimumRecord| {
+            f(r).iter()
+                .map(f64::to_string)
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        Column::new(
+            name.into(),
+            records.iter().map(joined).collect::<Vec<String>>(),
+        )
     };
     frame(vec![
         col_str("policy", |r| r.policy.name().into()),
@@ -380,21 +385,9 @@ pub(crate) fn optimum_frame(records: &[OptimumRecord]) -> Result<DataFrame> {
         col("shipped_return_u_ci_high", |r| r.shipped_return_u_ci_high),
         col("best_constant_u", |r| r.best_constant_u),
         col("best_constant_freq_deg", |r| r.best_constant_freq_deg),
-        Column::new(
-            "actions_deg".into(),
-            records
-                .iter()
-                .map(|r| joined(&r.actions_deg))
-                .collect::<Vec<String>>(),
-        ),
+        col_frequencies("actions_deg", |r| &r.actions_deg),
         col_i64("slots", |r| r.actions_deg.len() as i64),
-        Column::new(
-            "table_deg".into(),
-            records
-                .iter()
-                .map(|r| joined(&r.table_deg))
-                .collect::<Vec<String>>(),
-        ),
+        col_frequencies("table_deg", |r| &r.table_deg),
         col("power_w", |r| r.power_w),
         col("velocity_mps", |r| r.velocity_mps),
         col("f_p", |r| r.f_p),
