@@ -12,6 +12,39 @@ use std::process::ExitCode;
 
 const DEFAULT_MODEL: &str = "models/snake8.xml";
 
+/// Standard output as every command prints to it (README, "Command line"): a write error is an
+/// [`Error`] naming standard output, so a full device is a one-line error and a closed pipe
+/// (`snakegait info | head -1`) ends the command quietly in `main`, where `print!` would panic.
+fn write_stdout(text: &str) -> Result<()> {
+    use std::io::Write;
+    let mut stdout = std::io::stdout().lock();
+    stdout
+        .write_all(text.as_bytes())
+        .and_then(|()| stdout.flush())
+        .map_err(|source| Error::Io {
+            path: "standard output".into(),
+            source,
+        })
+}
+
+/// `print!` through [`write_stdout`], returning its error from the enclosing function.
+macro_rules! out {
+    ($($arg:tt)*) => {
+        write_stdout(&format!($($arg)*))?
+    };
+}
+
+/// `println!` through [`write_stdout`].
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        write_stdout(&format!("{}\n", format_args!($($arg)*)))?
+    };
+}
+
+/// The exit status of a command whose reader closed its standard output, as a shell reports a
+/// process that SIGPIPE ended (128 + 13).
+const CLOSED_PIPE_STATUS: u8 = 141;
+
 #[derive(Parser)]
 #[command(
     name = "snakegait",
@@ -200,6 +233,9 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(Error::Io { source, .. }) if source.kind() == std::io::ErrorKind::BrokenPipe => {
+            ExitCode::from(CLOSED_PIPE_STATUS)
+        }
         Err(err) => {
             eprintln!("error: {err}");
             ExitCode::FAILURE
@@ -222,7 +258,7 @@ fn run(command: Command) -> Result<()> {
             });
             let summary = snakegait::experiment::merge(&out, &inputs, target.as_ref())?;
             if let Some(table4) = &summary.table4 {
-                print!("{}", report::tables::format_table4(table4)?);
+                out!("{}", report::tables::format_table4(table4)?);
             }
             eprintln!(
                 "results in {} ({} tasks from {} inputs, {} dropped)",
@@ -243,7 +279,7 @@ fn run(command: Command) -> Result<()> {
                 threads,
             };
             let summary = snakegait::experiment::add_optimum(&results_dir, &options)?;
-            print!("{}", report::optimum_table(&summary.optimum));
+            out!("{}", report::optimum_table(&summary.optimum));
             eprintln!(
                 "optimum added to {} ({:.1} s; rewrote {} derived file(s))",
                 results_dir.display(),
@@ -292,21 +328,23 @@ fn run(command: Command) -> Result<()> {
                 return Err(snakegait::invalid!("--steps", "0", "must be at least 1"));
             }
             let model = with_integration(Model::from_xml(model)?, timestep_ms, integrator)?;
-            print!(
+            out!(
                 "{}",
                 snakegait::bench::run(&model, steps, 0, profile)?.to_key_values()
             );
             if let Some(config) = agents {
                 for timing in snakegait::bench::agents(&config, agent_episodes)? {
-                    println!(
+                    outln!(
                         "agent_us_per_slot_{}={:.1}",
-                        timing.method, timing.agent_us_per_slot
+                        timing.method,
+                        timing.agent_us_per_slot
                     );
-                    println!(
+                    outln!(
                         "physics_us_per_slot_{}={:.1}",
-                        timing.method, timing.physics_us_per_slot
+                        timing.method,
+                        timing.physics_us_per_slot
                     );
-                    println!("slots_{}={}", timing.method, timing.slots);
+                    outln!("slots_{}={}", timing.method, timing.slots);
                 }
             }
             Ok(())
@@ -356,7 +394,7 @@ fn run(command: Command) -> Result<()> {
             };
             let ladder = snakegait::experiment::converge::run(&config, model, &options, threads)?;
             let judgements = report::converge::judge(&ladder);
-            print!("{}", report::converge::table(&ladder, &judgements));
+            out!("{}", report::converge::table(&ladder, &judgements));
             if let Some(out) = out {
                 report::converge::write_folder(&out, &ladder, &judgements)?;
             }
@@ -388,7 +426,7 @@ fn experiment(cli: &RunArgs) -> Result<()> {
     };
     let summary = snakegait::experiment::run(config, &options)?;
     if let Some(table4) = &summary.table4 {
-        print!("{}", report::tables::format_table4(table4)?);
+        out!("{}", report::tables::format_table4(table4)?);
     }
     eprintln!(
         "{} in {} ({:.1} s, {} threads, {} tasks run, {} resumed, {} dropped)",
@@ -485,7 +523,7 @@ fn rollout(
     match out {
         Some(path) => report::write_atomically(&path, csv.as_bytes()),
         None => {
-            print!("{csv}");
+            out!("{csv}");
             Ok(())
         }
     }
@@ -495,11 +533,11 @@ fn info(path: PathBuf) -> Result<()> {
     let model = Model::from_xml(&path)?;
     let env = SnakeEnv::new(&model, EnvConfig::default())?;
     let layout = env.layout();
-    println!("mujoco_version={}", mujoco::version_string());
-    println!("model={}", path.display());
-    println!("timestep_s={}", model.timestep());
-    println!("integrator={}", model.integrator());
-    println!(
+    outln!("mujoco_version={}", mujoco::version_string());
+    outln!("model={}", path.display());
+    outln!("timestep_s={}", model.timestep());
+    outln!("integrator={}", model.integrator());
+    outln!(
         "nq={} nv={} nu={} nbody={} ngeom={}",
         model.nq(),
         model.nv(),
@@ -507,22 +545,22 @@ fn info(path: PathBuf) -> Result<()> {
         model.nbody(),
         model.ngeom()
     );
-    println!("joint_spacing_m={}", layout.joint_spacing_m);
+    outln!("joint_spacing_m={}", layout.joint_spacing_m);
     let masses: Vec<f64> = layout
         .link_bodies
         .iter()
         .map(|&b| model.body_mass()[b])
         .collect();
-    println!("total_mass_kg={:.4}", masses.iter().sum::<f64>());
+    outln!("total_mass_kg={:.4}", masses.iter().sum::<f64>());
     for (link, mass) in masses.iter().enumerate() {
-        println!("link_{} mass_kg={mass:.4}", link + 1);
+        outln!("link_{} mass_kg={mass:.4}", link + 1);
     }
     for joint in 0..N_JOINTS {
         let actuator = layout.joint_actuator[joint];
         let jid = model.require_id(ObjectKind::Joint, &format!("joint_{}", joint + 1))?;
         let [lo, hi] = model.jnt_range()[jid];
         let [flo, fhi] = model.actuator_forcerange()[actuator];
-        println!(
+        outln!(
             "joint_{} range_deg=[{:.1},{:.1}] actuator={} kp={} forcerange_nm=[{},{}]",
             joint + 1,
             lo.to_degrees(),

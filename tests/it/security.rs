@@ -219,6 +219,51 @@ fn rollout_refuses_to_replace_a_pipe_or_a_link() {
 }
 
 #[test]
+fn a_closed_pipe_ends_quietly_and_a_full_device_is_one_line() {
+    use std::io::{BufRead, BufReader};
+    // `snakegait info | head -1`, `rollout | head -1`: the reader goes after one line
+    // (info's few lines fit the pipe's buffer, so it may finish first; rollout's 300 rows,
+    // 110 kB, do not, so it meets the closed pipe)
+    for (args, statuses) in [
+        (vec!["info"], &[0, 141][..]),
+        (
+            vec!["rollout", "--freq-deg", "12", "--slots", "300"],
+            &[141][..],
+        ),
+    ] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_snakegait"))
+            .args(&args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut first = String::new();
+        BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut first)
+            .unwrap();
+        assert!(!first.is_empty());
+        let output = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+        // a closed pipe before the end: the shell's SIGPIPE status, and nothing said
+        let status = output.status.code().unwrap();
+        assert!(statuses.contains(&status), "{args:?}: {status} {stderr}");
+        assert!(stderr.is_empty(), "{args:?}: {stderr}");
+    }
+    // `info > /dev/full`: one line naming the output and the cause
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let output = Command::new(env!("CARGO_BIN_EXE_snakegait"))
+        .arg("info")
+        .stdout(full)
+        .output()
+        .unwrap();
+    assert_one_line_error(&output, &["standard output", "No space left on device"]);
+}
+
+#[test]
 fn an_output_inside_a_partial_folder_is_refused() {
     let dir = scratch("inside-partial");
     let config = config(&dir, 24);
