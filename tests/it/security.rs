@@ -16,6 +16,11 @@ fn config(dir: &Path, episodes: u32) -> String {
     path.display().to_string()
 }
 
+/// A named pipe at `path` (a reader of it would block until a writer comes).
+fn mkfifo(path: &Path) {
+    assert!(Command::new("mkfifo").arg(path).status().unwrap().success());
+}
+
 /// Every path below `dir`, sorted, with each file's bytes.
 fn tree(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut out = Vec::new();
@@ -121,11 +126,7 @@ fn report_refuses_crafted_names_and_planted_links_and_changes_nothing() {
     // A FIFO where a record file belongs would block a reader forever: refused at once.
     let episodes = out.join("episodes.parquet");
     std::fs::rename(&episodes, dir.join("episodes.parquet")).unwrap();
-    assert!(Command::new("mkfifo")
-        .arg(&episodes)
-        .status()
-        .unwrap()
-        .success());
+    mkfifo(&episodes);
     let before = tree(&out);
     let started = Instant::now();
     let output = snakegait(&["report", out.to_str().unwrap()]);
@@ -195,11 +196,7 @@ fn rollout_refuses_to_replace_a_pipe_or_a_link() {
     let dir = scratch("rollout-out");
     let (_, victim_file) = victims(&dir);
     let fifo = dir.join("pipe.csv");
-    assert!(Command::new("mkfifo")
-        .arg(&fifo)
-        .status()
-        .unwrap()
-        .success());
+    mkfifo(&fifo);
     let link = dir.join("link.csv");
     std::os::unix::fs::symlink(&victim_file, &link).unwrap();
     for target in [&fifo, &link] {
@@ -428,11 +425,7 @@ fn the_minor_inputs_get_one_line_naming_the_key() {
     let config = config(&dir, 24);
     let out = dir.join("r");
     let fifo = dir.join("model.fifo");
-    assert!(Command::new("mkfifo")
-        .arg(&fifo)
-        .status()
-        .unwrap()
-        .success());
+    mkfifo(&fifo);
     let fifo_model = format!("model=\"{}\"", fifo.display());
     for (assignment, needles) in [
         (
