@@ -278,7 +278,9 @@ fn run(command: Command) -> Result<()> {
                 overrides: set,
                 threads,
             };
-            let summary = snakegait::experiment::add_optimum(&results_dir, &options)?;
+            let summary = snakegait::experiment::partial::with_results_lock(&results_dir, || {
+                snakegait::experiment::add_optimum(&results_dir, &options)
+            })?;
             out!("{}", report::optimum_table(&summary.optimum));
             eprintln!(
                 "optimum added to {} ({:.1} s; rewrote {} derived file(s))",
@@ -289,7 +291,9 @@ fn run(command: Command) -> Result<()> {
             Ok(())
         }
         Command::Report { results_dir } => {
-            let written = report::rewrite(&results_dir)?;
+            let written = snakegait::experiment::partial::with_results_lock(&results_dir, || {
+                report::rewrite(&results_dir)
+            })?;
             eprintln!(
                 "{} derived file(s) rewritten in {}",
                 written.len(),
@@ -310,7 +314,7 @@ fn run(command: Command) -> Result<()> {
             model,
             Serpenoid::new(amp_deg, amp_deg, phase_deg, phase_deg),
             freq_deg,
-            slots,
+            bounded("--slots", slots, MAX_ROLLOUT_SLOTS)?,
             &velocity_point,
             animate,
             out,
@@ -324,9 +328,8 @@ fn run(command: Command) -> Result<()> {
             integrator,
             profile,
         } => {
-            if steps == 0 {
-                return Err(snakegait::invalid!("--steps", "0", "must be at least 1"));
-            }
+            let steps = bounded("--steps", steps, MAX_BENCH_STEPS)?;
+            let agent_episodes = bounded("--agent-episodes", agent_episodes, MAX_BENCH_EPISODES)?;
             let model = with_integration(Model::from_xml(model)?, timestep_ms, integrator)?;
             out!(
                 "{}",
@@ -474,6 +477,23 @@ fn parse_shard(text: &str) -> Result<(usize, usize)> {
         return Err(invalid());
     }
     Ok((i, n))
+}
+
+/// Largest `bench --steps`: about 20 minutes of physics at the bench's rate (BENCHMARKS.md).
+const MAX_BENCH_STEPS: usize = 100_000_000;
+/// Largest `bench --agent-episodes`.
+const MAX_BENCH_EPISODES: usize = 10_000;
+/// Largest `rollout --slots`, as `env.max_slots` (README, "Experiment configs").
+const MAX_ROLLOUT_SLOTS: usize = 100_000;
+
+/// `value` of command-line flag `flag` if it is in 1..=`max`, else the one-line error naming
+/// both: every command is bounded before it works.
+fn bounded(flag: &str, value: usize, max: usize) -> Result<usize> {
+    if (1..=max).contains(&value) {
+        Ok(value)
+    } else {
+        Err(snakegait::invalid!(flag, value, "must be in 1..={max}"))
+    }
 }
 
 fn rollout(

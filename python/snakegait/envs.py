@@ -11,6 +11,7 @@ file whose environment keys are the base the keyword arguments override.
 from __future__ import annotations
 
 import json
+import operator
 import os
 import tomllib
 from importlib import resources
@@ -127,7 +128,8 @@ class SnakeGaitEnv(gym.Env, EzPickle):
         return np.asarray(observation, dtype=np.float32), {}
 
     def step(self, action):
-        observation, reward_u, terminated, truncated, info = self.core.step(int(action))
+        # operator.index: a Python or numpy integer; a float (2.7) is a TypeError, not action 2
+        observation, reward_u, terminated, truncated, info = self.core.step(operator.index(action))
         return (
             np.asarray(observation, dtype=np.float32),
             self._reward(reward_u, info),
@@ -141,7 +143,7 @@ class SnakeGaitEnv(gym.Env, EzPickle):
 
     def constant_action_episode(self, action: int, start: int = 0) -> dict:
         """The runner's oracle episode of constant ``action`` from ``start`` (episode means)."""
-        return self.core.constant_action_episode(int(action), int(start))
+        return self.core.constant_action_episode(operator.index(action), operator.index(start))
 
     def normalization(self) -> dict:
         """The eq. (14) bounds in use (calibrated unless fixed by ``calibration``)."""
@@ -179,7 +181,7 @@ class SnakeGaitVectorEnv(VectorEnv):
         start: int | str = 0,
         **settings: Any,
     ):
-        self.num_envs = int(num_envs)
+        self.num_envs = operator.index(num_envs)
         self.start = _check_start(start)
         self.core = _snakegait.VectorEnv(
             _settings_json(config, settings), _config_path(config), float(w), self.num_envs
@@ -205,6 +207,8 @@ class SnakeGaitVectorEnv(VectorEnv):
 
     def step(self, actions):
         actions = np.asarray(actions).reshape(self.num_envs)
+        if not np.issubdtype(actions.dtype, np.integer):
+            raise TypeError(f"actions must be integers, got {actions.dtype}")
         starts = [
             _start_of(self.start, rng) if ended else 0 for rng, ended in zip(self._rngs, self._ended)
         ]

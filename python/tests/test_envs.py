@@ -168,6 +168,8 @@ def test_environments_run_in_subprocesses():
         (lambda: SnakeGaitEnv(env={"max_slots": 0}), "env.max_slots = 0: must be at least 1"),
         (lambda: SnakeGaitEnv(start=-1), "start = -1"),
         (lambda: SnakeGaitEnv(config="no/such/config.toml"), "no/such/config.toml"),
+        (lambda: SnakeGaitEnv(env=[]), "env: expected a table"),
+        (lambda: snakegait.SnakeGaitVectorEnv(num_envs=2**40, **SHORT), "num_envs: 1099511627776 (must be in 1..=1024)"),
     ],
 )
 def test_bad_arguments_raise_one_line_errors(make, message):
@@ -185,6 +187,20 @@ def test_an_action_outside_the_five_raises(action):
         env.step(action)
     with pytest.raises(ValueError, match="must be in \\[0, 1\\]"):
         env.reset(options={"w": -0.1})
+
+
+def test_actions_are_integers_not_floats():
+    env = SnakeGaitEnv(**SHORT)
+    env.reset()
+    with pytest.raises(TypeError):
+        env.step(2.7)
+    env.step(np.int64(2))
+    vector = snakegait.SnakeGaitVectorEnv(num_envs=2, **SHORT)
+    vector.reset()
+    with pytest.raises(TypeError, match="actions must be integers, got float64"):
+        vector.step([2.7, 1.0])
+    vector.step(np.array([2, 1], dtype=np.int32))
+    vector.close()
 
 
 def test_set_assignments_become_keyword_arguments():

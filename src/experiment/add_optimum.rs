@@ -214,9 +214,15 @@ pub fn add_optimum(dir: &Path, options: &OptimumOptions) -> Result<OptimumSummar
     let mut manifest = report::read_manifest(dir)?;
     let config = folder_config(&manifest_path, &manifest, &options.overrides)?;
     let earlier = folder_config(&manifest_path, &manifest, &[])?.optimum;
+    let folder_optimum = read_optional_optimum(&dir.join("optimum.parquet"))?.unwrap_or_default();
+    // what the folder's earlier replays cost: its optimum's steps beyond its rows' (they are kept,
+    // as the front rows they filled are)
+    let earlier_replay_steps = manifest.info.physics.as_ref().map_or(0, |p| {
+        p.optimum_physics_steps
+            .saturating_sub(folder_optimum.iter().map(|r| r.physics_steps).sum())
+    });
     let known: Vec<OptimumRecord> = if earlier.same_sequence_search(&config.optimum) {
-        read_optional_optimum(&dir.join("optimum.parquet"))?
-            .unwrap_or_default()
+        folder_optimum
             .into_iter()
             .filter(|r| {
                 r.policy == OptimumPolicy::Sequence
@@ -249,7 +255,9 @@ pub fn add_optimum(dir: &Path, options: &OptimumOptions) -> Result<OptimumSummar
     let wall_s = started.elapsed().as_secs_f64();
     manifest.config = serde_json::to_value(&config)?;
     if let Some(physics) = manifest.info.physics.take() {
-        let steps = optimum.iter().map(|r| r.physics_steps).sum::<u64>() + replay_steps;
+        let steps = optimum.iter().map(|r| r.physics_steps).sum::<u64>()
+            + earlier_replay_steps
+            + replay_steps;
         manifest.info.physics = Some(physics.with_optimum(steps));
     }
     // rows kept from the folder cost what the folder's manifest says they cost
@@ -261,6 +269,7 @@ pub fn add_optimum(dir: &Path, options: &OptimumOptions) -> Result<OptimumSummar
     manifest.info.optimum_wall_s = Some(kept_wall_s + wall_s);
     let mut output: Vec<OutputFile> =
         OutputFile::parquet_and_csv("optimum", &mut optimum_frame(&optimum)?)?.into();
+    output.push(report::optimum_poses_file(&optimum)?);
     output.extend(OutputFile::parquet_and_csv(
         "front",
         &mut front_frame(&front, &manifest.records)?,

@@ -723,13 +723,17 @@ impl<'a> Search<'a> {
         let mut out = Vec::new();
         for (weight, horizon, search_reference) in jobs {
             let started = std::time::Instant::now();
-            let (record, wall_s) = match known_as(OptimumPolicy::Sequence, horizon, weight) {
+            let (mut record, wall_s) = match known_as(OptimumPolicy::Sequence, horizon, weight) {
                 Some(record) => (record, None),
                 None => {
                     let record = self.at(weight, horizon, search_reference)?;
                     (record, Some(started.elapsed().as_secs_f64()))
                 }
             };
+            // a kept row of a folder written before the animation existed gets its poses too
+            if horizon == Horizon::Goal && record.poses.is_empty() {
+                record.poses = self.posed(&self.action_indices(&record.actions_deg))?;
+            }
             done(&record, wall_s);
             out.push(record);
         }
@@ -752,6 +756,16 @@ impl<'a> Search<'a> {
             }
         }
         Ok(out)
+    }
+
+    /// The links' poses after every control step (the start pose first) of `actions` played
+    /// open loop from rest, start 0, at the shipped step: the optimum's gait animation. Its one
+    /// episode is not counted in `physics_steps` (a search simulates about 10^5 times more).
+    fn posed(&self, actions: &[usize]) -> Result<Vec<Vec<[f64; 2]>>> {
+        let mut node = Node::root(self.shipped, 0.5)?;
+        node.env.record_poses()?;
+        node.play_out(actions, usize::MAX, self.shipped)?;
+        Ok(node.env.take_poses().iter().map(|p| p.to_vec()).collect())
     }
 
     /// Action indices of frequencies the task's actions hold.
@@ -1032,6 +1046,7 @@ impl<'a> Search<'a> {
             starts: self.starts,
             reference_timestep_s: self.settings.reference_timestep_s,
             physics_steps,
+            poses: Vec::new(),
         }
     }
 }

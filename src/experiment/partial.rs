@@ -150,6 +150,29 @@ pub(crate) fn beside(results: &Path) -> Result<PathBuf> {
     Ok(parent.join(format!(".{name}.partial")))
 }
 
+/// Runs `work` holding the lock a run of results folder `results` holds (`.NAME.partial/lock`,
+/// README, "Long runs"): `report` and `optimum` rewrite a folder only while no run is writing
+/// it, and no run swaps its results in under them (a locked folder is refused naming the run's
+/// PID). A partial folder made only for the lock is removed afterwards.
+pub fn with_results_lock<T>(results: &Path, work: impl FnOnce() -> Result<T>) -> Result<T> {
+    if !std::fs::symlink_metadata(results).is_ok_and(|m| m.is_dir()) {
+        // nothing to protect: `work` names what is wrong with the path
+        return work();
+    }
+    let dir = beside(results)?;
+    let made_here = std::fs::symlink_metadata(&dir).is_err();
+    let partial = Partial::open(&dir)?;
+    let outcome = work();
+    if made_here {
+        // under the lock: a run opening the folder meanwhile retries on the removed lock file
+        let lock = dir.join(LOCK);
+        std::fs::remove_file(&lock).map_err(io(&lock))?;
+        std::fs::remove_dir(&dir).map_err(io(&dir))?;
+    }
+    drop(partial);
+    outcome
+}
+
 /// Refuses an output location inside any run's partial folder (`.<name>.partial`), as given or
 /// after resolving the symbolic links of the part that exists: a run there would write into
 /// another run's working files, and lose its results when that run finishes.
@@ -468,6 +491,9 @@ impl Partial {
     /// Saves the optimum as soon as it is computed, so that `--resume` reuses it (shard 0
     /// computes it for every shard; `merge` takes the first input's that has one).
     pub(crate) fn save_optimum(&self, optimum: &[OptimumRecord]) -> Result<()> {
+        let poses = crate::report::optimum_poses_file(optimum)?;
+        crate::report::write_atomically(&self.dir.join(&poses.name), &poses.bytes)?;
+        // the table last: a partial folder with an optimum has its poses
         let path = self.dir.join(OPTIMUM);
         crate::report::write_atomically(&path, &parquet_bytes(&mut optimum_frame(optimum)?)?)
     }

@@ -263,16 +263,20 @@ enum Outcome {
     Reset(Vec<f64>),
 }
 
+/// The most environments one vector environment holds: each holds a MuJoCo model's data, so the
+/// bound keeps a mistyped count (`2**40`) from exhausting memory before anything is simulated.
+const MAX_VECTOR_ENVS: usize = 1024;
+
 #[pymethods]
 impl VectorEnv {
     #[new]
     #[pyo3(signature = (settings, config, w, num_envs))]
     fn new(settings: &str, config: Option<PathBuf>, w: f64, num_envs: usize) -> PyResult<Self> {
-        if num_envs == 0 {
+        if !(1..=MAX_VECTOR_ENVS).contains(&num_envs) {
             return Err(to_python(crate::invalid!(
                 "num_envs",
-                0,
-                "must be at least 1"
+                num_envs,
+                "must be in 1..={MAX_VECTOR_ENVS}"
             )));
         }
         let factory = factory(settings, config)?;

@@ -160,9 +160,22 @@ impl<'a> Columns<'a> {
             .collect()
     }
 
-    /// A Float64 column without nulls.
+    /// A Float64 column without nulls, every value finite (a record is a measurement: NaN or
+    /// infinity means a damaged file, and no table or figure can be derived from it).
     pub(crate) fn f64(&self, name: &str) -> Result<Vec<f64>> {
-        self.typed(name, "Float64", |c| Ok(c.f64()?.iter().collect()))
+        let values = self.typed(name, "Float64", |c| Ok(c.f64()?.iter().collect()))?;
+        self.finite(name, values.iter().copied().map(Some))?;
+        Ok(values)
+    }
+
+    /// The first non-finite value of column `name`, as the error naming its row.
+    fn finite(&self, name: &str, values: impl Iterator<Item = Option<f64>>) -> Result<()> {
+        for (row, value) in values.enumerate() {
+            if let Some(v) = value.filter(|v| !v.is_finite()) {
+                return Err(self.error(name, format!("non-finite value {v} in row {row}")));
+            }
+        }
+        Ok(())
     }
 
     /// Several Float64 columns without nulls, in the order named; the first bad one is the error.
@@ -191,13 +204,15 @@ impl<'a> Columns<'a> {
         })
     }
 
-    /// A Float64 column that may hold nulls.
+    /// A Float64 column that may hold nulls, every value finite.
     pub(crate) fn optional_f64(&self, name: &str) -> Result<Vec<Option<f64>>> {
         let column = self.column(name)?;
-        column
+        let values: Vec<Option<f64>> = column
             .f64()
             .map(|c| c.iter().collect())
-            .map_err(|_| self.error(name, format!("expected Float64, found {}", column.dtype())))
+            .map_err(|_| self.error(name, format!("expected Float64, found {}", column.dtype())))?;
+        self.finite(name, values.iter().copied())?;
+        Ok(values)
     }
 
     /// [`Columns::optional_f64`], all null when the table has no such column (written before it
@@ -410,7 +425,8 @@ pub(crate) fn read_optional_optimum(path: &Path) -> Result<Option<Vec<OptimumRec
     read_optimum(path).map(Some)
 }
 
-/// The records of an `optimum` Parquet file written by [`optimum_frame`].
+/// The records of an `optimum` Parquet file written by [`optimum_frame`], with the poses of the
+/// `optimum_poses.parquet` beside it.
 pub(crate) fn read_optimum(path: &Path) -> Result<Vec<OptimumRecord>> {
     let frame = read_parquet(path)?;
     let columns = Columns::new(path, &frame);
@@ -487,7 +503,7 @@ pub(crate) fn read_optimum(path: &Path) -> Result<Vec<OptimumRecord>> {
         .into_iter()
         .map(Option::unwrap_or_default)
         .collect::<Vec<_>>();
-    Ok((0..frame.height())
+    let mut records: Vec<OptimumRecord> = (0..frame.height())
         .map(|i| OptimumRecord {
             policy: policy[i],
             horizon: horizon[i],
@@ -511,8 +527,89 @@ pub(crate) fn read_optimum(path: &Path) -> Result<Vec<OptimumRecord>> {
             starts: starts[i],
             reference_timestep_s: reference_timestep_s[i],
             physics_steps: physics_steps[i],
+            poses: Vec::new(),
         })
-        .collect())
+        .collect();
+    attach_optimum_poses(&path.with_file_name(OPTIMUM_POSES), &mut records)?;
+    Ok(records)
+}
+
+/// The file beside `optimum.parquet` that holds the optimum sequences' poses.
+pub(crate) const OPTIMUM_POSES: &str = "optimum_poses.parquet";
+
+/// One row of the `optimum_poses` table: weight, frame, link, `[x_m, z_m]`.
+type OptimumPoseRow = (f64, usize, usize, [f64; 2]);
+
+/// The `optimum_poses` table (Parquet only: only animations read it): `weight, frame, link, x_m,
+/// z_m`, one row per link and control step of each sequence to the goal that has poses.
+pub(crate) fn optimum_poses_frame(records: &[OptimumRecord]) -> Result<DataFrame> {
+    let rows: Vec<OptimumPoseRow> = records
+        .iter()
+        .filter(|r| r.policy == OptimumPolicy::Sequence && r.horizon == OptimumHorizon::Goal)
+        .flat_map(|r| {
+            r.poses.iter().enumerate().flat_map(move |(frame, pose)| {
+                pose.iter()
+                    .enumerate()
+                    .map(move |(link, &xz)| (r.weight, frame, link, xz))
+            })
+        })
+        .collect();
+    let int = |name: &str, f: fn(&OptimumPoseRow) -> usize| {
+        Column::new(
+            name.into(),
+            rows.iter().map(|r| f(r) as i64).collect::<Vec<i64>>(),
+        )
+    };
+    let float = |name: &str, f: fn(&OptimumPoseRow) -> f64| {
+        Column::new(name.into(), rows.iter().map(f).collect::<Vec<f64>>())
+    };
+    frame(vec![
+        float("weight", |r| r.0),
+        int("frame", |r| r.1),
+        int("link", |r| r.2),
+        float("x_m", |r| r.3[0]),
+        float("z_m", |r| r.3[1]),
+    ])
+}
+
+/// Gives each sequence to the goal in `records` its poses from `path` (written by
+/// [`optimum_poses_frame`]); a folder without the file (written before the optimum had an
+/// animation) leaves them empty.
+fn attach_optimum_poses(path: &Path, records: &mut [OptimumRecord]) -> Result<()> {
+    if std::fs::symlink_metadata(path).is_err() {
+        return Ok(());
+    }
+    let frame = read_parquet(path)?;
+    let columns = Columns::new(path, &frame);
+    let (index, link) = (columns.u32("frame")?, columns.u32("link")?);
+    let [weight, x_m, z_m] = columns.f64s(["weight", "x_m", "z_m"])?;
+    for i in 0..frame.height() {
+        let bad = |message: String| Error::Results {
+            path: path.to_path_buf(),
+            message: format!("row {i}: {message}"),
+        };
+        let record = records
+            .iter_mut()
+            .find(|r| {
+                r.policy == OptimumPolicy::Sequence
+                    && r.horizon == OptimumHorizon::Goal
+                    && r.weight == weight[i]
+            })
+            .ok_or_else(|| bad(format!("weight {} has no optimum sequence", weight[i])))?;
+        let (frame, link) = (index[i] as usize, link[i] as usize);
+        if frame == record.poses.len() {
+            record.poses.push(Vec::new());
+        }
+        match record.poses.get_mut(frame) {
+            Some(pose) if pose.len() == link => pose.push([x_m[i], z_m[i]]),
+            _ => {
+                return Err(bad(format!(
+                    "frame {frame}, link {link} out of order (rows go by weight, frame, link)"
+                )))
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The `front` table: `method, scenario, seed, phase, episode, w_trained, w_eval, power_w,

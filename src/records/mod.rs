@@ -852,6 +852,10 @@ pub struct OptimumRecord {
     pub reference_timestep_s: f64,
     /// Physics steps the searches and replays of this row simulated (both steps counted alike).
     pub physics_steps: u64,
+    /// The links' side-view positions `[x_m, z_m]` (head first) after every control step, the
+    /// start pose first, of the sequence played from rest (start 0) at the shipped step: the
+    /// optimum's gait animation (`optimum_poses.parquet`). Only sequences to the goal have them.
+    pub poses: Vec<Vec<[f64; 2]>>,
 }
 
 /// The optimum to the goal at `weight`, if the records hold it.

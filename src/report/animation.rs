@@ -2,7 +2,7 @@
 //! (SMIL, no script), one frame per control step, played at real-time speed.
 
 use super::OutputFile;
-use crate::records::{PoseRecord, RunDescription};
+use crate::records::{OptimumHorizon, OptimumPolicy, OptimumRecord, PoseRecord, RunDescription};
 use std::fmt::Write;
 
 /// One frame: the links' (x, z), head first, metres.
@@ -99,4 +99,30 @@ pub(crate) fn animations(run: &RunDescription, poses: &[PoseRecord]) -> Vec<Outp
         });
     }
     out
+}
+
+/// The gait animation of the optimum sequence to the goal at every weight whose record has
+/// poses (`figures/anim_optimum_w<weight>.svg`): what the best gait a search finds looks like.
+pub(crate) fn optimum_animations(
+    run: &RunDescription,
+    optimum: &[OptimumRecord],
+) -> Vec<OutputFile> {
+    optimum
+        .iter()
+        .filter(|r| {
+            r.policy == OptimumPolicy::Sequence
+                && r.horizon == OptimumHorizon::Goal
+                && !r.poses.is_empty()
+        })
+        .map(|r| {
+            let title = format!(
+                "The optimum sequence at w = {} from rest, shipped step: mean U {:.4} (reference step {:.4})",
+                r.weight, r.shipped_return_u, r.return_u
+            );
+            OutputFile {
+                name: format!("figures/anim_optimum_w{}.svg", r.weight),
+                bytes: animated_svg(&title, &r.poses, run.setup.control_dt_s).into_bytes(),
+            }
+        })
+        .collect()
 }

@@ -32,7 +32,7 @@ pub(crate) fn manifest_file(manifest: &crate::records::manifest::Manifest) -> Re
 
 /// The top-level files a results folder holds (README, "Results folder"); `figures/` holds only
 /// `.svg` and `.png` files.
-const RESULTS_FILES: [&str; 25] = [
+const RESULTS_FILES: [&str; 26] = [
     "episodes.parquet",
     "episodes.csv",
     "greedy.parquet",
@@ -44,6 +44,7 @@ const RESULTS_FILES: [&str; 25] = [
     "front.parquet",
     "front.csv",
     "poses.parquet",
+    "optimum_poses.parquet",
     "diagnostics.parquet",
     "diagnostics.csv",
     "table4.parquet",

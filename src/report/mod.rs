@@ -19,11 +19,12 @@ pub(crate) mod yardstick;
 
 use crate::error::{Error, Result};
 use crate::records::io::{
-    diagnostics_frame, episodes_frame, front_frame, optimum_frame, oracle_frame, poses_frame,
-    read_episodes, read_front, read_optional_diagnostics, read_oracle, read_poses,
+    diagnostics_frame, episodes_frame, front_frame, optimum_frame, optimum_poses_frame,
+    oracle_frame, poses_frame, read_episodes, read_front, read_optional_diagnostics, read_oracle,
+    read_poses, OPTIMUM_POSES,
 };
 use crate::records::manifest::Manifest;
-use crate::records::{RunDescription, RunRecords};
+use crate::records::{OptimumRecord, RunDescription, RunRecords};
 use files::{csv_bytes, parquet_bytes};
 use polars::prelude::DataFrame;
 use std::io::Write;
@@ -70,7 +71,8 @@ impl OutputFile {
 }
 
 /// The record tables of a run, encoded: `episodes`, `greedy`, `oracle`, `optimum`, `front` and
-/// `diagnostics`, Parquet and CSV, and `poses` (Parquet only: only animations read it).
+/// `diagnostics`, Parquet and CSV, and `poses` and `optimum_poses` (Parquet only: only animations
+/// read them).
 pub(crate) fn record_files(run: &RunDescription, records: &RunRecords) -> Result<Vec<OutputFile>> {
     let mut files = Vec::new();
     for (stem, mut frame) in [
@@ -87,7 +89,16 @@ pub(crate) fn record_files(run: &RunDescription, records: &RunRecords) -> Result
         name: "poses.parquet".into(),
         bytes: parquet_bytes(&mut poses_frame(&records.poses, run)?)?,
     });
+    files.push(optimum_poses_file(&records.optimum)?);
     Ok(files)
+}
+
+/// `optimum_poses.parquet`: the optimum sequences' gait animations.
+pub(crate) fn optimum_poses_file(optimum: &[OptimumRecord]) -> Result<OutputFile> {
+    Ok(OutputFile {
+        name: OPTIMUM_POSES.into(),
+        bytes: parquet_bytes(&mut optimum_poses_frame(optimum)?)?,
+    })
 }
 
 /// Every derived table, figure and the page of `records`; `manifest` is the run's
@@ -99,7 +110,8 @@ pub fn derive(records: &RunRecords, manifest: &Manifest) -> Result<Derived> {
     let mut steady_state = tables::steady_state(run, settings, records, &series)?;
     let claims = claims::claims(run, settings, records, &series);
     let (figures, skipped) = figures::figures(run, settings, records, &series)?;
-    let animations = animation::animations(run, &records.poses);
+    let mut animations = animation::animations(run, &records.poses);
+    animations.extend(animation::optimum_animations(run, &records.optimum));
     let html = page::page(&page::PageInputs {
         manifest,
         table4: &table4,
@@ -183,6 +195,7 @@ pub fn derive_available(
         &manifest.report_settings,
         &records,
     )?);
+    files.extend(animation::optimum_animations(run, optimum));
     Ok(files)
 }
 

@@ -226,7 +226,7 @@ pub(crate) fn page(inputs: &PageInputs<'_>) -> String {
             escape(&figure.caption)
         );
     }
-    html += "<h2>Gait animations</h2>\n<p>Seed 0's greedy policy at the end of each phase, side view at real-time speed (animated SVG, opens in any browser):</p>\n<ul id=\"animations\">";
+    html += "<h2>Gait animations</h2>\n<p>Seed 0's greedy policy at the end of each phase, and the optimum sequence (README, \"The optimum\") at each weight it was searched at, from rest: side view at real-time speed (animated SVG, opens in any browser):</p>\n<ul id=\"animations\">";
     for animation in inputs.animations {
         let _ = write!(
             html,

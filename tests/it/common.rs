@@ -18,6 +18,15 @@ pub fn snakegait(args: &[&str]) -> Output {
 }
 
 /// Non-zero exit, exactly one line on stderr that contains every `needle`, and no panic.
+/// The command succeeded; else its standard error is the failure message.
+pub fn assert_success(output: &Output) {
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+}
+
 pub fn assert_one_line_error(output: &Output, needles: &[&str]) {
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(!output.status.success(), "accepted; stderr: {stderr}");

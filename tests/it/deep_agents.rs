@@ -200,6 +200,8 @@ fn every_deep_agent_solves_a_short_chain() {
     }
 }
 
+/// On the coarse 5 ms variant without the yardstick: a learning test, not a physics one
+/// (docs/DESIGN.md, "What the learning tests assert").
 #[test]
 fn every_deep_agent_beats_a_random_policy_on_the_robot() {
     use snakegait::records::Method;
@@ -207,6 +209,8 @@ fn every_deep_agent_beats_a_random_policy_on_the_robot() {
     let config = crate::common::load_config(
         path,
         &[
+            "physics.timestep_s=0.005",
+            "optimum.enabled=false",
             "episodes=200",
             "seeds=2",
             r#"methods=["DQN", "PPO", "AC", "VPG"]"#,

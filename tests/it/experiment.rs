@@ -3,7 +3,8 @@
 
 use crate::common::{read_parquet, scratch, snakegait};
 use polars::prelude::*;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 /// The smoke config on the coarse 5 ms variant of the model (`[physics]`): these tests are about
 /// the runner and its files, not physics (docs/DESIGN.md, "What the learning tests assert").
@@ -25,6 +26,17 @@ fn run_smoke(out: &Path, extra: &[&str]) {
         "{}",
         String::from_utf8_lossy(&output.stderr)
     );
+}
+
+/// The plain smoke run (all cores), run once for every test of this file that compares against it
+/// or reads its files: a smoke run is the most expensive thing these tests do.
+fn shared_smoke() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let out = scratch("shared").join("smoke");
+        run_smoke(&out, &[]);
+        out
+    })
 }
 
 /// A cell as text, strings without quotes.
@@ -55,10 +67,9 @@ fn read_parquet_csv(path: &Path) -> Vec<Vec<String>> {
 
 #[test]
 fn thread_count_does_not_change_results() {
-    let dir = scratch("threads");
-    let (one, two) = (dir.join("one"), dir.join("two"));
+    let one = scratch("threads").join("one");
     run_smoke(&one, &["--threads", "1"]);
-    run_smoke(&two, &["--threads", "2"]);
+    let two = shared_smoke();
     for table in ["episodes.parquet", "greedy.parquet", "front.parquet"] {
         let (a, b) = (
             read_parquet(&one.join(table)),
@@ -67,7 +78,7 @@ fn thread_count_does_not_change_results() {
         assert!(a.height() > 0);
         assert!(
             a.equals_missing(&b),
-            "{table} differs between --threads 1 and 2"
+            "{table} differs between --threads 1 and all cores"
         );
     }
     for file in [
@@ -92,9 +103,8 @@ fn thread_count_does_not_change_results() {
 
 #[test]
 fn forked_scenario_equals_the_scenario_run_alone() {
-    let dir = scratch("fork");
-    let (both, alone) = (dir.join("both"), dir.join("alone"));
-    run_smoke(&both, &[]);
+    let both = shared_smoke();
+    let alone = scratch("fork").join("alone");
     run_smoke(
         &alone,
         &[
@@ -186,9 +196,8 @@ fn header(path: &Path) -> String {
 
 #[test]
 fn results_folder_has_the_documented_schema() {
-    let dir = scratch("schema");
-    let out = dir.join("smoke");
-    run_smoke(&out, &[]);
+    let out = shared_smoke();
+    let dir = out.parent().unwrap();
     let episodes = read_parquet(&out.join("episodes.parquet"));
     let expected = [
         ("method", DataType::String),
@@ -414,7 +423,7 @@ fn results_folder_has_the_documented_schema() {
         assert!(done || n == 400);
     }
     // no temporary folders are left next to the results
-    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+    let leftovers: Vec<_> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().file_name())
         .collect();

@@ -33,6 +33,10 @@ fn results() -> &'static Path {
             "--quiet",
             "--set",
             "physics.timestep_s=0.005",
+            // the optimum's reference step twice as fine as the run's, not five times: the
+            // yardstick's figure and animations need an optimum, not an accurate one
+            "--set",
+            "optimum.reference_timestep_s=0.0025",
             "--out",
             dir.to_str().unwrap(),
         ]);
@@ -259,6 +263,27 @@ fn each_method_scenario_and_phase_has_a_gait_animation() {
     }
     let page = std::fs::read_to_string(results().join("report.html")).unwrap();
     assert!(page.contains("figures/anim_FI-MORL_to_0.9_after.svg"));
+}
+
+#[test]
+fn the_optimum_sequence_at_each_trained_weight_has_a_gait_animation() {
+    let poses = crate::common::read_parquet(&results().join("optimum_poses.parquet"));
+    let page = std::fs::read_to_string(results().join("report.html")).unwrap();
+    let weights = poses.column("weight").unwrap().f64().unwrap();
+    for w in [0.1, 0.5, 0.9] {
+        let name = format!("anim_optimum_w{w}");
+        let n = frames(&svg(&name));
+        let recorded = weights.iter().filter(|x| *x == Some(w)).count();
+        assert_eq!(n * 9, recorded, "w = {w}");
+        // the sequence to the goal, played from rest: one frame per control step of its slots,
+        // and the start pose
+        // 10 control steps per 0.5 s slot and the start pose: the episode from rest to the goal
+        // (at the shipped step; a sequence found at the reference step may reach it sooner or
+        // later there)
+        assert_eq!((n - 1) % 10, 0, "w = {w}: {n} frames");
+        assert!(n > 10, "w = {w}: {n} frames");
+        assert!(page.contains(&format!("figures/{name}.svg")), "{name}");
+    }
 }
 
 #[test]

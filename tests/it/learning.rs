@@ -14,11 +14,12 @@ const CONFIG: &str = "experiments/smoke.toml";
 /// These tests test learning, not physics: they run on the coarse 5 ms variant of the shipped
 /// model (`[physics] timestep_s`), where their thresholds were measured (docs/DESIGN.md, "What the
 /// learning tests assert"), at a fifth of the converged model's cost. Every physics test uses
-/// the shipped model.
-const COARSE: &str = "physics.timestep_s=0.005";
+/// the shipped model. Nor do they need the yardstick: the optimum and the phase-end replays at
+/// the reference step are off (`[optimum] enabled`), which halves their cost.
+const COARSE: [&str; 2] = ["physics.timestep_s=0.005", "optimum.enabled=false"];
 
 fn config(overrides: &[&str]) -> ExperimentConfig {
-    let overrides: Vec<&str> = [COARSE]
+    let overrides: Vec<&str> = COARSE
         .into_iter()
         .chain(overrides.iter().copied())
         .collect();

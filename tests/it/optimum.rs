@@ -155,11 +155,13 @@ fn optimum_command_adds_the_optimum_a_run_would_have_computed() {
     // are the learner's own policy: the same replays as the run's, bit for bit
     for file in [
         "optimum.parquet",
+        "optimum_poses.parquet",
         "front.parquet",
         "yardstick.csv",
         "best_front.csv",
         "table4.csv",
         "steady_state.csv",
+        "figures/anim_optimum_w0.5.svg",
     ] {
         assert_eq!(
             std::fs::read(with.join(file)).unwrap(),
@@ -167,6 +169,31 @@ fn optimum_command_adds_the_optimum_a_run_would_have_computed() {
             "{file}"
         );
     }
+    // run again, it keeps every row and replay: the same records, the same cost
+    let steps = |dir: &Path| {
+        let manifest: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.join("manifest.json")).unwrap()).unwrap();
+        manifest["physics"]["optimum_physics_steps"]
+            .as_u64()
+            .unwrap()
+    };
+    let first = steps(&without);
+    assert!(first > 0);
+    let again = snakegait(&["optimum", without.to_str().unwrap()]);
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+    assert_eq!(
+        steps(&without),
+        first,
+        "kept rows and replays keep their cost"
+    );
+    assert_eq!(
+        std::fs::read(with.join("optimum_poses.parquet")).unwrap(),
+        std::fs::read(without.join("optimum_poses.parquet")).unwrap()
+    );
 }
 
 #[test]

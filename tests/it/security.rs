@@ -2,7 +2,7 @@
 //! that would become paths, crafted results folders, planted symbolic links, simultaneous
 //! starts, and outputs inside another run's partial folder, all through the binary.
 
-use crate::common::{assert_one_line_error, scratch, snakegait};
+use crate::common::{assert_one_line_error, assert_success, scratch, snakegait};
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -127,12 +127,71 @@ fn report_refuses_crafted_names_and_planted_links_and_changes_nothing() {
     let episodes = out.join("episodes.parquet");
     std::fs::rename(&episodes, dir.join("episodes.parquet")).unwrap();
     mkfifo(&episodes);
-    let before = tree(&out);
     let started = Instant::now();
-    let output = snakegait(&["report", out.to_str().unwrap()]);
-    assert_one_line_error(&output, &["episodes.parquet", "is not a regular file"]);
+    assert_report_refused(&out, &["episodes.parquet", "is not a regular file"]);
     assert!(started.elapsed() < Duration::from_secs(30));
-    assert_eq!(tree(&out), before, "a refused report changes nothing");
+}
+
+/// `report` of `out` fails with one line naming every needle, and `out` is unchanged.
+fn assert_report_refused(out: &Path, needles: &[&str]) {
+    let before = tree(out);
+    let output = snakegait(&["report", out.to_str().unwrap()]);
+    assert_one_line_error(&output, needles);
+    assert_eq!(tree(out), before, "a refused report changes nothing");
+}
+
+#[test]
+fn a_record_holding_nan_is_refused_naming_file_column_and_row() {
+    use polars::prelude::{ChunkSet, IntoColumn, ParquetReader, ParquetWriter, SerReader};
+    let dir = scratch("nan-record");
+    let out = finished_run(&dir);
+    let path = out.join("episodes.parquet");
+    let mut frame = ParquetReader::new(std::fs::File::open(&path).unwrap())
+        .finish()
+        .unwrap();
+    let power = frame.column("power_w").unwrap().f64().unwrap().clone();
+    let poisoned = power.scatter_single([3], Some(f64::NAN)).unwrap();
+    frame.with_column(poisoned.into_column()).unwrap();
+    ParquetWriter::new(std::fs::File::create(&path).unwrap())
+        .finish(&mut frame)
+        .unwrap();
+    // before: plotters panicked inside a figure (exit 101)
+    assert_report_refused(&out, &["episodes.parquet", "power_w", "NaN", "row 3"]);
+}
+
+#[test]
+fn report_waits_for_no_run_it_refuses_a_locked_folder_and_changes_nothing() {
+    let dir = scratch("report-lock");
+    let out = finished_run(&dir);
+    // a finished run leaves no partial folder, and neither does a report
+    let partial = dir.join(".r.partial");
+    assert!(!partial.exists());
+    assert_success(&snakegait(&["report", out.to_str().unwrap()]));
+    assert!(
+        !partial.exists(),
+        "report removes the partial folder it made for the lock"
+    );
+    // a run holding the lock (as `Partial::open` takes it): report and optimum refuse, at once
+    std::fs::create_dir(&partial).unwrap();
+    let lock = std::fs::File::create(partial.join("lock")).unwrap();
+    lock.try_lock().unwrap();
+    std::fs::write(partial.join("lock"), "4242\n").unwrap();
+    let before = tree(&dir);
+    for command in ["report", "optimum"] {
+        let output = snakegait(&[command, out.to_str().unwrap()]);
+        assert_one_line_error(&output, &[".r.partial", "PID 4242", "is writing here"]);
+        assert_eq!(
+            tree(&dir),
+            before,
+            "{command} under a run's lock changes nothing"
+        );
+    }
+    drop(lock);
+    assert_success(&snakegait(&["report", out.to_str().unwrap()]));
+    assert!(
+        partial.join("lock").exists(),
+        "a partial folder report did not make is kept"
+    );
 }
 
 /// A victim outside the results folder: a folder with a file, and a file.
@@ -377,6 +436,39 @@ fn every_size_is_bounded_before_any_simulation() {
         );
         assert!(!out.exists(), "{assignment} wrote {}", out.display());
     }
+    // the other commands too (before: allocated 32 TB, or ran until killed)
+    let csv = dir.join("rollout.csv");
+    for (args, needles) in [
+        (
+            &["bench", "--steps", "1000000000000000"][..],
+            &["--steps: 1000000000000000", "must be in 1..=100000000"][..],
+        ),
+        (
+            &[
+                "bench",
+                "--agents",
+                &config,
+                "--agent-episodes",
+                "1000000000",
+            ],
+            &["--agent-episodes: 1000000000", "1..=10000"],
+        ),
+        (
+            &[
+                "rollout",
+                "--slots",
+                "1000000000",
+                "--out",
+                csv.to_str().unwrap(),
+            ],
+            &["--slots: 1000000000", "1..=100000"],
+        ),
+    ] {
+        let started = Instant::now();
+        assert_one_line_error(&snakegait(args), needles);
+        assert!(started.elapsed() < Duration::from_secs(30), "{args:?}");
+        assert!(!csv.exists());
+    }
 }
 
 #[test]
@@ -437,6 +529,24 @@ fn the_minor_inputs_get_one_line_naming_the_key() {
             &["--set dqn.buffer_size=0", "dqn.buffer_size = 0"],
         ),
         (fifo_model.as_str(), &["model", "is not a regular file"]),
+        // an array where a section belongs: before, ignored (empty) or read positionally
+        (
+            "tabular=[]",
+            &[
+                "--set tabular=[]",
+                "tabular: expected a table",
+                "found array",
+            ],
+        ),
+        ("env=[]", &["--set env=[]", "env: expected a table"]),
+        (
+            "tabular=[0.5]",
+            &["--set tabular=[0.5]", "tabular: expected a table"],
+        ),
+        (
+            r#"scenarios=[[0.5]]"#,
+            &["scenarios[0]: expected a table", "found array"],
+        ),
     ] {
         let output = snakegait(&[
             "run",
@@ -450,6 +560,19 @@ fn the_minor_inputs_get_one_line_naming_the_key() {
         assert_one_line_error(&output, needles);
         assert!(!out.exists());
     }
+    // The same in the file itself names the file and the key.
+    let text = "gait = []\n".to_string() + &std::fs::read_to_string(&config).unwrap();
+    let file = dir.join("array_section.toml");
+    std::fs::write(&file, text).unwrap();
+    let output = snakegait(&[
+        "run",
+        file.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_one_line_error(&output, &["array_section.toml", "gait: expected a table"]);
+    assert!(!out.exists());
     // A partial [fuzzy] section keeps the defaults of the keys it leaves out.
     let partial = snakegait::experiment::config::ExperimentConfig::load(
         Path::new(&config),

@@ -22,7 +22,16 @@ pub(crate) fn resolve(path: &Path, text: &str, overrides: &[String]) -> Result<E
     }
     from_table(table).map_err(|err| Error::Config {
         file: path.to_path_buf(),
-        key: blame(path, base, overrides).unwrap_or_else(|| "with --set overrides".into()),
+        key: blame(path, base, overrides).unwrap_or_else(|| {
+            // the file alone fails (a check serde's spans do not cover): the message names the key
+            let with_overrides = !overrides.is_empty();
+            if with_overrides {
+                "with --set overrides"
+            } else {
+                ""
+            }
+            .into()
+        }),
         message: one_line(err.message()),
     })
 }
@@ -129,6 +138,8 @@ pub fn key_on_line(text: &str, line: usize) -> Option<String> {
 pub(super) fn from_table(
     mut table: toml::Table,
 ) -> std::result::Result<ExperimentConfig, toml::de::Error> {
+    sections_are_tables(&table, section_template(), "")
+        .map_err(<toml::de::Error as serde::de::Error>::custom)?;
     merge_scenario_tables(&mut table);
     for (section, defaults) in [
         ("ppo", OnPolicyConfig::ppo()),
@@ -138,6 +149,77 @@ pub(super) fn from_table(
         fill_section_defaults(&mut table, section, &defaults);
     }
     ExperimentConfig::deserialize(toml::Value::Table(table))
+}
+
+/// A config with every section present (the optional ones too), serialised: where it has a
+/// table, the schema reads a section.
+fn section_template() -> &'static toml::Table {
+    const TEMPLATE: &str = r#"
+name = "template"
+model = "model.xml"
+episodes = 1
+methods = ["FI-MORL"]
+scenarios = [{ name = "t", schedule = [{ episode = 0, w = 0.5 }], tabular = {} }]
+physics = { timestep_s = 0.002 }
+"#;
+    static TABLE: std::sync::OnceLock<toml::Table> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let config: ExperimentConfig = toml::from_str(TEMPLATE).expect("the template deserialises");
+        match toml::Value::try_from(&config) {
+            Ok(toml::Value::Table(table)) => table,
+            other => panic!("a config serialises to a table, not {other:?}"),
+        }
+    })
+}
+
+/// Every value of `table` where `template` has a section (a table, or an array of tables) is one:
+/// serde would otherwise read an array positionally into a section's fields (`tabular = [0.5]`
+/// as `alpha`) and an empty one as all defaults (`env = []`).
+///
+/// ```
+/// # use snakegait::experiment::config::ExperimentConfig;
+/// let err = ExperimentConfig::load("experiments/smoke.toml".as_ref(), &["tabular=[0.5]".into()]).unwrap_err();
+/// assert!(err.to_string().contains("--set tabular=[0.5]: tabular: expected a table"), "{err}");
+/// ```
+fn sections_are_tables(
+    table: &toml::Table,
+    template: &toml::Table,
+    prefix: &str,
+) -> std::result::Result<(), String> {
+    for (key, value) in table {
+        let path = format!("{prefix}{key}");
+        match (template.get(key), value) {
+            (Some(toml::Value::Table(section)), toml::Value::Table(given)) => {
+                sections_are_tables(given, section, &format!("{path}."))?;
+            }
+            (Some(toml::Value::Table(_)), other) => {
+                return Err(format!(
+                    "{path}: expected a table ([{path}] or {key} = {{ ... }}), found {}",
+                    other.type_str()
+                ));
+            }
+            (Some(toml::Value::Array(items)), toml::Value::Array(given)) => {
+                let Some(toml::Value::Table(element)) = items.first() else {
+                    continue;
+                };
+                for (i, item) in given.iter().enumerate() {
+                    match item {
+                        toml::Value::Table(item) => {
+                            sections_are_tables(item, element, &format!("{path}[{i}]."))?;
+                        }
+                        other => {
+                            return Err(format!(
+                                "{path}[{i}]: expected a table, found {}",
+                                other.type_str()
+                            ))
+                        }
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(())
 }
 
 /// The first `--set` assignment after which the config no longer deserialises (a type error in an
