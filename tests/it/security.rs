@@ -456,6 +456,8 @@ fn every_size_is_bounded_before_any_simulation() {
         (
             &[
                 "rollout",
+                "--freq-deg",
+                "12",
                 "--slots",
                 "1000000000",
                 "--out",
