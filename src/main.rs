@@ -368,6 +368,9 @@ fn run(command: Command) -> Result<()> {
             out,
             threads,
         } => {
+            if let Some(out) = &out {
+                report::converge::check_out(out)?;
+            }
             let mut given = Vec::new();
             if let Some(file) = sequences {
                 given.extend(report::converge::sequences_of_file(&file)?);

@@ -417,7 +417,27 @@ impl SnakeEnv {
 
     /// Stage 3: slot averages (eqs. 6-8, 10), forward velocity, observation, termination.
     fn finish_slot(&mut self) -> Result<SlotReport> {
-        self.data.check_warnings()?;
+        if let Err(err) = self.data.check_warnings() {
+            // MuJoCo resets the state after some warnings (bad qacc), and its clock with it:
+            // the slot's end is counted from the steps taken instead
+            return Err(match err {
+                Error::SimulationWarning {
+                    model,
+                    warning,
+                    message,
+                    ..
+                } => Error::SimulationWarning {
+                    model,
+                    warning,
+                    message,
+                    time_s: ((self.slot + 1)
+                        * self.config.control_steps_per_slot
+                        * self.physics_steps_per_control) as f64
+                        * self.data.model().timestep(),
+                },
+                other => other,
+            });
+        }
         // Positions must describe the slot's end, not the state before its last integration.
         self.data.kinematics()?;
         let time_s = self.data.time();

@@ -82,8 +82,21 @@ fn folder_environment(
     manifest: &Manifest,
     config: &ExperimentConfig,
 ) -> Result<EnvFactory> {
-    let bytes = std::fs::read(&config.model).map_err(|err| Error::io(&config.model, err))?;
-    let fingerprint = format!("{:016x}", crate::math::fnv1a(&bytes));
+    let (fingerprint, compiled) = super::pipeline::model_fingerprints(&config.model)?;
+    if let Some(recorded) = manifest
+        .info
+        .model_compiled_fnv1a
+        .as_deref()
+        .filter(|recorded| *recorded != compiled)
+    {
+        return Err(refuse(
+            manifest_path.into(),
+            format!(
+                "its model_compiled_fnv1a {recorded:?} is not {compiled} of {}: the model or a file it includes changed since the run",
+                config.model.display()
+            ),
+        ));
+    }
     if manifest.info.model_fnv1a.as_deref() != Some(fingerprint.as_str()) {
         return Err(refuse(
             manifest_path.into(),

@@ -34,6 +34,9 @@ pub(crate) struct Estimate {
     pub memory_bytes: u64,
     /// Worker threads the memory estimate assumes.
     pub threads: usize,
+    /// The key that sizes the largest learner's buffers (`dqn.buffer_size`, `ppo.n_steps`, ...),
+    /// if a learner has any: a memory refusal names it.
+    pub buffer_key: Option<&'static str>,
 }
 
 impl Estimate {
@@ -71,11 +74,11 @@ impl Estimate {
         let slots = evaluated * config.env.max_slots as u64
             + diagnostic_rollouts * horizon
             + actions * config.calibration.slots as u64;
-        let per_learner = methods
+        let largest = methods
             .iter()
-            .map(|&method| learner_bytes(config, method))
-            .max()
-            .unwrap_or(0);
+            .copied()
+            .max_by_key(|&method| learner_bytes(config, method));
+        let per_learner = largest.map_or(0, |method| learner_bytes(config, method));
         let records = (training + greedy + front) * BYTES_PER_EPISODE_RECORD
             + diagnostic_rows * BYTES_PER_DIAGNOSTIC_ROW;
         Estimate {
@@ -83,6 +86,7 @@ impl Estimate {
             physics_steps: slots.saturating_mul(physics_steps_per_slot),
             memory_bytes: records + per_learner * threads.min(learners.max(1) as usize) as u64,
             threads,
+            buffer_key: largest.and_then(buffer_key),
         }
     }
 
@@ -106,9 +110,11 @@ impl Estimate {
         }
         if let Some(limit) = memory_limit_bytes {
             if self.memory_bytes > limit {
+                let buffers = self
+                    .buffer_key
+                    .map_or(String::new(), |key| format!("{key}, "));
                 return Err(Error::InvalidValue {
-                    key: "methods x seeds x scenarios x episodes, dqn.buffer_size, --threads"
-                        .into(),
+                    key: format!("methods x seeds x scenarios x episodes, {buffers}--threads"),
                     value: format!("{} MB estimated", self.memory_bytes / 1_000_000),
                     reason: format!(
                         "more than this machine's {} MB of memory",
@@ -165,6 +171,17 @@ fn learner_bytes(config: &ExperimentConfig, method: Method) -> u64 {
         Method::FiMorl | Method::FiMorlS | Method::FiSorl => 0,
     };
     transitions as u64 * transition
+}
+
+/// The config key that sizes `method`'s buffers ([`learner_bytes`]).
+fn buffer_key(method: Method) -> Option<&'static str> {
+    match method {
+        Method::Dqn | Method::MoDqn => Some("dqn.buffer_size"),
+        Method::Ppo => Some("ppo.n_steps"),
+        Method::Ac => Some("ac.n_steps"),
+        Method::Vpg => Some("vpg.n_steps"),
+        Method::FiMorl | Method::FiMorlS | Method::FiSorl => None,
+    }
 }
 
 /// The machine's physical memory (`MemTotal` of /proc/meminfo), when the system says.
@@ -236,6 +253,15 @@ mod tests {
             err.contains("dqn.buffer_size") && err.contains("memory"),
             "{err}"
         );
+        // a PPO-only run's memory is sized by its rollout, not by a replay buffer it has none of
+        let mut ppo = small();
+        ppo.methods = vec!["PPO".into()];
+        let only_ppo = Estimate::of(&ppo, 10 * 25, 1);
+        let err = only_ppo
+            .check(Some(only_ppo.memory_bytes - 1))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("ppo.n_steps") && !err.contains("dqn"), "{err}");
         let huge = Estimate {
             physics_steps: MAX_PHYSICS_STEPS + 1,
             ..estimate

@@ -50,18 +50,30 @@ pub fn prepare<'a>(
     config: &'a ExperimentConfig,
     config_path: &Path,
 ) -> Result<(runner::Experiment<'a>, Vec<ActionSummary>)> {
+    prepare_announcing(config, config_path, |_| {})
+}
+
+/// [`prepare`], handing the start-up estimate to `announce` once it is checked and before the
+/// calibration (which takes tens of seconds with a large `[calibration]`).
+pub(crate) fn prepare_announcing<'a>(
+    config: &'a ExperimentConfig,
+    config_path: &Path,
+    announce: impl FnOnce(&estimate::Estimate),
+) -> Result<(runner::Experiment<'a>, Vec<ActionSummary>)> {
     let model = config.load_model(config_path)?;
     let env = config.env_config()?;
     let physics_steps_per_slot = crate::env::physics_steps_per_control(&model, &env)
         .map_err(|err| err.in_config(config_path))?
         * env.control_steps_per_slot;
-    estimate::Estimate::of(
+    let estimate = estimate::Estimate::of(
         config,
         physics_steps_per_slot as u64,
         rayon::current_num_threads(),
-    )
-    .check(estimate::machine_memory_bytes())
-    .map_err(|err| err.in_config(config_path))?;
+    );
+    estimate
+        .check(estimate::machine_memory_bytes())
+        .map_err(|err| err.in_config(config_path))?;
+    announce(&estimate);
     let (summaries, normalization) = calibration::calibrate(config, config_path, &model)?;
     let factory = EnvFactory::new(config, model, normalization)?;
     Ok((runner::Experiment::new(config, factory), summaries))

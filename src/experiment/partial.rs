@@ -9,7 +9,7 @@ use crate::error::{Error, Result};
 use crate::records::io::{
     diagnostics_frame, episodes_frame, front_frame, optimum_frame, oracle_frame, poses_frame,
     read_episodes, read_front, read_optional_diagnostics, read_optional_optimum, read_oracle,
-    read_poses,
+    read_poses, OPTIMUM_POSES,
 };
 use crate::records::manifest::RunInfo;
 use crate::records::{Method, OptimumRecord, OracleRecord, RunDescription, RunRecords};
@@ -30,6 +30,11 @@ pub struct RunIdentity {
     /// FNV-1a of the model file's bytes (`math::fnv1a`, hex): a changed model file under the same
     /// name is another run.
     pub model_fnv1a: String,
+    /// FNV-1a of the compiled model (`Model::binary`, hex), which covers the files the model
+    /// includes; `None` in identities recorded before it was (they are compared on the file
+    /// alone).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_compiled_fnv1a: Option<String>,
 }
 
 /// What `--resume` may change about a run without touching a finished task (README, "Long
@@ -64,11 +69,17 @@ fn may_differ(key: &str, used: &[Method]) -> bool {
 /// The keys in which two identities differ that [`may_differ`] does not allow, given the methods
 /// `used` by the tasks that would be reused.
 pub(crate) fn refused_keys(old: &Value, new: &Value, used: &[Method]) -> Vec<String> {
+    // a run recorded before the compiled model was fingerprinted is judged on its file's
+    let unrecorded = |key: &str| old.get(key).is_none_or(Value::is_null);
     differing_keys(old, new)
         .into_iter()
         .filter(|key| !may_differ(key, used))
+        .filter(|key| !(key == COMPILED && unrecorded(COMPILED)))
         .collect()
 }
+
+/// [`RunIdentity::model_compiled_fnv1a`]'s key.
+const COMPILED: &str = "model_compiled_fnv1a";
 
 /// The config sections holding `method`'s hyperparameters.
 pub(crate) fn method_sections(method: Method) -> &'static [&'static str] {
@@ -98,6 +109,129 @@ const ORACLE: &str = "oracle.parquet";
 const OPTIMUM: &str = "optimum.parquet";
 /// A finished task's physics step count, beside its records.
 const TASK_PHYSICS: &str = "physics.json";
+/// The files of one finished task's folder (`tasks/<id>/`).
+const TASK_FILES: [&str; 6] = [
+    "episodes.parquet",
+    "greedy.parquet",
+    "front.parquet",
+    "poses.parquet",
+    "diagnostics.parquet",
+    TASK_PHYSICS,
+];
+/// A shard's record of its calibration and physics, written when it finishes.
+const INFO: &str = "info.json";
+/// Where the results folder is staged before it is renamed into place, and where the earlier
+/// one waits until then.
+const STAGING: &str = "final";
+const STAGING_OLD: &str = "final.old";
+
+/// A temporary name the tool makes beside `name` (unpredictable, created exclusively).
+fn is_temporary(name: &str) -> bool {
+    name.starts_with('.') && name.contains(".tmp-")
+}
+
+/// The entries of partial folder `dir` that snakegait did not write, relative to `dir`: a run
+/// starting over removes the folder's contents, so a folder holding any is refused and kept.
+fn foreign_in_partial(dir: &Path) -> Result<Vec<String>> {
+    fn entries(dir: &Path) -> Result<Vec<(String, std::fs::FileType)>> {
+        let mut found = Vec::new();
+        for entry in std::fs::read_dir(dir).map_err(io(dir))? {
+            let entry = entry.map_err(io(dir))?;
+            let kind = entry.file_type().map_err(io(dir))?;
+            found.push((entry.file_name().to_string_lossy().into_owned(), kind));
+        }
+        Ok(found)
+    }
+    let mut foreign = Vec::new();
+    for (name, kind) in entries(dir)? {
+        let path = dir.join(&name);
+        let file = [LOCK, IDENTITY, ORACLE, OPTIMUM, OPTIMUM_POSES, INFO].contains(&name.as_str())
+            || is_temporary(&name);
+        if file && kind.is_file() {
+            continue;
+        }
+        if kind.is_dir() && name == TASKS {
+            for (task, task_kind) in entries(&path)? {
+                let folder = path.join(&task);
+                if !task_kind.is_dir() {
+                    foreign.push(format!("{TASKS}/{task}"));
+                    continue;
+                }
+                for (file, file_kind) in entries(&folder)? {
+                    if !(file_kind.is_file() && TASK_FILES.contains(&file.as_str())) {
+                        foreign.push(format!("{TASKS}/{task}/{file}"));
+                    }
+                }
+            }
+        } else if kind.is_dir() && (name == STAGING || name == STAGING_OLD) {
+            let staged = crate::report::files::foreign_entries(&path)?;
+            foreign.extend(staged.into_iter().map(|f| format!("{name}/{f}")));
+        } else {
+            foreign.push(name);
+        }
+    }
+    foreign.sort();
+    Ok(foreign)
+}
+
+/// The methods with a finished task in partial folder `dir` (task ids start with
+/// `<method>_seed`).
+fn finished_methods_in(dir: &Path) -> Vec<Method> {
+    let ids: Vec<String> = std::fs::read_dir(dir.join(TASKS))
+        .map(|entries| {
+            entries
+                .filter_map(|e| e.ok())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|name| !name.starts_with('.'))
+                .collect()
+        })
+        .unwrap_or_default();
+    Method::ALL
+        .into_iter()
+        .filter(|m| {
+            let prefix = format!("{}_seed", m.name());
+            ids.iter().any(|id| id.starts_with(&prefix))
+        })
+        .collect()
+}
+
+/// Refuses `--shard`'s `--out` unless it is the partial folder of the same shard of the same
+/// run: its `run.json` a regular file this tool wrote, differing from `identity` at most where
+/// `--resume` allows.
+pub(crate) fn refuse_other_shard(dir: &Path, identity: &RunIdentity) -> Result<()> {
+    let refuse = |why: String| Error::Results {
+        path: dir.to_path_buf(),
+        message: format!("{why}; snakegait leaves it alone (choose another --out)"),
+    };
+    let old = Partial::identity_of(dir).map_err(|_| {
+        refuse("exists and is not a snakegait shard's partial folder (no readable run.json)".into())
+    })?;
+    if old.shard != identity.shard {
+        return Err(refuse(format!(
+            "holds shard {} of a run, not shard {}",
+            old.shard.map_or("none (a whole run)".into(), |s| format!(
+                "{}/{}",
+                s.index, s.count
+            )),
+            identity
+                .shard
+                .map_or("none".into(), |s| format!("{}/{}", s.index, s.count))
+        )));
+    }
+    let refused = refused_keys(
+        &serde_json::to_value(&old)?,
+        &serde_json::to_value(identity)?,
+        &finished_methods_in(dir),
+    );
+    if refused.is_empty() {
+        Ok(())
+    } else {
+        Err(refuse(format!(
+            "holds a shard of another run ({} differ)",
+            refused.join(", ")
+        )))
+    }
+}
 
 /// The contents of a finished task's [`TASK_PHYSICS`] file.
 #[derive(Debug, Serialize, Deserialize)]
@@ -155,22 +289,58 @@ pub(crate) fn beside(results: &Path) -> Result<PathBuf> {
 /// it, and no run swaps its results in under them (a locked folder is refused naming the run's
 /// PID). A partial folder made only for the lock is removed afterwards.
 pub fn with_results_lock<T>(results: &Path, work: impl FnOnce() -> Result<T>) -> Result<T> {
-    if !std::fs::symlink_metadata(results).is_ok_and(|m| m.is_dir()) {
-        // nothing to protect: `work` names what is wrong with the path
-        return work();
+    let _lock = lock_folder(results)?;
+    work()
+}
+
+/// The lock of a folder a command reads (see [`with_results_lock`]), held until dropped: a
+/// results folder's is its run's `.NAME.partial/lock` (the partial folder made for it alone is
+/// removed again), a shard's partial folder's is its own. `None` when `dir` is not a folder:
+/// then nothing can change it, and reading it names what is wrong.
+pub(crate) struct FolderLock {
+    made: Option<PathBuf>,
+    partial: Option<Partial>,
+}
+
+impl FolderLock {
+    /// The locked partial folder, kept: a command that goes on to write the results folder
+    /// keeps the lock it read it under.
+    pub(crate) fn into_partial(mut self) -> Partial {
+        self.made = None;
+        self.partial
+            .take()
+            .expect("a lock holds its partial folder until dropped")
     }
-    let dir = beside(results)?;
-    let made_here = std::fs::symlink_metadata(&dir).is_err();
-    let partial = Partial::open(&dir)?;
-    let outcome = work();
-    if made_here {
+}
+
+impl Drop for FolderLock {
+    fn drop(&mut self) {
         // under the lock: a run opening the folder meanwhile retries on the removed lock file
-        let lock = dir.join(LOCK);
-        std::fs::remove_file(&lock).map_err(io(&lock))?;
-        std::fs::remove_dir(&dir).map_err(io(&dir))?;
+        if let Some(dir) = &self.made {
+            let _ = std::fs::remove_file(dir.join(LOCK));
+            let _ = std::fs::remove_dir(dir);
+        }
     }
-    drop(partial);
-    outcome
+}
+
+/// Takes the lock of folder `dir` (see [`FolderLock`]).
+pub(crate) fn lock_folder(dir: &Path) -> Result<Option<FolderLock>> {
+    if !std::fs::symlink_metadata(dir).is_ok_and(|m| m.is_dir()) {
+        return Ok(None);
+    }
+    if std::fs::symlink_metadata(dir.join(IDENTITY)).is_ok() {
+        return Ok(Some(FolderLock {
+            made: None,
+            partial: Some(Partial::open_as(dir, Holder::Reader)?),
+        }));
+    }
+    let beside = beside(dir)?;
+    let made_here = std::fs::symlink_metadata(&beside).is_err();
+    let partial = Partial::open_as(&beside, Holder::Reader)?;
+    Ok(Some(FolderLock {
+        made: made_here.then_some(beside),
+        partial: Some(partial),
+    }))
 }
 
 /// Refuses an output location inside any run's partial folder (`.<name>.partial`), as given or
@@ -198,25 +368,47 @@ pub(crate) fn refuse_inside_partial(out: &Path) -> Result<()> {
     Ok(())
 }
 
-/// The PID the holder of `lock` wrote, waiting briefly for a holder that has the lock but has
-/// not written yet.
-fn holder_pid(lock: &Path) -> Option<u32> {
+/// Who holds a folder's lock: a run (which writes the folder for as long as it takes) or a
+/// reader (`report`, `optimum`, `merge`, done in seconds).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Holder {
+    Run,
+    Reader,
+}
+
+/// What the lock file says after the holder's PID.
+const READER_MARK: &str = "reader";
+
+/// The PID the holder of `lock` wrote and whether it is a reader, waiting briefly for a holder
+/// that has the lock but has not written yet.
+fn holder_of(lock: &Path) -> Option<(u32, Holder)> {
     for _ in 0..50 {
-        let pid = std::fs::read_to_string(lock)
-            .ok()
-            .and_then(|text| text.trim().parse::<u32>().ok());
-        if pid.is_some() {
-            return pid;
+        let text = std::fs::read_to_string(lock).unwrap_or_default();
+        let mut words = text.split_whitespace();
+        if let Some(pid) = words.next().and_then(|w| w.parse::<u32>().ok()) {
+            let holder = match words.next() {
+                Some(READER_MARK) => Holder::Reader,
+                _ => Holder::Run,
+            };
+            return Some((pid, holder));
         }
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
     None
 }
 
+/// How long an opener waits for a reader holding the lock before it gives up.
+const READER_WAIT: std::time::Duration = std::time::Duration::from_secs(60);
+
 impl Partial {
-    /// Creates `dir` (and its parents) and takes its lock; a lock held by a live run is refused
-    /// with that run's PID.
+    /// Creates `dir` (and its parents) and takes its lock for a run; a lock held by a live run
+    /// is refused with that run's PID, one held by a reader is waited for.
     pub(crate) fn open(dir: &Path) -> Result<Partial> {
+        Partial::open_as(dir, Holder::Run)
+    }
+
+    /// [`Partial::open`] for `holder`.
+    pub(crate) fn open_as(dir: &Path, holder: Holder) -> Result<Partial> {
         use std::os::unix::fs::MetadataExt;
         // A partial folder, and its lock, are the tool's own: a symbolic link (or anything
         // but a folder / a regular file) planted in their place is refused, never followed,
@@ -237,11 +429,13 @@ impl Partial {
                 None => Ok(()),
             }
         };
-        refuse_non(dir, "folder")?;
-        std::fs::create_dir_all(dir).map_err(io(dir))?;
-        refuse_non(dir, "folder")?;
         let lock = dir.join(LOCK);
-        for _ in 0..10 {
+        let started = std::time::Instant::now();
+        loop {
+            // (again after a reader removed the folder it made for its lock)
+            refuse_non(dir, "folder")?;
+            std::fs::create_dir_all(dir).map_err(io(dir))?;
+            refuse_non(dir, "folder")?;
             refuse_non(&lock, "file")?;
             let mut file = std::fs::OpenOptions::new()
                 .read(true)
@@ -252,38 +446,64 @@ impl Partial {
                 .map_err(io(&lock))?;
             match file.try_lock() {
                 Ok(()) => {}
-                Err(std::fs::TryLockError::WouldBlock) => {
-                    let pid = holder_pid(&lock)
-                        .map_or_else(|| "unknown".to_string(), |pid| pid.to_string());
-                    return Err(Error::Results {
-                        path: dir.to_path_buf(),
-                        message: format!(
-                            "another snakegait run (PID {pid}) is writing here; wait for it or stop it"
-                        ),
-                    });
-                }
+                Err(std::fs::TryLockError::WouldBlock) => match holder_of(&lock) {
+                    Some((_, Holder::Reader)) if started.elapsed() < READER_WAIT => {
+                        std::thread::sleep(std::time::Duration::from_millis(20));
+                        continue;
+                    }
+                    found => {
+                        let pid =
+                            found.map_or_else(|| "unknown".to_string(), |(pid, _)| pid.to_string());
+                        let what = match found {
+                            Some((_, Holder::Reader)) => "a snakegait report or merge (PID {pid}) has been reading here for a minute",
+                            _ => "another snakegait run (PID {pid}) is writing here",
+                        };
+                        return Err(Error::Results {
+                            path: dir.to_path_buf(),
+                            message: format!(
+                                "{}; wait for it or stop it",
+                                what.replace("{pid}", &pid)
+                            ),
+                        });
+                    }
+                },
                 Err(std::fs::TryLockError::Error(err)) => return Err(Error::io(&lock, err)),
             }
-            // The file may have been removed (a finished run removes its folder) between our
-            // open and our lock: then the lock is on a file nobody else will see; start again.
+            // The file may have been removed (a finished run removes its folder, a reader the
+            // folder it made) between our open and our lock: then the lock is on a file nobody
+            // else will see; start again.
             let same = std::fs::symlink_metadata(&lock)
                 .ok()
                 .zip(file.metadata().ok())
                 .is_some_and(|(path, open)| path.ino() == open.ino() && path.dev() == open.dev());
             if !same {
+                if started.elapsed() > READER_WAIT {
+                    return Err(Error::Results {
+                        path: dir.to_path_buf(),
+                        message: "could not take the lock (the folder keeps being removed)".into(),
+                    });
+                }
                 continue;
             }
-            file.set_len(0).map_err(io(&lock))?;
-            writeln!(file, "{}", std::process::id()).map_err(io(&lock))?;
+            match holder {
+                Holder::Run => {
+                    file.set_len(0).map_err(io(&lock))?;
+                    writeln!(file, "{}", std::process::id()).map_err(io(&lock))?;
+                }
+                // a reader leaves a folder it reads as it found it: it marks only a lock file
+                // it made (a shard's, or a killed run's, keeps its PID)
+                Holder::Reader => {
+                    if file.metadata().map_err(io(&lock))?.len() == 0 {
+                        writeln!(file, "{} {READER_MARK}", std::process::id())
+                            .map_err(io(&lock))?;
+                    }
+                }
+            }
             return Ok(Partial {
                 dir: dir.to_path_buf(),
                 _lock: file,
             });
         }
-        Err(Error::Results {
-            path: dir.to_path_buf(),
-            message: "could not take the lock (the folder keeps being removed)".into(),
-        })
     }
 
     /// The folder.
@@ -322,6 +542,19 @@ impl Partial {
                 Ok(())
             }
             _ => {
+                let foreign = foreign_in_partial(&self.dir)?;
+                if !foreign.is_empty() {
+                    let shown: Vec<&str> = foreign.iter().take(5).map(String::as_str).collect();
+                    return Err(Error::Results {
+                        path: self.dir.clone(),
+                        message: format!(
+                            "holds {} file(s) snakegait did not write ({}{}), which starting the run over would delete; it is left as it is: move them or choose another --out",
+                            foreign.len(),
+                            shown.join(", "),
+                            if foreign.len() > shown.len() { ", ..." } else { "" }
+                        ),
+                    });
+                }
                 for entry in std::fs::read_dir(&self.dir).map_err(io(&self.dir))? {
                     let entry = entry.map_err(io(&self.dir))?;
                     if entry.file_name() != LOCK {
@@ -344,29 +577,9 @@ impl Partial {
         std::fs::symlink_metadata(self.dir.join(IDENTITY)).is_ok()
     }
 
-    /// The ids of the finished tasks in this folder.
-    fn finished_ids(&self) -> Vec<String> {
-        std::fs::read_dir(self.dir.join(TASKS))
-            .map(|entries| {
-                entries
-                    .filter_map(|e| e.ok())
-                    .map(|e| e.file_name().to_string_lossy().into_owned())
-                    .filter(|name| !name.starts_with('.'))
-                    .collect()
-            })
-            .unwrap_or_default()
-    }
-
-    /// The methods with a finished task in this folder (task ids start with `<method>_seed`).
+    /// The methods with a finished task in this folder.
     fn finished_methods(&self) -> Vec<Method> {
-        let ids = self.finished_ids();
-        Method::ALL
-            .into_iter()
-            .filter(|m| {
-                let prefix = format!("{}_seed", m.name());
-                ids.iter().any(|id| id.starts_with(&prefix))
-            })
-            .collect()
+        finished_methods_in(&self.dir)
     }
 
     /// Takes a finished results folder's records as this folder's finished tasks, with the
@@ -411,8 +624,9 @@ impl Partial {
         let records = &task.records;
         let tasks = self.dir.join(TASKS);
         std::fs::create_dir_all(&tasks).map_err(io(&tasks))?;
-        let tmp = tasks.join(format!(".{id}.tmp"));
-        let _ = std::fs::remove_dir_all(&tmp);
+        // an unpredictable name, created only if nothing is there: a link planted at a
+        // predictable one is never written through
+        let tmp = tasks.join(format!(".{id}.tmp-{:016x}", rand::random::<u64>()));
         std::fs::create_dir(&tmp).map_err(io(&tmp))?;
         for (name, mut frame) in [
             ("episodes.parquet", episodes_frame(&records.episodes, run)?),
@@ -505,7 +719,7 @@ impl Partial {
 
     /// Where the results folder is staged before it is renamed into place.
     pub(crate) fn staging(&self) -> PathBuf {
-        self.dir.join("final")
+        self.dir.join(STAGING)
     }
 
     /// Removes the folder (the results are in place).
@@ -542,7 +756,7 @@ impl MergeInput {
             });
         }
         let identity = Partial::identity_of(dir)?;
-        let path = dir.join("info.json");
+        let path = dir.join(INFO);
         if std::fs::symlink_metadata(&path).is_err() {
             return Err(Error::Results {
                 path: dir.to_path_buf(),
@@ -620,6 +834,7 @@ pub(crate) fn identity_of_results(
         config,
         shard: None,
         model_fnv1a: manifest.info.model_fnv1a.clone().unwrap_or_default(),
+        model_compiled_fnv1a: manifest.info.model_compiled_fnv1a.clone(),
     })
 }
 

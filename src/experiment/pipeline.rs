@@ -5,7 +5,7 @@ use super::calibration::ActionSummary;
 use super::config::ExperimentConfig;
 use super::partial::{self, MergeInput, Partial};
 use super::runner::{self, Task, TaskRecords};
-use super::{estimate, prepare, threads};
+use super::{prepare_announcing, threads};
 use crate::env::Normalization;
 use crate::error::{Context, Error, Result};
 use crate::records::io::frame;
@@ -54,20 +54,27 @@ pub struct RunSummary {
     /// Finished tasks found but no longer in the config, hence left out.
     pub tasks_dropped: usize,
 }
-/// Refuses an output location that is a file or a folder snakegait did not write (it is left
-/// untouched); an empty folder, a results folder (replaced at the end) or, for a shard, a partial
-/// folder are fine.
-fn check_output(out_dir: &Path, shard: bool) -> Result<()> {
+/// Refuses an output location that is a link, a file or a folder snakegait did not write (it is
+/// left untouched); an empty folder, a results folder (replaced at the end) or, for a shard, the
+/// partial folder of the same shard of the same run are fine.
+fn check_output(out_dir: &Path, shard: Option<&partial::RunIdentity>) -> Result<()> {
     let refuse = |message: &str| {
         Err(Error::Results {
             path: out_dir.to_path_buf(),
             message: message.into(),
         })
     };
-    if !out_dir.exists() {
+    let Ok(meta) = std::fs::symlink_metadata(out_dir) else {
         return Ok(());
+    };
+    if meta.file_type().is_symlink() {
+        // a results folder is replaced as a whole, so the link would become a folder, and a
+        // dangling one would fail only after the whole run
+        return refuse(
+            "is a symbolic link; snakegait leaves it alone (give the folder it points to as --out)",
+        );
     }
-    if !out_dir.is_dir() {
+    if !meta.is_dir() {
         return refuse(
             "exists and is not a folder; snakegait leaves it alone (choose another --out)",
         );
@@ -76,43 +83,59 @@ fn check_output(out_dir: &Path, shard: bool) -> Result<()> {
         .map_err(|err| Error::io(out_dir, err))?
         .next()
         .is_none();
-    let results = report::ResultsFolder::is_results_folder(out_dir);
-    let partial = out_dir.join("run.json").is_file();
-    if !shard && results {
-        let foreign = files::foreign_entries(out_dir)?;
-        if !foreign.is_empty() {
-            let shown: Vec<&str> = foreign.iter().take(5).map(String::as_str).collect();
-            return Err(Error::Results {
-                path: out_dir.to_path_buf(),
-                message: format!(
-                    "holds {} file(s) snakegait did not write ({}{}), which replacing the folder would delete; move them or choose another --out",
-                    foreign.len(),
-                    shown.join(", "),
-                    if foreign.len() > shown.len() { ", ..." } else { "" }
-                ),
-            });
-        }
+    if empty {
+        return Ok(());
     }
-    if empty || (!shard && results) || (shard && partial) {
-        Ok(())
-    } else if shard {
-        refuse("exists and is not a snakegait partial folder; snakegait leaves it alone (choose another --out)")
-    } else {
-        refuse("exists and is not a snakegait results folder (no manifest.json); snakegait leaves it alone (choose another --out)")
+    match shard {
+        Some(identity) => partial::refuse_other_shard(out_dir, identity),
+        None if report::ResultsFolder::is_results_folder(out_dir) => still_ours(out_dir),
+        None => refuse("exists and is not a snakegait results folder (no manifest.json); snakegait leaves it alone (choose another --out)"),
     }
 }
 
-/// What a run is, for `--resume` and `merge`: the resolved config, the shard and the model file.
+/// Refuses a results folder holding anything snakegait did not write: replacing it would
+/// delete those files. Checked at the start and again immediately before the swap, so files a
+/// user adds during a run are kept too.
+fn still_ours(out_dir: &Path) -> Result<()> {
+    let foreign = files::foreign_entries(out_dir)?;
+    if foreign.is_empty() {
+        return Ok(());
+    }
+    let shown: Vec<&str> = foreign.iter().take(5).map(String::as_str).collect();
+    Err(Error::Results {
+        path: out_dir.to_path_buf(),
+        message: format!(
+            "holds {} file(s) snakegait did not write ({}{}), which replacing the folder would delete; move them or choose another --out",
+            foreign.len(),
+            shown.join(", "),
+            if foreign.len() > shown.len() { ", ..." } else { "" }
+        ),
+    })
+}
+
+/// What a run is, for `--resume` and `merge`: the resolved config, the shard, the model file and
+/// the model compiled from it and its includes.
 fn identity(
     config: &ExperimentConfig,
     shard: Option<(usize, usize)>,
 ) -> Result<partial::RunIdentity> {
-    let bytes = std::fs::read(&config.model).map_err(|err| Error::io(&config.model, err))?;
+    let (file, compiled) = model_fingerprints(&config.model)?;
     Ok(partial::RunIdentity {
         config: config.clone(),
         shard: shard.map(|(index, count)| partial::Shard { index, count }),
-        model_fnv1a: format!("{:016x}", crate::math::fnv1a(&bytes)),
+        model_fnv1a: file,
+        model_compiled_fnv1a: Some(compiled),
     })
+}
+
+/// FNV-1a (hex) of model file `path`'s bytes and of the binary model MuJoCo compiles from it
+/// (with every file it includes).
+pub(crate) fn model_fingerprints(path: &Path) -> Result<(String, String)> {
+    // compiled first: it refuses a file, or an include, that is not a regular file
+    let model = crate::mujoco::Model::from_xml(path)?;
+    let bytes = std::fs::read(path).map_err(|err| Error::io(path, err))?;
+    let hex = |bytes: &[u8]| format!("{:016x}", crate::math::fnv1a(bytes));
+    Ok((hex(&bytes), hex(&model.binary()?)))
 }
 
 /// Task ids for a message: every id up to eight, else the first eight and a count.
@@ -161,12 +184,12 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         }
     }
     partial::refuse_inside_partial(&out_dir)?;
-    check_output(&out_dir, options.shard.is_some())?;
+    let identity = identity(&config, options.shard)?;
+    check_output(&out_dir, options.shard.map(|_| &identity))?;
     let partial_dir = match options.shard {
         Some(_) => out_dir.clone(),
         None => partial::beside(&out_dir)?,
     };
-    let identity = identity(&config, options.shard)?;
     let partial = Partial::open(&partial_dir)?;
     let extending = options.resume
         && options.shard.is_none()
@@ -191,7 +214,15 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         .num_threads(threads)
         .build()
         .map_err(|err| Error::io("rayon thread pool", std::io::Error::other(err.to_string())))?;
-    let (experiment, summaries) = match pool.install(|| prepare(&config, config_path)) {
+    let show = options.progress;
+    let prepared = pool.install(|| {
+        prepare_announcing(&config, config_path, |estimate| {
+            if show {
+                eprintln!("{estimate}");
+            }
+        })
+    });
+    let (experiment, summaries) = match prepared {
         Ok(prepared) => prepared,
         Err(err) => {
             // Nothing was computed: a fresh partial folder beside the results goes again (a
@@ -202,16 +233,6 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
             return Err(err);
         }
     };
-    if options.progress {
-        eprintln!(
-            "{}",
-            estimate::Estimate::of(
-                &config,
-                experiment.new_env()?.physics_steps_per_slot() as u64,
-                threads
-            )
-        );
-    }
     // The optimum is set-up like the oracle but costs minutes: computed once per run (by shard
     // 0 for every shard) and saved at once, so a resumed run reuses it.
     let optimum_started = Instant::now();
@@ -271,7 +292,7 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
     // Finished tasks are written by a thread of their own: polars' writer blocking inside a rayon
     // worker would let that worker steal a whole other task before the write completes.
     let (sender, receiver) = std::sync::mpsc::channel::<(String, TaskRecords)>();
-    let (computed, oracle, saved) = std::thread::scope(|scope| {
+    let (computed, oracle) = std::thread::scope(|scope| {
         let writer = scope.spawn(|| -> Result<()> {
             for (id, task) in receiver {
                 partial
@@ -292,9 +313,10 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         let saved = writer
             .join()
             .unwrap_or(Err(Error::WorkerStopped("task writer")));
-        computed.map(|(c, o)| (c, o, saved))
+        // a failed save stops the tasks (their records have nowhere to go): its error, which
+        // names the file and the cause (a full disk, say), is the one to report
+        saved.and(computed)
     })?;
-    saved?;
     progress.finish_and_clear();
     let (tasks_run, tasks_resumed) = (computed.len(), finished.len());
     let (oracle, oracle_steps) = oracle;
@@ -326,6 +348,7 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
             .with_optimum(optimum_steps),
         ),
         model_fnv1a: Some(identity.model_fnv1a.clone()),
+        model_compiled_fnv1a: identity.model_compiled_fnv1a.clone(),
         merged_from: None,
         optimum_wall_s,
     };
@@ -373,7 +396,19 @@ fn finish(
         &mut normalization_frame(&manifest.info.calibration.normalization)?,
     )?);
     output.push(files::manifest_file(manifest)?);
-    files::write_folder(out_dir, &partial.staging(), &output)?;
+    let staging = partial.staging();
+    files::write_folder(out_dir, &staging, &output, |dir| {
+        still_ours(dir).map_err(|err| match err {
+            Error::Results { path, message } => Error::Results {
+                path,
+                message: format!(
+                    "{message}: files were added during the run, so it is left as it is; the new results are in {}",
+                    staging.display()
+                ),
+            },
+            other => other,
+        })
+    })?;
     partial.remove()?;
     Ok(derived.table4)
 }
@@ -430,6 +465,23 @@ pub fn merge(
             "name the shards' partial folders"
         ));
     };
+    // Nothing it reads or replaces changes under it: a run or a `report` of an input or of
+    // the output waits for the merge (the output may be one of the inputs).
+    partial::refuse_inside_partial(out_dir)?;
+    let out_lock = partial::lock_folder(out_dir)?;
+    // each folder locked once (an input named twice is refused below, naming its tasks)
+    let mut locked: Vec<PathBuf> = out_lock
+        .iter()
+        .filter_map(|_| out_dir.canonicalize().ok())
+        .collect();
+    let mut held = Vec::new();
+    for dir in inputs {
+        let canonical = dir.canonicalize().unwrap_or_else(|_| dir.clone());
+        if !locked.contains(&canonical) {
+            held.push(partial::lock_folder(dir)?);
+            locked.push(canonical);
+        }
+    }
     let first = MergeInput::open(first_dir)?;
     let (merged, config_file, overrides) = match target {
         Some(t) => (
@@ -539,9 +591,11 @@ pub fn merge(
         });
     }
     records.sort();
-    partial::refuse_inside_partial(out_dir)?;
-    check_output(out_dir, false)?;
-    let partial = Partial::open(&partial::beside(out_dir)?)?;
+    check_output(out_dir, None)?;
+    let partial = match out_lock {
+        Some(lock) => lock.into_partial(),
+        None => Partial::open(&partial::beside(out_dir)?)?,
+    };
     partial.claim(&merged, false)?;
     let mut info = first.info.clone();
     if let Some(physics) = &mut info.physics {
@@ -556,6 +610,7 @@ pub fn merge(
     info.config_file = config_file;
     info.overrides = overrides;
     info.model_fnv1a = Some(merged.model_fnv1a.clone());
+    info.model_compiled_fnv1a = merged.model_compiled_fnv1a.clone();
     info.merged_from = Some(inputs.iter().map(|p| p.display().to_string()).collect());
     let wall_s = started.elapsed().as_secs_f64();
     let manifest = manifest(config, info, 0, wall_s)?;
@@ -580,6 +635,7 @@ fn refused_for_shard(
     let count = |i: &partial::RunIdentity| i.shard.map(|s| s.count);
     if shard.config == first.config
         && shard.model_fnv1a == first.model_fnv1a
+        && shard.model_compiled_fnv1a == first.model_compiled_fnv1a
         && count(shard) == count(first)
     {
         return Ok(Vec::new());

@@ -309,12 +309,7 @@ impl Model {
             path: path.clone(),
             message,
         };
-        if !path.exists() {
-            return Err(load_error("model file not found".into()));
-        }
-        if !path.is_file() {
-            return Err(load_error("is not a regular file".into()));
-        }
+        check_model_files(&path).map_err(load_error)?;
         let c_path = CString::new(path.to_string_lossy().as_bytes())
             .map_err(|_| load_error("path contains a NUL byte".into()))?;
         let mut message = [0 as c_char; 1000];
@@ -568,6 +563,97 @@ impl Model {
                 .into_owned()
         }
     }
+}
+
+impl Model {
+    /// MuJoCo's binary model (MJB, `mj_saveModel` into memory): the compiled model with
+    /// everything its file includes, so it fingerprints what is simulated, not one file.
+    ///
+    /// ```
+    /// let model = snakegait::mujoco::Model::from_xml("models/snake8.xml").unwrap();
+    /// let again = snakegait::mujoco::Model::from_xml("models/snake8.xml").unwrap();
+    /// assert_eq!(model.binary().unwrap(), again.binary().unwrap());
+    /// ```
+    pub fn binary(&self) -> Result<Vec<u8>> {
+        // SAFETY: valid model; the size is the exact length mj_saveModel writes.
+        let size = unsafe { ffi::mj_sizeModel(self.raw.as_ptr()) };
+        let mut bytes = vec![0u8; usize::try_from(size).unwrap_or(0)];
+        guarded("mj_saveModel", || {
+            // SAFETY: a buffer of `size` bytes takes precedence over the (null) file name.
+            unsafe {
+                ffi::mj_saveModel(
+                    self.raw.as_ptr(),
+                    std::ptr::null(),
+                    bytes.as_mut_ptr().cast(),
+                    size,
+                );
+            }
+        })?;
+        Ok(bytes)
+    }
+}
+
+/// The files `<include file="...">` names in the MJCF text `xml`, as written (MuJoCo resolves
+/// them against the main model's folder). A plain scan, not a parse: it may also find an include
+/// inside a comment, which only makes the check of [`Model::from_xml`] stricter.
+///
+/// ```
+/// let xml = r#"<mujoco><include file="a.xml"/><include  file='sub/b.xml' /></mujoco>"#;
+/// assert_eq!(snakegait::mujoco::included_files(xml), ["a.xml", "sub/b.xml"]);
+/// ```
+#[must_use]
+pub fn included_files(xml: &str) -> Vec<String> {
+    let mut files = Vec::new();
+    for tag in xml.split("<include").skip(1) {
+        let tag = &tag[..tag.find('>').unwrap_or(tag.len())];
+        let Some(at) = tag.find("file") else { continue };
+        let rest = tag[at + 4..].trim_start();
+        let Some(rest) = rest.strip_prefix('=') else {
+            continue;
+        };
+        let rest = rest.trim_start();
+        let Some(quote) = rest.chars().next().filter(|c| *c == '"' || *c == '\'') else {
+            continue;
+        };
+        if let Some(end) = rest[1..].find(quote) {
+            files.push(rest[1..1 + end].to_string());
+        }
+    }
+    files
+}
+
+/// Refuses a model whose file, or any file it includes (recursively), exists but is not a
+/// regular file: MuJoCo's parser would block on a FIFO or read a device forever.
+fn check_model_files(path: &Path) -> std::result::Result<(), String> {
+    let root = path.parent().unwrap_or(Path::new("."));
+    let mut pending = vec![path.to_path_buf()];
+    let mut seen = Vec::new();
+    while let Some(file) = pending.pop() {
+        if seen.contains(&file) || seen.len() > 1000 {
+            continue;
+        }
+        match std::fs::metadata(&file) {
+            Ok(meta) if meta.is_file() => {}
+            // missing: MuJoCo's own message names it
+            Err(_) if file != path => continue,
+            Err(_) => return Err("model file not found".into()),
+            Ok(_) if file == path => return Err("is not a regular file".into()),
+            Ok(_) => {
+                return Err(format!(
+                    "includes {}, which is not a regular file",
+                    file.display()
+                ))
+            }
+        }
+        let text = std::fs::read(&file).map_err(|err| format!("{}: {err}", file.display()))?;
+        pending.extend(
+            included_files(&String::from_utf8_lossy(&text))
+                .into_iter()
+                .map(|name| root.join(name)),
+        );
+        seen.push(file);
+    }
+    Ok(())
 }
 
 /// Simulation state for one [`Model`] (`mjData`). `Send`, so each worker thread owns its own.

@@ -106,6 +106,11 @@ pub struct RunInfo {
     /// recorded): `--resume` on a finished folder extends it only with the same model.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub model_fnv1a: Option<String>,
+    /// FNV-1a of MuJoCo's binary model compiled from the model file and every file it
+    /// includes (`Model::binary`), hex (absent from folders written before it was recorded):
+    /// an edited included file is another model, too.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_compiled_fnv1a: Option<String>,
     /// A merged folder: the partial folders it came from.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub merged_from: Option<Vec<String>>,

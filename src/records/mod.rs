@@ -396,6 +396,145 @@ impl RunDescription {
     pub fn scenario_index(&self, name: &str) -> Option<usize> {
         self.scenarios.iter().position(|s| s.name == name)
     }
+
+    /// Checks records read from a results folder against this description (README, "Results
+    /// folder"): every row's method, seed and episode are the run's, its weight is the one
+    /// its scenario's schedule sets (training) or a weight at all (evaluations), no training
+    /// episode appears twice, and the training records (when `training` says the folder keeps
+    /// them) hold every episode of every method, scenario and seed. An error names the file and
+    /// the first row that does not fit.
+    pub fn check_records(
+        &self,
+        records: &RunRecords,
+        training: bool,
+    ) -> Result<(), RecordMismatch> {
+        let mismatch = |file: &'static str, row: usize, message: String| RecordMismatch {
+            file,
+            message: format!("row {row}: {message}"),
+        };
+        let rows = |file: &'static str, keys: &mut dyn Iterator<Item = (Method, u32, u32, f64)>| {
+            for (row, (method, seed, episode, weight)) in keys.enumerate() {
+                if !self.methods.contains(&method) {
+                    return Err(mismatch(
+                        file,
+                        row,
+                        format!("method {} is not in the manifest's methods", method.name()),
+                    ));
+                }
+                if seed >= self.seeds {
+                    return Err(mismatch(
+                        file,
+                        row,
+                        format!("seed {seed}, where the manifest has {} seed(s)", self.seeds),
+                    ));
+                }
+                if episode > self.episodes {
+                    return Err(mismatch(
+                        file,
+                        row,
+                        format!(
+                            "episode {episode}, where the manifest has {} episodes",
+                            self.episodes
+                        ),
+                    ));
+                }
+                if !(0.0..=1.0).contains(&weight) {
+                    return Err(mismatch(
+                        file,
+                        row,
+                        format!("weight {weight} is not in [0, 1]"),
+                    ));
+                }
+            }
+            Ok(())
+        };
+        let episode_keys = |r: &EpisodeRecord| (r.method, r.seed, r.episode, r.weight);
+        rows(
+            "episodes.parquet",
+            &mut records.episodes.iter().map(episode_keys),
+        )?;
+        rows(
+            "greedy.parquet",
+            &mut records.greedy.iter().map(episode_keys),
+        )?;
+        rows(
+            "front.parquet",
+            &mut records
+                .front
+                .iter()
+                .map(|r| (r.method, r.seed, r.episode, r.w_eval)),
+        )?;
+        if !training {
+            return Ok(());
+        }
+        let mut seen = std::collections::HashSet::new();
+        for (row, r) in records.episodes.iter().enumerate() {
+            if r.episode == self.episodes {
+                return Err(mismatch(
+                    "episodes.parquet",
+                    row,
+                    format!(
+                        "episode {}, where the manifest has {} episodes (0 to {})",
+                        r.episode,
+                        self.episodes,
+                        self.episodes - 1
+                    ),
+                ));
+            }
+            let scenario = &self.scenarios[r.scenario];
+            let scheduled = weight_at(&scenario.schedule, r.episode);
+            if r.weight.to_bits() != scheduled.to_bits() {
+                return Err(mismatch(
+                    "episodes.parquet",
+                    row,
+                    format!(
+                        "episode {} at weight {}, where scenario {}'s schedule sets {scheduled}",
+                        r.episode, r.weight, scenario.name
+                    ),
+                ));
+            }
+            if !seen.insert((r.method, r.scenario, r.seed, r.episode)) {
+                return Err(mismatch(
+                    "episodes.parquet",
+                    row,
+                    format!(
+                        "{} {} seed {} episode {} appears twice",
+                        r.method.name(),
+                        self.scenarios[r.scenario].name,
+                        r.seed,
+                        r.episode
+                    ),
+                ));
+            }
+        }
+        let expected = self.methods.len() as u64
+            * self.scenarios.len() as u64
+            * u64::from(self.seeds)
+            * u64::from(self.episodes);
+        if records.episodes.len() as u64 != expected {
+            return Err(RecordMismatch {
+                file: "episodes.parquet",
+                message: format!(
+                    "holds {} rows, where the manifest's {} method(s) x {} scenario(s) x {} seed(s) x {} episodes make {expected}",
+                    records.episodes.len(),
+                    self.methods.len(),
+                    self.scenarios.len(),
+                    self.seeds,
+                    self.episodes
+                ),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Records that contradict their run's description ([`RunDescription::check_records`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordMismatch {
+    /// The record file, in the results folder.
+    pub file: &'static str,
+    /// What does not fit, and where.
+    pub message: String,
 }
 
 /// Bounds of eq. (12)-(13) used by eq. (14), and the fuzzy power scale.

@@ -808,19 +808,21 @@ impl Figure for ErrorFigure<'_> {
     }
 }
 
-/// Writes the ladder's files into the folder `out` atomically (staged beside it). An existing
-/// `out` must be empty or an earlier `converge` folder; anything else is refused untouched.
-pub fn write_folder(
-    out: &std::path::Path,
-    ladder: &Ladder,
-    judgements: &[Judgement],
-) -> Result<()> {
+/// Checks that `converge` may write its folder `out` (before the ladder, so a bad `--out` costs
+/// nothing, and again when writing): it must not exist, or be empty, or be an earlier `converge`
+/// folder; a link or anything else is refused untouched.
+pub fn check_out(out: &std::path::Path) -> Result<()> {
     let refuse = |message: &str| crate::Error::Results {
         path: out.to_path_buf(),
         message: message.into(),
     };
-    if out.exists() {
-        if !out.is_dir() {
+    if let Ok(meta) = std::fs::symlink_metadata(out) {
+        if meta.file_type().is_symlink() {
+            return Err(refuse(
+                "is a symbolic link; snakegait leaves it alone (give the folder it points to)",
+            ));
+        }
+        if !meta.is_dir() {
             return Err(refuse(
                 "exists and is not a folder; snakegait leaves it alone",
             ));
@@ -835,12 +837,21 @@ pub fn write_folder(
             ));
         }
     }
-    let name = out
-        .file_name()
-        .ok_or_else(|| refuse("names no folder"))?
-        .to_string_lossy();
+    out.file_name().ok_or_else(|| refuse("names no folder"))?;
+    Ok(())
+}
+
+/// Writes the ladder's files into the folder `out` atomically (staged beside it), after
+/// [`check_out`].
+pub fn write_folder(
+    out: &std::path::Path,
+    ladder: &Ladder,
+    judgements: &[Judgement],
+) -> Result<()> {
+    check_out(out)?;
+    let name = out.file_name().unwrap_or_default().to_string_lossy();
     let staging = out.with_file_name(format!(".{name}.staging"));
-    super::files::write_folder(out, &staging, &files(ladder, judgements)?)
+    super::files::write_folder(out, &staging, &files(ladder, judgements)?, |_| Ok(()))
 }
 
 /// `Ok` when the model's own setting meets the criterion; otherwise the error naming each

@@ -68,8 +68,12 @@ pub(crate) fn foreign_entries(dir: &Path) -> Result<Vec<String>> {
     for entry in std::fs::read_dir(dir).map_err(|err| Error::io(dir, err))? {
         let entry = entry.map_err(|err| Error::io(dir, err))?;
         let name = entry.file_name().to_string_lossy().into_owned();
+        let kind = entry.file_type().map_err(|err| Error::io(dir, err))?;
         if !RESULTS_FILES.contains(&name.as_str()) {
             foreign.push(name);
+        } else if name != "figures" && !kind.is_file() {
+            // a folder or a link under a result's name holds the user's files, not ours
+            foreign.push(format!("{name} (not a regular file)"));
         } else if name == "figures" {
             let figures = entry.path();
             if figures.is_symlink() || !figures.is_dir() {
@@ -144,11 +148,21 @@ fn write_into(dir: &Path, files: &[OutputFile]) -> Result<()> {
 
 /// Writes `files` as the folder `dir` atomically: into `staging` (a fresh folder on the same file
 /// system), then renamed into place; an earlier folder `dir` is moved aside first and removed
-/// only once the new one is in place.
-pub(crate) fn write_folder(dir: &Path, staging: &Path, files: &[OutputFile]) -> Result<()> {
+/// only once the new one is in place. `still_ours` checks the earlier folder once the new one is
+/// staged, immediately before the swap: a folder that gained a file meanwhile is refused and left
+/// as it is, the new folder kept in `staging`.
+pub(crate) fn write_folder(
+    dir: &Path,
+    staging: &Path,
+    files: &[OutputFile],
+    still_ours: impl Fn(&Path) -> Result<()>,
+) -> Result<()> {
     let _ = std::fs::remove_dir_all(staging);
     std::fs::create_dir_all(staging).map_err(|err| Error::io(staging, err))?;
     write_into(staging, files)?;
+    if std::fs::symlink_metadata(dir).is_ok() {
+        still_ours(dir)?;
+    }
     let old = staging.with_file_name(format!(
         "{}.old",
         staging

@@ -189,6 +189,11 @@ pub fn derive_available(
         optimum: optimum.to_vec(),
         ..RunRecords::default()
     };
+    run.check_records(&records, false)
+        .map_err(|mismatch| Error::Results {
+            path: dir.join(mismatch.file),
+            message: mismatch.message,
+        })?;
     let mut files = optimum_tables(run, &manifest.report_settings, &records)?;
     files.extend(figures::yardstick_figure(
         run,
@@ -329,6 +334,11 @@ impl ResultsFolder {
             poses: read_poses(&dir.join("poses.parquet"), run)?,
             diagnostics: read_optional_diagnostics(&dir.join("diagnostics.parquet"), run)?,
         };
+        run.check_records(&records, true)
+            .map_err(|mismatch| Error::Results {
+                path: dir.join(mismatch.file),
+                message: mismatch.message,
+            })?;
         Ok(ResultsFolder { manifest, records })
     }
 }

@@ -610,6 +610,337 @@ fn a_results_folder_with_a_users_file_is_refused_and_kept() {
 }
 
 #[test]
+fn a_folder_under_a_results_name_and_a_dangling_out_link_are_refused_at_once() {
+    let dir = scratch("result-names");
+    let out = finished_run(&dir);
+    // a folder named like a record file holds the user's files, not ours
+    std::fs::remove_file(out.join("episodes.csv")).unwrap();
+    std::fs::create_dir(out.join("episodes.csv")).unwrap();
+    std::fs::write(out.join("episodes.csv").join("precious.txt"), "mine").unwrap();
+    let before = tree(&dir);
+    let config = config(&dir, 24);
+    let output = snakegait(&["run", &config, "--quiet", "--out", out.to_str().unwrap()]);
+    assert_one_line_error(&output, &["episodes.csv (not a regular file)"]);
+    assert_eq!(tree(&dir), before, "nothing was touched");
+    // --out a dangling link: refused before any simulation (it failed after the whole run)
+    let link = dir.join("dangling");
+    std::os::unix::fs::symlink(dir.join("nowhere"), &link).unwrap();
+    let output = snakegait(&["run", &config, "--quiet", "--out", link.to_str().unwrap()]);
+    assert_one_line_error(&output, &["dangling", "symbolic link"]);
+    assert!(!dir.join("nowhere").exists() && !dir.join(".dangling.partial").exists());
+}
+
+#[test]
+fn a_partial_folder_holding_a_users_file_is_refused_and_kept() {
+    let dir = scratch("foreign-partial");
+    let config = config(&dir, 24);
+    let out = dir.join("r");
+    let partial = dir.join(".r.partial");
+    for (planted, named) in [
+        ("notes.txt", "notes.txt"),
+        (
+            "tasks/FI-SORL_seed0_group0/precious.txt",
+            "tasks/FI-SORL_seed0_group0/precious.txt",
+        ),
+        ("final/analysis/plot.py", "final/analysis"),
+    ] {
+        let path = partial.join(planted);
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        std::fs::write(&path, "mine").unwrap();
+        // everything but the lock file (the tool's own name, taken before the check) is kept
+        let kept = || {
+            let mut files = tree(&dir);
+            files.retain(|(name, _)| name != ".r.partial/lock");
+            files
+        };
+        let before = kept();
+        let output = snakegait(&["run", &config, "--quiet", "--out", out.to_str().unwrap()]);
+        assert_one_line_error(&output, &[".r.partial", "did not write", named]);
+        assert_eq!(kept(), before, "{planted}: nothing was touched");
+        std::fs::remove_dir_all(&partial).unwrap();
+    }
+}
+
+#[test]
+fn files_a_user_adds_during_a_run_are_kept_and_the_new_results_wait_in_the_partial_folder() {
+    let dir = scratch("added-during");
+    let out = finished_run(&dir);
+    let config = config(&dir, 48);
+    let partial = dir.join(".r.partial");
+    let run = Command::new(env!("CARGO_BIN_EXE_snakegait"))
+        .args(["run", &config, "--quiet", "--out", out.to_str().unwrap()])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // the run has claimed its partial folder (and checked the results folder) before it
+    // computes anything: add a file now
+    let started = Instant::now();
+    while !partial.join("run.json").exists() {
+        assert!(
+            started.elapsed() < Duration::from_secs(60),
+            "the run never started"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::fs::create_dir(out.join("analysis")).unwrap();
+    std::fs::write(out.join("analysis").join("plot.py"), "mine").unwrap();
+    let before = tree(&out);
+    let output = run.wait_with_output().unwrap();
+    assert_one_line_error(
+        &output,
+        &[
+            "analysis",
+            "added during the run",
+            "new results are in",
+            ".r.partial/final",
+        ],
+    );
+    assert_eq!(tree(&out), before, "the folder is as the user left it");
+    let staged = partial.join("final");
+    assert!(staged.join("manifest.json").is_file() && staged.join("table4.csv").is_file());
+}
+
+#[test]
+fn a_shard_takes_only_a_folder_holding_its_own_run_json() {
+    let dir = scratch("shard-out");
+    let config = config(&dir, 24);
+    let out = dir.join("shard");
+    std::fs::create_dir(&out).unwrap();
+    std::fs::write(out.join("precious.txt"), "mine").unwrap();
+    let shard = |index: &str| {
+        snakegait(&[
+            "run",
+            &config,
+            "--quiet",
+            "--shard",
+            index,
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    // any file named run.json made it a shard folder, and the rest was deleted
+    std::fs::write(out.join("run.json"), "{}").unwrap();
+    let before = tree(&dir);
+    assert_one_line_error(
+        &shard("0/2"),
+        &["shard", "not a snakegait shard's partial folder"],
+    );
+    assert_eq!(tree(&dir), before);
+    // another shard's folder, or another run's
+    std::fs::remove_dir_all(&out).unwrap();
+    assert_success(&shard("1/2"));
+    let before = tree(&dir);
+    assert_one_line_error(&shard("0/2"), &["holds shard 1/2 of a run, not shard 0/2"]);
+    assert_eq!(tree(&dir), before);
+    let output = snakegait(&[
+        "run",
+        &config,
+        "--quiet",
+        "--shard",
+        "1/2",
+        "--set",
+        "tabular.alpha=0.2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_one_line_error(&output, &["another run", "config.tabular.alpha"]);
+    assert_eq!(tree(&dir), before);
+    // its own folder: taken again
+    assert_success(&shard("1/2"));
+}
+
+#[test]
+fn an_edited_include_is_another_model_and_a_pipe_include_is_refused_at_once() {
+    let dir = scratch("include");
+    let shipped = std::fs::read_to_string("models/snake8.xml").unwrap();
+    let size = r#"<size njmax="200" nconmax="100"/>"#;
+    assert!(shipped.contains(size), "the shipped model sets its sizes");
+    let model = dir.join("snake.xml");
+    std::fs::write(
+        &model,
+        shipped.replace(size, r#"<include file="size.xml"/>"#),
+    )
+    .unwrap();
+    let include = dir.join("size.xml");
+    std::fs::write(&include, format!("<mujoco>{size}</mujoco>")).unwrap();
+    let config = config(&dir, 24);
+    let out = dir.join("r");
+    let model_set = format!("model=\"{}\"", model.display());
+    let run = |extra: &[&str]| {
+        let mut args = vec!["run", &config, "--quiet", "--set", &model_set, "--out"];
+        args.push(out.to_str().unwrap());
+        args.extend_from_slice(extra);
+        snakegait(&args)
+    };
+    assert_success(&run(&[]));
+    // the model file is byte for byte the same; what it includes is not
+    std::fs::write(
+        &include,
+        format!("<mujoco>{}</mujoco>", size.replace("100", "90")),
+    )
+    .unwrap();
+    let before = tree(&dir);
+    assert_one_line_error(&run(&["--resume"]), &["model_compiled_fnv1a"]);
+    assert_one_line_error(
+        &snakegait(&["optimum", out.to_str().unwrap()]),
+        &["model_compiled_fnv1a", "includes changed"],
+    );
+    assert_eq!(tree(&dir), before, "refused, nothing written");
+    // an included FIFO blocked MuJoCo's parser (and `info` and `run` with it)
+    std::fs::remove_file(&include).unwrap();
+    mkfifo(&include);
+    let started = Instant::now();
+    let output = snakegait(&["info", "--model", model.to_str().unwrap()]);
+    assert_one_line_error(&output, &["snake.xml", "size.xml", "not a regular file"]);
+    assert!(started.elapsed() < Duration::from_secs(30));
+}
+
+#[test]
+fn records_that_contradict_the_manifest_are_refused_naming_file_and_row() {
+    use polars::prelude::{ChunkSet, IntoColumn, ParquetReader, ParquetWriter, SerReader};
+    let dir = scratch("contradicting");
+    let out = finished_run(&dir);
+    let read = |name: &str| {
+        ParquetReader::new(std::fs::File::open(out.join(name)).unwrap())
+            .finish()
+            .unwrap()
+    };
+    let write = |name: &str, frame: &mut polars::prelude::DataFrame| {
+        ParquetWriter::new(std::fs::File::create(out.join(name)).unwrap())
+            .finish(frame)
+            .unwrap();
+    };
+    let (episodes, greedy) = (read("episodes.parquet"), read("greedy.parquet"));
+    // no rows at all
+    write("episodes.parquet", &mut episodes.head(Some(0)));
+    assert_report_refused(&out, &["episodes.parquet", "holds 0 rows", "make 96"]);
+    // a row twice
+    let mut doubled = episodes
+        .head(Some(1))
+        .vstack(&episodes.head(Some(episodes.height() - 1)))
+        .unwrap();
+    write("episodes.parquet", &mut doubled);
+    assert_report_refused(&out, &["episodes.parquet", "row 1", "appears twice"]);
+    // a seed the run does not have
+    let seeds = episodes.column("seed").unwrap().i64().unwrap().clone();
+    let mut seeded = episodes.clone();
+    seeded
+        .with_column(seeds.scatter_single([5], Some(999)).unwrap().into_column())
+        .unwrap();
+    write("episodes.parquet", &mut seeded);
+    assert_report_refused(
+        &out,
+        &["episodes.parquet", "row 5", "seed 999", "2 seed(s)"],
+    );
+    write("episodes.parquet", &mut episodes.clone());
+    // an evaluation at a weight no run can have
+    let weights = greedy.column("weight").unwrap().f64().unwrap().clone();
+    let mut heavy = greedy.clone();
+    heavy
+        .with_column(
+            weights
+                .scatter_single([2], Some(5.0))
+                .unwrap()
+                .into_column(),
+        )
+        .unwrap();
+    write("greedy.parquet", &mut heavy);
+    assert_report_refused(
+        &out,
+        &["greedy.parquet", "row 2", "weight 5 is not in [0, 1]"],
+    );
+    write("greedy.parquet", &mut greedy.clone());
+    // a manifest claiming many more episodes than the records hold
+    let path = out.join("manifest.json");
+    let manifest = std::fs::read_to_string(&path).unwrap();
+    let claimed = manifest.replace("\"episodes\": 24", "\"episodes\": 1000000");
+    assert_ne!(claimed, manifest);
+    std::fs::write(&path, claimed).unwrap();
+    assert_report_refused(&out, &["episodes.parquet", "make 4000000"]);
+    std::fs::write(&path, manifest).unwrap();
+    assert_success(&snakegait(&["report", out.to_str().unwrap()]));
+}
+
+#[test]
+fn merge_waits_for_no_run_of_its_inputs() {
+    let dir = scratch("merge-lock");
+    let out = finished_run(&dir);
+    let partial = dir.join(".r.partial");
+    std::fs::create_dir(&partial).unwrap();
+    let lock = std::fs::File::create(partial.join("lock")).unwrap();
+    lock.try_lock().unwrap();
+    std::fs::write(partial.join("lock"), "4343\n").unwrap();
+    let merged = dir.join("merged");
+    let before = tree(&dir);
+    let output = snakegait(&["merge", merged.to_str().unwrap(), out.to_str().unwrap()]);
+    assert_one_line_error(&output, &[".r.partial", "PID 4343", "is writing here"]);
+    assert_eq!(tree(&dir), before, "a refused merge writes nothing");
+    drop(lock);
+    assert_success(&snakegait(&[
+        "merge",
+        merged.to_str().unwrap(),
+        out.to_str().unwrap(),
+    ]));
+    assert!(!dir.join(".merged.partial").exists());
+}
+
+/// A `report` looping beside runs of the same folder: with the lock, every table it leaves was
+/// derived from the records beside it (before: 11 of 20 runs left tables of the previous
+/// records, and 1 in 38 lost the old results).
+#[test]
+fn report_racing_runs_always_leaves_tables_that_match_their_records() {
+    let dir = scratch("race");
+    let out = finished_run(&dir);
+    let config = config(&dir, 24);
+    for attempt in 0..4 {
+        let seed = format!("experiment_seed={}", attempt + 10);
+        let mut run = Command::new(env!("CARGO_BIN_EXE_snakegait"))
+            .args([
+                "run",
+                &config,
+                "--quiet",
+                "--set",
+                &seed,
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let started = Instant::now();
+        let mut reports = 0;
+        while run.try_wait().unwrap().is_none() {
+            assert!(
+                started.elapsed() < Duration::from_secs(120),
+                "the run never ended"
+            );
+            let output = snakegait(&["report", out.to_str().unwrap()]);
+            let stderr = String::from_utf8_lossy(&output.stderr);
+            assert!(
+                output.status.success() || stderr.contains("is writing here"),
+                "attempt {attempt}: {stderr}"
+            );
+            reports += 1;
+        }
+        assert!(run.wait().unwrap().success(), "attempt {attempt}");
+        assert!(reports > 0);
+        // the tables beside the records are the ones the records give
+        let copy = dir.join("copy");
+        let _ = std::fs::remove_dir_all(&copy);
+        assert!(Command::new("cp")
+            .arg("-r")
+            .arg(&out)
+            .arg(&copy)
+            .status()
+            .unwrap()
+            .success());
+        assert_success(&snakegait(&["report", copy.to_str().unwrap()]));
+        assert_eq!(tree(&copy), tree(&out), "attempt {attempt}");
+        std::fs::remove_dir_all(&copy).unwrap();
+    }
+}
+
+#[test]
 fn a_start_that_fails_after_taking_the_folder_leaves_nothing_behind() {
     let dir = scratch("late-failure");
     // A model the config accepts but the snake cannot use: preparation fails after the lock.
