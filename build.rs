@@ -26,14 +26,23 @@ fn embed_git_commit() {
     if let Some(commit) = git(&["rev-parse", "HEAD"]) {
         println!("cargo:rustc-env=SNAKEGAIT_GIT_COMMIT={commit}");
     }
+    // Only files that exist are watched: cargo reruns a build script that watches a missing
+    // file on every build, which recompiled the whole crate on each no-op build in a repository
+    // without `packed-refs` (a branch packed later drops its loose file, and its next build
+    // watches `packed-refs` instead).
+    let watch = |path: String| {
+        if Path::new(&path).exists() {
+            println!("cargo:rerun-if-changed={path}");
+        }
+    };
     for file in ["HEAD", "packed-refs"] {
         if let Some(path) = git(&["rev-parse", "--git-path", file]) {
-            println!("cargo:rerun-if-changed={path}");
+            watch(path);
         }
     }
     if let Some(branch) = git(&["symbolic-ref", "-q", "HEAD"]) {
         if let Some(path) = git(&["rev-parse", "--git-path", &branch]) {
-            println!("cargo:rerun-if-changed={path}");
+            watch(path);
         }
     }
 }

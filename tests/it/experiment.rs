@@ -430,25 +430,38 @@ fn results_folder_has_the_documented_schema() {
     assert_eq!(leftovers, vec![std::ffi::OsString::from("smoke")]);
 }
 
+/// The rows of `frame` whose method is one of `methods`.
+fn of_methods(frame: DataFrame, methods: &[&str]) -> DataFrame {
+    let column = frame.column("method").unwrap().str().unwrap().clone();
+    let mask: BooleanChunked = column
+        .iter()
+        .map(|m| m.is_some_and(|m| methods.contains(&m)))
+        .collect();
+    frame.filter(&mask).unwrap()
+}
+
+/// A task depends on nothing but its own inputs (README, "Long runs"), so a run of three methods
+/// is compared with those methods' records in the shared run of all eight.
+const THREE: [&str; 3] = ["FI-MORL", "DQN", "PPO"];
+const THREE_SET: &str = r#"methods=["FI-MORL", "DQN", "PPO"]"#;
+
 #[test]
 fn greedy_evaluations_leave_training_untouched() {
-    let dir = scratch("greedy");
-    let (with, without) = (dir.join("with"), dir.join("without"));
-    let methods = r#"methods=["FI-MORL", "DQN", "PPO"]"#;
-    run_smoke(&with, &["--set", methods, "--set", "report.greedy_every=3"]);
+    let with = shared_smoke();
+    let without = scratch("greedy").join("without");
     run_smoke(
         &without,
-        &["--set", methods, "--set", "report.greedy_every=0"],
+        &["--set", THREE_SET, "--set", "report.greedy_every=0"],
     );
     let (a, b) = (
-        read_parquet(&with.join("episodes.parquet")),
+        of_methods(read_parquet(&with.join("episodes.parquet")), &THREE),
         read_parquet(&without.join("episodes.parquet")),
     );
-    assert!(a.equals_missing(&b));
-    // after episodes 2, 5, ..., 38 and the last one, 39
+    assert!(a.height() > 0 && a.equals_missing(&b));
+    // after episodes 9, 19, 29 and the last one, 39
     assert_eq!(
-        read_parquet(&with.join("greedy.parquet")).height(),
-        3 * 2 * 2 * 14
+        of_methods(read_parquet(&with.join("greedy.parquet")), &THREE).height(),
+        3 * 2 * 2 * 4
     );
     assert_eq!(read_parquet(&without.join("greedy.parquet")).height(), 0);
     let table4 = read_parquet(&without.join("table4.parquet"));
@@ -592,24 +605,23 @@ fn rows(frame: &DataFrame, keys: &[&str], floats: &[&str]) -> Vec<(Vec<String>, 
 
 #[test]
 fn the_front_is_read_off_the_greedy_policies_without_touching_training() {
-    let dir = scratch("front");
-    let (with, without) = (dir.join("with"), dir.join("without"));
-    let methods = r#"methods=["FI-MORL", "FI-SORL", "DQN"]"#;
-    run_smoke(&with, &["--set", methods]);
+    let with = shared_smoke();
+    let without = scratch("front").join("without");
     run_smoke(
         &without,
-        &["--set", methods, "--set", "report.front_weights=[]"],
+        &["--set", THREE_SET, "--set", "report.front_weights=[]"],
     );
     for table in ["episodes.parquet", "greedy.parquet"] {
         assert!(
-            read_parquet(&with.join(table)).equals_missing(&read_parquet(&without.join(table))),
+            of_methods(read_parquet(&with.join(table)), &THREE)
+                .equals_missing(&read_parquet(&without.join(table))),
             "{table} depends on the front"
         );
     }
     assert_eq!(read_parquet(&without.join("front.parquet")).height(), 0);
     let objectives = ["power_w", "velocity_mps", "f_p", "f_v", "return_u"];
     let front = rows(
-        &read_parquet(&with.join("front.parquet")),
+        &of_methods(read_parquet(&with.join("front.parquet")), &THREE),
         &["method", "scenario", "seed", "episode"],
         &[
             "w_trained",
@@ -622,7 +634,7 @@ fn the_front_is_read_off_the_greedy_policies_without_touching_training() {
         ],
     );
     let greedy = rows(
-        &read_parquet(&with.join("greedy.parquet")),
+        &of_methods(read_parquet(&with.join("greedy.parquet")), &THREE),
         &["method", "scenario", "seed", "episode"],
         &objectives,
     );

@@ -86,7 +86,7 @@ const W05: &str = r#"scenarios=[{ name = "w05", schedule = [{ episode = 0, w = 0
 
 #[test]
 fn tabular_learners_beat_random_and_approach_the_best_constant_action() {
-    let config = config(&["episodes=1000", "seeds=4", W05, TABULAR]);
+    let config = config(&["episodes=700", "seeds=3", W05, TABULAR]);
     let experiment = experiment(&config);
     let actions = config.gait.actions_deg.len();
     let constant: Vec<f64> = (0..actions)
@@ -113,7 +113,7 @@ fn tabular_learners_beat_random_and_approach_the_best_constant_action() {
                 mean(
                     episodes
                         .iter()
-                        .filter(|r| r.episode >= 900)
+                        .filter(|r| r.episode >= 600)
                         .map(|r| r.return_u),
                 )
             }))

@@ -3,7 +3,8 @@
 
 use crate::common::{scratch, snakegait, snapshot};
 use polars::prelude::*;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 fn run(args: &[&str]) -> String {
     let output = snakegait(args);
@@ -48,14 +49,30 @@ fn smoke_with(dir: &Path, subcommand: bool) {
     run(&args);
 }
 
-fn smoke(dir: &Path) {
-    smoke_with(dir, true);
+/// The reduced smoke run through `run`, made once for every test of this file (a run is the most
+/// expensive thing they do); a test that changes files works on a copy.
+fn shared_smoke() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = scratch("report-shared").join("smoke");
+        smoke_with(&dir, true);
+        dir
+    })
+}
+
+/// A copy of the shared smoke run at `dir`.
+fn copy_of_smoke(dir: &Path) -> PathBuf {
+    for (file, bytes) in snapshot(shared_smoke()) {
+        let path = dir.join(file);
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        std::fs::write(path, bytes).unwrap();
+    }
+    dir.to_path_buf()
 }
 
 #[test]
 fn report_rewrites_every_table_byte_for_byte() {
-    let dir = scratch("report-same").join("r");
-    smoke(&dir);
+    let dir = copy_of_smoke(&scratch("report-same").join("r"));
     let written = snapshot(&dir);
     for derived in [
         "table4.parquet",
@@ -82,11 +99,9 @@ fn report_rewrites_every_table_byte_for_byte() {
 
 #[test]
 fn the_bare_form_and_run_give_the_same_results() {
-    let dir = scratch("report-run");
-    let (bare, sub) = (dir.join("bare"), dir.join("sub"));
+    let bare = scratch("report-run").join("bare");
     smoke_with(&bare, false);
-    smoke_with(&sub, true);
-    let (a, b) = (snapshot(&bare), snapshot(&sub));
+    let (a, b) = (snapshot(&bare), snapshot(shared_smoke()));
     for (name, bytes) in &a {
         // the manifest (and the page that summarises it) records wall time and the command
         if name != "manifest.json" && name != "report.html" {
@@ -98,18 +113,7 @@ fn the_bare_form_and_run_give_the_same_results() {
 #[test]
 fn a_folder_it_cannot_read_is_refused_and_left_unchanged() {
     let root = scratch("report-bad");
-    let good = root.join("good");
-    smoke(&good);
-    let copy = |name: &str| {
-        let dir = root.join(name);
-        std::fs::create_dir_all(&dir).unwrap();
-        for (file, bytes) in snapshot(&good) {
-            let path = dir.join(file);
-            std::fs::create_dir_all(path.parent().unwrap()).unwrap();
-            std::fs::write(path, bytes).unwrap();
-        }
-        dir
-    };
+    let copy = |name: &str| copy_of_smoke(&root.join(name));
 
     let plain = root.join("plain");
     std::fs::create_dir_all(&plain).unwrap();
