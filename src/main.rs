@@ -237,10 +237,25 @@ fn main() -> ExitCode {
             ExitCode::from(CLOSED_PIPE_STATUS)
         }
         Err(err) => {
-            eprintln!("error: {err}");
+            eprintln!("error: {}", escaped(&err.to_string()));
             ExitCode::FAILURE
         }
     }
+}
+
+/// `message` with its control characters escaped (`\n`, `\t`, `\u{1b}`), so that an error naming
+/// a path with a newline in it is still one line.
+fn escaped(message: &str) -> String {
+    message
+        .chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
 }
 
 fn run(command: Command) -> Result<()> {

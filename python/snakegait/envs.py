@@ -25,14 +25,28 @@ from gymnasium.vector.utils import batch_space
 
 from snakegait import _snakegait
 
-OBSERVATION_LEN = 24
-ACTIONS = 5
+# Asked of the Rust core, not repeated here: the number of actions comes from each
+# environment's config (``gait.actions_deg``).
+OBSERVATION_LEN = _snakegait.OBSERVATION_LEN
+REWARD_DIM = _snakegait.REWARD_DIM
 MAX_START = _snakegait.MAX_START
 
 
 def default_model() -> str:
     """The package's copy of the repository's ``models/snake8.xml``."""
     return str(resources.files("snakegait") / "models" / "snake8.xml")
+
+
+def _check_finite(value: Any, key: str) -> None:
+    """Refuses a NaN or infinite number anywhere in a setting, naming its key (JSON has none)."""
+    if isinstance(value, float) and not np.isfinite(value):
+        raise ValueError(f"{key} = {value!r}: must be a finite number")
+    if isinstance(value, dict):
+        for inner, item in value.items():
+            _check_finite(item, f"{key}.{inner}")
+    elif isinstance(value, (list, tuple)):
+        for index, item in enumerate(value):
+            _check_finite(item, f"{key}[{index}]")
 
 
 def _settings_json(config: str | os.PathLike | None, settings: dict[str, Any]) -> str:
@@ -42,6 +56,7 @@ def _settings_json(config: str | os.PathLike | None, settings: dict[str, Any]) -
     for key, value in settings.items():
         if isinstance(value, os.PathLike):
             settings[key] = os.fspath(value)
+        _check_finite(settings[key], key)
     return json.dumps(settings)
 
 
@@ -89,8 +104,8 @@ OBSERVATION_SPACE = gym.spaces.Box(-np.inf, np.inf, (OBSERVATION_LEN,), np.float
 class SnakeGaitEnv(gym.Env, EzPickle):
     """The snake gait task with the scalar reward U = w f_p + (1 - w) f_v (eq. 15).
 
-    Actions: ``Discrete(5)``, the gait frequencies of ``gait.actions_deg``. Observation: the 24
-    scaled joint values (per joint: slot-mean torque, slot-mean angular velocity, angle).
+    Actions: ``Discrete(n)``, the ``n`` gait frequencies of ``gait.actions_deg`` (5 by default).
+    Observation: the 24 scaled joint values (per joint: slot-mean torque, slot-mean angular velocity, angle).
     ``reset(options={"w": w})`` changes the weight, ``options={"start": k}`` the start of the
     ensemble (0: the paper's start at rest; k: lifted by k x 0.1 um). ``start="random"`` draws
     each episode's start from the seeded ``np_random`` (``episode_start`` tells which).
@@ -153,10 +168,12 @@ class SnakeGaitEnv(gym.Env, EzPickle):
 class MOSnakeGaitEnv(SnakeGaitEnv):
     """The same task with MO-Gymnasium's vector reward ``[f_p, f_v]`` (eq. 14), each in [0, 1].
 
-    ``reward_space`` is ``Box(0, 1, (2,), float32)``; ``w`` only sets ``info["reward_u"]``.
+    ``reward_space`` is ``Box(0, 1, (2,), float32)`` and ``reward_dim`` 2, as MO-Gymnasium's
+    environments have them; ``w`` only sets ``info["reward_u"]``.
     """
 
-    reward_space = gym.spaces.Box(0.0, 1.0, (2,), np.float32)
+    reward_dim = REWARD_DIM
+    reward_space = gym.spaces.Box(0.0, 1.0, (REWARD_DIM,), np.float32)
 
     def _reward(self, reward_u: float, info: dict):
         return np.array([info["f_p"], info["f_v"]], dtype=np.float32)
@@ -187,7 +204,7 @@ class SnakeGaitVectorEnv(VectorEnv):
             _settings_json(config, settings), _config_path(config), float(w), self.num_envs
         )
         self.single_observation_space = OBSERVATION_SPACE
-        self.single_action_space = gym.spaces.Discrete(ACTIONS)
+        self.single_action_space = gym.spaces.Discrete(self.core.actions)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._rngs = [np.random.default_rng() for _ in range(self.num_envs)]

@@ -137,6 +137,22 @@ def test_the_vector_environment_reports_its_spaces_and_autoreset_mode():
     assert vector.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
 
 
+def test_a_three_action_config_gives_three_actions_in_the_single_and_the_vector_environment():
+    three = {"gait": {"actions_deg": [10.0, 18.0, 31.0]}, **SHORT}
+    env = SnakeGaitEnv(**three)
+    assert env.action_space == gym.spaces.Discrete(3)
+    vector = snakegait.SnakeGaitVectorEnv(num_envs=2, **three)
+    assert vector.single_action_space == gym.spaces.Discrete(3)
+    assert vector.action_space == gym.spaces.MultiDiscrete([3, 3])
+    vector.reset(seed=0)
+    vector.step(np.array([2, 0]))
+    with pytest.raises(ValueError, match="must be in 0\\.\\.3"):
+        vector.step(np.array([3, 0]))
+    vector.close()
+    assert MOSnakeGaitEnv(**SHORT).reward_dim == 2
+    assert snakegait.envs.OBSERVATION_LEN == env.observation_space.shape[0] == 24
+
+
 def test_a_pickled_environment_replays_the_same_episode():
     env = SnakeGaitEnv(w=0.7, start=3, env={"max_slots": 6}, calibration={"slots": 10})
     copy = pickle.loads(pickle.dumps(env))
@@ -169,6 +185,8 @@ def test_environments_run_in_subprocesses():
         (lambda: SnakeGaitEnv(start=-1), "start = -1"),
         (lambda: SnakeGaitEnv(config="no/such/config.toml"), "no/such/config.toml"),
         (lambda: SnakeGaitEnv(env=[]), "env: expected a table"),
+        (lambda: SnakeGaitEnv(env={"goal_distance_m": float("nan")}), "env.goal_distance_m = nan: must be a finite number"),
+        (lambda: SnakeGaitEnv(gait={"actions_deg": [10.0, float("inf")]}), "gait.actions_deg[1] = inf: must be a finite number"),
         (lambda: snakegait.SnakeGaitVectorEnv(num_envs=2**40, **SHORT), "num_envs: 1099511627776 (must be in 1..=1024)"),
     ],
 )
@@ -222,3 +240,31 @@ def test_a_config_file_is_the_base_that_keywords_override():
     env = SnakeGaitEnv(config="experiments/smoke.toml", env={"max_slots": 4})
     steps = play(env, [2] * 10)
     assert len(steps) == 4 and steps[-1][3], "truncated at the overridden slot cap"
+
+
+def test_the_type_stubs_declare_what_the_extension_has():
+    import ast
+    import inspect
+    from importlib import resources
+
+    from snakegait import _snakegait
+
+    stub = ast.parse((resources.files("snakegait") / "_snakegait.pyi").read_text())
+    declared = 0
+    for node in stub.body:
+        if isinstance(node, ast.ClassDef):
+            cls = getattr(_snakegait, node.name)
+            assert inspect.isclass(cls), node.name
+            for member in node.body:
+                name = member.name if isinstance(member, ast.FunctionDef) else getattr(member.target, "id", None)
+                if name and name != "__init__":
+                    assert hasattr(cls, name), f"{node.name}.{name}"
+                    declared += 1
+        elif isinstance(node, ast.FunctionDef):
+            assert callable(getattr(_snakegait, node.name)), node.name
+            declared += 1
+        elif isinstance(node, ast.AnnAssign) and node.target.id != "Info":
+            assert isinstance(getattr(_snakegait, node.target.id), int), node.target.id
+            declared += 1
+    assert declared >= 15
+    assert (resources.files("snakegait") / "py.typed").is_file()

@@ -33,6 +33,9 @@ use std::sync::Arc;
 /// velocity and angle at the slot's end.
 pub const OBSERVATION_LEN: usize = 3 * N_JOINTS;
 
+/// Objectives of the vector reward: eq. (14)'s `f_p` (power) and `f_v` (velocity).
+pub const REWARD_DIM: usize = 2;
+
 /// Angular velocity that maps to 1.0 in the observation, rad/s (the fastest action's target speed,
 /// `30 deg x 31 deg / 50 ms`, is about 5.7 rad/s).
 pub(crate) const OBS_ANGVEL_SCALE: f64 = 10.0;

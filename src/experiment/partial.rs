@@ -437,13 +437,22 @@ impl Partial {
             std::fs::create_dir_all(dir).map_err(io(dir))?;
             refuse_non(dir, "folder")?;
             refuse_non(&lock, "file")?;
-            let mut file = std::fs::OpenOptions::new()
+            let opened = std::fs::OpenOptions::new()
                 .read(true)
                 .write(true)
                 .create(true)
                 .truncate(false)
-                .open(&lock)
-                .map_err(io(&lock))?;
+                .open(&lock);
+            let mut file = match opened {
+                // the folder was removed (renamed away) since we made it: start again
+                Err(err)
+                    if err.kind() == std::io::ErrorKind::NotFound
+                        && started.elapsed() < READER_WAIT =>
+                {
+                    continue;
+                }
+                other => other.map_err(io(&lock))?,
+            };
             match file.try_lock() {
                 Ok(()) => {}
                 Err(std::fs::TryLockError::WouldBlock) => match holder_of(&lock) {
@@ -722,10 +731,15 @@ impl Partial {
         self.dir.join(STAGING)
     }
 
-    /// Removes the folder (the results are in place).
+    /// Removes the folder (the results are in place). It is renamed away first, under the
+    /// lock, so that a reader arriving meanwhile makes a fresh folder for its own lock rather
+    /// than a lock file inside the one being removed.
     pub(crate) fn remove(self) -> Result<()> {
         let dir = self.dir.clone();
-        std::fs::remove_dir_all(&dir).map_err(io(&dir))
+        let name = dir.file_name().unwrap_or_default().to_string_lossy();
+        let doomed = dir.with_file_name(format!("{name}.removed-{:016x}", rand::random::<u64>()));
+        std::fs::rename(&dir, &doomed).map_err(io(&dir))?;
+        std::fs::remove_dir_all(&doomed).map_err(io(&doomed))
     }
 }
 

@@ -290,6 +290,13 @@ impl VectorEnv {
         })
     }
 
+    /// Number of actions (every environment's: they share one config).
+    #[getter]
+    fn actions(&mut self) -> usize {
+        let envs = self.envs.get_mut().unwrap_or_else(|p| p.into_inner());
+        envs.first().map_or(0, LearningEnv::actions)
+    }
+
     /// Resets every environment, environment `i` to start `starts[i]`.
     fn reset(&mut self, py: Python<'_>, starts: Vec<u32>) -> PyResult<Vec<Vec<f64>>> {
         let envs = self.envs.get_mut().unwrap_or_else(|p| p.into_inner());
@@ -420,6 +427,10 @@ mod extension {
     #[pymodule_init]
     fn init(module: &Bound<'_, PyModule>) -> PyResult<()> {
         // The largest start index `reset` takes (a lift of 1 mm).
-        module.add("MAX_START", super::MAX_START)
+        module.add("MAX_START", super::MAX_START)?;
+        // The observation's length: the Python spaces ask, rather than repeat it.
+        module.add("OBSERVATION_LEN", crate::env::OBSERVATION_LEN)?;
+        // Objectives of the vector reward (f_p, f_v; eq. 14).
+        module.add("REWARD_DIM", crate::env::REWARD_DIM)
     }
 }

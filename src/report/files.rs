@@ -61,6 +61,27 @@ const RESULTS_FILES: [&str; 26] = [
     "figures",
 ];
 
+/// Whether `name` is a temporary file [`super::write_atomically`] makes beside a results file
+/// (`.<result name>.tmp-<16 hex digits>`).
+///
+/// ```
+/// use snakegait::report::files::is_own_temporary;
+/// assert!(is_own_temporary(".table4.csv.tmp-00ff00ff00ff00ff"));
+/// assert!(!is_own_temporary(".notes.txt.tmp-00ff00ff00ff00ff"));
+/// assert!(!is_own_temporary(".table4.csv.tmp-mine"));
+/// ```
+#[must_use]
+pub fn is_own_temporary(name: &str) -> bool {
+    temporary_stem(name).is_some_and(|stem| RESULTS_FILES.contains(&stem))
+}
+
+/// The file a temporary name of [`super::write_atomically`] stands for: `STEM` of
+/// `.STEM.tmp-<16 hex digits>`.
+fn temporary_stem(name: &str) -> Option<&str> {
+    let (stem, suffix) = name.strip_prefix('.')?.rsplit_once(".tmp-")?;
+    (suffix.len() == 16 && suffix.chars().all(|c| c.is_ascii_hexdigit())).then_some(stem)
+}
+
 /// The entries of results folder `dir` that snakegait did not write, relative to `dir` (empty
 /// when there are none): replacing the folder would delete them.
 pub(crate) fn foreign_entries(dir: &Path) -> Result<Vec<String>> {
@@ -69,6 +90,10 @@ pub(crate) fn foreign_entries(dir: &Path) -> Result<Vec<String>> {
         let entry = entry.map_err(|err| Error::io(dir, err))?;
         let name = entry.file_name().to_string_lossy().into_owned();
         let kind = entry.file_type().map_err(|err| Error::io(dir, err))?;
+        if is_own_temporary(&name) && kind.is_file() {
+            // a `report` writing beside a starting run, or one that was killed mid-write
+            continue;
+        }
         if !RESULTS_FILES.contains(&name.as_str()) {
             foreign.push(name);
         } else if name != "figures" && !kind.is_file() {
@@ -83,7 +108,8 @@ pub(crate) fn foreign_entries(dir: &Path) -> Result<Vec<String>> {
             for figure in std::fs::read_dir(&figures).map_err(|err| Error::io(&figures, err))? {
                 let figure = figure.map_err(|err| Error::io(&figures, err))?;
                 let file = figure.file_name().to_string_lossy().into_owned();
-                let drawn = (file.ends_with(".svg") || file.ends_with(".png"))
+                let figure_file = |name: &str| name.ends_with(".svg") || name.ends_with(".png");
+                let drawn = (figure_file(&file) || temporary_stem(&file).is_some_and(figure_file))
                     && figure.file_type().is_ok_and(|t| t.is_file());
                 if !drawn {
                     foreign.push(format!("figures/{file}"));

@@ -518,6 +518,10 @@ fn the_minor_inputs_get_one_line_naming_the_key() {
     let dir = scratch("minor");
     let config = config(&dir, 24);
     let out = dir.join("r");
+    // a path with a newline in it: escaped, so the error stays one line
+    let odd = dir.join("two\nlines.xml");
+    let output = snakegait(&["info", "--model", odd.to_str().unwrap()]);
+    assert_one_line_error(&output, &["two\\nlines.xml", "model file not found"]);
     let fifo = dir.join("model.fifo");
     mkfifo(&fifo);
     let fifo_model = format!("model=\"{}\"", fifo.display());
@@ -922,7 +926,12 @@ fn report_racing_runs_always_leaves_tables_that_match_their_records() {
             );
             reports += 1;
         }
-        assert!(run.wait().unwrap().success(), "attempt {attempt}");
+        let finished = run.wait_with_output().unwrap();
+        assert!(
+            finished.status.success(),
+            "attempt {attempt}: {}",
+            String::from_utf8_lossy(&finished.stderr)
+        );
         assert!(reports > 0);
         // the tables beside the records are the ones the records give
         let copy = dir.join("copy");
