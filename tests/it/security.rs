@@ -250,6 +250,63 @@ fn links_planted_in_tool_owned_names_are_refused_and_never_followed() {
     );
 }
 
+/// Every name the tool owns in a partial folder and a results folder, planted as a link to a
+/// victim before a run: the run refuses, naming it, and writes nothing through it.
+#[test]
+fn a_link_at_any_tool_owned_name_is_refused_and_never_written_through() {
+    let dir = scratch("planted-everywhere");
+    let config = config(&dir, 24);
+    let (victim_folder, victim_file) = victims(&dir);
+    let victims_before = (tree(&victim_folder), std::fs::read(&victim_file).unwrap());
+    let out = finished_run(&dir);
+    let partial = dir.join(".r.partial");
+    let run = |extra: &[&str]| {
+        let mut args = vec!["run", &config, "--quiet", "--out", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        snakegait(&args)
+    };
+    let partial_names = [
+        "run.json",
+        "tasks",
+        "final",
+        "final.old",
+        "oracle.parquet",
+        "optimum.parquet",
+        "optimum_poses.parquet",
+        "info.json",
+    ];
+    for name in partial_names {
+        std::fs::create_dir_all(&partial).unwrap();
+        let folder = matches!(name, "tasks" | "final" | "final.old");
+        let target = if folder { &victim_folder } else { &victim_file };
+        std::os::unix::fs::symlink(target, partial.join(name)).unwrap();
+        assert_one_line_error(&run(&[]), &[".r.partial", name]);
+        std::fs::remove_dir_all(&partial).unwrap();
+    }
+    for name in [
+        "table4.csv",
+        "episodes.parquet",
+        "manifest.json",
+        "figures/front.svg",
+    ] {
+        let path = out.join(name);
+        let kept = path.with_extension("kept");
+        std::fs::rename(&path, &kept).unwrap();
+        std::os::unix::fs::symlink(&victim_file, &path).unwrap();
+        let output = run(&[]);
+        assert!(!output.status.success(), "{name}: accepted");
+        assert!(!String::from_utf8_lossy(&output.stderr).contains("panicked"));
+        std::fs::remove_file(&path).unwrap();
+        std::fs::rename(&kept, &path).unwrap();
+    }
+    assert_eq!(
+        (tree(&victim_folder), std::fs::read(&victim_file).unwrap()),
+        victims_before,
+        "a victim changed"
+    );
+    assert_success(&run(&[]));
+}
+
 #[test]
 fn rollout_refuses_to_replace_a_pipe_or_a_link() {
     let dir = scratch("rollout-out");
