@@ -461,18 +461,18 @@ impl Partial {
                         continue;
                     }
                     found => {
-                        let pid =
-                            found.map_or_else(|| "unknown".to_string(), |(pid, _)| pid.to_string());
-                        let what = match found {
-                            Some((_, Holder::Reader)) => "a snakegait report or merge (PID {pid}) has been reading here for a minute",
-                            _ => "another snakegait run (PID {pid}) is writing here",
+                        let holder = match found {
+                            Some((pid, Holder::Reader)) => format!(
+                                "a snakegait report or merge (PID {pid}) has been reading here for a minute"
+                            ),
+                            Some((pid, Holder::Run)) => {
+                                format!("another snakegait run (PID {pid}) is writing here")
+                            }
+                            None => "another snakegait run (PID unknown) is writing here".into(),
                         };
                         return Err(Error::Results {
                             path: dir.to_path_buf(),
-                            message: format!(
-                                "{}; wait for it or stop it",
-                                what.replace("{pid}", &pid)
-                            ),
+                            message: format!("{holder}; wait for it or stop it"),
                         });
                     }
                 },
