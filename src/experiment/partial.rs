@@ -125,11 +125,6 @@ const INFO: &str = "info.json";
 const STAGING: &str = "final";
 const STAGING_OLD: &str = "final.old";
 
-/// A temporary name the tool makes beside `name` (unpredictable, created exclusively).
-fn is_temporary(name: &str) -> bool {
-    name.starts_with('.') && name.contains(".tmp-")
-}
-
 /// The entries of partial folder `dir` that snakegait did not write, relative to `dir`: a run
 /// starting over removes the folder's contents, so a folder holding any is refused and kept.
 fn foreign_in_partial(dir: &Path) -> Result<Vec<String>> {
@@ -146,7 +141,7 @@ fn foreign_in_partial(dir: &Path) -> Result<Vec<String>> {
     for (name, kind) in entries(dir)? {
         let path = dir.join(&name);
         let file = [LOCK, IDENTITY, ORACLE, OPTIMUM, OPTIMUM_POSES, INFO].contains(&name.as_str())
-            || is_temporary(&name);
+            || crate::report::files::temporary_stem(&name).is_some();
         if file && kind.is_file() {
             continue;
         }
@@ -553,14 +548,11 @@ impl Partial {
             _ => {
                 let foreign = foreign_in_partial(&self.dir)?;
                 if !foreign.is_empty() {
-                    let shown: Vec<&str> = foreign.iter().take(5).map(String::as_str).collect();
                     return Err(Error::Results {
                         path: self.dir.clone(),
                         message: format!(
-                            "holds {} file(s) snakegait did not write ({}{}), which starting the run over would delete; it is left as it is: move them or choose another --out",
-                            foreign.len(),
-                            shown.join(", "),
-                            if foreign.len() > shown.len() { ", ..." } else { "" }
+                            "{}, which starting the run over would delete; it is left as it is: move them or choose another --out",
+                            crate::report::files::foreign_files_held(&foreign)
                         ),
                     });
                 }

@@ -101,14 +101,11 @@ fn still_ours(out_dir: &Path) -> Result<()> {
     if foreign.is_empty() {
         return Ok(());
     }
-    let shown: Vec<&str> = foreign.iter().take(5).map(String::as_str).collect();
     Err(Error::Results {
         path: out_dir.to_path_buf(),
         message: format!(
-            "holds {} file(s) snakegait did not write ({}{}), which replacing the folder would delete; move them or choose another --out",
-            foreign.len(),
-            shown.join(", "),
-            if foreign.len() > shown.len() { ", ..." } else { "" }
+            "{}, which replacing the folder would delete; move them or choose another --out",
+            files::foreign_files_held(&foreign)
         ),
     })
 }

@@ -75,11 +75,27 @@ pub fn is_own_temporary(name: &str) -> bool {
     temporary_stem(name).is_some_and(|stem| RESULTS_FILES.contains(&stem))
 }
 
-/// The file a temporary name of [`super::write_atomically`] stands for: `STEM` of
-/// `.STEM.tmp-<16 hex digits>`.
-fn temporary_stem(name: &str) -> Option<&str> {
+/// The file a temporary name of [`super::write_atomically`] (or a task's staging folder) stands
+/// for: `STEM` of `.STEM.tmp-<16 hex digits>`.
+pub(crate) fn temporary_stem(name: &str) -> Option<&str> {
     let (stem, suffix) = name.strip_prefix('.')?.rsplit_once(".tmp-")?;
     (suffix.len() == 16 && suffix.chars().all(|c| c.is_ascii_hexdigit())).then_some(stem)
+}
+
+/// "holds N file(s) snakegait did not write (the first five, ...)": the start of the message
+/// refusing a folder with `foreign` entries.
+pub(crate) fn foreign_files_held(foreign: &[String]) -> String {
+    let shown: Vec<&str> = foreign.iter().take(5).map(String::as_str).collect();
+    format!(
+        "holds {} file(s) snakegait did not write ({}{})",
+        foreign.len(),
+        shown.join(", "),
+        if foreign.len() > shown.len() {
+            ", ..."
+        } else {
+            ""
+        }
+    )
 }
 
 /// The entries of results folder `dir` that snakegait did not write, relative to `dir` (empty
