@@ -13,7 +13,7 @@ use crate::records::io::{
 };
 use crate::records::manifest::RunInfo;
 use crate::records::{Method, OptimumRecord, OracleRecord, RunDescription, RunRecords};
-use crate::report::files::parquet_bytes;
+use crate::report::files::{own_folder, parquet_bytes, refuse_planted, write_new, Owned};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::io::Write;
@@ -408,30 +408,14 @@ impl Partial {
         // A partial folder, and its lock, are the tool's own: a symbolic link (or anything
         // but a folder / a regular file) planted in their place is refused, never followed,
         // and kept as it is.
-        let refuse_non = |path: &Path, kind: &str| {
-            let planted = std::fs::symlink_metadata(path).ok().filter(|m| {
-                m.file_type().is_symlink()
-                    || (kind == "folder" && !m.is_dir())
-                    || (kind == "file" && !m.is_file())
-            });
-            match planted {
-                Some(_) => Err(Error::Results {
-                    path: path.to_path_buf(),
-                    message: format!(
-                        "is not a {kind} snakegait made (a link or another kind of file); it is left as it is: remove it or choose another --out"
-                    ),
-                }),
-                None => Ok(()),
-            }
-        };
         let lock = dir.join(LOCK);
         let started = std::time::Instant::now();
         loop {
             // (again after a reader removed the folder it made for its lock)
-            refuse_non(dir, "folder")?;
+            refuse_planted(dir, Owned::Folder)?;
             std::fs::create_dir_all(dir).map_err(io(dir))?;
-            refuse_non(dir, "folder")?;
-            refuse_non(&lock, "file")?;
+            refuse_planted(dir, Owned::Folder)?;
+            refuse_planted(&lock, Owned::File)?;
             let opened = std::fs::OpenOptions::new()
                 .read(true)
                 .write(true)
@@ -510,11 +494,6 @@ impl Partial {
         }
     }
 
-    /// The folder.
-    pub(crate) fn dir(&self) -> &Path {
-        &self.dir
-    }
-
     /// Records what this run is. A new run starts from an empty folder (a killed run's leftovers
     /// are removed); `--resume` keeps them if the identity differs at most in what
     /// [`may_differ`] allows (added or removed methods and seeds): otherwise it fails naming the
@@ -541,7 +520,7 @@ impl Partial {
                 }
                 if old != identity {
                     let text = serde_json::to_string_pretty(&identity)?;
-                    crate::report::write_atomically(&path, format!("{text}\n").as_bytes())?;
+                    self.write(IDENTITY, format!("{text}\n").as_bytes())?;
                 }
                 Ok(())
             }
@@ -568,7 +547,7 @@ impl Partial {
                     }
                 }
                 let text = serde_json::to_string_pretty(&identity)?;
-                crate::report::write_atomically(&path, format!("{text}\n").as_bytes())
+                self.write(IDENTITY, format!("{text}\n").as_bytes())
             }
         }
     }
@@ -623,10 +602,10 @@ impl Partial {
         task: &TaskRecords,
     ) -> Result<()> {
         let records = &task.records;
-        let tasks = self.dir.join(TASKS);
-        std::fs::create_dir_all(&tasks).map_err(io(&tasks))?;
-        // an unpredictable name, created only if nothing is there: a link planted at a
-        // predictable one is never written through
+        // every folder on the way made (or found) as a real folder: a link planted at `tasks`
+        // while the run proceeds is refused, never written through; the task's folder has an
+        // unpredictable name, created only if nothing is there
+        let tasks = own_folder(&self.dir, Path::new(TASKS))?;
         let tmp = tasks.join(format!(".{id}.tmp-{:016x}", rand::random::<u64>()));
         std::fs::create_dir(&tmp).map_err(io(&tmp))?;
         for (name, mut frame) in [
@@ -639,16 +618,16 @@ impl Partial {
                 diagnostics_frame(&records.diagnostics, run)?,
             ),
         ] {
-            let path = tmp.join(name);
-            std::fs::write(&path, parquet_bytes(&mut frame)?).map_err(io(&path))?;
+            write_new(&tmp.join(name), &parquet_bytes(&mut frame)?)?;
         }
         if let Some(steps) = task.physics_steps {
             let path = tmp.join(TASK_PHYSICS);
             let text = serde_json::to_string(&TaskPhysics {
                 physics_steps: steps,
             })?;
-            std::fs::write(&path, format!("{text}\n")).map_err(io(&path))?;
+            write_new(&path, format!("{text}\n").as_bytes())?;
         }
+        refuse_planted(&tasks, Owned::Folder)?;
         let done = tasks.join(id);
         std::fs::rename(&tmp, &done).map_err(io(&done))
     }
@@ -656,6 +635,7 @@ impl Partial {
     /// The finished tasks found in partial folder `dir`, by id.
     fn tasks_in(dir: &Path, run: &RunDescription) -> Result<Vec<(String, TaskRecords)>> {
         let tasks = dir.join(TASKS);
+        refuse_planted(&tasks, Owned::Folder)?;
         let Ok(entries) = std::fs::read_dir(&tasks) else {
             return Ok(Vec::new());
         };
@@ -668,6 +648,7 @@ impl Partial {
         ids.into_iter()
             .map(|id| {
                 let folder = tasks.join(&id);
+                refuse_planted(&folder, Owned::Folder)?;
                 let records = RunRecords {
                     episodes: read_episodes(&folder.join("episodes.parquet"), run)?,
                     greedy: read_episodes(&folder.join("greedy.parquet"), run)?,
@@ -697,20 +678,25 @@ impl Partial {
         Partial::tasks_in(&self.dir, run)
     }
 
+    /// Writes the file `name` of this folder atomically, once the folder is checked to be still
+    /// the real folder the run claimed (not a link planted in its place while the run proceeds).
+    pub(crate) fn write(&self, name: &str, bytes: &[u8]) -> Result<()> {
+        refuse_planted(&self.dir, Owned::Folder)?;
+        crate::report::write_atomically(&self.dir.join(name), bytes)
+    }
+
     /// Saves the oracle (every shard computes it; `merge` takes the first).
     pub(crate) fn save_oracle(&self, records: &RunRecords) -> Result<()> {
-        let path = self.dir.join(ORACLE);
-        crate::report::write_atomically(&path, &parquet_bytes(&mut oracle_frame(&records.oracle)?)?)
+        self.write(ORACLE, &parquet_bytes(&mut oracle_frame(&records.oracle)?)?)
     }
 
     /// Saves the optimum as soon as it is computed, so that `--resume` reuses it (shard 0
     /// computes it for every shard; `merge` takes the first input's that has one).
     pub(crate) fn save_optimum(&self, optimum: &[OptimumRecord]) -> Result<()> {
         let poses = crate::report::optimum_poses_file(optimum)?;
-        crate::report::write_atomically(&self.dir.join(&poses.name), &poses.bytes)?;
+        self.write(&poses.name, &poses.bytes)?;
         // the table last: a partial folder with an optimum has its poses
-        let path = self.dir.join(OPTIMUM);
-        crate::report::write_atomically(&path, &parquet_bytes(&mut optimum_frame(optimum)?)?)
+        self.write(OPTIMUM, &parquet_bytes(&mut optimum_frame(optimum)?)?)
     }
 
     /// The optimum an earlier segment of this run saved.

@@ -351,8 +351,7 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
     };
     if options.shard.is_some() {
         partial.save_oracle(&records)?;
-        let path = partial.dir().join("info.json");
-        report::write_atomically(&path, format!("{}\n", to_json(&info)?).as_bytes())?;
+        partial.write("info.json", format!("{}\n", to_json(&info)?).as_bytes())?;
         return Ok(RunSummary {
             out_dir,
             table4: None,

@@ -177,13 +177,72 @@ pub fn inside(dir: &Path, name: &str) -> Result<std::path::PathBuf> {
     Ok(path)
 }
 
+/// What a tool-owned name must be.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Owned {
+    /// A folder (not a link to one).
+    Folder,
+    /// A regular file (not a link to one).
+    File,
+}
+
+/// Refuses whatever stands at `path` if it is not what the tool makes there (a symbolic link, or
+/// a file where a folder belongs): it is named and left as it is. Nothing at `path` is fine.
+pub(crate) fn refuse_planted(path: &Path, kind: Owned) -> Result<()> {
+    let planted = std::fs::symlink_metadata(path).ok().filter(|m| {
+        m.file_type().is_symlink()
+            || (kind == Owned::Folder && !m.is_dir())
+            || (kind == Owned::File && !m.is_file())
+    });
+    match planted {
+        Some(_) => Err(Error::Results {
+            path: path.to_path_buf(),
+            message: format!(
+                "is not a {} snakegait made (a link or another kind of file); it is left as it is: remove it or choose another --out",
+                if kind == Owned::Folder { "folder" } else { "file" }
+            ),
+        }),
+        None => Ok(()),
+    }
+}
+
+/// Makes folder `relative` below `base`, one component at a time, each a real folder: a link
+/// planted at any component (before or while the run proceeds) is refused, never followed.
+/// `base` itself is checked too. Between a component's check and the next write a link could
+/// still be swapped in (std has no `openat`); the window is one system call wide.
+pub(crate) fn own_folder(base: &Path, relative: &Path) -> Result<std::path::PathBuf> {
+    refuse_planted(base, Owned::Folder)?;
+    let mut path = base.to_path_buf();
+    for component in relative.components() {
+        path.push(component);
+        match std::fs::create_dir(&path) {
+            Ok(()) => {}
+            Err(err) if err.kind() == std::io::ErrorKind::AlreadyExists => {}
+            Err(err) => return Err(Error::io(&path, err)),
+        }
+        refuse_planted(&path, Owned::Folder)?;
+    }
+    Ok(path)
+}
+
+/// Writes `bytes` to the new file `path`, created only if nothing is there (`O_EXCL`: a link
+/// planted at the name is never written through).
+pub(crate) fn write_new(path: &Path, bytes: &[u8]) -> Result<()> {
+    use std::io::Write;
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(path)
+        .and_then(|mut file| file.write_all(bytes))
+        .map_err(|err| Error::io(path, err))
+}
+
 fn write_into(dir: &Path, files: &[OutputFile]) -> Result<()> {
     for file in files {
         let path = inside(dir, &file.name)?;
-        if let Some(parent) = path.parent() {
-            std::fs::create_dir_all(parent).map_err(|err| Error::io(parent, err))?;
-        }
-        std::fs::write(&path, &file.bytes).map_err(|err| Error::io(&path, err))?;
+        let parent = Path::new(&file.name).parent().unwrap_or(Path::new(""));
+        own_folder(dir, parent)?;
+        write_new(&path, &file.bytes)?;
     }
     Ok(())
 }
@@ -200,7 +259,10 @@ pub(crate) fn write_folder(
     still_ours: impl Fn(&Path) -> Result<()>,
 ) -> Result<()> {
     let _ = std::fs::remove_dir_all(staging);
-    std::fs::create_dir_all(staging).map_err(|err| Error::io(staging, err))?;
+    let (Some(parent), Some(name)) = (staging.parent(), staging.file_name()) else {
+        return Err(Error::io(staging, std::io::ErrorKind::InvalidInput.into()));
+    };
+    own_folder(parent, Path::new(name))?;
     write_into(staging, files)?;
     if std::fs::symlink_metadata(dir).is_ok() {
         still_ours(dir)?;
@@ -212,6 +274,7 @@ pub(crate) fn write_folder(
             .map_or("staging".into(), |n| n.to_string_lossy())
     ));
     let _ = std::fs::remove_dir_all(&old);
+    refuse_planted(&old, Owned::Folder)?;
     if dir.exists() {
         std::fs::rename(dir, &old).map_err(|err| Error::io(dir, err))?;
     }

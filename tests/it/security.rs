@@ -761,6 +761,37 @@ fn files_a_user_adds_during_a_run_are_kept_and_the_new_results_wait_in_the_parti
     assert!(staged.join("manifest.json").is_file() && staged.join("table4.csv").is_file());
 }
 
+/// The case the property test below found: a link planted at `tasks` once the run has started
+/// (before its first task finishes) had the tasks written into the folder it names.
+#[test]
+fn a_link_planted_at_tasks_while_a_run_proceeds_is_refused_and_never_written_through() {
+    let dir = scratch("tasks-link-during");
+    let config = config(&dir, 24);
+    let (victim_folder, _) = victims(&dir);
+    let before = tree(&victim_folder);
+    let out = dir.join("r");
+    let partial = dir.join(".r.partial");
+    let run = Command::new(env!("CARGO_BIN_EXE_snakegait"))
+        .args(["run", &config, "--quiet", "--out", out.to_str().unwrap()])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    while !partial.join("run.json").exists() {
+        assert!(started.elapsed() < Duration::from_secs(60), "never started");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    assert!(!partial.join("tasks").exists(), "a task finished already");
+    std::os::unix::fs::symlink(&victim_folder, partial.join("tasks")).unwrap();
+    let output = run.wait_with_output().unwrap();
+    assert_one_line_error(&output, &["tasks", "not a folder snakegait made"]);
+    assert!(
+        tree(&victim_folder) == before,
+        "tasks were written into the victim"
+    );
+    assert!(!out.exists());
+}
+
 #[test]
 fn a_shard_takes_only_a_folder_holding_its_own_run_json() {
     let dir = scratch("shard-out");
@@ -1428,6 +1459,124 @@ mod properties {
                     }
                     Err(err) => assert_one_line_naming(&err, &folder),
                 }
+                Ok(())
+            })
+            .unwrap();
+    }
+
+    /// Names the tool owns while a run proceeds: in its partial folder (`tasks/TASK` is a task's
+    /// folder) and in the results folder it will replace; two names the user owns beside them.
+    const PLANTED_NAMES: &[&str] = &[
+        ".r.partial/lock",
+        ".r.partial/run.json",
+        ".r.partial/info.json",
+        ".r.partial/oracle.parquet",
+        ".r.partial/optimum.parquet",
+        ".r.partial/tasks",
+        ".r.partial/tasks/TASK",
+        ".r.partial/tasks/TASK/episodes.parquet",
+        ".r.partial/final",
+        ".r.partial/final/table4.csv",
+        ".r.partial/final.old",
+        "r/table4.csv",
+        "r/episodes.parquet",
+        "r/manifest.json",
+        "r/figures",
+        "r/figures/front.svg",
+        "r/notes.txt",
+        "r/analysis/plot.py",
+    ];
+
+    /// What is planted: a link to the victim file, a link to the victim folder, a file, a folder.
+    fn plant(path: &Path, kind: u8, victim_file: &Path, victim_folder: &Path) -> bool {
+        let _ = std::fs::create_dir_all(path.parent().unwrap());
+        if let Ok(meta) = std::fs::symlink_metadata(path) {
+            let _ = if meta.is_dir() {
+                std::fs::remove_dir_all(path)
+            } else {
+                std::fs::remove_file(path)
+            };
+        }
+        match kind {
+            0 => std::os::unix::fs::symlink(victim_file, path),
+            1 => std::os::unix::fs::symlink(victim_folder, path),
+            2 => std::fs::write(path, "mine"),
+            _ => std::fs::create_dir(path).and_then(|()| std::fs::write(path.join("mine"), "m")),
+        }
+        .is_ok()
+    }
+
+    /// Links and files planted at any tool-owned name at any moment of a run (from its start to
+    /// after its end): nothing outside the folders is written through a link, the run ends with
+    /// success or one line (never a panic), and whatever was planted in the results folder is
+    /// there afterwards as the user left it (the run refuses to swap, or it came after the swap).
+    #[test]
+    fn links_and_files_planted_while_a_run_proceeds_are_never_followed_nor_lost() {
+        let dir = scratch("prop-planted");
+        let config = super::config(&dir, 24);
+        let (victim_folder, victim_file) = victims(&dir);
+        let victims_before = (tree(&victim_folder), std::fs::read(&victim_file).unwrap());
+        let template = dir.join("template");
+        std::fs::create_dir(&template).unwrap();
+        let finished = finished_run(&template);
+        let loaded = ExperimentConfig::load(Path::new(&config), &[]).unwrap();
+        let tasks = snakegait::experiment::runner::tasks(&loaded);
+        let task = snakegait::experiment::partial::ids(&tasks, &loaded)[0].clone();
+        let case = std::cell::Cell::new(0);
+        let strategy = (proptest::sample::select(PLANTED_NAMES), 0u8..4, 0u64..2_500);
+        proptest::test_runner::TestRunner::new(runner_config(10))
+            .run(&strategy, |(name, kind, delay_ms)| {
+                case.set(case.get() + 1);
+                let base = dir.join(format!("case{}", case.get()));
+                std::fs::create_dir(&base).unwrap();
+                let out = base.join("r");
+                assert!(Command::new("cp")
+                    .args(["-a", finished.to_str().unwrap(), out.to_str().unwrap()])
+                    .status()
+                    .unwrap()
+                    .success());
+                let run = Command::new(env!("CARGO_BIN_EXE_snakegait"))
+                    .args(["run", &config, "--quiet", "--out", out.to_str().unwrap()])
+                    .stderr(Stdio::piped())
+                    .stdout(Stdio::null())
+                    .spawn()
+                    .unwrap();
+                let started = Instant::now();
+                while !base.join(".r.partial/run.json").exists()
+                    && started.elapsed() < Duration::from_secs(60)
+                {
+                    std::thread::sleep(Duration::from_millis(2));
+                }
+                std::thread::sleep(Duration::from_millis(delay_ms));
+                let path = base.join(name.replace("TASK", &task));
+                let planted = plant(&path, kind, &victim_file, &victim_folder);
+                let planted_tree = (planted && name.starts_with("r/")).then(|| tree(&out));
+                let output = run.wait_with_output().unwrap();
+                let stderr = String::from_utf8_lossy(&output.stderr);
+                let context = format!("{name} kind {kind} after {delay_ms} ms: {stderr}");
+                assert!(!stderr.contains("panicked"), "{context}");
+                assert!(matches!(output.status.code(), Some(0 | 1)), "{context}");
+                if !output.status.success() {
+                    assert_eq!(stderr.trim_end().lines().count(), 1, "{context}");
+                }
+                let victims_now = (tree(&victim_folder), std::fs::read(&victim_file).unwrap());
+                assert!(
+                    victims_now == victims_before,
+                    "a victim changed ({:?}): {context}",
+                    victims_now
+                        .0
+                        .iter()
+                        .map(|(name, _)| name)
+                        .collect::<Vec<_>>()
+                );
+                if planted && name.starts_with("r/") {
+                    let now = std::fs::symlink_metadata(&path).map(|m| m.file_type());
+                    assert!(now.is_ok(), "the planted {name} is gone: {context}");
+                    if !output.status.success() {
+                        assert!(Some(tree(&out)) == planted_tree, "changed: {context}");
+                    }
+                }
+                std::fs::remove_dir_all(&base).unwrap();
                 Ok(())
             })
             .unwrap();
