@@ -8,6 +8,8 @@ pub mod deep;
 pub mod mo_dqn;
 pub(crate) mod nn;
 pub use nn::MAX_ACTIONS;
+pub mod registry;
+pub use registry::{Hyperparameters, Method};
 pub mod tabular;
 
 pub use crate::env::Observation;

@@ -86,7 +86,7 @@ impl Estimate {
             physics_steps: slots.saturating_mul(physics_steps_per_slot),
             memory_bytes: records + per_learner * threads.min(learners.max(1) as usize) as u64,
             threads,
-            buffer_key: largest.and_then(buffer_key),
+            buffer_key: largest.and_then(|m| m.learner().buffer.map(|buffer| buffer.key)),
         }
     }
 
@@ -163,25 +163,12 @@ fn max_discount(config: &ExperimentConfig) -> f64 {
 /// Bytes one learner of `method` holds in its buffers (replay buffer or rollout), at most.
 fn learner_bytes(config: &ExperimentConfig, method: Method) -> u64 {
     let transition = ((2 * OBSERVATION_LEN + 4) * std::mem::size_of::<f64>()) as u64;
-    let transitions = match method {
-        Method::Dqn | Method::MoDqn => config.dqn.buffer_size,
-        Method::Ppo => config.ppo.n_steps,
-        Method::Ac => config.ac.n_steps,
-        Method::Vpg => config.vpg.n_steps,
-        Method::FiMorl | Method::FiMorlS | Method::FiSorl => 0,
-    };
+    let hyperparameters = config.hyperparameters(&config.tabular);
+    let transitions = method
+        .learner()
+        .buffer
+        .map_or(0, |buffer| (buffer.transitions)(&hyperparameters));
     transitions as u64 * transition
-}
-
-/// The config key that sizes `method`'s buffers ([`learner_bytes`]).
-fn buffer_key(method: Method) -> Option<&'static str> {
-    match method {
-        Method::Dqn | Method::MoDqn => Some("dqn.buffer_size"),
-        Method::Ppo => Some("ppo.n_steps"),
-        Method::Ac => Some("ac.n_steps"),
-        Method::Vpg => Some("vpg.n_steps"),
-        Method::FiMorl | Method::FiMorlS | Method::FiSorl => None,
-    }
 }
 
 /// The machine's physical memory (`MemTotal` of /proc/meminfo), when the system says.

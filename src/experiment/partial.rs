@@ -62,8 +62,8 @@ fn may_differ(key: &str, used: &[Method]) -> bool {
             .is_some_and(|k| REPORT_ONLY.contains(&k))
         || (Method::ALL
             .iter()
-            .any(|m| method_sections(*m).contains(&section))
-            && !used.iter().any(|m| method_sections(*m).contains(&section)))
+            .any(|m| m.learner().sections.contains(&section))
+            && !used.iter().any(|m| m.learner().sections.contains(&section)))
 }
 
 /// The keys in which two identities differ that [`may_differ`] does not allow, given the methods
@@ -80,18 +80,6 @@ pub(crate) fn refused_keys(old: &Value, new: &Value, used: &[Method]) -> Vec<Str
 
 /// [`RunIdentity::model_compiled_fnv1a`]'s key.
 const COMPILED: &str = "model_compiled_fnv1a";
-
-/// The config sections holding `method`'s hyperparameters.
-pub(crate) fn method_sections(method: Method) -> &'static [&'static str] {
-    match method {
-        Method::FiMorl | Method::FiMorlS | Method::FiSorl => &["tabular"],
-        Method::Dqn => &["dqn"],
-        Method::MoDqn => &["dqn", "mo_dqn"],
-        Method::Ppo => &["ppo"],
-        Method::Ac => &["ac"],
-        Method::Vpg => &["vpg"],
-    }
-}
 
 /// One shard of a run split across machines (`--shard INDEX/COUNT`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]

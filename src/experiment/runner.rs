@@ -9,9 +9,7 @@
 use super::config::{ExperimentConfig, ScenarioConfig};
 use super::constant::{self, EpisodeMeans};
 use super::EnvFactory;
-use crate::agents::deep::{Dqn, OnPolicy};
-use crate::agents::mo_dqn::MoDqn;
-use crate::agents::tabular::{Bootstrap, FiMorl, FiSorl, TabularConfig};
+use crate::agents::tabular::TabularConfig;
 use crate::agents::{Agent, Transition};
 use crate::env::LearningEnv;
 #[cfg(feature = "report")]
@@ -21,8 +19,8 @@ use crate::math::Ensemble;
 #[cfg(feature = "report")]
 use crate::mujoco::Model;
 use crate::records::{
-    DiagnosticKind, DiagnosticRecord, EpisodeRecord, FrontRecord, Method, OracleRecord, PoseRecord,
-    RunRecords,
+    DiagnosticKind, DiagnosticRecord, EpisodeOutcome, EpisodeRecord, FrontRecord, Method,
+    OracleRecord, PoseRecord, RecordKey, RunRecords,
 };
 use indicatif::ProgressBar;
 use rand::SeedableRng;
@@ -56,9 +54,8 @@ struct Learner {
     rng: ChaCha8Rng,
 }
 
-/// Records computed once for a set of scenarios that share them.
+/// Records computed once for a set of scenarios that share them (each record once per scenario).
 struct SharedRecords {
-    scenarios: Vec<usize>,
     records: RunRecords,
     /// Slots simulated for these records at the shipped step, once however many scenarios
     /// share them.
@@ -206,7 +203,6 @@ impl<'a> Experiment<'a> {
         let mut slots = 0;
         let mut replay_steps = 0;
         for SharedRecords {
-            scenarios,
             records,
             slots: node_slots,
             replay_physics_steps,
@@ -214,28 +210,7 @@ impl<'a> Experiment<'a> {
         {
             slots += node_slots;
             replay_steps += replay_physics_steps;
-            for scenario in scenarios {
-                let with_scenario = |r: &EpisodeRecord| EpisodeRecord {
-                    scenario,
-                    ..r.clone()
-                };
-                out.episodes
-                    .extend(records.episodes.iter().map(with_scenario));
-                out.greedy.extend(records.greedy.iter().map(with_scenario));
-                out.front.extend(records.front.iter().map(|r| FrontRecord {
-                    scenario,
-                    ..r.clone()
-                }));
-                out.poses.extend(records.poses.iter().map(|r| PoseRecord {
-                    scenario,
-                    ..r.clone()
-                }));
-                out.diagnostics
-                    .extend(records.diagnostics.iter().map(|r| DiagnosticRecord {
-                        scenario,
-                        ..r.clone()
-                    }));
-            }
+            out.extend(records);
         }
         out.sort();
         Ok(TaskRecords {
@@ -397,31 +372,7 @@ impl<'a> Experiment<'a> {
         rng: &mut ChaCha8Rng,
     ) -> Result<Box<dyn Agent>> {
         let actions = self.config.gait.actions_deg.len();
-        Ok(match method {
-            Method::FiMorl => Box::new(FiMorl::new(
-                tabular.clone(),
-                Bootstrap::PerObjective,
-                actions,
-                rng,
-            )?),
-            Method::FiMorlS => Box::new(FiMorl::new(
-                tabular.clone(),
-                Bootstrap::Scalarized,
-                actions,
-                rng,
-            )?),
-            Method::FiSorl => Box::new(FiSorl::new(tabular.clone(), actions, rng)?),
-            Method::Dqn => Box::new(Dqn::new(self.config.dqn.clone(), actions, rng)?),
-            Method::MoDqn => Box::new(MoDqn::new(
-                self.config.dqn.clone(),
-                self.config.mo_dqn.clone(),
-                actions,
-                rng,
-            )?),
-            Method::Ppo => Box::new(OnPolicy::new(self.config.ppo.clone(), actions, rng)?),
-            Method::Ac => Box::new(OnPolicy::new(self.config.ac.clone(), actions, rng)?),
-            Method::Vpg => Box::new(OnPolicy::new(self.config.vpg.clone(), actions, rng)?),
-        })
+        (method.learner().build)(&self.config.hyperparameters(tabular), actions, rng)
     }
 
     /// Runs the group's shared episodes from `start`, then forks into the groups that diverge.
@@ -439,47 +390,51 @@ impl<'a> Experiment<'a> {
         let mut records = RunRecords::default();
         let mut slots = 0;
         let mut replay_physics_steps = 0;
-        let label = |record: EpisodeRecord, episode: u32| EpisodeRecord {
-            method,
-            seed,
-            episode,
-            ..record
+        // one key per scenario sharing this episode
+        let keys_at = |episode: u32| -> Vec<RecordKey> {
+            group
+                .iter()
+                .map(|&scenario| RecordKey {
+                    method,
+                    scenario,
+                    seed,
+                    episode,
+                })
+                .collect()
         };
         for episode in start..end {
             let weight = scenario.weight_at(episode);
+            let keys = keys_at(episode);
             let Learner { env, agent, rng } = &mut learner;
-            let record = self.run_episode(env, agent.as_mut(), rng, weight)?;
-            slots += u64::from(record.slots);
-            records.episodes.push(label(record, episode));
+            let outcome = self.run_episode(env, agent.as_mut(), rng, weight)?;
+            slots += u64::from(outcome.slots);
+            let records_of = |outcome: &EpisodeOutcome| -> Vec<EpisodeRecord> {
+                keys.iter()
+                    .map(|&key| EpisodeRecord::new(key, outcome))
+                    .collect()
+            };
+            records.episodes.extend(records_of(&outcome));
             let phase_end = self.phase_ends_after(scenario, episode);
             if self.greedy_due(episode) {
-                let record = self.evaluate_greedy(agent.as_ref(), weight)?;
-                slots += u64::from(record.slots);
-                records.greedy.push(label(record, episode));
+                let outcome = self.evaluate_greedy(agent.as_ref(), weight)?;
+                slots += u64::from(outcome.slots);
+                records.greedy.extend(records_of(&outcome));
             }
             if self.greedy_due(episode) || phase_end {
-                let (rows, rollout_slots) = self.diagnose(agent.as_ref(), weight, phase_end)?;
+                let (rows, rollout_slots) =
+                    self.diagnose(agent.as_ref(), weight, phase_end, &keys)?;
                 slots += rollout_slots;
-                records
-                    .diagnostics
-                    .extend(rows.into_iter().map(|row| DiagnosticRecord {
-                        method,
-                        seed,
-                        episode,
-                        weight,
-                        ..row
-                    }));
+                records.diagnostics.extend(rows);
             }
             if phase_end {
                 if seed == 0 {
-                    let (poses, posed_slots) =
-                        self.posed_greedy(agent.as_ref(), weight, method, episode)?;
+                    let (poses, posed_slots) = self.posed_greedy(agent.as_ref(), weight, &keys)?;
                     slots += posed_slots;
                     records.poses.extend(poses);
                 }
                 for &w_eval in &self.config.report.front_weights {
-                    let record = self.evaluate_greedy(agent.as_ref(), w_eval)?;
-                    slots += u64::from(record.slots);
+                    let outcome = self.evaluate_greedy(agent.as_ref(), w_eval)?;
+                    slots += u64::from(outcome.slots);
                     let replays = if w_eval == weight && self.config.optimum.enabled {
                         let (replays, steps) = self.replay_greedy(agent.as_ref(), weight)?;
                         replay_physics_steps += steps;
@@ -487,26 +442,25 @@ impl<'a> Experiment<'a> {
                     } else {
                         None
                     };
-                    records.front.push(FrontRecord {
+                    records.front.extend(keys.iter().map(|key| FrontRecord {
                         method,
-                        scenario: 0,
+                        scenario: key.scenario,
                         seed,
                         episode,
                         w_trained: weight,
                         w_eval,
-                        power_w: record.power_w,
-                        velocity_mps: record.velocity_mps,
-                        f_p: record.f_p,
-                        f_v: record.f_v,
-                        return_u: record.return_u,
+                        power_w: outcome.power_w,
+                        velocity_mps: outcome.velocity_mps,
+                        f_p: outcome.f_p,
+                        f_v: outcome.f_v,
+                        return_u: outcome.return_u,
                         replays,
-                    });
+                    }));
                 }
             }
             progress.inc(1);
         }
         let mut out = vec![SharedRecords {
-            scenarios: group.clone(),
             records,
             slots,
             replay_physics_steps,
@@ -547,7 +501,7 @@ impl<'a> Experiment<'a> {
     /// One episode of `agent`'s greedy policy at weight `weight`, in a fresh environment, without
     /// exploration or learning: the environment is deterministic, so one episode measures the
     /// policy exactly, and the learner's own state and random stream are untouched.
-    pub fn evaluate_greedy(&self, agent: &dyn Agent, weight: f64) -> Result<EpisodeRecord> {
+    pub fn evaluate_greedy(&self, agent: &dyn Agent, weight: f64) -> Result<EpisodeOutcome> {
         let mut env = self.new_env()?;
         self.episode(&mut env, Policy::Greedy(agent), weight, None)
     }
@@ -574,13 +528,13 @@ impl<'a> Experiment<'a> {
     /// the goal for [`diagnostic_horizon`] slots, so the discounted return it earns is the value
     /// a learner estimates (the goal is no terminal state) to within 1e-3 / (1 - gamma). At a
     /// phase end the rows also hold that path, slot by slot, and a tabular learner's states.
-    /// Method, seed, episode and weight are left for the caller. Also returns the slots rolled
-    /// out.
+    /// The rows are made once under each of `keys`. Also returns the slots rolled out.
     fn diagnose(
         &self,
         agent: &dyn Agent,
         weight: f64,
         phase_end: bool,
+        keys: &[RecordKey],
     ) -> Result<(Vec<DiagnosticRecord>, u64)> {
         let Some(belief) = agent.belief(&self.new_env()?.reset(0)?, weight) else {
             return Ok((Vec::new(), 0));
@@ -595,7 +549,7 @@ impl<'a> Experiment<'a> {
             weight,
         )?;
         let mut observation = env.reset(0)?;
-        let mut rows = Vec::new();
+        let mut path = Vec::new();
         let (mut true_u, mut discount, mut slots) = (0.0, 1.0, 0u64);
         loop {
             slots += 1;
@@ -604,40 +558,48 @@ impl<'a> Experiment<'a> {
             true_u += discount * step.reward_u;
             discount *= belief.discount;
             if phase_end {
-                rows.push(DiagnosticRecord {
-                    action: Some(action as u32),
-                    fuzzy_state: Some(observation.state as u32),
-                    reward_u: Some(step.reward_u),
-                    ..DiagnosticRecord::empty(DiagnosticKind::Path, slots as u32 - 1)
-                });
+                path.push((action, observation.state, step.reward_u));
             }
             if step.done() {
                 break;
             }
             observation = step.observation;
         }
-        rows.insert(
-            0,
-            DiagnosticRecord {
+        let states = if phase_end {
+            agent.state_beliefs(weight)
+        } else {
+            Vec::new()
+        };
+        let mut rows = Vec::new();
+        for &key in keys {
+            let row = |kind, index| DiagnosticRecord::empty(key, weight, kind, index);
+            rows.push(DiagnosticRecord {
                 estimate_u: Some(belief.value_u),
                 true_u: Some(true_u),
                 q_gap_u: belief.q_gap_u,
                 entropy_nats: belief.entropy_nats,
-                ..DiagnosticRecord::empty(DiagnosticKind::Estimate, 0)
-            },
-        );
-        if phase_end {
+                ..row(DiagnosticKind::Estimate, 0)
+            });
             rows.extend(
-                agent
-                    .state_beliefs(weight)
-                    .into_iter()
+                path.iter()
+                    .enumerate()
+                    .map(|(slot, &(action, state, reward_u))| DiagnosticRecord {
+                        action: Some(action as u32),
+                        fuzzy_state: Some(state as u32),
+                        reward_u: Some(reward_u),
+                        ..row(DiagnosticKind::Path, slot as u32)
+                    }),
+            );
+            rows.extend(
+                states
+                    .iter()
                     .enumerate()
                     .map(|(state, s)| DiagnosticRecord {
                         action: Some(s.greedy_action as u32),
                         visits: Some(s.visits),
                         estimate_u: Some(s.value_u),
                         bias_u: s.bias_u,
-                        ..DiagnosticRecord::empty(DiagnosticKind::State, state as u32)
+                        ..row(DiagnosticKind::State, state as u32)
                     }),
             );
         }
@@ -650,31 +612,31 @@ impl<'a> Experiment<'a> {
         &self,
         agent: &dyn Agent,
         weight: f64,
-        method: Method,
-        episode: u32,
+        keys: &[RecordKey],
     ) -> Result<(Vec<PoseRecord>, u64)> {
         let mut env = self.new_env()?;
         env.record_poses()?;
-        let record = self.episode(&mut env, Policy::Greedy(agent), weight, None)?;
-        let poses = env
-            .take_poses()
+        let outcome = self.episode(&mut env, Policy::Greedy(agent), weight, None)?;
+        let frames = env.take_poses();
+        let poses = keys
             .iter()
-            .enumerate()
-            .flat_map(|(frame, pose)| {
-                pose.iter()
-                    .enumerate()
-                    .map(move |(link, &[x_m, z_m])| PoseRecord {
-                        method,
-                        scenario: 0,
-                        episode,
-                        frame: frame as u32,
-                        link: link as u32,
-                        x_m,
-                        z_m,
-                    })
+            .flat_map(|key| {
+                frames.iter().enumerate().flat_map(move |(frame, pose)| {
+                    pose.iter()
+                        .enumerate()
+                        .map(move |(link, &[x_m, z_m])| PoseRecord {
+                            method: key.method,
+                            scenario: key.scenario,
+                            episode: key.episode,
+                            frame: frame as u32,
+                            link: link as u32,
+                            x_m,
+                            z_m,
+                        })
+                })
             })
             .collect();
-        Ok((poses, u64::from(record.slots)))
+        Ok((poses, u64::from(outcome.slots)))
     }
 
     /// A fresh learning environment with this experiment's model, time structure, actions,
@@ -690,14 +652,13 @@ impl<'a> Experiment<'a> {
     }
 
     /// One episode of `agent` from rest until the goal or the slot cap (Algorithm 1, lines 2-8).
-    /// The record's method, seed and episode fields are left for the caller to fill.
     pub fn run_episode(
         &self,
         env: &mut LearningEnv,
         agent: &mut dyn Agent,
         rng: &mut ChaCha8Rng,
         weight: f64,
-    ) -> Result<EpisodeRecord> {
+    ) -> Result<EpisodeOutcome> {
         self.episode(env, Policy::Learning(agent, rng), weight, None)
     }
 
@@ -711,7 +672,7 @@ impl<'a> Experiment<'a> {
         rng: &mut ChaCha8Rng,
         weight: f64,
         times: &mut SlotTimes,
-    ) -> Result<EpisodeRecord> {
+    ) -> Result<EpisodeOutcome> {
         self.episode(env, Policy::Learning(agent, rng), weight, Some(times))
     }
 
@@ -721,7 +682,7 @@ impl<'a> Experiment<'a> {
         mut policy: Policy<'_>,
         weight: f64,
         mut times: Option<&mut SlotTimes>,
-    ) -> Result<EpisodeRecord> {
+    ) -> Result<EpisodeOutcome> {
         env.set_weight(weight)?;
         let mut observation = env.reset(0)?;
         let mut sums = EpisodeSums::default();
@@ -771,11 +732,7 @@ impl<'a> Experiment<'a> {
         }
         let n = sums.slots as f64;
         let slot_s = last.t_end_s / n;
-        Ok(EpisodeRecord {
-            method: Method::FiMorl,
-            scenario: 0,
-            seed: 0,
-            episode: 0,
+        Ok(EpisodeOutcome {
             weight,
             slots: sums.slots,
             sim_time_s: last.t_end_s,

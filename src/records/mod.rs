@@ -40,81 +40,7 @@ pub fn is_identifier(name: &str) -> bool {
 pub const IDENTIFIER_RULE: &str =
     "must be 1 to 64 characters from A-Z a-z 0-9 . _ - and not start with '.'";
 
-/// The learners, by their names in configs and outputs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Method {
-    /// Fuzzy-inference multi-objective Q-learning (the paper's method, eq. 21).
-    FiMorl,
-    /// FI-MORL with the scalarised bootstrap (this project's variant, docs/DESIGN.md).
-    FiMorlS,
-    /// Fuzzy-inference single-objective Q-learning.
-    FiSorl,
-    /// Deep Q-network.
-    Dqn,
-    /// Two-head multi-objective DQN with the scalarised bootstrap (this project's, docs/DESIGN.md).
-    MoDqn,
-    /// Proximal policy optimisation.
-    Ppo,
-    /// Advantage actor-critic.
-    Ac,
-    /// Vanilla policy gradient (REINFORCE with a value baseline).
-    Vpg,
-}
-
-impl Method {
-    /// Every method, in Table 4 order.
-    pub const ALL: [Method; 8] = [
-        Method::FiMorl,
-        Method::FiMorlS,
-        Method::FiSorl,
-        Method::Dqn,
-        Method::MoDqn,
-        Method::Ppo,
-        Method::Ac,
-        Method::Vpg,
-    ];
-
-    /// The method's name (`FI-MORL`, `FI-SORL`, ...).
-    #[must_use]
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::FiMorl => "FI-MORL",
-            Method::FiMorlS => "FI-MORL-S",
-            Method::FiSorl => "FI-SORL",
-            Method::Dqn => "DQN",
-            Method::MoDqn => "MO-DQN",
-            Method::Ppo => "PPO",
-            Method::Ac => "AC",
-            Method::Vpg => "VPG",
-        }
-    }
-
-    /// Looks a method up by name.
-    ///
-    /// ```
-    /// use snakegait::records::Method;
-    /// assert_eq!(Method::from_name("FI-MORL"), Some(Method::FiMorl));
-    /// assert_eq!(Method::from_name("fi-morl"), None);
-    /// ```
-    #[must_use]
-    pub fn from_name(name: &str) -> Option<Method> {
-        Method::ALL.into_iter().find(|m| m.name() == name)
-    }
-}
-
-impl Serialize for Method {
-    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        serializer.serialize_str(self.name())
-    }
-}
-
-impl<'de> Deserialize<'de> for Method {
-    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
-        let name = String::deserialize(deserializer)?;
-        Method::from_name(&name)
-            .ok_or_else(|| serde::de::Error::custom(format!("unknown method {name:?}")))
-    }
-}
+pub use crate::agents::registry::Method;
 
 /// One weight change: from `episode` on, the weight is `w`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -643,6 +569,94 @@ impl ReportSettings {
     }
 }
 
+/// Which learner, scenario, seed and episode a record belongs to. Every record of a learner is
+/// built from one, by the code that knows it: there is no default to forget to overwrite.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RecordKey {
+    /// Learner.
+    pub method: Method,
+    /// Index into [`RunDescription::scenarios`].
+    pub scenario: usize,
+    /// Seed index.
+    pub seed: u32,
+    /// Episode index, from 0 (for an evaluation: the training episode it follows).
+    pub episode: u32,
+}
+
+/// What one episode measured: an [`EpisodeRecord`] without its key.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EpisodeOutcome {
+    /// Weight `w` in force.
+    pub weight: f64,
+    /// Slots run.
+    pub slots: u32,
+    /// Simulated duration, seconds.
+    pub sim_time_s: f64,
+    /// Mean robot power over the slots (eq. 8), watts.
+    pub power_w: f64,
+    /// Mean forward velocity over the slots (eq. 11), m/s.
+    pub velocity_mps: f64,
+    /// Mean eq. (10) speed over the slots, m/s.
+    pub speed_eq10_mps: f64,
+    /// Energy: sum of slot power x slot duration, joules.
+    pub energy_j: f64,
+    /// Forward progress of the measuring point, metres.
+    pub distance_m: f64,
+    /// Mean scalarised reward U over the slots (eq. 22).
+    pub return_u: f64,
+    /// Mean f_p over the slots (eq. 14).
+    pub f_p: f64,
+    /// Mean f_v over the slots (eq. 14).
+    pub f_v: f64,
+    /// The episode reached the goal distance (else it was truncated at the slot cap).
+    pub terminated: bool,
+}
+
+impl EpisodeRecord {
+    /// The record of `outcome` under `key`.
+    #[must_use]
+    pub fn new(key: RecordKey, outcome: &EpisodeOutcome) -> EpisodeRecord {
+        let EpisodeOutcome {
+            weight,
+            slots,
+            sim_time_s,
+            power_w,
+            velocity_mps,
+            speed_eq10_mps,
+            energy_j,
+            distance_m,
+            return_u,
+            f_p,
+            f_v,
+            terminated,
+        } = *outcome;
+        let RecordKey {
+            method,
+            scenario,
+            seed,
+            episode,
+        } = key;
+        EpisodeRecord {
+            method,
+            scenario,
+            seed,
+            episode,
+            weight,
+            slots,
+            sim_time_s,
+            power_w,
+            velocity_mps,
+            speed_eq10_mps,
+            energy_j,
+            distance_m,
+            return_u,
+            f_p,
+            f_v,
+            terminated,
+        }
+    }
+}
+
 /// One row of `episodes.parquet` (columns in README, "Results folder").
 #[derive(Debug, Clone, PartialEq)]
 pub struct EpisodeRecord {
@@ -791,15 +805,20 @@ pub struct DiagnosticRecord {
 }
 
 impl DiagnosticRecord {
-    /// A row of `kind` with every optional column null.
+    /// A row of `kind` under `key` at weight `weight`, with every optional column null.
     #[must_use]
-    pub fn empty(kind: DiagnosticKind, index: u32) -> DiagnosticRecord {
+    pub fn empty(
+        key: RecordKey,
+        weight: f64,
+        kind: DiagnosticKind,
+        index: u32,
+    ) -> DiagnosticRecord {
         DiagnosticRecord {
-            method: Method::FiMorl,
-            scenario: 0,
-            seed: 0,
-            episode: 0,
-            weight: 0.0,
+            method: key.method,
+            scenario: key.scenario,
+            seed: key.seed,
+            episode: key.episode,
+            weight,
             kind,
             index,
             action: None,

@@ -6,13 +6,28 @@ use super::front::{constant_action_points, front_groups, CONSTANT_ACTIONS};
 use super::series::{Field, PhaseSeries};
 use super::stats::{self, hypervolume, Better, Verdict};
 use super::Settings;
+use crate::agents::registry::{Family, Origin, LEARNERS};
 use crate::error::Result;
 use crate::records::io::frame;
 use crate::records::{optimum_at, oracle_at, EpisodeRecord, Method, RunDescription, RunRecords};
 use polars::prelude::{Column, DataFrame};
 
-/// The deep single-objective baselines.
-const DEEP: [Method; 4] = [Method::Dqn, Method::Ppo, Method::Ac, Method::Vpg];
+/// The paper's deep single-objective baselines (DQN, PPO, AC, VPG): the registry's deep
+/// learners of the paper, in Table 4 order.
+const DEEP: [Method; 4] = {
+    let mut deep = [Method::Dqn; 4];
+    let (mut i, mut n) = (0, 0);
+    while i < LEARNERS.len() {
+        let learner = &LEARNERS[i];
+        if matches!(learner.family, Family::Deep) && matches!(learner.origin, Origin::Paper) {
+            deep[n] = learner.method;
+            n += 1;
+        }
+        i += 1;
+    }
+    assert!(n == 4, "the paper compares four deep learners");
+    deep
+};
 
 /// One row of `claims.csv`.
 #[derive(Debug, Clone, PartialEq)]

@@ -15,19 +15,6 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::fmt::Display;
 
-/// Okabe-Ito colours, black and grey, one per method in Table 4 order.
-const METHOD_COLOURS: [RGBColor; 8] = [
-    RGBColor(0xD5, 0x5E, 0x00),
-    RGBColor(0x00, 0x00, 0x00),
-    RGBColor(0x00, 0x72, 0xB2),
-    RGBColor(0x00, 0x9E, 0x73),
-    // MO-DQN: grey, the one colour left after Okabe-Ito's seven (DQN's neighbour in Table 4)
-    RGBColor(0x99, 0x99, 0x99),
-    RGBColor(0xE6, 0x9F, 0x00),
-    RGBColor(0x56, 0xB4, 0xE9),
-    RGBColor(0xCC, 0x79, 0xA7),
-];
-
 /// Eight distinguishable colours for the joints of Fig. 2 (Okabe-Ito and black).
 pub(super) const SERIES_COLOURS: [RGBColor; 8] = [
     RGBColor(0xD5, 0x5E, 0x00),
@@ -45,10 +32,8 @@ pub(super) const SERIES_COLOURS: [RGBColor; 8] = [
 pub(crate) const SCATTER_POINTS: usize = 1000;
 
 fn colour(method: Method) -> RGBColor {
-    METHOD_COLOURS[Method::ALL
-        .iter()
-        .position(|&m| m == method)
-        .expect("every method is in ALL")]
+    let [r, g, b] = method.learner().colour;
+    RGBColor(r, g, b)
 }
 
 pub(super) const FONT: &str = "sans-serif";

@@ -194,6 +194,58 @@ fn header(path: &Path) -> String {
         .to_string()
 }
 
+/// Every learner of the registry is in the smoke config and runs through it: every seed,
+/// scenario and episode of each has its training record, its greedy evaluations and its front,
+/// and Table 4 has its rows.
+#[test]
+fn every_learner_in_the_registry_runs_through_the_smoke_config() {
+    use snakegait::agents::registry::LEARNERS;
+    let config = snakegait::experiment::config::ExperimentConfig::load(
+        Path::new("experiments/smoke.toml"),
+        &[],
+    )
+    .unwrap();
+    let names: Vec<&str> = LEARNERS.iter().map(|l| l.name).collect();
+    assert_eq!(
+        config.methods, names,
+        "the smoke config lists every learner"
+    );
+    let read = snakegait::report::ResultsFolder::read(shared_smoke()).unwrap();
+    let per_method = (config.seeds * config.episodes) as usize * config.scenarios.len();
+    let table4 = read_parquet(&shared_smoke().join("table4.parquet"));
+    let table4_methods: Vec<String> = (0..table4.height())
+        .map(|i| text(table4.column("method").unwrap().get(i).unwrap()))
+        .collect();
+    for learner in LEARNERS {
+        let count = |records: &[snakegait::records::EpisodeRecord]| {
+            records
+                .iter()
+                .filter(|r| r.method == learner.method)
+                .count()
+        };
+        assert_eq!(
+            count(&read.records.episodes),
+            per_method,
+            "{}",
+            learner.name
+        );
+        assert!(count(&read.records.greedy) > 0, "{}", learner.name);
+        assert!(
+            read.records
+                .front
+                .iter()
+                .any(|r| r.method == learner.method),
+            "{}",
+            learner.name
+        );
+        assert!(
+            table4_methods.iter().any(|m| m == learner.name),
+            "{}",
+            learner.name
+        );
+    }
+}
+
 #[test]
 fn results_folder_has_the_documented_schema() {
     let out = shared_smoke();

@@ -9,6 +9,7 @@ pub mod validate;
 use crate::agents::deep::{DqnConfig, OnPolicyConfig};
 use crate::agents::mo_dqn::MoDqnConfig;
 use crate::agents::tabular::TabularConfig;
+use crate::agents::Hyperparameters;
 use crate::env::{EnvConfig, VelocityPoint};
 use crate::error::{Error, Result};
 use crate::fuzzy::FuzzyConfig;
@@ -352,6 +353,20 @@ fn is_default<T: Default + PartialEq>(value: &T) -> bool {
 }
 
 impl ExperimentConfig {
+    /// The hyperparameter sections a learner is built from, with `tabular` (the config's or a
+    /// scenario's own).
+    #[must_use]
+    pub fn hyperparameters<'a>(&'a self, tabular: &'a TabularConfig) -> Hyperparameters<'a> {
+        Hyperparameters {
+            tabular,
+            dqn: &self.dqn,
+            mo_dqn: &self.mo_dqn,
+            ppo: &self.ppo,
+            ac: &self.ac,
+            vpg: &self.vpg,
+        }
+    }
+
     /// Loads the config's model with the `[physics]` overrides applied; a bad override is
     /// attributed to the config file `file`.
     pub(crate) fn load_model(&self, file: &Path) -> Result<std::sync::Arc<crate::mujoco::Model>> {
