@@ -164,7 +164,7 @@ pub struct AgentTiming {
 /// Runs `episodes` episodes of every method of the config at its first scenario's first weight,
 /// on one thread, timing agent and environment separately.
 pub fn agents(config_path: &std::path::Path, episodes: usize) -> Result<Vec<AgentTiming>> {
-    use crate::experiment::{config::ExperimentConfig, prepare, runner};
+    use crate::experiment::{config::ExperimentConfig, prepare};
     let config = ExperimentConfig::load(config_path, &[])?;
     let (experiment, _) = prepare(&config, config_path)?;
     let weight = config.scenarios[0].schedule[0].w;
@@ -175,7 +175,7 @@ pub fn agents(config_path: &std::path::Path, episodes: usize) -> Result<Vec<Agen
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
             let mut agent = experiment.new_agent(method, &config.tabular, &mut rng)?;
             let mut env = experiment.new_env()?;
-            let mut times = runner::SlotTimes::default();
+            let mut times = crate::agents::episode::SlotTimes::default();
             for _ in 0..episodes {
                 experiment.run_episode_timed(
                     &mut env,

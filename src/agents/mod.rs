@@ -5,6 +5,7 @@
 //! FI-MORL also reads it to scalarise its two Q-tables when choosing actions.
 
 pub mod deep;
+pub mod episode;
 pub mod mo_dqn;
 pub(crate) mod nn;
 pub use nn::MAX_ACTIONS;

@@ -9,8 +9,9 @@
 use super::config::{ExperimentConfig, ScenarioConfig};
 use super::constant::{self, EpisodeMeans};
 use super::EnvFactory;
+use crate::agents::episode::{play_episode, Policy, SlotTimes};
 use crate::agents::tabular::TabularConfig;
-use crate::agents::{Agent, Transition};
+use crate::agents::Agent;
 use crate::env::LearningEnv;
 #[cfg(feature = "report")]
 use crate::env::Normalization;
@@ -27,7 +28,6 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use std::sync::Arc;
-use std::time::Instant;
 
 /// Everything a learner needs that does not change between tasks.
 pub struct Experiment<'a> {
@@ -63,12 +63,6 @@ struct SharedRecords {
     /// Physics steps of the phase ends' replays at the reference and the shipped step, which
     /// `slots` does not count.
     replay_physics_steps: u64,
-}
-
-/// What plays an episode: a learner (exploring and learning) or a frozen greedy policy.
-enum Policy<'p> {
-    Learning(&'p mut dyn Agent, &'p mut ChaCha8Rng),
-    Greedy(&'p dyn Agent),
 }
 
 /// One unit of work: a learner of `method` and `seed` through the scenarios of `group` (those
@@ -548,23 +542,22 @@ impl<'a> Experiment<'a> {
             Arc::clone(self.factory.task()),
             weight,
         )?;
-        let mut observation = env.reset(0)?;
         let mut path = Vec::new();
         let (mut true_u, mut discount, mut slots) = (0.0, 1.0, 0u64);
-        loop {
-            slots += 1;
-            let action = agent.greedy_action(&observation, weight);
-            let step = env.step(action)?;
-            true_u += discount * step.reward_u;
-            discount *= belief.discount;
-            if phase_end {
-                path.push((action, observation.state, step.reward_u));
-            }
-            if step.done() {
-                break;
-            }
-            observation = step.observation;
-        }
+        play_episode(
+            &mut env,
+            &mut Policy::Greedy(agent),
+            0,
+            None,
+            |action, observation, step| {
+                slots += 1;
+                true_u += discount * step.reward_u;
+                discount *= belief.discount;
+                if phase_end {
+                    path.push((action, observation.state, step.reward_u));
+                }
+            },
+        )?;
         let states = if phase_end {
             agent.state_beliefs(weight)
         } else {
@@ -681,40 +674,11 @@ impl<'a> Experiment<'a> {
         env: &mut LearningEnv,
         mut policy: Policy<'_>,
         weight: f64,
-        mut times: Option<&mut SlotTimes>,
+        times: Option<&mut SlotTimes>,
     ) -> Result<EpisodeOutcome> {
         env.set_weight(weight)?;
-        let mut observation = env.reset(0)?;
         let mut sums = EpisodeSums::default();
-        let last = loop {
-            let started = times.as_ref().map(|_| Instant::now());
-            let action = match &mut policy {
-                Policy::Learning(agent, rng) => agent.act(&observation, weight, rng),
-                Policy::Greedy(agent) => agent.greedy_action(&observation, weight),
-            };
-            let acted = started.map(|_| Instant::now());
-            let step = env.step(action)?;
-            let stepped = started.map(|_| Instant::now());
-            if let Policy::Learning(agent, rng) = &mut policy {
-                agent.learn(
-                    &Transition {
-                        observation: &observation,
-                        action,
-                        rewards: step.objectives,
-                        reward_u: step.reward_u,
-                        next_observation: &step.observation,
-                        terminal: step.terminated,
-                        episode_end: step.done(),
-                    },
-                    weight,
-                    rng,
-                );
-            }
-            if let (Some(times), Some(started), Some(acted), Some(stepped)) =
-                (times.as_deref_mut(), started, acted, stepped)
-            {
-                times.add(started, acted, stepped, Instant::now());
-            }
+        let last = play_episode(env, &mut policy, 0, times, |_, _, step| {
             sums.add(
                 step.slot.power_w,
                 step.slot.velocity_mps,
@@ -722,14 +686,8 @@ impl<'a> Experiment<'a> {
                 step.objectives,
                 step.reward_u,
             );
-            if step.done() {
-                break step.slot;
-            }
-            observation = step.observation;
-        };
-        if let Policy::Learning(agent, rng) = policy {
-            agent.end_episode(rng);
-        }
+        })?
+        .slot;
         let n = sums.slots as f64;
         let slot_s = last.t_end_s / n;
         Ok(EpisodeOutcome {
@@ -746,27 +704,6 @@ impl<'a> Experiment<'a> {
             f_v: sums.f_v / n,
             terminated: last.terminated,
         })
-    }
-}
-
-/// Where a run's wall time goes, per slot.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub(crate) struct SlotTimes {
-    /// Slots timed.
-    pub slots: u64,
-    /// Seconds in `SnakeEnv::step_slot` (physics and measurements).
-    pub env_s: f64,
-    /// Seconds in `Agent::act` and `Agent::learn`.
-    pub agent_s: f64,
-}
-
-impl SlotTimes {
-    /// One slot: acting from `started` to `acted`, the environment to `stepped`, learning to
-    /// `learned`.
-    fn add(&mut self, started: Instant, acted: Instant, stepped: Instant, learned: Instant) {
-        self.slots += 1;
-        self.env_s += (stepped - acted).as_secs_f64();
-        self.agent_s += (acted - started).as_secs_f64() + (learned - stepped).as_secs_f64();
     }
 }
 

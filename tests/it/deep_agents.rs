@@ -4,7 +4,8 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use snakegait::agents::deep::{Dqn, DqnConfig, OnPolicy, OnPolicyConfig};
-use snakegait::agents::{Agent, Observation, Transition};
+use snakegait::agents::episode::{play_episode, Environment, Feedback, Policy};
+use snakegait::agents::{Agent, Observation};
 use snakegait::env::OBSERVATION_LEN;
 
 fn one_hot(index: usize) -> Observation {
@@ -60,36 +61,65 @@ impl Problem for Chain {
     }
 }
 
-fn train<P: Problem>(problem: &mut P, agent: &mut dyn Agent, slots: usize, rng: &mut ChaCha8Rng) {
+/// A toy problem as an environment of the one episode loop: one-hot observations, the reward
+/// as both objectives, truncation after `P::MAX_STEPS` steps, its own random stream.
+struct Toy<P> {
+    problem: P,
+    state: usize,
+    steps: usize,
+    rng: ChaCha8Rng,
+}
+
+/// A toy step: the next observation, the reward, terminated, done.
+type ToyStep = (Observation, f64, bool, bool);
+
+impl<P: Problem> Environment for Toy<P> {
+    type Step = ToyStep;
+    fn reset(&mut self, _seed: u32) -> snakegait::Result<Observation> {
+        self.state = self.problem.reset(&mut self.rng);
+        self.steps = 0;
+        Ok(one_hot(self.state))
+    }
+    fn step(&mut self, action: usize) -> snakegait::Result<ToyStep> {
+        let (reward, next, terminal) = self.problem.step(self.state, action);
+        self.state = next;
+        self.steps += 1;
+        let done = terminal || self.steps == P::MAX_STEPS;
+        Ok((one_hot(next), reward, terminal, done))
+    }
+    fn feedback(step: &ToyStep) -> Feedback<'_> {
+        Feedback {
+            observation: &step.0,
+            objectives: [step.1, step.1],
+            reward_u: step.1,
+            terminated: step.2,
+            done: step.3,
+        }
+    }
+    fn weight(&self) -> f64 {
+        0.5
+    }
+}
+
+/// Trains `agent` on `problem` for at least `slots` steps, whole episodes, through the episode
+/// loop the runner uses.
+fn train<P: Problem>(problem: P, agent: &mut dyn Agent, slots: usize, rng: &mut ChaCha8Rng) {
+    let mut env = Toy {
+        problem,
+        state: 0,
+        steps: 0,
+        rng: ChaCha8Rng::seed_from_u64(rng.random()),
+    };
     let mut done = 0;
     while done < slots {
-        let mut state = problem.reset(rng);
-        for step in 0..P::MAX_STEPS {
-            let observation = one_hot(state);
-            let action = agent.act(&observation, 0.5, rng);
-            let (reward, next, terminal) = problem.step(state, action);
-            let next_observation = one_hot(next);
-            let episode_end = terminal || step + 1 == P::MAX_STEPS;
-            agent.learn(
-                &Transition {
-                    observation: &observation,
-                    action,
-                    rewards: [reward, reward],
-                    reward_u: reward,
-                    next_observation: &next_observation,
-                    terminal,
-                    episode_end,
-                },
-                0.5,
-                rng,
-            );
-            done += 1;
-            state = next;
-            if episode_end {
-                break;
-            }
-        }
-        agent.end_episode(rng);
+        play_episode(
+            &mut env,
+            &mut Policy::Learning(&mut *agent, &mut *rng),
+            0,
+            None,
+            |_, _, _| done += 1,
+        )
+        .unwrap();
     }
 }
 
@@ -174,7 +204,7 @@ fn agents(actions: usize, rng: &mut ChaCha8Rng) -> Vec<(&'static str, Box<dyn Ag
 fn every_deep_agent_solves_a_contextual_bandit() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     for (name, mut agent) in agents(2, &mut rng) {
-        train(&mut Bandit, agent.as_mut(), 6000, &mut rng);
+        train(Bandit, agent.as_mut(), 6000, &mut rng);
         for context in 0..2 {
             assert_eq!(
                 agent.greedy_action(&one_hot(context), 0.5),
@@ -189,7 +219,7 @@ fn every_deep_agent_solves_a_contextual_bandit() {
 fn every_deep_agent_solves_a_short_chain() {
     let mut rng = ChaCha8Rng::seed_from_u64(6);
     for (name, mut agent) in agents(2, &mut rng) {
-        train(&mut Chain, agent.as_mut(), 12000, &mut rng);
+        train(Chain, agent.as_mut(), 12000, &mut rng);
         for state in 0..3 {
             assert_eq!(
                 agent.greedy_action(&one_hot(state), 0.5),
