@@ -317,6 +317,94 @@ impl Agent for Dqn {
     }
 }
 
+/// How many slots an on-policy learner collects before an update (config key `n_steps`, a
+/// number: 0 is [`Rollout::Episode`], as Spinning Up's VPG; N is `Slots(N)`, as SB3's
+/// `n_steps`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(from = "usize", into = "usize")]
+pub enum Rollout {
+    /// One rollout per episode, updated at its end.
+    Episode,
+    /// A fixed number of slots, across episode ends.
+    Slots(usize),
+}
+
+impl From<usize> for Rollout {
+    fn from(n_steps: usize) -> Rollout {
+        match n_steps {
+            0 => Rollout::Episode,
+            n => Rollout::Slots(n),
+        }
+    }
+}
+
+impl From<Rollout> for usize {
+    fn from(rollout: Rollout) -> usize {
+        match rollout {
+            Rollout::Episode => 0,
+            Rollout::Slots(n) => n,
+        }
+    }
+}
+
+/// The minibatch of each gradient step (config key `batch_size`, a number: 0 is the whole
+/// rollout).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(from = "usize", into = "usize")]
+pub enum Minibatch {
+    /// The whole rollout in one step.
+    WholeRollout,
+    /// Minibatches of this many slots (the last may be smaller).
+    Size(usize),
+}
+
+impl From<usize> for Minibatch {
+    fn from(batch_size: usize) -> Minibatch {
+        match batch_size {
+            0 => Minibatch::WholeRollout,
+            n => Minibatch::Size(n),
+        }
+    }
+}
+
+impl From<Minibatch> for usize {
+    fn from(batch: Minibatch) -> usize {
+        match batch {
+            Minibatch::WholeRollout => 0,
+            Minibatch::Size(n) => n,
+        }
+    }
+}
+
+/// The policy loss (config key `clip_range`, a number: 0 is the plain policy gradient).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(from = "f64", into = "f64")]
+pub enum PolicyLoss {
+    /// The policy gradient (AC, VPG).
+    Plain,
+    /// PPO's clipped surrogate with this clip range.
+    Clipped(f64),
+}
+
+impl From<f64> for PolicyLoss {
+    fn from(clip_range: f64) -> PolicyLoss {
+        if clip_range == 0.0 {
+            PolicyLoss::Plain
+        } else {
+            PolicyLoss::Clipped(clip_range)
+        }
+    }
+}
+
+impl From<PolicyLoss> for f64 {
+    fn from(loss: PolicyLoss) -> f64 {
+        match loss {
+            PolicyLoss::Plain => 0.0,
+            PolicyLoss::Clipped(range) => range,
+        }
+    }
+}
+
 /// Hyperparameters of the on-policy learners (`[ppo]`, `[ac]`, `[vpg]`). Keys missing from a
 /// section take that algorithm's defaults (filled in when the config is loaded).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -326,10 +414,10 @@ pub struct OnPolicyConfig {
     pub learning_rate: f64,
     /// Adam learning rate of the value network (the same as the policy's in SB3).
     pub value_learning_rate: f64,
-    /// Slots per rollout; 0 means one rollout per episode (VPG).
-    pub n_steps: usize,
-    /// Minibatch size; 0 means the whole rollout.
-    pub batch_size: usize,
+    /// Slots per rollout (`n_steps`).
+    pub n_steps: Rollout,
+    /// Minibatch size (`batch_size`).
+    pub batch_size: Minibatch,
     /// Passes over each rollout.
     pub n_epochs: usize,
     /// Extra value-only passes per rollout (Spinning Up's VPG fits the baseline harder).
@@ -338,8 +426,8 @@ pub struct OnPolicyConfig {
     pub gamma: f64,
     /// GAE lambda (1 = Monte Carlo returns with a bootstrap at truncation).
     pub gae_lambda: f64,
-    /// PPO's clip range; 0 disables clipping (plain policy gradient).
-    pub clip_range: f64,
+    /// The policy loss (`clip_range`).
+    pub clip_range: PolicyLoss,
     /// Entropy bonus coefficient.
     pub ent_coef: f64,
     /// Normalise advantages per minibatch.
@@ -361,13 +449,13 @@ impl OnPolicyConfig {
         OnPolicyConfig {
             learning_rate: 3e-4,
             value_learning_rate: 3e-4,
-            n_steps: 512,
-            batch_size: 64,
+            n_steps: Rollout::Slots(512),
+            batch_size: Minibatch::Size(64),
             n_epochs: 10,
             value_epochs: 0,
             gamma: 0.9,
             gae_lambda: 0.95,
-            clip_range: 0.2,
+            clip_range: PolicyLoss::Clipped(0.2),
             ent_coef: 0.0,
             normalize_advantage: true,
             max_grad_norm: 0.5,
@@ -381,13 +469,13 @@ impl OnPolicyConfig {
         OnPolicyConfig {
             learning_rate: 7e-4,
             value_learning_rate: 7e-4,
-            n_steps: 5,
-            batch_size: 0,
+            n_steps: Rollout::Slots(5),
+            batch_size: Minibatch::WholeRollout,
             n_epochs: 1,
             value_epochs: 0,
             gamma: 0.9,
             gae_lambda: 1.0,
-            clip_range: 0.0,
+            clip_range: PolicyLoss::Plain,
             ent_coef: 0.0,
             normalize_advantage: false,
             max_grad_norm: 0.5,
@@ -401,13 +489,13 @@ impl OnPolicyConfig {
         OnPolicyConfig {
             learning_rate: 3e-4,
             value_learning_rate: 1e-3,
-            n_steps: 0,
-            batch_size: 0,
+            n_steps: Rollout::Episode,
+            batch_size: Minibatch::WholeRollout,
             n_epochs: 1,
             value_epochs: 10,
             gamma: 0.9,
             gae_lambda: 1.0,
-            clip_range: 0.0,
+            clip_range: PolicyLoss::Plain,
             ent_coef: 0.0,
             normalize_advantage: true,
             max_grad_norm: 0.5,
@@ -424,12 +512,14 @@ impl OnPolicyConfig {
         check_positive(key("max_grad_norm"), self.max_grad_norm)?;
         check_positive(key("value_learning_rate"), self.value_learning_rate)?;
         check_unit_interval(key("gae_lambda"), self.gae_lambda)?;
-        crate::ensure!(
-            self.clip_range >= 0.0 && self.clip_range < 1.0,
-            key("clip_range"),
-            self.clip_range,
-            "must be in [0, 1)"
-        );
+        if let PolicyLoss::Clipped(range) = self.clip_range {
+            crate::ensure!(
+                range > 0.0 && range < 1.0,
+                key("clip_range"),
+                range,
+                "must be in [0, 1)"
+            );
+        }
         check_at_least_one(key("n_epochs"), self.n_epochs as u64)?;
         crate::ensure!(
             self.ent_coef >= 0.0 && self.ent_coef.is_finite(),
@@ -490,7 +580,7 @@ impl OnPolicy {
             value_grads: value.zero_grads(),
             policy_workspace: policy.workspace(),
             value_workspace: value.workspace(),
-            rollout: Vec::with_capacity(config.n_steps.max(64)),
+            rollout: Vec::with_capacity(usize::from(config.n_steps).max(64)),
             pending: None,
             grad_logits: vec![0.0; actions],
             logits: vec![0.0; actions],
@@ -527,10 +617,9 @@ impl OnPolicy {
     fn update(&mut self, last_value: f64, rng: &mut ChaCha8Rng) {
         self.compute_advantages(last_value);
         let n = self.rollout.len();
-        let batch = if self.config.batch_size == 0 {
-            n
-        } else {
-            self.config.batch_size.min(n)
+        let batch = match self.config.batch_size {
+            Minibatch::WholeRollout => n,
+            Minibatch::Size(size) => size.min(n),
         };
         self.order.clear();
         self.order.extend(0..n);
@@ -577,13 +666,13 @@ impl OnPolicy {
                     .forward(&step.observation, &mut self.policy_workspace);
                 self.logits.copy_from_slice(out.as_slice());
                 let logits = &self.logits;
-                if self.config.clip_range > 0.0 {
+                if let PolicyLoss::Clipped(clip_range) = self.config.clip_range {
                     nn::ppo_clip_loss(
                         logits,
                         step.action,
                         step.log_prob,
                         advantage,
-                        self.config.clip_range,
+                        clip_range,
                         self.config.ent_coef,
                         &mut self.grad_logits,
                     );
@@ -686,8 +775,8 @@ impl Agent for OnPolicy {
             ret: 0.0,
         });
         let full = match self.config.n_steps {
-            0 => t.episode_end,
-            n => self.rollout.len() >= n,
+            Rollout::Episode => t.episode_end,
+            Rollout::Slots(n) => self.rollout.len() >= n,
         };
         if full {
             let last_value = if t.terminal {

@@ -1,8 +1,9 @@
 //! The learners: one entry each, holding everything the rest of the tool knows about a learner
 //! (its name in configs and outputs, its config sections, how to build it, what sizes its
-//! buffers, its colour in figures, its family and origin for the claims). Every other layer reads
-//! this table; adding a learner is its agent's file plus one [`Method`] variant and one
-//! [`LEARNERS`] entry here (recipe: docs/DESIGN.md, "Adding a learner").
+//! buffers, its colour in figures, its family and origin for the claims, the random stream it
+//! draws). Every other layer reads this table; adding a learner is its agent's file plus one
+//! [`Method`] variant and one [`LEARNERS`] entry here (recipe: docs/DESIGN.md, "Runs, records
+//! and the report", adding a learner).
 
 use super::deep::{Dqn, DqnConfig, OnPolicy, OnPolicyConfig};
 use super::mo_dqn::{MoDqn, MoDqnConfig};
@@ -101,6 +102,10 @@ pub struct Learner {
     pub family: Family,
     /// Where it comes from.
     pub origin: Origin,
+    /// The learner whose random stream it draws (itself, but FI-MORL-S draws FI-MORL's: the
+    /// same initial tables and exploration draws, so the two differ by their bootstrap alone, a
+    /// paired comparison).
+    pub random_stream: Method,
 }
 
 /// Every learner, in Table 4 order; entry `i` is [`Method::ALL`]`[i]`.
@@ -117,6 +122,7 @@ pub const LEARNERS: [Learner; 8] = [
         colour: [0xD5, 0x5E, 0x00],
         family: Family::Tabular,
         origin: Origin::Paper,
+        random_stream: Method::FiMorl,
     },
     Learner {
         method: Method::FiMorlS,
@@ -130,6 +136,7 @@ pub const LEARNERS: [Learner; 8] = [
         colour: [0x00, 0x00, 0x00],
         family: Family::Tabular,
         origin: Origin::Ours,
+        random_stream: Method::FiMorl,
     },
     Learner {
         method: Method::FiSorl,
@@ -140,6 +147,7 @@ pub const LEARNERS: [Learner; 8] = [
         colour: [0x00, 0x72, 0xB2],
         family: Family::Tabular,
         origin: Origin::Paper,
+        random_stream: Method::FiSorl,
     },
     Learner {
         method: Method::Dqn,
@@ -153,6 +161,7 @@ pub const LEARNERS: [Learner; 8] = [
         colour: [0x00, 0x9E, 0x73],
         family: Family::Deep,
         origin: Origin::Paper,
+        random_stream: Method::Dqn,
     },
     Learner {
         method: Method::MoDqn,
@@ -169,6 +178,7 @@ pub const LEARNERS: [Learner; 8] = [
         colour: [0x99, 0x99, 0x99],
         family: Family::Deep,
         origin: Origin::Ours,
+        random_stream: Method::MoDqn,
     },
     Learner {
         method: Method::Ppo,
@@ -177,11 +187,12 @@ pub const LEARNERS: [Learner; 8] = [
         build: |h, actions, rng| Ok(Box::new(OnPolicy::new(h.ppo.clone(), actions, rng)?)),
         buffer: Some(Buffer {
             key: "ppo.n_steps",
-            transitions: |h| h.ppo.n_steps,
+            transitions: |h| h.ppo.n_steps.into(),
         }),
         colour: [0xE6, 0x9F, 0x00],
         family: Family::Deep,
         origin: Origin::Paper,
+        random_stream: Method::Ppo,
     },
     Learner {
         method: Method::Ac,
@@ -190,11 +201,12 @@ pub const LEARNERS: [Learner; 8] = [
         build: |h, actions, rng| Ok(Box::new(OnPolicy::new(h.ac.clone(), actions, rng)?)),
         buffer: Some(Buffer {
             key: "ac.n_steps",
-            transitions: |h| h.ac.n_steps,
+            transitions: |h| h.ac.n_steps.into(),
         }),
         colour: [0x56, 0xB4, 0xE9],
         family: Family::Deep,
         origin: Origin::Paper,
+        random_stream: Method::Ac,
     },
     Learner {
         method: Method::Vpg,
@@ -203,11 +215,12 @@ pub const LEARNERS: [Learner; 8] = [
         build: |h, actions, rng| Ok(Box::new(OnPolicy::new(h.vpg.clone(), actions, rng)?)),
         buffer: Some(Buffer {
             key: "vpg.n_steps",
-            transitions: |h| h.vpg.n_steps,
+            transitions: |h| h.vpg.n_steps.into(),
         }),
         colour: [0xCC, 0x79, 0xA7],
         family: Family::Deep,
         origin: Origin::Paper,
+        random_stream: Method::Vpg,
     },
 ];
 

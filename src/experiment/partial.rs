@@ -857,7 +857,7 @@ pub(crate) fn tasks_of_results(
                 oracle: Vec::new(),
                 optimum: Vec::new(),
             };
-            let id = task.id(&identity.config);
+            let id = task.id().to_string();
             let physics_steps = steps.and_then(|p| p.task_physics_steps.get(&id).copied());
             (
                 id,
@@ -944,6 +944,6 @@ pub fn shard_of<T: Clone>(tasks: &[T], index: usize, count: usize) -> Vec<T> {
 
 /// Task ids of `tasks` (see [`Task::id`]).
 #[must_use]
-pub fn ids(tasks: &[Task], config: &super::config::ExperimentConfig) -> Vec<String> {
-    tasks.iter().map(|t| t.id(config)).collect()
+pub fn ids(tasks: &[Task]) -> Vec<String> {
+    tasks.iter().map(|t| t.id().to_string()).collect()
 }

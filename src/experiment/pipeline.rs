@@ -260,20 +260,21 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         Some((index, count)) => partial::shard_of(&all, index, count),
         None => all,
     };
-    let mine_ids: Vec<String> = mine.iter().map(|t| t.id(&config)).collect();
+    let mine_ids: std::collections::HashSet<&str> = mine.iter().map(Task::id).collect();
     // a finished task of a method or seed the config no longer has is dropped
     let mut finished = partial.finished(&run)?;
     let found = finished.len();
-    finished.retain(|(id, _)| mine_ids.contains(id));
+    finished.retain(|(id, _)| mine_ids.contains(id.as_str()));
     let tasks_dropped = found - finished.len();
     let done_ids: Vec<&String> = finished.iter().map(|(id, _)| id).collect();
+    let done: std::collections::HashSet<&str> = done_ids.iter().map(|id| id.as_str()).collect();
     let todo: Vec<Task> = mine
         .iter()
-        .filter(|t| !done_ids.contains(&&t.id(&config)))
+        .filter(|t| !done.contains(t.id()))
         .cloned()
         .collect();
     if options.progress && !finished.is_empty() {
-        let todo_ids: Vec<String> = todo.iter().map(|t| t.id(&config)).collect();
+        let todo_ids: Vec<String> = todo.iter().map(|t| t.id().to_string()).collect();
         eprintln!(
             "resuming: {} finished task(s) reused ({}), {} to compute ({})",
             finished.len(),
@@ -301,7 +302,7 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         let computed = pool.install(|| -> Result<_> {
             let computed = experiment.run_tasks(&todo, &progress, &|task, records| {
                 sender
-                    .send((task.id(&config), records.clone()))
+                    .send((task.id().to_string(), records.clone()))
                     .map_err(|_| Error::WorkerStopped("task writer"))
             })?;
             Ok((computed, experiment.oracle()?))
@@ -323,7 +324,7 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         optimum,
         ..RunRecords::default()
     };
-    let computed = computed.into_iter().map(|(t, r)| (t.id(&config), r));
+    let computed = computed.into_iter().map(|(t, r)| (t.id().to_string(), r));
     let task_physics_steps = gather(&mut records, finished.into_iter().chain(computed));
     records.sort();
     let wall_s = started.elapsed().as_secs_f64();
@@ -503,7 +504,7 @@ pub fn merge(
         },
         message: err.to_string(),
     })?;
-    let expected = partial::ids(&runner::tasks(config), config);
+    let expected = partial::ids(&runner::tasks(config));
     let (oracle, _) = first.oracle()?;
     let mut records = RunRecords {
         oracle,

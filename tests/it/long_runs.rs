@@ -479,7 +479,7 @@ fn shards_cover_every_task_once_and_merge_to_the_single_run() {
     )
     .unwrap();
     let tasks = snakegait::experiment::runner::tasks(&smoke_config);
-    let ids = snakegait::experiment::partial::ids(&tasks, &smoke_config);
+    let ids = snakegait::experiment::partial::ids(&tasks);
     for n in [1, 2, 3, 5, ids.len(), ids.len() + 3] {
         let mut seen: Vec<String> = (0..n)
             .flat_map(|i| snakegait::experiment::partial::shard_of(&ids, i, n))

@@ -1521,7 +1521,7 @@ mod properties {
         let finished = finished_run(&template);
         let loaded = ExperimentConfig::load(Path::new(&config), &[]).unwrap();
         let tasks = snakegait::experiment::runner::tasks(&loaded);
-        let task = snakegait::experiment::partial::ids(&tasks, &loaded)[0].clone();
+        let task = snakegait::experiment::partial::ids(&tasks)[0].clone();
         let case = std::cell::Cell::new(0);
         let strategy = (proptest::sample::select(PLANTED_NAMES), 0u8..4, 0u64..2_500);
         proptest::test_runner::TestRunner::new(runner_config(10))

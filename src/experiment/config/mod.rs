@@ -51,8 +51,9 @@ impl ScenarioConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GaitConfig {
-    /// A preset of `GaitPreset` (`paper`, `fig2`, Table 2 names).
-    pub preset: String,
+    /// The preset whose eq. (5) parameters the overrides below start from (`paper`, `fig2`,
+    /// Table 2 names).
+    pub preset: GaitPreset,
     /// Overrides of the preset's parameters (degrees).
     pub amp_male_deg: Option<f64>,
     /// Female amplitude override.
@@ -70,7 +71,7 @@ pub struct GaitConfig {
 impl Default for GaitConfig {
     fn default() -> Self {
         GaitConfig {
-            preset: GaitPreset::Paper.name().into(),
+            preset: GaitPreset::Paper,
             amp_male_deg: None,
             amp_female_deg: None,
             phase_male_deg: None,
@@ -83,14 +84,14 @@ impl Default for GaitConfig {
 
 impl GaitConfig {
     /// The resolved eq. (5) parameters.
-    pub(crate) fn serpenoid(&self) -> Result<Serpenoid> {
-        let base = GaitPreset::from_name(&self.preset)?.gait();
-        Ok(Serpenoid {
+    pub(crate) fn serpenoid(&self) -> Serpenoid {
+        let base = self.preset.gait();
+        Serpenoid {
             amp_male_deg: self.amp_male_deg.unwrap_or(base.amp_male_deg),
             amp_female_deg: self.amp_female_deg.unwrap_or(base.amp_female_deg),
             phase_male_deg: self.phase_male_deg.unwrap_or(base.phase_male_deg),
             phase_female_deg: self.phase_female_deg.unwrap_or(base.phase_female_deg),
-        })
+        }
     }
 }
 
@@ -118,7 +119,7 @@ pub struct PhysicsSection {
     pub timestep_s: Option<f64>,
     /// MuJoCo integrator: `Euler`, `RK4` or `implicit`.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub integrator: Option<String>,
+    pub integrator: Option<crate::mujoco::Integrator>,
 }
 
 impl Default for EnvSection {
@@ -375,17 +376,7 @@ impl ExperimentConfig {
         if physics == &PhysicsSection::default() {
             return Ok(model);
         }
-        let integrator = match &physics.integrator {
-            Some(name) => name.parse().map_err(|reason| {
-                Error::InvalidValue {
-                    key: "physics.integrator".into(),
-                    value: name.clone(),
-                    reason,
-                }
-                .in_config(file)
-            })?,
-            None => model.integrator(),
-        };
+        let integrator = physics.integrator.unwrap_or(model.integrator());
         let timestep_s = physics.timestep_s.unwrap_or(model.timestep());
         model
             .with_integration(timestep_s, integrator)
@@ -435,7 +426,7 @@ impl ExperimentConfig {
     /// The environment configuration.
     pub(crate) fn env_config(&self) -> Result<EnvConfig> {
         Ok(EnvConfig {
-            gait: self.gait.serpenoid()?,
+            gait: self.gait.serpenoid(),
             phase: self.gait.phase,
             control_dt_s: self.env.control_dt_s,
             control_steps_per_slot: self.env.control_steps_per_slot,
@@ -474,7 +465,7 @@ impl ExperimentConfig {
                 .collect(),
             experiment_seed: self.experiment_seed,
             setup: Setup {
-                gait: self.gait.serpenoid()?,
+                gait: self.gait.serpenoid(),
                 actions_deg: self.gait.actions_deg.clone(),
                 control_dt_s: self.env.control_dt_s,
                 fuzzy: self.fuzzy.clone(),

@@ -97,10 +97,14 @@ fn size_bounds(c: &ExperimentConfig) -> Vec<(String, u64, u64)> {
     ];
     for (section, p) in [("ppo", &c.ppo), ("ac", &c.ac), ("vpg", &c.vpg)] {
         bounds.extend([
-            (format!("{section}.n_steps"), p.n_steps as u64, 1_000_000),
+            (
+                format!("{section}.n_steps"),
+                usize::from(p.n_steps) as u64,
+                1_000_000,
+            ),
             (
                 format!("{section}.batch_size"),
-                p.batch_size as u64,
+                usize::from(p.batch_size) as u64,
                 1_000_000,
             ),
             (format!("{section}.n_epochs"), p.n_epochs as u64, 1_000),
@@ -206,15 +210,6 @@ impl ExperimentConfig {
                 dt.is_finite() && (MIN_TIMESTEP_S..=MAX_TIMESTEP_S).contains(&dt),
                 format!("must be between {MIN_TIMESTEP_S} and {MAX_TIMESTEP_S} s"),
             )])?;
-        }
-        if let Some(name) = &self.physics.integrator {
-            if let Err(reason) = name.parse::<crate::mujoco::Integrator>() {
-                return Err(crate::invalid!(
-                    "physics.integrator",
-                    format!("{name:?}"),
-                    reason
-                ));
-            }
         }
         self.optimum.validate()?;
         let report = &self.report;
