@@ -1,6 +1,21 @@
 //! The normalised objectives of eq. (14) and the scalarised reward of eq. (22).
 
-pub use crate::records::Normalization;
+use serde::{Deserialize, Serialize};
+
+/// Bounds of eq. (12)-(13) used by eq. (14), and the fuzzy power scale.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Normalization {
+    /// `P^min`, watts.
+    pub p_min_w: f64,
+    /// `P^max`, watts.
+    pub p_max_w: f64,
+    /// `v^min`, m/s.
+    pub v_min_mps: f64,
+    /// `v^max`, m/s.
+    pub v_max_mps: f64,
+    /// Largest calibrated joint slot power, the scale of the fuzzy memberships, watts.
+    pub joint_p_max_w: f64,
+}
 
 impl Normalization {
     /// Eq. (14), clipped to `[0, 1]`: `[f_p, f_v]` of a slot's robot power and velocity.

@@ -135,6 +135,29 @@ pub(crate) fn model_fingerprints(path: &Path) -> Result<(String, String)> {
     Ok((hex(&bytes), hex(&model.binary()?)))
 }
 
+/// How a file or folder is named in a results folder's provenance (`config_file`,
+/// `merged_from`): relative to the repository holding it (the nearest folder above it with a
+/// `.git`), so a committed results folder names no path of the machine it was made on; as given
+/// when no repository holds it (tested through a run given the config by its absolute path).
+fn recorded_path(path: &Path) -> String {
+    let Ok(canonical) = path.canonicalize() else {
+        return path.display().to_string();
+    };
+    canonical
+        .ancestors()
+        .skip(1)
+        .find(|dir| dir.join(".git").exists())
+        .and_then(|root| canonical.strip_prefix(root).ok())
+        .map_or_else(|| path.display().to_string(), |p| p.display().to_string())
+}
+
+/// FNV-1a (hex) of the config file's bytes, beside its name in the manifest: the same name
+/// may hold another config later.
+fn config_fingerprint(path: &Path) -> Result<String> {
+    let bytes = std::fs::read(path).map_err(|err| Error::io(path, err))?;
+    Ok(format!("{:016x}", crate::math::fnv1a(&bytes)))
+}
+
 /// Task ids for a message: every id up to eight, else the first eight and a count.
 fn task_list(ids: &[&String]) -> String {
     let shown: Vec<&str> = ids.iter().take(8).map(|s| s.as_str()).collect();
@@ -333,7 +356,8 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         * config.calibration.slots
         * experiment.new_env()?.physics_steps_per_slot()) as u64;
     let info = RunInfo {
-        config_file: config_path.display().to_string(),
+        config_file: recorded_path(config_path),
+        config_fnv1a: Some(config_fingerprint(config_path)?),
         overrides: options.overrides.clone(),
         calibration: calibration_info(&summaries, &normalization),
         physics: Some(
@@ -480,10 +504,11 @@ pub fn merge(
         }
     }
     let first = MergeInput::open(first_dir)?;
-    let (merged, config_file, overrides) = match target {
+    let (merged, config_file, config_fnv1a, overrides) = match target {
         Some(t) => (
             identity(&ExperimentConfig::load(&t.config_file, &t.overrides)?, None)?,
-            t.config_file.display().to_string(),
+            recorded_path(&t.config_file),
+            Some(config_fingerprint(&t.config_file)?),
             t.overrides.clone(),
         ),
         None => (
@@ -492,6 +517,7 @@ pub fn merge(
                 ..first.identity.clone()
             },
             first.info.config_file.clone(),
+            first.info.config_fnv1a.clone(),
             first.info.overrides.clone(),
         ),
     };
@@ -605,10 +631,11 @@ pub fn merge(
         .with_optimum(physics.optimum_physics_steps);
     }
     info.config_file = config_file;
+    info.config_fnv1a = config_fnv1a;
     info.overrides = overrides;
     info.model_fnv1a = Some(merged.model_fnv1a.clone());
     info.model_compiled_fnv1a = merged.model_compiled_fnv1a.clone();
-    info.merged_from = Some(inputs.iter().map(|p| p.display().to_string()).collect());
+    info.merged_from = Some(inputs.iter().map(|p| recorded_path(p)).collect());
     let wall_s = started.elapsed().as_secs_f64();
     let manifest = manifest(config, info, 0, wall_s)?;
     let table4 = finish(out_dir, partial, &records, &manifest)?;

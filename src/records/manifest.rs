@@ -92,8 +92,13 @@ impl PhysicsInfo {
 /// the part of `manifest.json` that `merge` carries over.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunInfo {
-    /// The config file as given on the command line.
+    /// The config file: relative to the repository holding it (README, "Results folder"), else
+    /// as given on the command line.
     pub config_file: String,
+    /// FNV-1a of the config file's bytes, hex (absent from folders written before it was
+    /// recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub config_fnv1a: Option<String>,
     /// `--set` overrides, in order.
     #[serde(default)]
     pub overrides: Vec<String>,

@@ -463,20 +463,8 @@ pub struct RecordMismatch {
     pub message: String,
 }
 
-/// Bounds of eq. (12)-(13) used by eq. (14), and the fuzzy power scale.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Normalization {
-    /// `P^min`, watts.
-    pub p_min_w: f64,
-    /// `P^max`, watts.
-    pub p_max_w: f64,
-    /// `v^min`, m/s.
-    pub v_min_mps: f64,
-    /// `v^max`, m/s.
-    pub v_max_mps: f64,
-    /// Largest calibrated joint slot power, the scale of the fuzzy memberships, watts.
-    pub joint_p_max_w: f64,
-}
+/// The eq. (14) bounds a run's records were normalised with (the environment owns the type).
+pub use crate::env::Normalization;
 
 /// How the records are aggregated (`[report]` in a config, `report_settings` in a manifest).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -36,6 +36,8 @@ pub(crate) struct ClaimRow {
     pub claim: &'static str,
     /// Scenario the numbers come from (empty when skipped).
     pub scenario: String,
+    /// The phase of that scenario they come from (`before`, `after`, ...; empty when skipped).
+    pub phase: String,
     /// The compared quantity (`episodes_to_oracle`, `return_u`, `power_w`, `velocity_mps`).
     pub metric: String,
     /// The method the claim is about.
@@ -151,6 +153,7 @@ fn skipped(claim: &'static str, paper_value: &str, note: &str) -> ClaimRow {
     ClaimRow {
         claim,
         scenario: String::new(),
+        phase: String::new(),
         metric: String::new(),
         method_a: String::new(),
         method_b: String::new(),
@@ -164,7 +167,7 @@ fn skipped(claim: &'static str, paper_value: &str, note: &str) -> ClaimRow {
 /// A compared claim's row, its verdict from the interval of the oriented difference.
 fn compared(
     claim: &'static str,
-    scenario: &str,
+    (scenario, phase): (&str, &str),
     metric: &str,
     (method_a, method_b): (&str, &str),
     paper_value: &str,
@@ -177,6 +180,7 @@ fn compared(
     ClaimRow {
         claim,
         scenario: scenario.into(),
+        phase: phase.into(),
         metric: metric.into(),
         method_a: method_a.into(),
         method_b: method_b.into(),
@@ -265,7 +269,7 @@ fn reconvergence(
                     .and_then(|(a, b)| cx.compare(&label, a, b, Better::Lower));
                 rows.push(compared(
                     claim,
-                    name,
+                    (name, phase),
                     metric,
                     (subject.name(), rival.name()),
                     paper_value,
@@ -316,7 +320,7 @@ fn steady_at_half(
             let label = format!("{claim}/{scenario_name}/{name}/{}", rival.name());
             Some(compared(
                 claim,
-                scenario_name,
+                (scenario_name, &phase),
                 name,
                 (subject.name(), rival.name()),
                 paper_value,
@@ -401,6 +405,7 @@ fn epsilon_sweep(cx: &Context<'_>) -> Vec<ClaimRow> {
                 rows.push(ClaimRow {
                     claim: "C6",
                     scenario: scenario.clone(),
+                    phase: "before".into(),
                     metric: metric.into(),
                     method_a: method.name().into(),
                     method_b: method.name().into(),
@@ -595,7 +600,7 @@ fn front_hypervolume(
             let label = format!("{claim}/{}/{}/{rival}", scenario.name, phase.name);
             rows.push(compared(
                 claim,
-                &scenario.name,
+                (&scenario.name, &phase.name),
                 "hypervolume",
                 (subject.name(), &rival),
                 paper_value,
@@ -645,6 +650,7 @@ pub(crate) fn claims_frame(rows: &[ClaimRow]) -> Result<DataFrame> {
     frame(vec![
         text("claim", |r| r.claim.into()),
         text("scenario", |r| r.scenario.clone()),
+        text("phase", |r| r.phase.clone()),
         text("metric", |r| r.metric.clone()),
         text("method_a", |r| r.method_a.clone()),
         text("method_b", |r| r.method_b.clone()),

@@ -94,7 +94,7 @@ fn table(frame: &DataFrame, keys: &[&str], metrics: &[(&str, &str, usize)]) -> S
 
 fn claims_table(claims: &[ClaimRow]) -> String {
     let mut html = String::from(
-        "<table id=\"claims\"><thead><tr><th>claim</th><th>scenario</th><th>metric</th>\
+        "<table id=\"claims\"><thead><tr><th>claim</th><th>scenario</th><th>phase</th><th>metric</th>\
          <th>A</th><th>B</th><th>paper</th><th>A mean [95 % CI]</th><th>B mean [95 % CI]</th>\
          <th>difference [95 % CI]</th><th>P(A better)</th><th>verdict</th></tr></thead><tbody>",
     );
@@ -102,13 +102,14 @@ fn claims_table(claims: &[ClaimRow]) -> String {
         let n = c.numbers.expect("filtered");
         let _ = write!(
             html,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>\
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>\
              <td>{:.4} <span class=\"ci\">[{:.4}, {:.4}]</span></td>\
              <td>{:.4} <span class=\"ci\">[{:.4}, {:.4}]</span></td>\
              <td>{:.4} <span class=\"ci\">[{:.4}, {:.4}]</span></td><td>{}</td>\
              <td class=\"verdict {}\">{}</td></tr>",
             c.claim,
             escape(&c.scenario),
+            escape(&c.phase),
             escape(&c.metric),
             escape(&c.method_a),
             escape(&c.method_b),

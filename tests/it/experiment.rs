@@ -246,6 +246,45 @@ fn every_learner_in_the_registry_runs_through_the_smoke_config() {
     }
 }
 
+/// A config inside the repository is recorded relative to it however it was named (here by its
+/// absolute path), with its bytes' FNV-1a beside it: a committed manifest names no machine path.
+#[test]
+fn the_manifest_names_the_config_relative_to_the_repository_with_its_fingerprint() {
+    let config = std::env::current_dir()
+        .unwrap()
+        .join("experiments/smoke.toml");
+    assert!(config.is_absolute());
+    let out = scratch("provenance").join("r");
+    let output = snakegait(&[
+        "run",
+        config.to_str().unwrap(),
+        "--quiet",
+        "--set",
+        r#"methods=["FI-SORL"]"#,
+        "--set",
+        "seeds=1",
+        "--set",
+        "physics.timestep_s=0.005",
+        "--set",
+        "optimum.enabled=false",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["config_file"], "experiments/smoke.toml");
+    let bytes = std::fs::read(&config).unwrap();
+    assert_eq!(
+        manifest["config_fnv1a"],
+        format!("{:016x}", snakegait::math::fnv1a(&bytes))
+    );
+}
+
 #[test]
 fn results_folder_has_the_documented_schema() {
     let out = shared_smoke();
@@ -453,8 +492,9 @@ fn results_folder_has_the_documented_schema() {
     }
     assert_eq!(
         header(&out.join("claims.csv")),
-        "claim,scenario,metric,method_a,method_b,paper_value,a_mean,a_ci_low,a_ci_high,b_mean,\
-         b_ci_low,b_ci_high,diff_mean,diff_ci_low,diff_ci_high,prob_improvement,n_seeds,verdict,note"
+        "claim,scenario,phase,metric,method_a,method_b,paper_value,a_mean,a_ci_low,a_ci_high,\
+         b_mean,b_ci_low,b_ci_high,diff_mean,diff_ci_low,diff_ci_high,prob_improvement,n_seeds,\
+         verdict,note"
     );
     // every claim has a row, and every verdict is one of the documented words
     let claims = read_parquet_csv(&out.join("claims.csv"));
@@ -463,7 +503,12 @@ fn results_folder_has_the_documented_schema() {
     }
     for row in &claims {
         assert!(
-            ["holds", "fails", "inconclusive", "skipped"].contains(&row[17].as_str()),
+            ["holds", "fails", "inconclusive", "skipped"].contains(&row[18].as_str()),
+            "{row:?}"
+        );
+        // a compared claim names the phase its numbers come from
+        assert!(
+            row[18] == "skipped" || ["before", "after"].contains(&row[2].as_str()),
             "{row:?}"
         );
     }
