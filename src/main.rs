@@ -272,13 +272,11 @@ fn run(command: Command) -> Result<()> {
                 overrides: set,
             });
             let summary = snakegait::experiment::merge(&out, &inputs, target.as_ref())?;
-            if let Some(table4) = &summary.table4 {
-                out!("{}", report::tables::format_table4(table4)?);
-            }
+            out!("{}", report::tables::format_table4(&summary.table4)?);
             eprintln!(
                 "results in {} ({} tasks from {} inputs, {} dropped)",
                 summary.out_dir.display(),
-                summary.tasks_resumed,
+                summary.tasks_taken,
                 inputs.len(),
                 summary.tasks_dropped
             );

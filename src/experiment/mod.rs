@@ -26,7 +26,7 @@ mod pipeline;
 #[cfg(feature = "report")]
 pub use add_optimum::{add_optimum, OptimumOptions, OptimumSummary};
 #[cfg(feature = "report")]
-pub use pipeline::{merge, run, MergeTarget, RunOptions, RunSummary};
+pub use pipeline::{merge, run, MergeSummary, MergeTarget, RunOptions, RunSummary};
 
 /// The most worker threads a run accepts (more than this many cores is a typo, not a machine).
 pub(crate) const MAX_THREADS: usize = 256;

@@ -20,6 +20,20 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+/// What a finished merge reports.
+pub struct MergeSummary {
+    /// The merged results folder.
+    pub out_dir: PathBuf,
+    /// Table 4, as written.
+    pub table4: DataFrame,
+    /// Wall time of the merge, seconds.
+    pub wall_s: f64,
+    /// Tasks taken from the inputs.
+    pub tasks_taken: usize,
+    /// Tasks of the inputs that the merged config does not have, hence left out.
+    pub tasks_dropped: usize,
+}
+
 /// How to run a config.
 #[derive(Debug, Clone, Default)]
 pub struct RunOptions {
@@ -47,9 +61,9 @@ pub struct RunSummary {
     pub wall_s: f64,
     /// Threads used.
     pub threads: usize,
-    /// Tasks computed by this process, and tasks found finished (resumed).
+    /// Tasks computed by this process.
     pub tasks_run: usize,
-    /// Tasks a resumed run found finished (`merge`: the tasks it took).
+    /// Tasks a resumed run found finished.
     pub tasks_resumed: usize,
     /// Finished tasks found but no longer in the config, hence left out.
     pub tasks_dropped: usize,
@@ -185,10 +199,79 @@ fn progress_bar(show: bool, episodes: u64) -> ProgressBar {
 
 /// Runs the experiment in `config_path` and writes its results folder (or, with a shard, its
 /// partial folder). The output location is checked and locked before any simulation; every
-/// finished task is saved at once, so a killed run continues with `--resume`.
+/// finished task is saved at once, so a killed run continues with `--resume`. The stages:
+/// claim the folder, prepare (calibration, the optimum), plan (which tasks are finished and
+/// which remain), execute (the tasks and the oracle), then write the results.
 pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
     let started = Instant::now();
     let config = ExperimentConfig::load(config_path, &options.overrides)?;
+    let claimed = claim_folder(&config, options)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(claimed.threads)
+        .build()
+        .map_err(|err| Error::io("rayon thread pool", std::io::Error::other(err.to_string())))?;
+    let show = options.progress;
+    let calibrated = pool.install(|| {
+        prepare_announcing(&config, config_path, |estimate| {
+            if show {
+                eprintln!("{estimate}");
+            }
+        })
+    });
+    let (experiment, summaries) = match calibrated {
+        Ok(calibrated) => calibrated,
+        Err(err) => {
+            // Nothing was computed: a fresh partial folder beside the results goes again (a
+            // resumed one keeps its tasks; a shard's folder is the user's --out).
+            if !options.resume && options.shard.is_none() {
+                let _ = claimed.partial.remove();
+            }
+            return Err(err);
+        }
+    };
+    let (optimum, optimum_wall_s) = optimum_once(&experiment, &claimed.partial, options, &pool)?;
+    let prepared = Prepared {
+        experiment,
+        summaries,
+        optimum,
+        optimum_wall_s,
+    };
+    let plan = plan_tasks(&config, options, &claimed.partial, &prepared.experiment)?;
+    let executed = execute(
+        &prepared.experiment,
+        &claimed.partial,
+        &plan,
+        &pool,
+        options,
+    )?;
+    let input = RunInput {
+        config_path,
+        options,
+        config: &config,
+        started,
+    };
+    write_results(&input, claimed, prepared, plan, executed)
+}
+
+/// What a run was asked: the config (its file and as loaded), the options, its start.
+struct RunInput<'a> {
+    config_path: &'a Path,
+    options: &'a RunOptions,
+    config: &'a ExperimentConfig,
+    started: Instant,
+}
+
+/// The output folder a run has claimed: checked, locked and holding this run's identity.
+struct Claimed {
+    out_dir: PathBuf,
+    partial: Partial,
+    identity: partial::RunIdentity,
+    threads: usize,
+}
+
+/// Checks the output location, locks its partial folder and records the run's identity there
+/// (adopting a finished results folder's records when `--resume` extends it).
+fn claim_folder(config: &ExperimentConfig, options: &RunOptions) -> Result<Claimed> {
     let out_dir = options
         .out
         .clone()
@@ -204,7 +287,7 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         }
     }
     partial::refuse_inside_partial(&out_dir)?;
-    let identity = identity(&config, options.shard)?;
+    let identity = identity(config, options.shard)?;
     check_output(&out_dir, options.shard.map(|_| &identity))?;
     let partial_dir = match options.shard {
         Some(_) => out_dir.clone(),
@@ -230,61 +313,75 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         }
         return Err(err);
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|err| Error::io("rayon thread pool", std::io::Error::other(err.to_string())))?;
+    Ok(Claimed {
+        out_dir,
+        partial,
+        identity,
+        threads,
+    })
+}
+
+/// A run's set-up: the experiment (model, calibration), the calibrated actions and the optimum.
+struct Prepared<'a> {
+    experiment: runner::Experiment<'a>,
+    summaries: Vec<ActionSummary>,
+    optimum: Vec<crate::records::OptimumRecord>,
+    /// Wall time of the optimum's search, when this process computed it.
+    optimum_wall_s: Option<f64>,
+}
+
+/// The optimum, computed once per run (by shard 0 for every shard) and saved at once so that a
+/// resumed run reuses it, with the wall time of its search when this process computed it.
+fn optimum_once(
+    experiment: &runner::Experiment<'_>,
+    partial: &Partial,
+    options: &RunOptions,
+    pool: &rayon::ThreadPool,
+) -> Result<(Vec<crate::records::OptimumRecord>, Option<f64>)> {
+    if let Some(saved) = partial.saved_optimum()? {
+        return Ok((saved, None));
+    }
+    if options.shard.is_some_and(|(index, _)| index > 0) {
+        return Ok((Vec::new(), None));
+    }
+    let started = Instant::now();
     let show = options.progress;
-    let prepared = pool.install(|| {
-        prepare_announcing(&config, config_path, |estimate| {
+    let optimum = pool.install(|| {
+        experiment.optimum(&[], &|record, wall_s| {
             if show {
-                eprintln!("{estimate}");
+                eprintln!("{}", report::optimum_line(record, wall_s));
             }
         })
-    });
-    let (experiment, summaries) = match prepared {
-        Ok(prepared) => prepared,
-        Err(err) => {
-            // Nothing was computed: a fresh partial folder beside the results goes again (a
-            // resumed one keeps its tasks; a shard's folder is the user's --out).
-            if !options.resume && options.shard.is_none() {
-                let _ = partial.remove();
-            }
-            return Err(err);
-        }
-    };
-    // The optimum is set-up like the oracle but costs minutes: computed once per run (by shard
-    // 0 for every shard) and saved at once, so a resumed run reuses it.
-    let optimum_started = Instant::now();
-    let mut optimum_wall_s = None;
-    let optimum = match (partial.saved_optimum()?, options.shard) {
-        (Some(saved), _) => saved,
-        (None, Some((index, _))) if index > 0 => Vec::new(),
-        (None, _) => {
-            let show = options.progress;
-            let optimum = pool.install(|| {
-                experiment.optimum(&[], &|record, wall_s| {
-                    if show {
-                        eprintln!("{}", report::optimum_line(record, wall_s));
-                    }
-                })
-            })?;
-            partial.save_optimum(&optimum)?;
-            if !optimum.is_empty() {
-                optimum_wall_s = Some(optimum_started.elapsed().as_secs_f64());
-            }
-            optimum
-        }
-    };
-    let normalization = *experiment.normalization();
-    let run = config.describe(normalization.joint_p_max_w)?;
-    let all = runner::tasks(&config);
+    })?;
+    partial.save_optimum(&optimum)?;
+    let wall_s = (!optimum.is_empty()).then(|| started.elapsed().as_secs_f64());
+    Ok((optimum, wall_s))
+}
+
+/// Which of this process's tasks are finished (reused) and which remain.
+struct Plan {
+    run: crate::records::RunDescription,
+    finished: Vec<(String, TaskRecords)>,
+    todo: Vec<Task>,
+    /// Finished tasks found but no longer in the config.
+    tasks_dropped: usize,
+}
+
+/// This process's tasks (a shard's share), matched by id against the partial folder's finished
+/// ones: a finished task of a method or seed the config no longer has is dropped.
+fn plan_tasks(
+    config: &ExperimentConfig,
+    options: &RunOptions,
+    partial: &Partial,
+    experiment: &runner::Experiment<'_>,
+) -> Result<Plan> {
+    let run = config.describe(experiment.normalization().joint_p_max_w)?;
+    let all = runner::tasks(config);
     let mine = match options.shard {
         Some((index, count)) => partial::shard_of(&all, index, count),
         None => all,
     };
     let mine_ids: std::collections::HashSet<&str> = mine.iter().map(Task::id).collect();
-    // a finished task of a method or seed the config no longer has is dropped
     let mut finished = partial.finished(&run)?;
     let found = finished.len();
     finished.retain(|(id, _)| mine_ids.contains(id.as_str()));
@@ -306,24 +403,47 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
             task_list(&todo_ids.iter().collect::<Vec<_>>())
         );
     }
+    Ok(Plan {
+        run,
+        finished,
+        todo,
+        tasks_dropped,
+    })
+}
+
+/// What the tasks and the oracle computed.
+struct Executed {
+    computed: Vec<(Task, TaskRecords)>,
+    oracle: Vec<crate::records::OracleRecord>,
+    oracle_steps: u64,
+}
+
+/// Runs the remaining tasks on the pool, each saved as it finishes, then the oracle. Finished
+/// tasks are written by a thread of their own: polars' writer blocking inside a rayon worker
+/// would let that worker steal a whole other task before the write completes.
+fn execute(
+    experiment: &runner::Experiment<'_>,
+    partial: &Partial,
+    plan: &Plan,
+    pool: &rayon::ThreadPool,
+    options: &RunOptions,
+) -> Result<Executed> {
     let progress = progress_bar(
         options.progress,
-        todo.iter().map(|t| experiment.task_episodes(t)).sum(),
+        plan.todo.iter().map(|t| experiment.task_episodes(t)).sum(),
     );
-    // Finished tasks are written by a thread of their own: polars' writer blocking inside a rayon
-    // worker would let that worker steal a whole other task before the write completes.
     let (sender, receiver) = std::sync::mpsc::channel::<(String, TaskRecords)>();
-    let (computed, oracle) = std::thread::scope(|scope| {
+    let (computed, (oracle, oracle_steps)) = std::thread::scope(|scope| {
         let writer = scope.spawn(|| -> Result<()> {
             for (id, task) in receiver {
                 partial
-                    .save_task(&id, &run, &task)
+                    .save_task(&id, &plan.run, &task)
                     .context(|| format!("saving finished task {id}"))?;
             }
             Ok(())
         });
         let computed = pool.install(|| -> Result<_> {
-            let computed = experiment.run_tasks(&todo, &progress, &|task, records| {
+            let computed = experiment.run_tasks(&plan.todo, &progress, &|task, records| {
                 sender
                     .send((task.id().to_string(), records.clone()))
                     .map_err(|_| Error::WorkerStopped("task writer"))
@@ -339,32 +459,60 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         saved.and(computed)
     })?;
     progress.finish_and_clear();
-    let (tasks_run, tasks_resumed) = (computed.len(), finished.len());
-    let (oracle, oracle_steps) = oracle;
-    let optimum_steps = optimum.iter().map(|r| r.physics_steps).sum();
-    let mut records = RunRecords {
+    Ok(Executed {
+        computed,
         oracle,
-        optimum,
+        oracle_steps,
+    })
+}
+
+/// Gathers every task's records with the oracle and the optimum, and writes the results folder
+/// (a shard: its oracle and `info.json` into its partial folder).
+fn write_results(
+    input: &RunInput<'_>,
+    claimed: Claimed,
+    prepared: Prepared<'_>,
+    plan: Plan,
+    executed: Executed,
+) -> Result<RunSummary> {
+    let RunInput {
+        config_path,
+        options,
+        config,
+        started,
+    } = *input;
+    let Claimed {
+        out_dir,
+        partial,
+        identity,
+        threads,
+    } = claimed;
+    let (tasks_run, tasks_resumed) = (executed.computed.len(), plan.finished.len());
+    let experiment = &prepared.experiment;
+    let optimum_steps = prepared.optimum.iter().map(|r| r.physics_steps).sum();
+    let mut records = RunRecords {
+        oracle: executed.oracle,
+        optimum: prepared.optimum,
         ..RunRecords::default()
     };
-    let computed = computed.into_iter().map(|(t, r)| (t.id().to_string(), r));
-    let task_physics_steps = gather(&mut records, finished.into_iter().chain(computed));
+    let computed = (executed.computed.into_iter()).map(|(t, r)| (t.id().to_string(), r));
+    let task_physics_steps = gather(&mut records, plan.finished.into_iter().chain(computed));
     records.sort();
     let wall_s = started.elapsed().as_secs_f64();
     let model = experiment.model();
-    let calibration_steps = (summaries.len()
+    let calibration_steps = (prepared.summaries.len()
         * config.calibration.slots
         * experiment.new_env()?.physics_steps_per_slot()) as u64;
     let info = RunInfo {
         config_file: recorded_path(config_path),
         config_fnv1a: Some(config_fingerprint(config_path)?),
         overrides: options.overrides.clone(),
-        calibration: calibration_info(&summaries, &normalization),
+        calibration: calibration_info(&prepared.summaries, experiment.normalization()),
         physics: Some(
             PhysicsInfo::new(
                 model.timestep(),
                 model.integrator().name().to_string(),
-                oracle_steps + calibration_steps,
+                executed.oracle_steps + calibration_steps,
                 task_physics_steps,
             )
             .with_optimum(optimum_steps),
@@ -372,31 +520,24 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
         model_fnv1a: Some(identity.model_fnv1a.clone()),
         model_compiled_fnv1a: identity.model_compiled_fnv1a.clone(),
         merged_from: None,
-        optimum_wall_s,
+        optimum_wall_s: prepared.optimum_wall_s,
     };
-    if options.shard.is_some() {
+    let table4 = if options.shard.is_some() {
         partial.save_oracle(&records)?;
         partial.write("info.json", format!("{}\n", to_json(&info)?).as_bytes())?;
-        return Ok(RunSummary {
-            out_dir,
-            table4: None,
-            wall_s,
-            threads,
-            tasks_run,
-            tasks_resumed,
-            tasks_dropped,
-        });
-    }
-    let manifest = manifest(&config, info, threads, wall_s)?;
-    let table4 = finish(&out_dir, partial, &records, &manifest)?;
+        None
+    } else {
+        let manifest = manifest(config, info, threads, wall_s)?;
+        Some(finish(&out_dir, partial, &records, &manifest)?)
+    };
     Ok(RunSummary {
         out_dir,
-        table4: Some(table4),
+        table4,
         wall_s,
         threads,
         tasks_run,
         tasks_resumed,
-        tasks_dropped,
+        tasks_dropped: plan.tasks_dropped,
     })
 }
 
@@ -477,7 +618,11 @@ pub fn merge(
     out_dir: &Path,
     inputs: &[PathBuf],
     target: Option<&MergeTarget>,
-) -> Result<RunSummary> {
+) -> Result<MergeSummary> {
+    let mode = match target {
+        Some(target) => MergeMode::Joined(target),
+        None => MergeMode::Shards,
+    };
     let started = Instant::now();
     let Some(first_dir) = inputs.first() else {
         return Err(crate::invalid!(
@@ -504,30 +649,11 @@ pub fn merge(
         }
     }
     let first = MergeInput::open(first_dir)?;
-    let (merged, config_file, config_fnv1a, overrides) = match target {
-        Some(t) => (
-            identity(&ExperimentConfig::load(&t.config_file, &t.overrides)?, None)?,
-            recorded_path(&t.config_file),
-            Some(config_fingerprint(&t.config_file)?),
-            t.overrides.clone(),
-        ),
-        None => (
-            partial::RunIdentity {
-                shard: None,
-                ..first.identity.clone()
-            },
-            first.info.config_file.clone(),
-            first.info.config_fnv1a.clone(),
-            first.info.overrides.clone(),
-        ),
-    };
-    let config = &merged.config;
+    let merged = mode.merged(&first)?;
+    let config = &merged.identity.config;
     let run = config.describe(first.info.calibration.normalization.joint_p_max_w)?;
     run.validate().map_err(|err| Error::Results {
-        path: match target {
-            Some(t) => t.config_file.clone(),
-            None => first.identity_file(),
-        },
+        path: mode.config_path(&first),
         message: err.to_string(),
     })?;
     let expected = partial::ids(&runner::tasks(config));
@@ -537,6 +663,7 @@ pub fn merge(
         ..RunRecords::default()
     };
     let mut seen: Vec<(String, PathBuf, TaskRecords)> = Vec::new();
+    let mut seen_at: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
     let mut dropped = 0;
     for (index, dir) in inputs.iter().enumerate() {
         let opened;
@@ -546,26 +673,14 @@ pub fn merge(
             opened = MergeInput::open(dir)?;
             &opened
         };
-        let refused = if target.is_some() {
-            refused_for_merge(&input.identity, &merged)?
-        } else {
-            refused_for_shard(&input.identity, &first.identity)?
+        let refused = match mode {
+            MergeMode::Joined(_) => refused_for_merge(&input.identity, &merged.identity)?,
+            MergeMode::Shards => refused_for_shard(&input.identity, &first.identity)?,
         };
         if !refused.is_empty() {
             return Err(Error::Results {
                 path: dir.clone(),
-                message: match target {
-                    Some(t) => format!(
-                        "does not fit the config {}: {} differ (only methods, seeds and the report's own settings but oracle_starts may)",
-                        t.config_file.display(),
-                        refused.join(", ")
-                    ),
-                    None => format!(
-                        "comes from a different run than {} ({} differ; merge --config CONFIG joins runs that differ in methods or seeds)",
-                        first_dir.display(),
-                        refused.join(", ")
-                    ),
-                },
+                message: mode.mismatch(&refused, first_dir),
             });
         }
         check_same_build(input, &first)?;
@@ -577,23 +692,20 @@ pub fn merge(
                 dropped += 1;
                 continue;
             }
-            match seen.iter().find(|(seen_id, _, _)| *seen_id == id) {
-                // a task computed twice (a seed added on shards that recompute the old ones) is
-                // taken once if both copies agree
-                Some((_, _, earlier)) if target.is_some() && earlier.records == task.records => {}
-                Some((_, earlier, _)) => {
-                    return Err(Error::Results {
-                        path: dir.clone(),
-                        message: match target {
-                            None => format!("task {id} is also in {}", earlier.display()),
-                            Some(_) => format!(
-                            "task {id} is also in {}, with other records (another build or model)",
-                            earlier.display()
-                        ),
-                        },
-                    })
+            match seen_at.get(&id).map(|&at| &seen[at]) {
+                Some((_, earlier_dir, earlier)) => {
+                    let same = earlier.records == task.records;
+                    if let Some(message) = mode.duplicate(&id, earlier_dir, same) {
+                        return Err(Error::Results {
+                            path: dir.clone(),
+                            message,
+                        });
+                    }
                 }
-                None => seen.push((id, dir.clone(), task)),
+                None => {
+                    seen_at.insert(id.clone(), seen.len());
+                    seen.push((id, dir.clone(), task));
+                }
             }
         }
     }
@@ -619,7 +731,7 @@ pub fn merge(
         Some(lock) => lock.into_partial(),
         None => Partial::open(&partial::beside(out_dir)?)?,
     };
-    partial.claim(&merged, false)?;
+    partial.claim(&merged.identity, false)?;
     let mut info = first.info.clone();
     if let Some(physics) = &mut info.physics {
         *physics = PhysicsInfo::new(
@@ -630,24 +742,101 @@ pub fn merge(
         )
         .with_optimum(physics.optimum_physics_steps);
     }
-    info.config_file = config_file;
-    info.config_fnv1a = config_fnv1a;
-    info.overrides = overrides;
-    info.model_fnv1a = Some(merged.model_fnv1a.clone());
-    info.model_compiled_fnv1a = merged.model_compiled_fnv1a.clone();
+    info.config_file = merged.config_file;
+    info.config_fnv1a = merged.config_fnv1a;
+    info.overrides = merged.overrides;
+    info.model_fnv1a = Some(merged.identity.model_fnv1a.clone());
+    info.model_compiled_fnv1a = merged.identity.model_compiled_fnv1a.clone();
     info.merged_from = Some(inputs.iter().map(|p| recorded_path(p)).collect());
     let wall_s = started.elapsed().as_secs_f64();
     let manifest = manifest(config, info, 0, wall_s)?;
     let table4 = finish(out_dir, partial, &records, &manifest)?;
-    Ok(RunSummary {
+    Ok(MergeSummary {
         out_dir: out_dir.to_path_buf(),
-        table4: Some(table4),
+        table4,
         wall_s,
-        threads: 0,
-        tasks_run: 0,
-        tasks_resumed: found.len(),
+        tasks_taken: found.len(),
         tasks_dropped: dropped,
     })
+}
+
+/// What a merge joins.
+#[derive(Clone, Copy)]
+enum MergeMode<'t> {
+    /// The shards of one run (no `--config`): every input is a shard of the same run.
+    Shards,
+    /// Runs that may differ in methods, seeds and the report's own settings, joined under the
+    /// target config.
+    Joined(&'t MergeTarget),
+}
+
+/// The merged run: its identity and the provenance its manifest records.
+struct Merged {
+    identity: partial::RunIdentity,
+    config_file: String,
+    config_fnv1a: Option<String>,
+    overrides: Vec<String>,
+}
+
+impl MergeMode<'_> {
+    /// The merged run: the target config's, or the first shard's run without its shard.
+    fn merged(self, first: &MergeInput) -> Result<Merged> {
+        Ok(match self {
+            MergeMode::Joined(t) => Merged {
+                identity: identity(&ExperimentConfig::load(&t.config_file, &t.overrides)?, None)?,
+                config_file: recorded_path(&t.config_file),
+                config_fnv1a: Some(config_fingerprint(&t.config_file)?),
+                overrides: t.overrides.clone(),
+            },
+            MergeMode::Shards => Merged {
+                identity: partial::RunIdentity {
+                    shard: None,
+                    ..first.identity.clone()
+                },
+                config_file: first.info.config_file.clone(),
+                config_fnv1a: first.info.config_fnv1a.clone(),
+                overrides: first.info.overrides.clone(),
+            },
+        })
+    }
+
+    /// Where the merged config comes from, for an error about it.
+    fn config_path(self, first: &MergeInput) -> PathBuf {
+        match self {
+            MergeMode::Joined(t) => t.config_file.clone(),
+            MergeMode::Shards => first.identity_file(),
+        }
+    }
+
+    /// Why an input whose identity differs in `refused` keys does not belong.
+    fn mismatch(self, refused: &[String], first_dir: &Path) -> String {
+        match self {
+            MergeMode::Joined(t) => format!(
+                "does not fit the config {}: {} differ (only methods, seeds and the report's own settings but oracle_starts may)",
+                t.config_file.display(),
+                refused.join(", ")
+            ),
+            MergeMode::Shards => format!(
+                "comes from a different run than {} ({} differ; merge --config CONFIG joins runs that differ in methods or seeds)",
+                first_dir.display(),
+                refused.join(", ")
+            ),
+        }
+    }
+
+    /// The error for task `id` found again after `earlier_dir` (`same`: with equal records), if
+    /// it is one: joined runs may hold a task twice (a seed added on shards that recompute the
+    /// old ones), taken once when both copies agree; shards never.
+    fn duplicate(self, id: &str, earlier_dir: &Path, same: bool) -> Option<String> {
+        match self {
+            MergeMode::Joined(_) if same => None,
+            MergeMode::Joined(_) => Some(format!(
+                "task {id} is also in {}, with other records (another build or model)",
+                earlier_dir.display()
+            )),
+            MergeMode::Shards => Some(format!("task {id} is also in {}", earlier_dir.display())),
+        }
+    }
 }
 
 /// What a shard differs in from the first shard of a merge without a target config: any config
