@@ -14,6 +14,31 @@
 // A pure function's value must be used; a public function that asserts says when.
 #![warn(clippy::must_use_candidate, clippy::missing_panics_doc)]
 
+/// Serde by name for a closed set (an enum of names): written as `$name(value)`, read back
+/// through `$parse(&str) -> Result<Self, String>`, whose message becomes the deserializer's (in a
+/// config, one line naming the file, line and key).
+macro_rules! serde_by_name {
+    ($type:ty, $name:expr, $parse:expr) => {
+        impl serde::Serialize for $type {
+            fn serialize<S: serde::Serializer>(
+                &self,
+                serializer: S,
+            ) -> std::result::Result<S::Ok, S::Error> {
+                serializer.serialize_str($name(*self))
+            }
+        }
+
+        impl<'de> serde::Deserialize<'de> for $type {
+            fn deserialize<D: serde::Deserializer<'de>>(
+                deserializer: D,
+            ) -> std::result::Result<Self, D::Error> {
+                let name = <String as serde::Deserialize>::deserialize(deserializer)?;
+                $parse(&name).map_err(serde::de::Error::custom)
+            }
+        }
+    };
+}
+
 pub mod agents;
 pub mod bench;
 pub mod env;

@@ -11,7 +11,6 @@ use super::tabular::{Bootstrap, FiMorl, FiSorl, TabularConfig};
 use super::Agent;
 use crate::error::Result;
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 
 /// The learners, by their names in configs and outputs, in Table 4 order (the order of
 /// [`LEARNERS`]).
@@ -270,21 +269,6 @@ impl Method {
     }
 }
 
-impl Serialize for Method {
-    fn serialize<S: serde::Serializer>(
-        &self,
-        serializer: S,
-    ) -> std::result::Result<S::Ok, S::Error> {
-        serializer.serialize_str(self.name())
-    }
-}
-
-impl<'de> Deserialize<'de> for Method {
-    fn deserialize<D: serde::Deserializer<'de>>(
-        deserializer: D,
-    ) -> std::result::Result<Self, D::Error> {
-        let name = String::deserialize(deserializer)?;
-        Method::from_name(&name)
-            .ok_or_else(|| serde::de::Error::custom(format!("unknown method {name:?}")))
-    }
-}
+serde_by_name!(Method, Method::name, |name: &str| {
+    Method::from_name(name).ok_or_else(|| format!("unknown method {name:?}"))
+});

@@ -246,25 +246,9 @@ impl std::str::FromStr for Integrator {
     }
 }
 
-/// By its MJCF name (`"Euler"`, `"RK4"`, `"implicit"`), as in configs.
-impl serde::Serialize for Integrator {
-    fn serialize<S: serde::Serializer>(
-        &self,
-        serializer: S,
-    ) -> std::result::Result<S::Ok, S::Error> {
-        serializer.serialize_str(self.name())
-    }
-}
-
-/// By its MJCF name, case-insensitively; an unknown name lists the known ones.
-impl<'de> serde::Deserialize<'de> for Integrator {
-    fn deserialize<D: serde::Deserializer<'de>>(
-        deserializer: D,
-    ) -> std::result::Result<Self, D::Error> {
-        let name = String::deserialize(deserializer)?;
-        name.parse().map_err(serde::de::Error::custom)
-    }
-}
+// By its MJCF name (`"Euler"`, `"RK4"`, `"implicit"`), read case-insensitively.
+serde_by_name!(Integrator, Integrator::name, |name: &str| name
+    .parse::<Integrator>());
 
 impl std::fmt::Display for Integrator {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {

@@ -299,30 +299,15 @@ impl GaitPreset {
     }
 }
 
-/// By name, as in configs (`"paper"`, `"side_winding_1"`, ...).
-impl serde::Serialize for GaitPreset {
-    fn serialize<S: serde::Serializer>(
-        &self,
-        serializer: S,
-    ) -> std::result::Result<S::Ok, S::Error> {
-        serializer.serialize_str(self.name())
-    }
-}
-
-/// By name; an unknown name lists the known ones.
-impl<'de> serde::Deserialize<'de> for GaitPreset {
-    fn deserialize<D: serde::Deserializer<'de>>(
-        deserializer: D,
-    ) -> std::result::Result<Self, D::Error> {
-        let name = String::deserialize(deserializer)?;
-        GaitPreset::from_name(&name).map_err(|_| {
-            serde::de::Error::custom(format!(
-                "unknown preset {name:?}; known presets: {}",
-                GaitPreset::ALL.map(GaitPreset::name).join(", ")
-            ))
-        })
-    }
-}
+// By name, as in configs (`"paper"`, `"side_winding_1"`, ...); an unknown name lists the known.
+serde_by_name!(GaitPreset, GaitPreset::name, |name: &str| {
+    GaitPreset::from_name(name).map_err(|_| {
+        format!(
+            "unknown preset {name:?}; known presets: {}",
+            GaitPreset::ALL.map(GaitPreset::name).join(", ")
+        )
+    })
+});
 
 #[cfg(test)]
 mod tests {

@@ -94,6 +94,27 @@ fn finished_run(dir: &Path) -> std::path::PathBuf {
     out
 }
 
+/// A run of `config` into `out`, spawned, returned once it has claimed its partial folder
+/// (`run.json` written) and before it computes anything.
+fn claimed_run(config: &str, out: &Path) -> std::process::Child {
+    let run = Command::new(env!("CARGO_BIN_EXE_snakegait"))
+        .args(["run", config, "--quiet", "--out", out.to_str().unwrap()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let name = out.file_name().unwrap().to_string_lossy();
+    let identity = out
+        .with_file_name(format!(".{name}.partial"))
+        .join("run.json");
+    let started = Instant::now();
+    while !identity.exists() {
+        assert!(started.elapsed() < Duration::from_secs(60), "never started");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    run
+}
+
 #[test]
 fn report_refuses_crafted_names_and_planted_links_and_changes_nothing() {
     let dir = scratch("crafted");
@@ -728,21 +749,9 @@ fn files_a_user_adds_during_a_run_are_kept_and_the_new_results_wait_in_the_parti
     let out = finished_run(&dir);
     let config = config(&dir, 48);
     let partial = dir.join(".r.partial");
-    let run = Command::new(env!("CARGO_BIN_EXE_snakegait"))
-        .args(["run", &config, "--quiet", "--out", out.to_str().unwrap()])
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
     // the run has claimed its partial folder (and checked the results folder) before it
     // computes anything: add a file now
-    let started = Instant::now();
-    while !partial.join("run.json").exists() {
-        assert!(
-            started.elapsed() < Duration::from_secs(60),
-            "the run never started"
-        );
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    let run = claimed_run(&config, &out);
     std::fs::create_dir(out.join("analysis")).unwrap();
     std::fs::write(out.join("analysis").join("plot.py"), "mine").unwrap();
     let before = tree(&out);
@@ -771,16 +780,7 @@ fn a_link_planted_at_tasks_while_a_run_proceeds_is_refused_and_never_written_thr
     let before = tree(&victim_folder);
     let out = dir.join("r");
     let partial = dir.join(".r.partial");
-    let run = Command::new(env!("CARGO_BIN_EXE_snakegait"))
-        .args(["run", &config, "--quiet", "--out", out.to_str().unwrap()])
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let started = Instant::now();
-    while !partial.join("run.json").exists() {
-        assert!(started.elapsed() < Duration::from_secs(60), "never started");
-        std::thread::sleep(Duration::from_millis(2));
-    }
+    let run = claimed_run(&config, &out);
     assert!(!partial.join("tasks").exists(), "a task finished already");
     std::os::unix::fs::symlink(&victim_folder, partial.join("tasks")).unwrap();
     let output = run.wait_with_output().unwrap();
@@ -1535,18 +1535,7 @@ mod properties {
                     .status()
                     .unwrap()
                     .success());
-                let run = Command::new(env!("CARGO_BIN_EXE_snakegait"))
-                    .args(["run", &config, "--quiet", "--out", out.to_str().unwrap()])
-                    .stderr(Stdio::piped())
-                    .stdout(Stdio::null())
-                    .spawn()
-                    .unwrap();
-                let started = Instant::now();
-                while !base.join(".r.partial/run.json").exists()
-                    && started.elapsed() < Duration::from_secs(60)
-                {
-                    std::thread::sleep(Duration::from_millis(2));
-                }
+                let run = claimed_run(&config, &out);
                 std::thread::sleep(Duration::from_millis(delay_ms));
                 let path = base.join(name.replace("TASK", &task));
                 let planted = plant(&path, kind, &victim_file, &victim_folder);
