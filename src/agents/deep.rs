@@ -329,6 +329,18 @@ pub enum Rollout {
     Slots(usize),
 }
 
+impl Rollout {
+    /// The most slots a rollout holds when episodes have at most `max_slots` slots (a rollout
+    /// of one episode holds the whole episode).
+    #[must_use]
+    pub fn most_slots(self, max_slots: usize) -> usize {
+        match self {
+            Rollout::Episode => max_slots,
+            Rollout::Slots(n) => n,
+        }
+    }
+}
+
 impl From<usize> for Rollout {
     fn from(n_steps: usize) -> Rollout {
         match n_steps {

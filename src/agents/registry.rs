@@ -76,8 +76,8 @@ pub enum Origin {
 pub struct Buffer {
     /// The dotted config key that sizes it (named by memory refusals).
     pub key: &'static str,
-    /// Its size in transitions.
-    pub transitions: fn(&Hyperparameters<'_>) -> usize,
+    /// Its size in transitions, at most, for episodes of at most the given number of slots.
+    pub transitions: fn(&Hyperparameters<'_>, usize) -> usize,
 }
 
 /// Everything the tool knows about one learner.
@@ -155,7 +155,7 @@ pub const LEARNERS: [Learner; 8] = [
         build: |h, actions, rng| Ok(Box::new(Dqn::new(h.dqn.clone(), actions, rng)?)),
         buffer: Some(Buffer {
             key: "dqn.buffer_size",
-            transitions: |h| h.dqn.buffer_size,
+            transitions: |h, _| h.dqn.buffer_size,
         }),
         colour: [0x00, 0x9E, 0x73],
         family: Family::Deep,
@@ -172,7 +172,7 @@ pub const LEARNERS: [Learner; 8] = [
         },
         buffer: Some(Buffer {
             key: "dqn.buffer_size",
-            transitions: |h| h.dqn.buffer_size,
+            transitions: |h, _| h.dqn.buffer_size,
         }),
         colour: [0x99, 0x99, 0x99],
         family: Family::Deep,
@@ -186,7 +186,7 @@ pub const LEARNERS: [Learner; 8] = [
         build: |h, actions, rng| Ok(Box::new(OnPolicy::new(h.ppo.clone(), actions, rng)?)),
         buffer: Some(Buffer {
             key: "ppo.n_steps",
-            transitions: |h| h.ppo.n_steps.into(),
+            transitions: |h, max_slots| h.ppo.n_steps.most_slots(max_slots),
         }),
         colour: [0xE6, 0x9F, 0x00],
         family: Family::Deep,
@@ -200,7 +200,7 @@ pub const LEARNERS: [Learner; 8] = [
         build: |h, actions, rng| Ok(Box::new(OnPolicy::new(h.ac.clone(), actions, rng)?)),
         buffer: Some(Buffer {
             key: "ac.n_steps",
-            transitions: |h| h.ac.n_steps.into(),
+            transitions: |h, max_slots| h.ac.n_steps.most_slots(max_slots),
         }),
         colour: [0x56, 0xB4, 0xE9],
         family: Family::Deep,
@@ -214,7 +214,7 @@ pub const LEARNERS: [Learner; 8] = [
         build: |h, actions, rng| Ok(Box::new(OnPolicy::new(h.vpg.clone(), actions, rng)?)),
         buffer: Some(Buffer {
             key: "vpg.n_steps",
-            transitions: |h| h.vpg.n_steps.into(),
+            transitions: |h, max_slots| h.vpg.n_steps.most_slots(max_slots),
         }),
         colour: [0xCC, 0x79, 0xA7],
         family: Family::Deep,

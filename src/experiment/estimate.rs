@@ -164,10 +164,9 @@ fn max_discount(config: &ExperimentConfig) -> f64 {
 fn learner_bytes(config: &ExperimentConfig, method: Method) -> u64 {
     let transition = ((2 * OBSERVATION_LEN + 4) * std::mem::size_of::<f64>()) as u64;
     let hyperparameters = config.hyperparameters(&config.tabular);
-    let transitions = method
-        .learner()
-        .buffer
-        .map_or(0, |buffer| (buffer.transitions)(&hyperparameters));
+    let transitions = method.learner().buffer.map_or(0, |buffer| {
+        (buffer.transitions)(&hyperparameters, config.env.max_slots)
+    });
     transitions as u64 * transition
 }
 
@@ -249,6 +248,18 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("ppo.n_steps") && !err.contains("dqn"), "{err}");
+        // VPG's rollout is one episode (n_steps = 0): up to env.max_slots transitions, not none
+        let mut vpg = small();
+        vpg.methods = vec!["VPG".into()];
+        let (with_vpg, records_only) = (Estimate::of(&vpg, 10 * 25, 1), {
+            let mut tabular = small();
+            tabular.methods = vec!["FI-SORL".into()];
+            Estimate::of(&tabular, 10 * 25, 1)
+        });
+        assert_eq!(
+            with_vpg.memory_bytes - records_only.memory_bytes,
+            400 * 52 * 8
+        );
         let huge = Estimate {
             physics_steps: MAX_PHYSICS_STEPS + 1,
             ..estimate
