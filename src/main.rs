@@ -223,6 +223,11 @@ enum Command {
         #[arg(long, default_value = DEFAULT_MODEL)]
         model: PathBuf,
     },
+    /// The columns of the record files (name, type, unit, meaning), as the README lists them.
+    Columns {
+        /// One record file by name (`episodes`, `greedy`, `oracle`, ...; default: all).
+        file: Option<String>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -366,6 +371,32 @@ fn run(command: Command) -> Result<()> {
             Ok(())
         }
         Command::Info { model } => info(model),
+        Command::Columns { file } => {
+            let tables = snakegait::records::column_tables();
+            let chosen: Vec<_> = match &file {
+                None => tables.iter().collect(),
+                Some(name) => tables
+                    .iter()
+                    .filter(|(stems, _)| stems.contains(&name.trim_end_matches(".parquet")))
+                    .collect(),
+            };
+            if chosen.is_empty() {
+                let known: Vec<&str> = tables
+                    .iter()
+                    .flat_map(|(stems, _)| stems.iter().copied())
+                    .collect();
+                return Err(Error::InvalidValue {
+                    key: "FILE".into(),
+                    value: file.unwrap_or_default(),
+                    reason: format!("not a record file; known: {}", known.join(", ")),
+                });
+            }
+            for (stems, table) in chosen {
+                let files: Vec<String> = stems.iter().map(|s| format!("{s}.parquet")).collect();
+                out!("{}\n\n{table}\n", files.join(", "));
+            }
+            Ok(())
+        }
         Command::Converge {
             model,
             config,
@@ -553,11 +584,11 @@ fn rollout(
         let frames: Vec<Vec<[f64; 2]>> = env.take_poses().iter().map(|p| p.to_vec()).collect();
         let title = format!("constant gait F = {freq_deg} deg per control step");
         let svg = report::animation::animated_svg(&title, &frames, env.config().control_dt_s);
-        report::write_atomically(&path, svg.as_bytes())?;
+        snakegait::records::store::write_atomically(&path, svg.as_bytes())?;
     }
     let csv = snakegait::env::rollout::to_csv(&reports);
     match out {
-        Some(path) => report::write_atomically(&path, csv.as_bytes()),
+        Some(path) => snakegait::records::store::write_atomically(&path, csv.as_bytes()),
         None => {
             out!("{csv}");
             Ok(())

@@ -8,12 +8,13 @@ use super::config::ExperimentConfig;
 use super::runner::Experiment;
 use super::EnvFactory;
 use crate::error::{Error, Result};
-use crate::records::io::{
+use crate::records::columns::{
     front_frame, optimum_frame, read_front, read_optional_diagnostics, read_optional_optimum,
 };
 use crate::records::manifest::Manifest;
+use crate::records::store::{self as files, OutputFile};
 use crate::records::{DiagnosticKind, FrontRecord, Method, OptimumPolicy, OptimumRecord};
-use crate::report::{self, files, OutputFile};
+use crate::report;
 use rayon::prelude::*;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -224,7 +225,7 @@ fn replay_tables(
 /// `optimum.parquet` whose search settings are the requested ones are kept, not searched again.
 pub fn add_optimum(dir: &Path, options: &OptimumOptions) -> Result<OptimumSummary> {
     let manifest_path = dir.join("manifest.json");
-    let mut manifest = report::read_manifest(dir)?;
+    let mut manifest = files::read_manifest(dir)?;
     let config = folder_config(&manifest_path, &manifest, &options.overrides)?;
     let earlier = folder_config(&manifest_path, &manifest, &[])?.optimum;
     let folder_optimum = read_optional_optimum(&dir.join("optimum.parquet"))?.unwrap_or_default();
@@ -282,7 +283,7 @@ pub fn add_optimum(dir: &Path, options: &OptimumOptions) -> Result<OptimumSummar
     manifest.info.optimum_wall_s = Some(kept_wall_s + wall_s);
     let mut output: Vec<OutputFile> =
         OutputFile::parquet_and_csv("optimum", &mut optimum_frame(&optimum)?)?.into();
-    output.push(report::optimum_poses_file(&optimum)?);
+    output.push(files::optimum_poses_file(&optimum)?);
     output.extend(OutputFile::parquet_and_csv(
         "front",
         &mut front_frame(&front, &manifest.records)?,
@@ -291,7 +292,7 @@ pub fn add_optimum(dir: &Path, options: &OptimumOptions) -> Result<OptimumSummar
     let derived = report::derive_available(dir, &manifest, &optimum, &front)?;
     let rewritten = derived.iter().map(|f| f.name.clone()).collect();
     output.extend(derived);
-    report::write_files(dir, &output)?;
+    files::write_files(dir, &output)?;
     Ok(OptimumSummary {
         optimum,
         wall_s,

@@ -6,14 +6,14 @@
 
 use super::runner::{Task, TaskRecords};
 use crate::error::{Error, Result};
-use crate::records::io::{
+use crate::records::columns::{
     diagnostics_frame, episodes_frame, front_frame, optimum_frame, oracle_frame, poses_frame,
     read_episodes, read_front, read_optional_diagnostics, read_optional_optimum, read_oracle,
-    read_poses, OPTIMUM_POSES,
+    read_poses, OPTIMUM_POSES_FILE,
 };
 use crate::records::manifest::RunInfo;
+use crate::records::store::{own_folder, parquet_bytes, refuse_planted, write_new, Owned};
 use crate::records::{Method, OptimumRecord, OracleRecord, RunDescription, RunRecords};
-use crate::report::files::{own_folder, parquet_bytes, refuse_planted, write_new, Owned};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::io::Write;
@@ -128,8 +128,9 @@ fn foreign_in_partial(dir: &Path) -> Result<Vec<String>> {
     let mut foreign = Vec::new();
     for (name, kind) in entries(dir)? {
         let path = dir.join(&name);
-        let file = [LOCK, IDENTITY, ORACLE, OPTIMUM, OPTIMUM_POSES, INFO].contains(&name.as_str())
-            || crate::report::files::temporary_stem(&name).is_some();
+        let file = [LOCK, IDENTITY, ORACLE, OPTIMUM, OPTIMUM_POSES_FILE, INFO]
+            .contains(&name.as_str())
+            || crate::records::store::temporary_stem(&name).is_some();
         if file && kind.is_file() {
             continue;
         }
@@ -147,7 +148,7 @@ fn foreign_in_partial(dir: &Path) -> Result<Vec<String>> {
                 }
             }
         } else if kind.is_dir() && (name == STAGING || name == STAGING_OLD) {
-            let staged = crate::report::files::foreign_entries(&path)?;
+            let staged = crate::records::store::foreign_entries(&path)?;
             foreign.extend(staged.into_iter().map(|f| format!("{name}/{f}")));
         } else {
             foreign.push(name);
@@ -519,7 +520,7 @@ impl Partial {
                         path: self.dir.clone(),
                         message: format!(
                             "{}, which starting the run over would delete; it is left as it is: move them or choose another --out",
-                            crate::report::files::foreign_files_held(&foreign)
+                            crate::records::store::foreign_files_held(&foreign)
                         ),
                     });
                 }
@@ -552,7 +553,11 @@ impl Partial {
 
     /// Takes a finished results folder's records as this folder's finished tasks, with the
     /// identity they were computed under, so that `--resume` can extend a finished run.
-    pub(crate) fn adopt(&self, dir: &Path, results: &crate::report::ResultsFolder) -> Result<()> {
+    pub(crate) fn adopt(
+        &self,
+        dir: &Path,
+        results: &crate::records::store::ResultsFolder,
+    ) -> Result<()> {
         let identity = identity_of_results(dir, results)?;
         self.claim(&identity, false)?;
         for (id, task) in tasks_of_results(&identity, results) {
@@ -670,7 +675,7 @@ impl Partial {
     /// the real folder the run claimed (not a link planted in its place while the run proceeds).
     pub(crate) fn write(&self, name: &str, bytes: &[u8]) -> Result<()> {
         refuse_planted(&self.dir, Owned::Folder)?;
-        crate::report::write_atomically(&self.dir.join(name), bytes)
+        crate::records::store::write_atomically(&self.dir.join(name), bytes)
     }
 
     /// Saves the oracle (every shard computes it; `merge` takes the first).
@@ -681,7 +686,7 @@ impl Partial {
     /// Saves the optimum as soon as it is computed, so that `--resume` reuses it (shard 0
     /// computes it for every shard; `merge` takes the first input's that has one).
     pub(crate) fn save_optimum(&self, optimum: &[OptimumRecord]) -> Result<()> {
-        let poses = crate::report::optimum_poses_file(optimum)?;
+        let poses = crate::records::store::optimum_poses_file(optimum)?;
         self.write(&poses.name, &poses.bytes)?;
         // the table last: a partial folder with an optimum has its poses
         self.write(OPTIMUM, &parquet_bytes(&mut optimum_frame(optimum)?)?)
@@ -719,15 +724,15 @@ pub(crate) struct MergeInput {
     /// Its calibration and physics (a shard's `info.json`, a results folder's manifest).
     pub(crate) info: RunInfo,
     /// A results folder's contents, read once.
-    results: Option<crate::report::ResultsFolder>,
+    results: Option<crate::records::store::ResultsFolder>,
 }
 
 impl MergeInput {
     /// Reads what `dir` is: a results folder if it has a manifest, else a shard's partial folder,
     /// which must have finished (its `info.json` exists).
     pub(crate) fn open(dir: &Path) -> Result<MergeInput> {
-        if crate::report::ResultsFolder::is_results_folder(dir) {
-            let results = crate::report::ResultsFolder::read(dir)?;
+        if crate::records::store::ResultsFolder::is_results_folder(dir) {
+            let results = crate::records::store::ResultsFolder::read(dir)?;
             return Ok(MergeInput {
                 dir: dir.to_path_buf(),
                 identity: identity_of_results(dir, &results)?,
@@ -803,7 +808,7 @@ impl MergeInput {
 /// fingerprint; no shard).
 pub(crate) fn identity_of_results(
     dir: &Path,
-    results: &crate::report::ResultsFolder,
+    results: &crate::records::store::ResultsFolder,
 ) -> Result<RunIdentity> {
     let manifest = &results.manifest;
     let config = serde_json::from_value(manifest.config.clone()).map_err(|err| Error::Results {
@@ -823,7 +828,7 @@ pub(crate) fn identity_of_results(
 /// 0's), with the physics steps its manifest recorded for it.
 pub(crate) fn tasks_of_results(
     identity: &RunIdentity,
-    results: &crate::report::ResultsFolder,
+    results: &crate::records::store::ResultsFolder,
 ) -> Vec<(String, TaskRecords)> {
     let records = &results.records;
     let steps = results.manifest.info.physics.as_ref();

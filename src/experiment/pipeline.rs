@@ -12,8 +12,9 @@ use crate::records::io::frame;
 use crate::records::manifest::{
     CalibratedAction, Calibration, Manifest, PhysicsInfo, RunInfo, Versions, BUILD_COMMIT,
 };
+use crate::records::store::{self as files, OutputFile, ResultsFolder};
 use crate::records::{Method, RunRecords};
-use crate::report::{self, files, OutputFile};
+use crate::report;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use polars::prelude::{Column, DataFrame};
 use std::collections::BTreeMap;
@@ -102,7 +103,7 @@ fn check_output(out_dir: &Path, shard: Option<&partial::RunIdentity>) -> Result<
     }
     match shard {
         Some(identity) => partial::refuse_other_shard(out_dir, identity),
-        None if report::ResultsFolder::is_results_folder(out_dir) => still_ours(out_dir),
+        None if ResultsFolder::is_results_folder(out_dir) => still_ours(out_dir),
         None => refuse("exists and is not a snakegait results folder (no manifest.json); snakegait leaves it alone (choose another --out)"),
     }
 }
@@ -297,11 +298,11 @@ fn claim_folder(config: &ExperimentConfig, options: &RunOptions) -> Result<Claim
     let extending = options.resume
         && options.shard.is_none()
         && !partial.has_identity()
-        && report::ResultsFolder::is_results_folder(&out_dir);
+        && ResultsFolder::is_results_folder(&out_dir);
     // extending a finished run: its records become the finished tasks, in a partial folder that
     // goes again if the new config is refused (the results folder is never touched then)
     let claimed = if extending {
-        report::ResultsFolder::read(&out_dir)
+        ResultsFolder::read(&out_dir)
             .and_then(|results| partial.adopt(&out_dir, &results))
             .and_then(|()| partial.claim(&identity, true))
     } else {
@@ -551,7 +552,7 @@ fn finish(
     manifest: &Manifest,
 ) -> Result<DataFrame> {
     let derived = report::derive(records, manifest)?;
-    let mut output = report::record_files(&manifest.records, records)?;
+    let mut output = files::record_files(&manifest.records, records)?;
     output.extend(derived.files);
     output.push(OutputFile::csv(
         "normalization",

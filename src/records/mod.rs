@@ -3,13 +3,20 @@
 //! writes them) and the report (which reads nothing else) depend on this module; it depends on
 //! neither.
 //!
-//! A results folder holds the records as `episodes.parquet` and `greedy.parquet` and the
-//! [`RunDescription`] in `manifest.json` (key `records`); `io` converts between the two forms.
+//! A results folder holds the records as Parquet files, each declared once in `columns` (its
+//! writer, reader and README column table come from the declaration, `schema`), and the
+//! [`RunDescription`] in `manifest.json` (key `records`); `store` reads and writes the folder.
 
+#[cfg(feature = "report")]
+pub(crate) mod columns;
 pub mod converge;
 #[cfg(feature = "report")]
 pub(crate) mod io;
 pub mod manifest;
+#[cfg(feature = "report")]
+pub(crate) mod schema;
+#[cfg(feature = "report")]
+pub mod store;
 
 use serde::{Deserialize, Serialize};
 
@@ -41,6 +48,8 @@ pub const IDENTIFIER_RULE: &str =
     "must be 1 to 64 characters from A-Z a-z 0-9 . _ - and not start with '.'";
 
 pub use crate::agents::registry::Method;
+#[cfg(feature = "report")]
+pub use columns::column_tables;
 
 /// One weight change: from `episode` on, the weight is `w`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

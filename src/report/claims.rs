@@ -56,7 +56,7 @@ pub(crate) struct ClaimRow {
 }
 
 /// The numbers behind a verdict.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub(crate) struct ClaimNumbers {
     /// A's mean and 95 % interval.
     pub a: stats::Summary,
@@ -68,6 +68,8 @@ pub(crate) struct ClaimNumbers {
     pub prob_improvement: Option<f64>,
     /// Seeds per method.
     pub n_seeds: usize,
+    /// The per-seed values compared, A's then B's, in seed order (`claim_seeds.csv`).
+    pub values: [Vec<f64>; 2],
 }
 
 /// What re-convergence is measured against: the best constant action, or the optimum (a
@@ -145,6 +147,7 @@ impl<'a> Context<'a> {
             diff: (c.diff_mean, c.diff_ci_low, c.diff_ci_high),
             prob_improvement: Some(c.prob_improvement),
             n_seeds: a.len().min(b.len()),
+            values: [a.to_vec(), b.to_vec()],
         })
     }
 }
@@ -174,7 +177,7 @@ fn compared(
     numbers: Option<ClaimNumbers>,
     note: String,
 ) -> ClaimRow {
-    let verdict = numbers.map_or("skipped", |n| {
+    let verdict = numbers.as_ref().map_or("skipped", |n| {
         Verdict::of_difference(n.diff.1, n.diff.2).name()
     });
     ClaimRow {
@@ -185,13 +188,13 @@ fn compared(
         method_a: method_a.into(),
         method_b: method_b.into(),
         paper_value: paper_value.into(),
-        numbers,
-        verdict,
         note: if numbers.is_none() {
             format!("{note}; no greedy evaluations or no oracle for this phase")
         } else {
             note
         },
+        numbers,
+        verdict,
     }
 }
 
@@ -400,6 +403,7 @@ fn epsilon_sweep(cx: &Context<'_>) -> Vec<ClaimRow> {
                         diff: stats::relative_change(&a, &b, cx.resamples(), &mut rng)?,
                         prob_improvement: None,
                         n_seeds: a.len().min(b.len()),
+                        values: [a.clone(), b.clone()],
                     })
                 })();
                 rows.push(ClaimRow {
@@ -411,6 +415,7 @@ fn epsilon_sweep(cx: &Context<'_>) -> Vec<ClaimRow> {
                     method_b: method.name().into(),
                     paper_value: PAPER.into(),
                     verdict: numbers
+                        .as_ref()
                         .map_or("skipped", |n| Verdict::of_bound(n.diff.1, n.diff.2, bound).name()),
                     numbers,
                     note: format!(
@@ -668,10 +673,51 @@ pub(crate) fn claims_frame(rows: &[ClaimRow]) -> Result<DataFrame> {
         Column::new(
             "n_seeds".into(),
             rows.iter()
-                .map(|r| r.numbers.map(|n| n.n_seeds as i64))
+                .map(|r| r.numbers.as_ref().map(|n| n.n_seeds as i64))
                 .collect::<Vec<Option<i64>>>(),
         ),
         text("verdict", |r| r.verdict.into()),
         text("note", |r| r.note.clone()),
+    ])
+}
+
+/// `claim_seeds.csv` (columns in the README): every per-seed value each compared claim row of
+/// [`claims`] used, so that a reader of a folder without its training records can recompute the
+/// intervals by hand.
+pub(crate) fn claim_seeds_frame(rows: &[ClaimRow]) -> Result<DataFrame> {
+    let mut keys: [Vec<String>; 5] = Default::default();
+    let (mut role, mut seed, mut value) = (Vec::new(), Vec::new(), Vec::new());
+    for row in rows {
+        let Some(numbers) = &row.numbers else {
+            continue;
+        };
+        for (side, (method, values)) in [("a", &row.method_a), ("b", &row.method_b)]
+            .into_iter()
+            .zip(&numbers.values)
+            .map(|((side, method), values)| (side, (method, values)))
+        {
+            for (index, &v) in values.iter().enumerate() {
+                for (column, key) in
+                    keys.iter_mut()
+                        .zip([row.claim, &row.scenario, &row.phase, &row.metric, method])
+                {
+                    column.push(key.to_string());
+                }
+                role.push(side);
+                seed.push(index as i64);
+                value.push(v);
+            }
+        }
+    }
+    let [claim, scenario, phase, metric, method] = keys;
+    frame(vec![
+        Column::new("claim".into(), claim),
+        Column::new("scenario".into(), scenario),
+        Column::new("phase".into(), phase),
+        Column::new("metric".into(), metric),
+        Column::new("side".into(), role),
+        Column::new("method".into(), method),
+        Column::new("seed".into(), seed),
+        Column::new("value".into(), value),
     ])
 }

@@ -554,7 +554,7 @@ pub fn sequences_of_file(path: &std::path::Path) -> Result<Vec<(String, Vec<f64>
 
 /// The optimum's sequences of results folder `dir` (goal horizon), one per weight.
 pub fn sequences_of_results(dir: &std::path::Path) -> Result<Vec<(String, Vec<f64>)>> {
-    let records = crate::records::io::read_optimum(&dir.join("optimum.parquet"))?;
+    let records = crate::records::columns::read_optimum(&dir.join("optimum.parquet"))?;
     Ok(records
         .into_iter()
         .filter(|r| r.horizon == crate::records::OptimumHorizon::Goal)
@@ -851,7 +851,7 @@ pub fn write_folder(
     check_out(out)?;
     let name = out.file_name().unwrap_or_default().to_string_lossy();
     let staging = out.with_file_name(format!(".{name}.staging"));
-    super::files::write_folder(out, &staging, &files(ladder, judgements)?, |_| Ok(()))
+    crate::records::store::write_folder(out, &staging, &files(ladder, judgements)?, |_| Ok(()))
 }
 
 /// `Ok` when the model's own setting meets the criterion; otherwise the error naming each

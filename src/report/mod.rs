@@ -9,7 +9,6 @@ pub mod animation;
 pub(crate) mod claims;
 pub mod converge;
 pub(crate) mod figures;
-pub mod files;
 pub(crate) mod front;
 pub mod page;
 pub(crate) mod series;
@@ -18,27 +17,14 @@ pub mod tables;
 pub(crate) mod yardstick;
 
 use crate::error::{Error, Result};
-use crate::records::io::{
-    diagnostics_frame, episodes_frame, front_frame, optimum_frame, optimum_poses_frame,
-    oracle_frame, poses_frame, read_episodes, read_front, read_optional_diagnostics, read_oracle,
-    read_poses, OPTIMUM_POSES,
-};
+use crate::records::columns::{read_front, read_optional_optimum, read_oracle};
 use crate::records::manifest::Manifest;
-use crate::records::{OptimumRecord, RunDescription, RunRecords};
-use files::{csv_bytes, parquet_bytes};
+use crate::records::store::{read_manifest, write_files, OutputFile, ResultsFolder};
+use crate::records::{RunDescription, RunRecords};
 use polars::prelude::DataFrame;
-use std::io::Write;
 use std::path::Path;
 
 pub use crate::records::ReportSettings as Settings;
-
-/// A file of a results folder, by name, with its bytes.
-pub struct OutputFile {
-    /// File name inside the results folder.
-    pub name: String,
-    /// Contents.
-    pub bytes: Vec<u8>,
-}
 
 /// The derived tables of a run, encoded.
 pub struct Derived {
@@ -47,58 +33,6 @@ pub struct Derived {
     /// `table4.parquet`, `table4.csv`, `steady_state.csv`, `curves.csv`, `hypervolume.csv`,
     /// `claims.csv`, `figures/*.svg` and `*.png`, `report.html`.
     pub files: Vec<OutputFile>,
-}
-
-impl OutputFile {
-    /// `<stem>.parquet` and `<stem>.csv` of one frame.
-    pub(crate) fn parquet_and_csv(stem: &str, frame: &mut DataFrame) -> Result<[OutputFile; 2]> {
-        Ok([
-            OutputFile {
-                name: format!("{stem}.parquet"),
-                bytes: parquet_bytes(frame)?,
-            },
-            OutputFile::csv(stem, frame)?,
-        ])
-    }
-
-    /// `<stem>.csv` of one frame.
-    pub(crate) fn csv(stem: &str, frame: &mut DataFrame) -> Result<OutputFile> {
-        Ok(OutputFile {
-            name: format!("{stem}.csv"),
-            bytes: csv_bytes(frame)?,
-        })
-    }
-}
-
-/// The record tables of a run, encoded: `episodes`, `greedy`, `oracle`, `optimum`, `front` and
-/// `diagnostics`, Parquet and CSV, and `poses` and `optimum_poses` (Parquet only: only animations
-/// read them).
-pub(crate) fn record_files(run: &RunDescription, records: &RunRecords) -> Result<Vec<OutputFile>> {
-    let mut files = Vec::new();
-    for (stem, mut frame) in [
-        ("episodes", episodes_frame(&records.episodes, run)?),
-        ("greedy", episodes_frame(&records.greedy, run)?),
-        ("oracle", oracle_frame(&records.oracle)?),
-        ("optimum", optimum_frame(&records.optimum)?),
-        ("front", front_frame(&records.front, run)?),
-        ("diagnostics", diagnostics_frame(&records.diagnostics, run)?),
-    ] {
-        files.extend(OutputFile::parquet_and_csv(stem, &mut frame)?);
-    }
-    files.push(OutputFile {
-        name: "poses.parquet".into(),
-        bytes: parquet_bytes(&mut poses_frame(&records.poses, run)?)?,
-    });
-    files.push(optimum_poses_file(&records.optimum)?);
-    Ok(files)
-}
-
-/// `optimum_poses.parquet`: the optimum sequences' gait animations.
-pub(crate) fn optimum_poses_file(optimum: &[OptimumRecord]) -> Result<OutputFile> {
-    Ok(OutputFile {
-        name: OPTIMUM_POSES.into(),
-        bytes: parquet_bytes(&mut optimum_poses_frame(optimum)?)?,
-    })
 }
 
 /// Every derived table, figure and the page of `records`; `manifest` is the run's
@@ -131,6 +65,10 @@ pub fn derive(records: &RunRecords, manifest: &Manifest) -> Result<Derived> {
     files.push(OutputFile::csv(
         "claims",
         &mut claims::claims_frame(&claims)?,
+    )?);
+    files.push(OutputFile::csv(
+        "claim_seeds",
+        &mut claims::claim_seeds_frame(&claims)?,
     )?);
     for figure in figures {
         files.extend(figure.files);
@@ -204,49 +142,6 @@ pub fn derive_available(
     Ok(files)
 }
 
-/// Writes `files` into results folder `dir`, each atomically; every path is checked before the
-/// first write, so a refused one changes nothing.
-pub fn write_files(dir: &Path, output: &[OutputFile]) -> Result<()> {
-    let paths = output
-        .iter()
-        .map(|file| files::inside(dir, &file.name))
-        .collect::<Result<Vec<_>>>()?;
-    for (file, path) in output.iter().zip(paths) {
-        if let Some(parent) = path.parent() {
-            std::fs::create_dir_all(parent).map_err(|err| Error::io(parent, err))?;
-        }
-        write_atomically(&path, &file.bytes)?;
-    }
-    Ok(())
-}
-
-/// Reads and checks results folder `dir`'s `manifest.json`; an error names the file and key.
-pub fn read_manifest(dir: &Path) -> Result<Manifest> {
-    let manifest_path = dir.join("manifest.json");
-    if std::fs::symlink_metadata(&manifest_path).is_err() {
-        return Err(Error::Results {
-            path: dir.to_path_buf(),
-            message: "not a snakegait results folder (no manifest.json)".into(),
-        });
-    }
-    let text = crate::records::io::read_regular_to_string(&manifest_path)?;
-    let invalid = |message: String| Error::Results {
-        path: manifest_path.clone(),
-        message,
-    };
-    let manifest: Manifest = serde_json::from_str(&text)
-        .map_err(|err| invalid(crate::error::one_line(&err.to_string())))?;
-    manifest
-        .report_settings
-        .validate()
-        .map_err(|err| invalid(format!("key 'report_settings': {err}")))?;
-    manifest
-        .records
-        .validate()
-        .map_err(|err| invalid(format!("key 'records': {err}")))?;
-    Ok(manifest)
-}
-
 /// The optimum for the terminal: one line per (policy, horizon, weight).
 #[must_use]
 pub fn optimum_table(optimum: &[crate::records::OptimumRecord]) -> String {
@@ -302,47 +197,6 @@ pub fn optimum_line(r: &crate::records::OptimumRecord, wall_s: Option<f64>) -> S
     )
 }
 
-/// What a results folder holds: its manifest (with the records' description and the report
-/// settings) and its records.
-pub struct ResultsFolder {
-    /// `manifest.json`.
-    pub manifest: Manifest,
-    /// The record files.
-    pub records: RunRecords,
-}
-
-impl ResultsFolder {
-    /// Whether `dir` looks like a results folder snakegait wrote (a manifest with its records).
-    pub(crate) fn is_results_folder(dir: &Path) -> bool {
-        crate::records::io::read_regular_to_string(&dir.join("manifest.json"))
-            .ok()
-            .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
-            .is_some_and(|m| m.get("records").is_some())
-    }
-
-    /// Reads a results folder; an error names the file (and the column or key) that is wrong.
-    pub fn read(dir: &Path) -> Result<ResultsFolder> {
-        let manifest = read_manifest(dir)?;
-        let run = &manifest.records;
-        let records = RunRecords {
-            episodes: read_episodes(&dir.join("episodes.parquet"), run)?,
-            greedy: read_episodes(&dir.join("greedy.parquet"), run)?,
-            oracle: read_oracle(&dir.join("oracle.parquet"))?,
-            optimum: crate::records::io::read_optional_optimum(&dir.join("optimum.parquet"))?
-                .unwrap_or_default(),
-            front: read_front(&dir.join("front.parquet"), run)?,
-            poses: read_poses(&dir.join("poses.parquet"), run)?,
-            diagnostics: read_optional_diagnostics(&dir.join("diagnostics.parquet"), run)?,
-        };
-        run.check_records(&records, true)
-            .map_err(|mismatch| Error::Results {
-                path: dir.join(mismatch.file),
-                message: mismatch.message,
-            })?;
-        Ok(ResultsFolder { manifest, records })
-    }
-}
-
 /// `snakegait report RESULTS_DIR`: recomputes every derived table of the folder from its records
 /// and rewrites them (each file atomically); returns the names written. A folder whose training
 /// records are not kept (`episodes.parquet` absent: the committed reference runs) gets the tables
@@ -351,61 +205,9 @@ impl ResultsFolder {
 /// unchanged.
 pub fn rewrite(dir: &Path) -> Result<Vec<String>> {
     let manifest = read_manifest(dir)?;
-    let optimum = crate::records::io::read_optional_optimum(&dir.join("optimum.parquet"))?
-        .unwrap_or_default();
+    let optimum = read_optional_optimum(&dir.join("optimum.parquet"))?.unwrap_or_default();
     let front = read_front(&dir.join("front.parquet"), &manifest.records)?;
     let files = derive_available(dir, &manifest, &optimum, &front)?;
     write_files(dir, &files)?;
     Ok(files.into_iter().map(|f| f.name).collect())
-}
-
-/// Writes `contents` to `path` through a temporary sibling file and a rename, so that a failure never
-/// leaves a half-written file behind. An existing `path` that is not a regular file (a link, a
-/// device, a pipe) is refused and left as it is.
-pub fn write_atomically(path: &Path, contents: &[u8]) -> Result<()> {
-    if let Ok(existing) = std::fs::symlink_metadata(path) {
-        if !existing.is_file() {
-            return Err(Error::Results {
-                path: path.to_path_buf(),
-                message: "is not a regular file (a link, a folder, a device or a pipe); it is left as it is".into(),
-            });
-        }
-    }
-    let file_name = path
-        .file_name()
-        .ok_or_else(|| Error::io(path, std::io::Error::other("not a file path")))?;
-    // An unpredictable name, created only if nothing is there (O_EXCL: a link planted at the
-    // name is never followed), so a temporary file never writes through to another file.
-    let (tmp, file) = (0..16)
-        .find_map(|_| {
-            let tmp = path.with_file_name(format!(
-                ".{}.tmp-{:016x}",
-                file_name.to_string_lossy(),
-                rand::random::<u64>()
-            ));
-            match std::fs::OpenOptions::new()
-                .write(true)
-                .create_new(true)
-                .open(&tmp)
-            {
-                Ok(file) => Some(Ok((tmp, file))),
-                Err(err) if err.kind() == std::io::ErrorKind::AlreadyExists => None,
-                Err(err) => Some(Err(err)),
-            }
-        })
-        .unwrap_or_else(|| {
-            Err(std::io::Error::other(
-                "no free temporary name beside it after 16 tries",
-            ))
-        })
-        .map_err(|err| Error::io(path, err))?;
-    let mut file = file;
-    let written = file
-        .write_all(contents)
-        .and_then(|()| file.sync_all())
-        .and_then(|()| std::fs::rename(&tmp, path));
-    written.map_err(|err| {
-        let _ = std::fs::remove_file(&tmp);
-        Error::io(path, err)
-    })
 }

@@ -98,8 +98,10 @@ fn claims_table(claims: &[ClaimRow]) -> String {
          <th>A</th><th>B</th><th>paper</th><th>A mean [95 % CI]</th><th>B mean [95 % CI]</th>\
          <th>difference [95 % CI]</th><th>P(A better)</th><th>verdict</th></tr></thead><tbody>",
     );
-    for c in claims.iter().filter(|c| c.numbers.is_some()) {
-        let n = c.numbers.expect("filtered");
+    for (c, n) in claims
+        .iter()
+        .filter_map(|c| c.numbers.as_ref().map(|n| (c, n)))
+    {
         let _ = write!(
             html,
             "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>\

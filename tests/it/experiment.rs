@@ -1,7 +1,7 @@
 //! The experiment runner end to end through the binary: determinism across thread counts, forked
 //! scenarios, the results folder's schema, and bad configs.
 
-use crate::common::{read_parquet, scratch, snakegait};
+use crate::common::{assert_one_line_error, read_parquet, scratch, snakegait};
 use polars::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -9,8 +9,13 @@ use std::sync::OnceLock;
 /// The smoke config on the coarse 5 ms variant of the model (`[physics]`): these tests are about
 /// the runner and its files, not physics (docs/DESIGN.md, "What the learning tests assert").
 fn run_smoke(out: &Path, extra: &[&str]) {
+    run_smoke_from("experiments/smoke.toml", out, extra);
+}
+
+/// [`run_smoke`] with the smoke config named by `config`.
+fn run_smoke_from(config: &str, out: &Path, extra: &[&str]) {
     let mut args = vec![
-        "experiments/smoke.toml",
+        config,
         "--quiet",
         "--set",
         "physics.timestep_s=0.005",
@@ -210,7 +215,7 @@ fn every_learner_in_the_registry_runs_through_the_smoke_config() {
         config.methods, names,
         "the smoke config lists every learner"
     );
-    let read = snakegait::report::ResultsFolder::read(shared_smoke()).unwrap();
+    let read = snakegait::records::store::ResultsFolder::read(shared_smoke()).unwrap();
     let per_method = (config.seeds * config.episodes) as usize * config.scenarios.len();
     let table4 = read_parquet(&shared_smoke().join("table4.parquet"));
     let table4_methods: Vec<String> = (0..table4.height())
@@ -255,25 +260,10 @@ fn the_manifest_names_the_config_relative_to_the_repository_with_its_fingerprint
         .join("experiments/smoke.toml");
     assert!(config.is_absolute());
     let out = scratch("provenance").join("r");
-    let output = snakegait(&[
-        "run",
+    run_smoke_from(
         config.to_str().unwrap(),
-        "--quiet",
-        "--set",
-        r#"methods=["FI-SORL"]"#,
-        "--set",
-        "seeds=1",
-        "--set",
-        "physics.timestep_s=0.005",
-        "--set",
-        "optimum.enabled=false",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
+        &out,
+        &["--set", r#"methods=["FI-SORL"]"#, "--set", "seeds=1"],
     );
     let manifest: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
@@ -813,4 +803,43 @@ fn a_tasks_physics_steps_are_its_slots_times_the_steps_per_slot() {
         physics["physics_steps"].as_u64().unwrap(),
         physics["setup_physics_steps"].as_u64().unwrap() + task(0) + task(1)
     );
+}
+
+/// `snakegait columns` lists, for every record file, exactly the columns a run writes, in their
+/// order: the documentation and the files come from one declaration.
+#[test]
+fn snakegait_columns_lists_the_columns_every_record_file_has() {
+    let dir = shared_smoke();
+    let stems = [
+        "episodes",
+        "greedy",
+        "oracle",
+        "optimum",
+        "front",
+        "poses",
+        "optimum_poses",
+        "diagnostics",
+    ];
+    for stem in stems {
+        let output = snakegait(&["columns", stem]);
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        let listed: Vec<String> = String::from_utf8_lossy(&output.stdout)
+            .lines()
+            .filter_map(|line| {
+                let (name, _) = line.strip_prefix("| `")?.split_once('`')?;
+                Some(name.to_string())
+            })
+            .collect();
+        let written: Vec<String> = read_parquet(&dir.join(format!("{stem}.parquet")))
+            .get_column_names()
+            .iter()
+            .map(|name| name.to_string())
+            .collect();
+        assert_eq!(listed, written, "{stem}.parquet");
+    }
+    assert_one_line_error(&snakegait(&["columns", "table5"]), &["table5", "episodes"]);
 }

@@ -1446,7 +1446,7 @@ mod properties {
                     }
                 };
                 std::fs::write(&manifest_path, &text).unwrap();
-                match snakegait::report::ResultsFolder::read(&out) {
+                match snakegait::records::store::ResultsFolder::read(&out) {
                     Ok(read) => {
                         // Deriving (bootstraps, figures) takes about 0.3 s: every 8th accepted
                         // manifest is derived, and none above 10,000 resamples (bounded, slow).

@@ -1,11 +1,49 @@
-//! Encoding tables, and writing a whole results folder (README, "Results folder") into a temporary
-//! sibling folder that is renamed into place, so an interrupted or failed run never leaves a
-//! half-written folder.
+//! A results folder on disk (README, "Results folder"): encoding tables, reading a folder's
+//! manifest and records, and writing files so that nothing the tool does not own is touched:
+//! each file atomically through an unpredictable temporary name, a whole folder staged and
+//! renamed into place, every tool-owned name checked before it is written through.
 
-use super::OutputFile;
+use super::columns::{
+    optimum_poses_frame, read_episodes, read_front, read_optional_diagnostics,
+    read_optional_optimum, read_oracle, read_poses, DIAGNOSTICS, EPISODES, FRONT, OPTIMUM,
+    OPTIMUM_POSES_FILE, ORACLE, POSES,
+};
+use super::manifest::Manifest;
+use super::schema::Schema;
+use super::{OptimumRecord, RunDescription, RunRecords};
 use crate::error::{Error, Result};
 use polars::prelude::*;
+use std::io::Write;
 use std::path::Path;
+
+/// A file of a results folder, by name, with its bytes.
+pub struct OutputFile {
+    /// File name inside the results folder.
+    pub name: String,
+    /// Contents.
+    pub bytes: Vec<u8>,
+}
+
+impl OutputFile {
+    /// `<stem>.parquet` and `<stem>.csv` of one frame.
+    pub(crate) fn parquet_and_csv(stem: &str, frame: &mut DataFrame) -> Result<[OutputFile; 2]> {
+        Ok([
+            OutputFile {
+                name: format!("{stem}.parquet"),
+                bytes: parquet_bytes(frame)?,
+            },
+            OutputFile::csv(stem, frame)?,
+        ])
+    }
+
+    /// `<stem>.csv` of one frame.
+    pub(crate) fn csv(stem: &str, frame: &mut DataFrame) -> Result<OutputFile> {
+        Ok(OutputFile {
+            name: format!("{stem}.csv"),
+            bytes: csv_bytes(frame)?,
+        })
+    }
+}
 
 /// `frame` as CSV.
 pub(crate) fn csv_bytes(frame: &mut DataFrame) -> Result<Vec<u8>> {
@@ -22,7 +60,7 @@ pub(crate) fn parquet_bytes(frame: &mut DataFrame) -> Result<Vec<u8>> {
 }
 
 /// `manifest.json`'s bytes: pretty JSON and a final newline.
-pub(crate) fn manifest_file(manifest: &crate::records::manifest::Manifest) -> Result<OutputFile> {
+pub(crate) fn manifest_file(manifest: &Manifest) -> Result<OutputFile> {
     let text = serde_json::to_string_pretty(manifest)?;
     Ok(OutputFile {
         name: "manifest.json".into(),
@@ -32,7 +70,7 @@ pub(crate) fn manifest_file(manifest: &crate::records::manifest::Manifest) -> Re
 
 /// The top-level files a results folder holds (README, "Results folder"); `figures/` holds only
 /// `.svg` and `.png` files.
-const RESULTS_FILES: [&str; 26] = [
+const RESULTS_FILES: [&str; 27] = [
     "episodes.parquet",
     "episodes.csv",
     "greedy.parquet",
@@ -55,17 +93,18 @@ const RESULTS_FILES: [&str; 26] = [
     "yardstick.csv",
     "best_front.csv",
     "claims.csv",
+    "claim_seeds.csv",
     "normalization.csv",
     "manifest.json",
     "report.html",
     "figures",
 ];
 
-/// Whether `name` is a temporary file [`super::write_atomically`] makes beside a results file
+/// Whether `name` is a temporary file [`write_atomically`] makes beside a results file
 /// (`.<result name>.tmp-<16 hex digits>`).
 ///
 /// ```
-/// use snakegait::report::files::is_own_temporary;
+/// use snakegait::records::store::is_own_temporary;
 /// assert!(is_own_temporary(".table4.csv.tmp-00ff00ff00ff00ff"));
 /// assert!(!is_own_temporary(".notes.txt.tmp-00ff00ff00ff00ff"));
 /// assert!(!is_own_temporary(".table4.csv.tmp-mine"));
@@ -75,7 +114,7 @@ pub fn is_own_temporary(name: &str) -> bool {
     temporary_stem(name).is_some_and(|stem| RESULTS_FILES.contains(&stem))
 }
 
-/// The file a temporary name of [`super::write_atomically`] (or a task's staging folder) stands
+/// The file a temporary name of [`write_atomically`] (or a task's staging folder) stands
 /// for: `STEM` of `.STEM.tmp-<16 hex digits>`.
 pub(crate) fn temporary_stem(name: &str) -> Option<&str> {
     let (stem, suffix) = name.strip_prefix('.')?.rsplit_once(".tmp-")?;
@@ -143,7 +182,7 @@ pub(crate) fn foreign_entries(dir: &Path) -> Result<Vec<String>> {
 /// `dir`.
 ///
 /// ```
-/// use snakegait::report::files::inside;
+/// use snakegait::records::store::inside;
 /// let dir = std::path::Path::new("results/x");
 /// assert_eq!(inside(dir, "figures/a.svg").unwrap(), dir.join("figures/a.svg"));
 /// for bad in ["../a", "/etc/passwd", "figures/../../a", ""] {
@@ -286,4 +325,204 @@ pub(crate) fn write_folder(
     }
     let _ = std::fs::remove_dir_all(&old);
     Ok(())
+}
+
+/// The files of records under `stem` of `schema`: `<stem>.parquet`, and `<stem>.csv` where the
+/// schema has one.
+fn schema_files<R>(
+    schema: &Schema<R>,
+    stem: &str,
+    records: &[R],
+    run: Option<&RunDescription>,
+) -> Result<Vec<OutputFile>> {
+    let mut frame = schema.frame(records, run)?;
+    if schema.csv {
+        return Ok(OutputFile::parquet_and_csv(stem, &mut frame)?.into());
+    }
+    Ok(vec![OutputFile {
+        name: format!("{stem}.parquet"),
+        bytes: parquet_bytes(&mut frame)?,
+    }])
+}
+
+/// The record files of a run, encoded as their declarations say ([`super::columns`]).
+pub(crate) fn record_files(run: &RunDescription, records: &RunRecords) -> Result<Vec<OutputFile>> {
+    let keyed = Some(run);
+    let mut files = Vec::new();
+    files.extend(schema_files(
+        &EPISODES,
+        EPISODES.stems[0],
+        &records.episodes,
+        keyed,
+    )?);
+    files.extend(schema_files(
+        &EPISODES,
+        EPISODES.stems[1],
+        &records.greedy,
+        keyed,
+    )?);
+    files.extend(schema_files(
+        &ORACLE,
+        ORACLE.stems[0],
+        &records.oracle,
+        None,
+    )?);
+    files.extend(schema_files(
+        &OPTIMUM,
+        OPTIMUM.stems[0],
+        &records.optimum,
+        None,
+    )?);
+    files.extend(schema_files(&FRONT, FRONT.stems[0], &records.front, keyed)?);
+    files.extend(schema_files(
+        &DIAGNOSTICS,
+        DIAGNOSTICS.stems[0],
+        &records.diagnostics,
+        keyed,
+    )?);
+    files.extend(schema_files(&POSES, POSES.stems[0], &records.poses, keyed)?);
+    files.push(optimum_poses_file(&records.optimum)?);
+    Ok(files)
+}
+
+/// `optimum_poses.parquet`: the optimum sequences' gait animations.
+pub(crate) fn optimum_poses_file(optimum: &[OptimumRecord]) -> Result<OutputFile> {
+    Ok(OutputFile {
+        name: OPTIMUM_POSES_FILE.into(),
+        bytes: parquet_bytes(&mut optimum_poses_frame(optimum)?)?,
+    })
+}
+
+/// Writes `files` into results folder `dir`, each atomically; every path is checked before the
+/// first write, so a refused one changes nothing.
+pub fn write_files(dir: &Path, output: &[OutputFile]) -> Result<()> {
+    let paths = output
+        .iter()
+        .map(|file| inside(dir, &file.name))
+        .collect::<Result<Vec<_>>>()?;
+    for (file, path) in output.iter().zip(paths) {
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent).map_err(|err| Error::io(parent, err))?;
+        }
+        write_atomically(&path, &file.bytes)?;
+    }
+    Ok(())
+}
+
+/// Reads and checks results folder `dir`'s `manifest.json`; an error names the file and key.
+pub fn read_manifest(dir: &Path) -> Result<Manifest> {
+    let manifest_path = dir.join("manifest.json");
+    if std::fs::symlink_metadata(&manifest_path).is_err() {
+        return Err(Error::Results {
+            path: dir.to_path_buf(),
+            message: "not a snakegait results folder (no manifest.json)".into(),
+        });
+    }
+    let text = super::io::read_regular_to_string(&manifest_path)?;
+    let invalid = |message: String| Error::Results {
+        path: manifest_path.clone(),
+        message,
+    };
+    let manifest: Manifest = serde_json::from_str(&text)
+        .map_err(|err| invalid(crate::error::one_line(&err.to_string())))?;
+    manifest
+        .report_settings
+        .validate()
+        .map_err(|err| invalid(format!("key 'report_settings': {err}")))?;
+    manifest
+        .records
+        .validate()
+        .map_err(|err| invalid(format!("key 'records': {err}")))?;
+    Ok(manifest)
+}
+
+/// What a results folder holds: its manifest (with the records' description and the report
+/// settings) and its records.
+pub struct ResultsFolder {
+    /// `manifest.json`.
+    pub manifest: Manifest,
+    /// The record files.
+    pub records: RunRecords,
+}
+
+impl ResultsFolder {
+    /// Whether `dir` looks like a results folder snakegait wrote (a manifest with its records).
+    pub(crate) fn is_results_folder(dir: &Path) -> bool {
+        super::io::read_regular_to_string(&dir.join("manifest.json"))
+            .ok()
+            .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
+            .is_some_and(|m| m.get("records").is_some())
+    }
+
+    /// Reads a results folder; an error names the file (and the column or key) that is wrong.
+    pub fn read(dir: &Path) -> Result<ResultsFolder> {
+        let manifest = read_manifest(dir)?;
+        let run = &manifest.records;
+        let records = RunRecords {
+            episodes: read_episodes(&dir.join("episodes.parquet"), run)?,
+            greedy: read_episodes(&dir.join("greedy.parquet"), run)?,
+            oracle: read_oracle(&dir.join("oracle.parquet"))?,
+            optimum: read_optional_optimum(&dir.join("optimum.parquet"))?.unwrap_or_default(),
+            front: read_front(&dir.join("front.parquet"), run)?,
+            poses: read_poses(&dir.join("poses.parquet"), run)?,
+            diagnostics: read_optional_diagnostics(&dir.join("diagnostics.parquet"), run)?,
+        };
+        run.check_records(&records, true)
+            .map_err(|mismatch| Error::Results {
+                path: dir.join(mismatch.file),
+                message: mismatch.message,
+            })?;
+        Ok(ResultsFolder { manifest, records })
+    }
+}
+
+/// Writes `contents` to `path` through a temporary sibling file and a rename, so that a failure never
+/// leaves a half-written file behind. An existing `path` that is not a regular file (a link, a
+/// device, a pipe) is refused and left as it is.
+pub fn write_atomically(path: &Path, contents: &[u8]) -> Result<()> {
+    if let Ok(existing) = std::fs::symlink_metadata(path) {
+        if !existing.is_file() {
+            return Err(Error::Results {
+                path: path.to_path_buf(),
+                message: "is not a regular file (a link, a folder, a device or a pipe); it is left as it is".into(),
+            });
+        }
+    }
+    let file_name = path
+        .file_name()
+        .ok_or_else(|| Error::io(path, std::io::Error::other("not a file path")))?;
+    // An unpredictable name, created only if nothing is there (O_EXCL: a link planted at the
+    // name is never followed), so a temporary file never writes through to another file.
+    let (tmp, file) = (0..16)
+        .find_map(|_| {
+            let tmp = path.with_file_name(format!(
+                ".{}.tmp-{:016x}",
+                file_name.to_string_lossy(),
+                rand::random::<u64>()
+            ));
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&tmp)
+            {
+                Ok(file) => Some(Ok((tmp, file))),
+                Err(err) if err.kind() == std::io::ErrorKind::AlreadyExists => None,
+                Err(err) => Some(Err(err)),
+            }
+        })
+        .unwrap_or_else(|| {
+            Err(std::io::Error::other(
+                "no free temporary name beside it after 16 tries",
+            ))
+        })
+        .map_err(|err| Error::io(path, err))?;
+    let mut file = file;
+    let written = file
+        .write_all(contents)
+        .and_then(|()| file.sync_all())
+        .and_then(|()| std::fs::rename(&tmp, path));
+    written.map_err(|err| {
+        let _ = std::fs::remove_file(&tmp);
+        Error::io(path, err)
+    })
 }
