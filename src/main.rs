@@ -223,6 +223,43 @@ enum Command {
         #[arg(long, default_value = DEFAULT_MODEL)]
         model: PathBuf,
     },
+    /// Write a snake model (MJCF) from its parameters; the defaults give models/snake8.xml.
+    Model {
+        /// Two-joint modules (1 to 16).
+        #[arg(long, allow_hyphen_values = true, default_value_t = 4)]
+        modules: usize,
+        /// Joint arrangement: `pitch` (every joint pitches) or `pitch-yaw` (each module's second
+        /// joint yaws, so the body bends in two planes).
+        #[arg(long, default_value = "pitch")]
+        joints: String,
+        /// A link's box: length, width, height in metres (comma-separated).
+        #[arg(long, allow_hyphen_values = true, value_delimiter = ',', default_values_t = [0.06, 0.065, 0.065])]
+        link_size_m: Vec<f64>,
+        /// Distance between neighbouring links' centres, metres.
+        #[arg(long, allow_hyphen_values = true, default_value_t = 0.065)]
+        link_spacing_m: f64,
+        /// A link's mass, kilograms.
+        #[arg(long, allow_hyphen_values = true, default_value_t = 0.05)]
+        link_mass_kg: f64,
+        /// Position servo stiffness, N m per radian.
+        #[arg(long, allow_hyphen_values = true, default_value_t = 3.0)]
+        servo_kp: f64,
+        /// Largest servo torque, N m.
+        #[arg(long, allow_hyphen_values = true, default_value_t = 0.52)]
+        servo_torque_nm: f64,
+        /// Link-floor sliding friction coefficient.
+        #[arg(long, allow_hyphen_values = true, default_value_t = 1.0)]
+        friction: f64,
+        /// Physics timestep, milliseconds.
+        #[arg(long, allow_hyphen_values = true, default_value_t = 2.0)]
+        timestep_ms: f64,
+        /// Numerical integrator: Euler, RK4 or implicit.
+        #[arg(long, default_value = "Euler")]
+        integrator: String,
+        /// Output MJCF file (default: stdout).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// The columns of the record files (name, type, unit, meaning), as the README lists them.
     Columns {
         /// One record file by name (`episodes`, `greedy`, `oracle`, ...; default: all).
@@ -371,6 +408,52 @@ fn run(command: Command) -> Result<()> {
             Ok(())
         }
         Command::Info { model } => info(model),
+        Command::Model {
+            modules,
+            joints,
+            link_size_m,
+            link_spacing_m,
+            link_mass_kg,
+            servo_kp,
+            servo_torque_nm,
+            friction,
+            timestep_ms,
+            integrator,
+            out,
+        } => {
+            use snakegait::robot::model::{JointArrangement, SnakeParameters};
+            let joints = JointArrangement::from_name(&joints)
+                .ok_or_else(|| snakegait::invalid!("--joints", joints, "`pitch` or `pitch-yaw`"))?;
+            let integrator = parse_integrator(integrator)?;
+            let link_size_m: [f64; 3] = link_size_m.as_slice().try_into().map_err(|_| {
+                snakegait::invalid!(
+                    "--link-size-m",
+                    format!("{link_size_m:?}"),
+                    "three numbers: length, width, height"
+                )
+            })?;
+            let parameters = SnakeParameters {
+                modules,
+                joints,
+                link_size_m,
+                link_spacing_m,
+                link_mass_kg,
+                servo_kp,
+                servo_torque_nm,
+                friction,
+                timestep_s: timestep_ms / 1e3,
+                integrator,
+                ..SnakeParameters::default()
+            };
+            let xml = parameters.mjcf()?;
+            match out {
+                Some(path) => snakegait::records::store::write_atomically(&path, xml.as_bytes()),
+                None => {
+                    out!("{xml}");
+                    Ok(())
+                }
+            }
+        }
         Command::Columns { file } => {
             let tables = snakegait::records::column_tables();
             let chosen: Vec<_> = match &file {
@@ -501,11 +584,7 @@ fn with_integration(
         return Ok(model);
     }
     let integrator = match integrator {
-        Some(name) => name.parse().map_err(|reason| Error::InvalidValue {
-            key: "--integrator".into(),
-            value: name,
-            reason,
-        })?,
+        Some(name) => parse_integrator(name)?,
         None => model.integrator(),
     };
     let timestep_s = timestep_ms.map_or(model.timestep(), |ms| ms * 1e-3);
@@ -513,6 +592,15 @@ fn with_integration(
 }
 
 /// `I/N` of `--shard`.
+/// `--integrator`'s value, case-insensitively.
+fn parse_integrator(name: String) -> Result<mujoco::Integrator> {
+    name.parse().map_err(|reason| Error::InvalidValue {
+        key: "--integrator".into(),
+        value: name,
+        reason,
+    })
+}
+
 fn parse_shard(text: &str) -> Result<(usize, usize)> {
     let invalid = || snakegait::invalid!("--shard", text, "expected I/N with 0 <= I < N, e.g. 0/2");
     let (i, n) = text.split_once('/').ok_or_else(invalid)?;

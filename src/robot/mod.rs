@@ -3,6 +3,7 @@
 
 pub mod gait;
 pub mod kinematics;
+pub mod model;
 
 /// Number of modules in the snake.
 pub const N_MODULES: usize = 4;

@@ -11,6 +11,7 @@ mod experiment;
 mod figures;
 mod learning;
 mod long_runs;
+mod model;
 mod mujoco_safety;
 mod optimum;
 mod physics;
