@@ -3,8 +3,10 @@
 //! planes the body bends.
 
 use crate::common::{assert_one_line_error, scratch, snakegait};
+use snakegait::env::{EnvConfig, SnakeEnv};
 use snakegait::mujoco::{Data, Model};
 use snakegait::robot::model::{JointArrangement, SnakeParameters, MAX_MODULES};
+use snakegait::robot::GaitPreset;
 use std::path::Path;
 
 /// The generated model through the binary, compiled.
@@ -32,6 +34,19 @@ fn the_generator_with_its_defaults_is_the_shipped_model() {
     assert_eq!(
         std::fs::read_to_string(dir.join("snake8.xml")).unwrap(),
         SnakeParameters::default().mjcf().unwrap()
+    );
+}
+
+#[test]
+fn the_shipped_3d_model_is_the_generators_pitch_yaw_snake() {
+    let pitch_yaw = SnakeParameters {
+        joints: JointArrangement::PitchYaw,
+        ..SnakeParameters::default()
+    };
+    assert_eq!(
+        std::fs::read_to_string("models/snake8_3d.xml").unwrap(),
+        pitch_yaw.mjcf().unwrap(),
+        "regenerate it with `snakegait model --joints pitch-yaw --out models/snake8_3d.xml`"
     );
 }
 
@@ -113,4 +128,56 @@ fn bad_generator_arguments_are_one_line_errors_and_write_nothing() {
         assert_one_line_error(&snakegait(&all), &[needle]);
         assert!(!out.exists(), "{args:?} wrote a file");
     }
+}
+
+/// A gait of Table 2 at `freq_deg` for 20 slots (10 s) from rest: the centre of mass's (dx, dy)
+/// in metres and the net roll of the middle link (link 5) about the body's long axis in degrees,
+/// unwrapped control step by control step.
+fn motion(model: &str, preset: GaitPreset, freq_deg: f64) -> (f64, f64, f64) {
+    let model = Model::from_xml(model).unwrap();
+    let config = EnvConfig {
+        gait: preset.gait(),
+        ..EnvConfig::default()
+    };
+    let mut env = SnakeEnv::new(&model, config).unwrap();
+    let roll_of = |env: &SnakeEnv| {
+        // the link's y axis (column 1 of its rotation) seen in the world's y-z plane
+        let m = env.data().xmat()[5];
+        m[7].atan2(m[4])
+    };
+    let start = env.com();
+    let (mut roll, mut last) = (0.0, roll_of(&env));
+    for _ in 0..200 {
+        env.step_control(freq_deg).unwrap();
+        let now = roll_of(&env);
+        roll += (now - last + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+            - std::f64::consts::PI;
+        last = now;
+    }
+    let end = env.com();
+    (end[0] - start[0], end[1] - start[1], roll.to_degrees())
+}
+
+/// Table 2 as written on the two models (models/README.md, "Table 2 on the two models").
+#[test]
+fn on_the_3d_model_table_2s_rolling_gait_rolls_and_its_side_winding_stays_planar() {
+    // pitch-yaw: lateral rolling (20, 20) rolls over and over and travels sideways
+    let (dx, dy, roll) = motion("models/snake8_3d.xml", GaitPreset::LateralRolling2, 10.0);
+    assert!(roll.abs() > 720.0, "rolled only {roll} deg");
+    assert!(dy.abs() > 3.0 * dx.abs(), "dx {dx}, dy {dy}: not sideways");
+    // linear progression (30, 0) leaves the yaw joints still: forward, no roll
+    let (dx, dy, roll) = motion("models/snake8_3d.xml", GaitPreset::LinearProgression1, 22.0);
+    assert!(
+        dx > 0.1 && dy.abs() < 1e-3 && roll.abs() < 1.0,
+        "{dx} {dy} {roll}"
+    );
+    // side-winding as written (A_f = 0) is the same planar wave: no sideways motion at all
+    let (_, dy, roll) = motion("models/snake8_3d.xml", GaitPreset::SideWinding1, 22.0);
+    assert!(
+        dy.abs() < 1e-3 && roll.abs() < 1.0,
+        "side-winding moved {dy} m sideways"
+    );
+    // the pitch-only snake never leaves its plane, whatever the gait
+    let (_, dy, roll) = motion("models/snake8.xml", GaitPreset::LateralRolling2, 10.0);
+    assert!(dy.abs() < 1e-6 && roll.abs() < 1e-3, "{dy} {roll}");
 }
