@@ -62,6 +62,75 @@ struct Cli {
 }
 
 /// Running an experiment config.
+/// `snakegait model`'s flags: [`SnakeParameters`]' fields (robot/model.rs) and the output.
+#[derive(Args)]
+struct ModelArgs {
+    /// Two-joint modules (1 to 16).
+    #[arg(long, allow_hyphen_values = true, default_value_t = 4)]
+    modules: usize,
+    /// Joint arrangement: `pitch` (every joint pitches) or `pitch-yaw` (each module's second
+    /// joint yaws, so the body bends in two planes).
+    #[arg(long, default_value = "pitch")]
+    joints: String,
+    /// A link's box: length, width, height in metres (comma-separated).
+    #[arg(long, allow_hyphen_values = true, value_delimiter = ',', default_values_t = [0.06, 0.065, 0.065])]
+    link_size_m: Vec<f64>,
+    /// Distance between neighbouring links' centres, metres.
+    #[arg(long, allow_hyphen_values = true, default_value_t = 0.065)]
+    link_spacing_m: f64,
+    /// A link's mass, kilograms.
+    #[arg(long, allow_hyphen_values = true, default_value_t = 0.05)]
+    link_mass_kg: f64,
+    /// Position servo stiffness, N m per radian.
+    #[arg(long, allow_hyphen_values = true, default_value_t = 3.0)]
+    servo_kp: f64,
+    /// Largest servo torque, N m.
+    #[arg(long, allow_hyphen_values = true, default_value_t = 0.52)]
+    servo_torque_nm: f64,
+    /// Link-floor sliding friction coefficient.
+    #[arg(long, allow_hyphen_values = true, default_value_t = 1.0)]
+    friction: f64,
+    /// Physics timestep, milliseconds.
+    #[arg(long, allow_hyphen_values = true, default_value_t = 2.0)]
+    timestep_ms: f64,
+    /// Numerical integrator: Euler, RK4 or implicit.
+    #[arg(long, default_value = "Euler")]
+    integrator: String,
+    /// Output MJCF file (default: stdout).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+impl ModelArgs {
+    /// The parameters the flags name; a flag no robot can have is a one-line error.
+    fn parameters(self) -> Result<snakegait::robot::model::SnakeParameters> {
+        use snakegait::robot::model::{JointArrangement, SnakeParameters};
+        let joints = JointArrangement::from_name(&self.joints).ok_or_else(|| {
+            snakegait::invalid!("--joints", self.joints, "`pitch` or `pitch-yaw`")
+        })?;
+        let link_size_m: [f64; 3] = self.link_size_m.as_slice().try_into().map_err(|_| {
+            snakegait::invalid!(
+                "--link-size-m",
+                format!("{:?}", self.link_size_m),
+                "three numbers: length, width, height"
+            )
+        })?;
+        Ok(SnakeParameters {
+            modules: self.modules,
+            joints,
+            link_size_m,
+            link_spacing_m: self.link_spacing_m,
+            link_mass_kg: self.link_mass_kg,
+            servo_kp: self.servo_kp,
+            servo_torque_nm: self.servo_torque_nm,
+            friction: self.friction,
+            timestep_s: self.timestep_ms / 1e3,
+            integrator: parse_integrator(self.integrator)?,
+            ..SnakeParameters::default()
+        })
+    }
+}
+
 #[derive(Args)]
 struct RunArgs {
     /// Experiment config (TOML) to run.
@@ -224,42 +293,7 @@ enum Command {
         model: PathBuf,
     },
     /// Write a snake model (MJCF) from its parameters; the defaults give models/snake8.xml.
-    Model {
-        /// Two-joint modules (1 to 16).
-        #[arg(long, allow_hyphen_values = true, default_value_t = 4)]
-        modules: usize,
-        /// Joint arrangement: `pitch` (every joint pitches) or `pitch-yaw` (each module's second
-        /// joint yaws, so the body bends in two planes).
-        #[arg(long, default_value = "pitch")]
-        joints: String,
-        /// A link's box: length, width, height in metres (comma-separated).
-        #[arg(long, allow_hyphen_values = true, value_delimiter = ',', default_values_t = [0.06, 0.065, 0.065])]
-        link_size_m: Vec<f64>,
-        /// Distance between neighbouring links' centres, metres.
-        #[arg(long, allow_hyphen_values = true, default_value_t = 0.065)]
-        link_spacing_m: f64,
-        /// A link's mass, kilograms.
-        #[arg(long, allow_hyphen_values = true, default_value_t = 0.05)]
-        link_mass_kg: f64,
-        /// Position servo stiffness, N m per radian.
-        #[arg(long, allow_hyphen_values = true, default_value_t = 3.0)]
-        servo_kp: f64,
-        /// Largest servo torque, N m.
-        #[arg(long, allow_hyphen_values = true, default_value_t = 0.52)]
-        servo_torque_nm: f64,
-        /// Link-floor sliding friction coefficient.
-        #[arg(long, allow_hyphen_values = true, default_value_t = 1.0)]
-        friction: f64,
-        /// Physics timestep, milliseconds.
-        #[arg(long, allow_hyphen_values = true, default_value_t = 2.0)]
-        timestep_ms: f64,
-        /// Numerical integrator: Euler, RK4 or implicit.
-        #[arg(long, default_value = "Euler")]
-        integrator: String,
-        /// Output MJCF file (default: stdout).
-        #[arg(long)]
-        out: Option<PathBuf>,
-    },
+    Model(ModelArgs),
     /// The columns of the record files (name, type, unit, meaning), as the README lists them.
     Columns {
         /// One record file by name (`episodes`, `greedy`, `oracle`, ...; default: all).
@@ -408,44 +442,9 @@ fn run(command: Command) -> Result<()> {
             Ok(())
         }
         Command::Info { model } => info(model),
-        Command::Model {
-            modules,
-            joints,
-            link_size_m,
-            link_spacing_m,
-            link_mass_kg,
-            servo_kp,
-            servo_torque_nm,
-            friction,
-            timestep_ms,
-            integrator,
-            out,
-        } => {
-            use snakegait::robot::model::{JointArrangement, SnakeParameters};
-            let joints = JointArrangement::from_name(&joints)
-                .ok_or_else(|| snakegait::invalid!("--joints", joints, "`pitch` or `pitch-yaw`"))?;
-            let integrator = parse_integrator(integrator)?;
-            let link_size_m: [f64; 3] = link_size_m.as_slice().try_into().map_err(|_| {
-                snakegait::invalid!(
-                    "--link-size-m",
-                    format!("{link_size_m:?}"),
-                    "three numbers: length, width, height"
-                )
-            })?;
-            let parameters = SnakeParameters {
-                modules,
-                joints,
-                link_size_m,
-                link_spacing_m,
-                link_mass_kg,
-                servo_kp,
-                servo_torque_nm,
-                friction,
-                timestep_s: timestep_ms / 1e3,
-                integrator,
-                ..SnakeParameters::default()
-            };
-            let xml = parameters.mjcf()?;
+        Command::Model(mut args) => {
+            let out = args.out.take();
+            let xml = args.parameters()?.mjcf()?;
             match out {
                 Some(path) => snakegait::records::store::write_atomically(&path, xml.as_bytes()),
                 None => {

@@ -23,6 +23,14 @@ fn generated(dir: &Path, name: &str, args: &[&str]) -> std::sync::Arc<Model> {
     Model::from_xml(&path).unwrap()
 }
 
+/// The snake of `parameters` through the library, written to a scratch folder of its own and
+/// compiled.
+fn compiled(parameters: &SnakeParameters, name: &str) -> std::sync::Arc<Model> {
+    let path = scratch(&format!("model_{name}")).join("snake.xml");
+    std::fs::write(&path, parameters.mjcf().unwrap()).unwrap();
+    Model::from_xml(&path).unwrap()
+}
+
 #[test]
 fn the_generator_with_its_defaults_is_the_shipped_model() {
     let dir = scratch("model_default");
@@ -59,10 +67,7 @@ fn snakes_of_every_size_compile_with_two_joints_and_a_servo_per_module() {
                 joints,
                 ..SnakeParameters::default()
             };
-            let dir = scratch(&format!("model_{modules}_{}", joints.name()));
-            let path = dir.join("snake.xml");
-            std::fs::write(&path, parameters.mjcf().unwrap()).unwrap();
-            let model = Model::from_xml(&path).unwrap();
+            let model = compiled(&parameters, &format!("{modules}_{}", joints.name()));
             let joints_n = 2 * modules;
             assert_eq!(model.nu(), joints_n, "{modules} {joints:?}");
             assert_eq!(model.njnt(), joints_n + 1, "hinges and the free joint");
@@ -82,10 +87,7 @@ fn sideways_m(joints: JointArrangement) -> f64 {
         joints,
         ..SnakeParameters::default()
     };
-    let dir = scratch(&format!("model_bend_{}", joints.name()));
-    let path = dir.join("snake.xml");
-    std::fs::write(&path, parameters.mjcf().unwrap()).unwrap();
-    let model = Model::from_xml(&path).unwrap();
+    let model = compiled(&parameters, &format!("bend_{}", joints.name()));
     let mut data = Data::new(&model).unwrap();
     data.ctrl_mut()[1] = 0.8;
     for _ in 0..1000 {
