@@ -87,9 +87,12 @@ struct ModelArgs {
     /// Largest servo torque, N m.
     #[arg(long, allow_hyphen_values = true, default_value_t = 0.52)]
     servo_torque_nm: f64,
-    /// Link-floor sliding friction coefficient.
+    /// Link-floor sliding friction coefficient (along world x when --friction-across is given).
     #[arg(long, allow_hyphen_values = true, default_value_t = 1.0)]
     friction: f64,
+    /// Sliding friction across world x (along y): an anisotropic floor (default: isotropic).
+    #[arg(long, allow_hyphen_values = true)]
+    friction_across: Option<f64>,
     /// Physics timestep, milliseconds.
     #[arg(long, allow_hyphen_values = true, default_value_t = 2.0)]
     timestep_ms: f64,
@@ -124,10 +127,137 @@ impl ModelArgs {
             servo_kp: self.servo_kp,
             servo_torque_nm: self.servo_torque_nm,
             friction: self.friction,
+            friction_across: self.friction_across,
             timestep_s: self.timestep_ms / 1e3,
             integrator: parse_integrator(self.integrator)?,
             ..SnakeParameters::default()
         })
+    }
+}
+
+/// `snakegait gaits`' flags: [`SweepOptions`]' and [`GaitSettings`]' fields and the output.
+#[derive(Args)]
+struct GaitsArgs {
+    /// Joint arrangement of the generated snake: `pitch-yaw` or `pitch`.
+    #[arg(long, default_value = "pitch-yaw")]
+    joints: String,
+    /// Floors: MU (isotropic) or MUX/MUY (friction along world x, across it), comma-separated.
+    #[arg(
+        long,
+        allow_hyphen_values = true,
+        value_delimiter = ',',
+        default_value = "1,0.5,0.5/1"
+    )]
+    floors: Vec<String>,
+    /// Families (comma-separated; default: all four).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "linear_progression,side_winding,lateral_rolling,helix_rolling"
+    )]
+    families: Vec<String>,
+    /// Amplitudes A, degrees (comma-separated).
+    #[arg(
+        long,
+        allow_hyphen_values = true,
+        value_delimiter = ',',
+        default_value = "15,30,45,60"
+    )]
+    amps_deg: Vec<f64>,
+    /// Spatial frequencies Omega, degrees per joint (comma-separated; lateral rolling has none).
+    #[arg(
+        long,
+        allow_hyphen_values = true,
+        value_delimiter = ',',
+        default_value = "30,45,60"
+    )]
+    spatial_deg: Vec<f64>,
+    /// Temporal frequencies F, degrees per control step (comma-separated).
+    #[arg(
+        long,
+        allow_hyphen_values = true,
+        value_delimiter = ',',
+        default_value = "10,12,18,22,31"
+    )]
+    freqs_deg: Vec<f64>,
+    /// Starts per point (start k lifted by k x 0.1 um).
+    #[arg(long, default_value_t = 4)]
+    starts: usize,
+    /// Slots of each rollout from rest.
+    #[arg(long, default_value_t = 40)]
+    slots: usize,
+    /// Start-up slots left out of the measurement.
+    #[arg(long, default_value_t = 4)]
+    skip_slots: usize,
+    /// Weights w of U at which each family's best point is given (comma-separated).
+    #[arg(
+        long,
+        allow_hyphen_values = true,
+        value_delimiter = ',',
+        default_value = "0.5,0.9,0.1"
+    )]
+    weights: Vec<f64>,
+    /// Folder for the records, tables, claims, figure and models.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+impl GaitsArgs {
+    /// The sweep and its judgement the flags name; a bad flag is a one-line error.
+    fn options(
+        &self,
+    ) -> Result<(
+        snakegait::experiment::gaits::SweepOptions,
+        snakegait::report::gaits::GaitSettings,
+    )> {
+        use snakegait::records::gaits::Floor;
+        use snakegait::robot::model::JointArrangement;
+        use snakegait::robot::GaitFamily;
+        let joints = JointArrangement::from_name(&self.joints).ok_or_else(|| {
+            snakegait::invalid!("--joints", self.joints, "`pitch` or `pitch-yaw`")
+        })?;
+        for &w in &self.weights {
+            if !(0.0..=1.0).contains(&w) {
+                return Err(snakegait::invalid!("--weights", w, "a weight is in [0, 1]"));
+            }
+        }
+        let families = self
+            .families
+            .iter()
+            .map(|name| {
+                GaitFamily::from_name(name).map_err(|_| {
+                    snakegait::invalid!(
+                        "--families",
+                        name,
+                        "known families: {}",
+                        GaitFamily::ALL.map(GaitFamily::name).join(", ")
+                    )
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let sweep = snakegait::experiment::gaits::SweepOptions {
+            joints,
+            floors: self
+                .floors
+                .iter()
+                .map(|text| Floor::parse(text))
+                .collect::<Result<Vec<_>>>()?,
+            families,
+            amps_deg: self.amps_deg.clone(),
+            spatial_deg: self.spatial_deg.clone(),
+            freqs_deg: self.freqs_deg.clone(),
+            starts: self.starts,
+            slots: self.slots,
+            skip_slots: self.skip_slots,
+        };
+        let settings = snakegait::report::gaits::GaitSettings {
+            weights: self.weights.clone(),
+            ..Default::default()
+        };
+        Ok((sweep, settings))
     }
 }
 
@@ -294,6 +424,9 @@ enum Command {
     },
     /// Write a snake model (MJCF) from its parameters; the defaults give models/snake8.xml.
     Model(ModelArgs),
+    /// Compare the gait families of Table 2 (compound serpenoid) on generated snakes: sweeps,
+    /// fronts, best points and claim C0.
+    Gaits(GaitsArgs),
     /// The columns of the record files (name, type, unit, meaning), as the README lists them.
     Columns {
         /// One record file by name (`episodes`, `greedy`, `oracle`, ...; default: all).
@@ -479,6 +612,26 @@ fn run(command: Command) -> Result<()> {
             }
             Ok(())
         }
+        Command::Gaits(args) => {
+            if let Some(out) = &args.out {
+                report::gaits::check_out(out)?;
+            }
+            let (options, settings) = args.options()?;
+            let sweep = snakegait::experiment::gaits::run(&options, args.threads)?;
+            let derived = report::gaits::derive(&sweep.records, &settings);
+            out!(
+                "{} rollouts, {} physics steps in {:.0} s\n{}",
+                sweep.records.len(),
+                sweep.physics_steps,
+                sweep.wall_s,
+                derived.summary()
+            );
+            if let Some(out) = &args.out {
+                let files = report::gaits::files(&sweep.records, &derived, &sweep.models)?;
+                report::gaits::write_folder(out, &files)?;
+            }
+            Ok(())
+        }
         Command::Converge {
             model,
             config,
@@ -655,7 +808,7 @@ fn rollout(
     }
     let model = Model::from_xml(model)?;
     let config = EnvConfig {
-        gait,
+        gait: gait.into(),
         velocity_point,
         max_slots: slots.max(1),
         ..EnvConfig::default()

@@ -25,7 +25,7 @@ pub use objectives::{scalarize, Normalization};
 use crate::error::{Error, Result};
 use crate::mujoco::{Data, Model};
 use crate::robot::gait::{GaitClock, PhaseMode};
-use crate::robot::{Serpenoid, N_JOINTS, N_LINKS, N_MODULES};
+use crate::robot::{Gait, N_JOINTS, N_LINKS, N_MODULES};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
@@ -107,8 +107,8 @@ pub enum VelocityMeasure {
 /// Time structure and episode limits (README, `[env]`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct EnvConfig {
-    /// Eq. (5) shape parameters.
-    pub gait: Serpenoid,
+    /// The joints' shape: eq. (5), or a compound serpenoid of the gait families.
+    pub gait: Gait,
     /// How eq. (5)'s phase follows a change of action.
     pub phase: PhaseMode,
     /// Control step (zero-order hold of the targets), seconds.
@@ -178,7 +178,7 @@ impl EnvConfig {
 impl Default for EnvConfig {
     fn default() -> Self {
         EnvConfig {
-            gait: crate::robot::GaitPreset::Paper.gait(),
+            gait: crate::robot::GaitPreset::Paper.gait().into(),
             phase: PhaseMode::default(),
             control_dt_s: 0.05,
             control_steps_per_slot: 10,
@@ -350,6 +350,16 @@ impl SnakeEnv {
 
     /// Runs one time slot at gait frequency `freq_deg` (degrees per control step) and reports it.
     pub fn step_slot(&mut self, freq_deg: f64) -> Result<SlotReport> {
+        self.step_slot_watched(freq_deg, |_| {})
+    }
+
+    /// [`SnakeEnv::step_slot`], with `watch` shown the environment after every control step (what
+    /// a slot's means hide: a link's roll, say).
+    pub fn step_slot_watched(
+        &mut self,
+        freq_deg: f64,
+        mut watch: impl FnMut(&SnakeEnv),
+    ) -> Result<SlotReport> {
         self.accumulator = SlotAccumulator::default();
         for _ in 0..self.config.control_steps_per_slot {
             self.apply_gait(freq_deg);
@@ -357,6 +367,7 @@ impl SnakeEnv {
             if self.pose_log.is_some() {
                 self.log_pose()?;
             }
+            watch(self);
         }
         self.finish_slot()
     }

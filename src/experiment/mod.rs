@@ -5,6 +5,7 @@ pub mod config;
 pub(crate) mod constant;
 pub mod converge;
 pub(crate) mod estimate;
+pub mod gaits;
 pub mod optimum;
 #[cfg(feature = "report")]
 pub mod partial;

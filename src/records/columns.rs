@@ -3,6 +3,7 @@
 //! `diagnostics`, in table order. A new record file, or a new column, is a change here; its writer,
 //! reader and the README's column table follow ([`super::schema`]).
 
+use super::gaits::{GaitRecord, Motion};
 use super::schema::{frequencies_text, parse_frequencies, Cell, Field, Schema};
 use super::{
     DiagnosticKind, DiagnosticRecord, EpisodeRecord, FrontRecord, Method, OptimumHorizon,
@@ -10,6 +11,7 @@ use super::{
     RecordKey, RunDescription,
 };
 use crate::error::{Error, Result};
+use crate::robot::GaitFamily;
 use polars::prelude::DataFrame;
 use std::path::Path;
 
@@ -515,6 +517,94 @@ pub(crate) static DIAGNOSTICS: Schema<DiagnosticRecord> = Schema {
     },
 };
 
+/// A column of a gait record's motion: `motion!(power_w, "W", "...")`.
+macro_rules! motion {
+    ($field:ident, $unit:literal, $meaning:literal) => {
+        Field {
+            name: stringify!($field),
+            unit: $unit,
+            meaning: $meaning,
+            cell: Cell::Real(|r| r.motion.$field, |r, v| r.motion.$field = v),
+            absent: None,
+        }
+    };
+}
+
+/// `gaits.parquet`, the records of `snakegait gaits` (its own folder, not a run's).
+pub(crate) static GAITS: Schema<GaitRecord> = Schema {
+    stems: &["gaits"],
+    csv: true,
+    blank: || GaitRecord {
+        floor: String::new(),
+        friction_x: 0.0,
+        friction_y: 0.0,
+        family: GaitFamily::LinearProgression,
+        amp_deg: 0.0,
+        spatial_deg: 0.0,
+        freq_deg: 0.0,
+        start: 0,
+        motion: Motion {
+            power_w: 0.0,
+            velocity_x_mps: 0.0,
+            velocity_y_mps: 0.0,
+            travel_speed_mps: 0.0,
+            heading_deg: 0.0,
+            body_heading_deg: 0.0,
+            along_body_mps: 0.0,
+            across_body_mps: 0.0,
+            roll_deg: 0.0,
+            cost_of_transport: None,
+        },
+    },
+    columns: &[
+        Field {
+            name: "floor",
+            unit: "-",
+            meaning: "the floor: `mu_<x>` (isotropic friction) or `mu_<x>_<y>` (along world x, across it)",
+            cell: Cell::Text(|r| r.floor.clone(), |r, v| {
+                r.floor = v.into();
+                true
+            }),
+            absent: None,
+        },
+        real!(friction_x, "-", "the floor's sliding friction along world x (the body's axis at rest)"),
+        real!(friction_y, "-", "the floor's sliding friction along world y"),
+        Field {
+            name: "family",
+            unit: "-",
+            meaning: "gait family: `linear_progression`, `side_winding`, `lateral_rolling` or `helix_rolling` (compound serpenoid, models/README.md)",
+            cell: Cell::Text(
+                |r| r.family.name().into(),
+                |r, v| GaitFamily::from_name(v).map(|v| r.family = v).is_ok(),
+            ),
+            absent: None,
+        },
+        real!(amp_deg, "deg", "the family's amplitude `A` (both waves where it has two)"),
+        real!(spatial_deg, "deg", "spatial frequency `Omega`, phase step per joint (0 for lateral rolling)"),
+        real!(freq_deg, "deg/step", "temporal frequency `F`, degrees per control step"),
+        count!(start, "start ensemble member: the start is lifted by `start` x 0.1 um"),
+        motion!(power_w, "W", "mean robot power (eq. 8) over the measured slots"),
+        motion!(velocity_x_mps, "m/s", "the centre of mass's mean velocity along world x"),
+        motion!(velocity_y_mps, "m/s", "... along world y"),
+        motion!(travel_speed_mps, "m/s", "speed along the direction of travel: net displacement of the centre of mass / time"),
+        motion!(heading_deg, "deg", "direction of travel, counter-clockwise from +x"),
+        motion!(body_heading_deg, "deg", "direction the body points (its links' mean forward axis, seen from above) at the end"),
+        motion!(along_body_mps, "m/s", "mean velocity of the centre of mass along the body's own axis"),
+        motion!(across_body_mps, "m/s", "... across it (to the body's left)"),
+        motion!(roll_deg, "deg", "net roll of the middle link about its long axis"),
+        Field {
+            name: "cost_of_transport",
+            unit: "-",
+            meaning: "`power / (m g travel_speed)`; null for a gait slower than 1 mm/s",
+            cell: Cell::OptionalReal(
+                |r| r.motion.cost_of_transport,
+                |r, v| r.motion.cost_of_transport = v,
+            ),
+            absent: None,
+        },
+    ],
+};
+
 /// Every record file's stems (several when they share their columns) with its column table
 /// (name, type, unit, meaning), in the README's order: what `snakegait columns` prints.
 #[must_use]
@@ -527,6 +617,7 @@ pub fn column_tables() -> Vec<(&'static [&'static str], String)> {
         (POSES.stems, POSES.markdown()),
         (OPTIMUM_POSES.stems, OPTIMUM_POSES.markdown()),
         (DIAGNOSTICS.stems, DIAGNOSTICS.markdown()),
+        (GAITS.stems, GAITS.markdown()),
     ]
 }
 
@@ -673,6 +764,11 @@ pub(crate) fn read_optional_diagnostics(
     Ok(DIAGNOSTICS
         .read_optional(path, Some(run))?
         .unwrap_or_default())
+}
+
+/// The `gaits` table.
+pub(crate) fn gaits_frame(records: &[GaitRecord]) -> Result<DataFrame> {
+    GAITS.frame(records, None)
 }
 
 #[cfg(test)]

@@ -10,6 +10,7 @@
 #[cfg(feature = "report")]
 pub(crate) mod columns;
 pub mod converge;
+pub mod gaits;
 #[cfg(feature = "report")]
 pub(crate) mod io;
 pub mod manifest;

@@ -812,32 +812,40 @@ impl Figure for ErrorFigure<'_> {
 /// nothing, and again when writing): it must not exist, or be empty, or be an earlier `converge`
 /// folder; a link or anything else is refused untouched.
 pub fn check_out(out: &std::path::Path) -> Result<()> {
-    let refuse = |message: &str| crate::Error::Results {
+    check_folder(out, "converge_settings.csv", "converge")
+}
+
+/// Checks that a command may write its own folder `out`: it must not exist, or be empty, or hold
+/// `marker` (an earlier folder of the same `kind`); a link or anything else is refused untouched.
+pub(crate) fn check_folder(out: &std::path::Path, marker: &str, kind: &str) -> Result<()> {
+    let refuse = |message: String| crate::Error::Results {
         path: out.to_path_buf(),
-        message: message.into(),
+        message,
     };
     if let Ok(meta) = std::fs::symlink_metadata(out) {
         if meta.file_type().is_symlink() {
             return Err(refuse(
-                "is a symbolic link; snakegait leaves it alone (give the folder it points to)",
+                "is a symbolic link; snakegait leaves it alone (give the folder it points to)"
+                    .into(),
             ));
         }
         if !meta.is_dir() {
             return Err(refuse(
-                "exists and is not a folder; snakegait leaves it alone",
+                "exists and is not a folder; snakegait leaves it alone".into(),
             ));
         }
         let empty = std::fs::read_dir(out)
             .map_err(|err| crate::Error::io(out, err))?
             .next()
             .is_none();
-        if !empty && !out.join("converge_settings.csv").is_file() {
-            return Err(refuse(
-                "exists and is not a converge folder (no converge_settings.csv); snakegait leaves it alone",
-            ));
+        if !empty && !out.join(marker).is_file() {
+            return Err(refuse(format!(
+                "exists and is not a {kind} folder (no {marker}); snakegait leaves it alone"
+            )));
         }
     }
-    out.file_name().ok_or_else(|| refuse("names no folder"))?;
+    out.file_name()
+        .ok_or_else(|| refuse("names no folder".into()))?;
     Ok(())
 }
 

@@ -10,6 +10,7 @@ pub(crate) mod claims;
 pub mod converge;
 pub(crate) mod figures;
 pub(crate) mod front;
+pub mod gaits;
 pub mod page;
 pub(crate) mod series;
 pub mod stats;

@@ -1,6 +1,6 @@
 //! Serpenoid gait generator, paper eq. (5), with the gaits of Table 2 as named presets.
 
-use super::N_JOINTS;
+use super::compound::CompoundSerpenoid;
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 
@@ -63,15 +63,6 @@ impl Serpenoid {
         }
     }
 
-    /// Eq. (5) for all joints at once at phase `wave = F t` (degrees), in radians (MuJoCo's unit).
-    pub fn targets_rad(&self, wave_deg: f64, targets: &mut [f64; N_JOINTS]) {
-        for (index, target) in targets.iter_mut().enumerate() {
-            *target = self
-                .joint_angle_at_wave_deg(index + 1, wave_deg)
-                .to_radians();
-        }
-    }
-
     /// Rejects amplitudes outside the joints' +-90 deg range and non-finite values.
     pub fn validate(&self) -> Result<()> {
         for (key, value) in [
@@ -99,6 +90,58 @@ impl Serpenoid {
             }
         }
         Ok(())
+    }
+}
+
+/// The shape a gait gives the joints: eq. (5) as the paper writes it, or the compound serpenoid of
+/// the gait families (its generalisation, [`CompoundSerpenoid::from_eq5`]). The action `F` drives
+/// either through the phase `F t`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Gait {
+    /// Eq. (5).
+    Eq5(Serpenoid),
+    /// Separate dorsal and lateral waves (Tesch et al. 2009).
+    Compound(CompoundSerpenoid),
+}
+
+impl From<Serpenoid> for Gait {
+    fn from(gait: Serpenoid) -> Gait {
+        Gait::Eq5(gait)
+    }
+}
+
+impl From<CompoundSerpenoid> for Gait {
+    fn from(gait: CompoundSerpenoid) -> Gait {
+        Gait::Compound(gait)
+    }
+}
+
+impl Gait {
+    /// The target of joint `joint` (1-based) at the phase `wave_deg = F t`, degrees.
+    #[must_use]
+    pub fn joint_angle_at_wave_deg(&self, joint: usize, wave_deg: f64) -> f64 {
+        match self {
+            Gait::Eq5(gait) => gait.joint_angle_at_wave_deg(joint, wave_deg),
+            Gait::Compound(gait) => gait.joint_angle_at_wave_deg(joint, wave_deg),
+        }
+    }
+
+    /// Every joint's target at phase `wave_deg = F t` (degrees), in radians (MuJoCo's unit),
+    /// joint 1 first.
+    pub fn targets_rad(&self, wave_deg: f64, targets: &mut [f64]) {
+        for (index, target) in targets.iter_mut().enumerate() {
+            *target = self
+                .joint_angle_at_wave_deg(index + 1, wave_deg)
+                .to_radians();
+        }
+    }
+
+    /// The shape's own rules ([`Serpenoid::validate`], [`CompoundSerpenoid::validate`]).
+    pub fn validate(&self) -> Result<()> {
+        match self {
+            Gait::Eq5(gait) => gait.validate(),
+            Gait::Compound(gait) => gait.validate(),
+        }
     }
 }
 
@@ -329,8 +372,8 @@ mod tests {
     #[test]
     fn targets_are_eq5_in_radians() {
         let gait = GaitPreset::Paper.gait();
-        let mut targets = [0.0; N_JOINTS];
-        gait.targets_rad(5.0 * 18.0, &mut targets);
+        let mut targets = [0.0; crate::robot::N_JOINTS];
+        Gait::from(gait).targets_rad(5.0 * 18.0, &mut targets);
         for (index, target) in targets.iter().enumerate() {
             assert_eq!(
                 *target,

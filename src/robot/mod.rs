@@ -1,6 +1,7 @@
 //! The robot side of the system: the serpenoid gait generator (eq. 5) and the planar kinematics of
 //! Section II (eqs. 1-4).
 
+pub mod compound;
 pub mod gait;
 pub mod kinematics;
 pub mod model;
@@ -12,7 +13,8 @@ pub const N_JOINTS: usize = 2 * N_MODULES;
 /// Number of rigid links: one more than the joints.
 pub const N_LINKS: usize = N_JOINTS + 1;
 
-pub use gait::{GaitPreset, Serpenoid};
+pub use compound::{CompoundSerpenoid, GaitFamily, Wave};
+pub use gait::{Gait, GaitPreset, Serpenoid};
 
 /// The five actions of Section V: gait frequencies `F_m = F_f` in degrees per control step.
 pub const PAPER_ACTIONS_DEG: [f64; 5] = [10.0, 12.0, 18.0, 22.0, 31.0];

@@ -73,8 +73,13 @@ pub struct SnakeParameters {
     pub joint_damping: f64,
     /// Rotor inertia added to each joint, kg m^2.
     pub joint_armature: f64,
-    /// Sliding friction coefficient between links and floor (isotropic).
+    /// Sliding friction coefficient between links and floor (along world x, the body's axis at
+    /// rest, when `friction_across` is set; in every direction when not).
     pub friction: f64,
+    /// Sliding friction across world x (along y), for a floor whose friction depends on the
+    /// direction (`None`: isotropic). The anisotropy is the floor's, fixed in the world, not the
+    /// links' (models/README.md, "The model family").
+    pub friction_across: Option<f64>,
     /// Physics timestep, seconds.
     pub timestep_s: f64,
     /// Numerical integrator.
@@ -95,6 +100,7 @@ impl Default for SnakeParameters {
             joint_damping: 0.01,
             joint_armature: 0.002,
             friction: 1.0,
+            friction_across: None,
             timestep_s: 0.002,
             integrator: Integrator::Euler,
         }
@@ -121,7 +127,7 @@ impl SnakeParameters {
                 "between 1 and {MAX_MODULES}"
             ));
         }
-        let positive: [(&str, f64, f64); 9] = [
+        let positive: [(&str, f64, f64); 10] = [
             ("--link-size-m (length)", self.link_size_m[0], 1.0),
             ("--link-size-m (width)", self.link_size_m[1], 1.0),
             ("--link-size-m (height)", self.link_size_m[2], 1.0),
@@ -130,6 +136,11 @@ impl SnakeParameters {
             ("--servo-kp", self.servo_kp, 1e4),
             ("--servo-torque-nm", self.servo_torque_nm, 1e3),
             ("--friction", self.friction, 10.0),
+            (
+                "--friction-across",
+                self.friction_across.unwrap_or(self.friction),
+                10.0,
+            ),
             ("--timestep-ms", self.timestep_s * 1e3, 50.0),
         ];
         for (key, value, max) in positive {
@@ -210,7 +221,12 @@ impl SnakeParameters {
             torque = self.servo_torque_nm
         );
         xml += "  </default>\n\n  <worldbody>\n    <light pos=\"0 0 3\" dir=\"0 0 -1\"/>\n";
-        xml += "    <geom name=\"floor\" type=\"plane\" size=\"20 20 0.1\" contype=\"0\" conaffinity=\"1\" rgba=\"0.8 0.8 0.8 1\"/>\n";
+        // an anisotropic floor touches the links through explicit pairs only (conaffinity 0)
+        let _ = writeln!(
+            xml,
+            "    <geom name=\"floor\" type=\"plane\" size=\"20 20 0.1\" contype=\"0\" conaffinity=\"{}\" rgba=\"0.8 0.8 0.8 1\"/>",
+            u8::from(self.friction_across.is_none())
+        );
         let links = self.n_joints() + 1;
         for link in 1..=links {
             let indent = "  ".repeat(link + 1);
@@ -241,7 +257,22 @@ impl SnakeParameters {
         for link in (1..=links).rev() {
             let _ = writeln!(xml, "{}</body>", "  ".repeat(link + 1));
         }
-        xml += "  </worldbody>\n\n  <actuator>\n";
+        xml += "  </worldbody>\n\n";
+        if let Some(across) = self.friction_across {
+            // MuJoCo's contact frame on a horizontal plane has its first tangent along world y
+            // and its second along x (measured: a box under sideways gravity slides along the
+            // direction of the pair's smaller coefficient), so the pair lists y's first
+            xml += "  <contact>\n";
+            for link in 1..=links {
+                let _ = writeln!(
+                    xml,
+                    "    <pair geom1=\"floor\" geom2=\"shell_{link}\" condim=\"3\" friction=\"{across} {} 0.005 0.0001 0.0001\"/>",
+                    self.friction
+                );
+            }
+            xml += "  </contact>\n\n";
+        }
+        xml += "  <actuator>\n";
         for joint in 1..=self.n_joints() {
             let _ = writeln!(
                 xml,

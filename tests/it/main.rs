@@ -9,6 +9,7 @@ mod converge;
 mod deep_agents;
 mod experiment;
 mod figures;
+mod gaits;
 mod learning;
 mod long_runs;
 mod model;

@@ -4,9 +4,11 @@
 
 use crate::common::{assert_one_line_error, scratch, snakegait};
 use snakegait::env::{EnvConfig, SnakeEnv};
+use snakegait::experiment::gaits::measure;
 use snakegait::mujoco::{Data, Model};
+use snakegait::records::gaits::Motion;
 use snakegait::robot::model::{JointArrangement, SnakeParameters, MAX_MODULES};
-use snakegait::robot::GaitPreset;
+use snakegait::robot::{GaitFamily, GaitPreset};
 use std::path::Path;
 
 /// The generated model through the binary, compiled.
@@ -138,7 +140,7 @@ fn bad_generator_arguments_are_one_line_errors_and_write_nothing() {
 fn motion(model: &str, preset: GaitPreset, freq_deg: f64) -> (f64, f64, f64) {
     let model = Model::from_xml(model).unwrap();
     let config = EnvConfig {
-        gait: preset.gait(),
+        gait: preset.gait().into(),
         ..EnvConfig::default()
     };
     let mut env = SnakeEnv::new(&model, config).unwrap();
@@ -182,4 +184,114 @@ fn on_the_3d_model_table_2s_rolling_gait_rolls_and_its_side_winding_stays_planar
     // the pitch-only snake never leaves its plane, whatever the gait
     let (_, dy, roll) = motion("models/snake8.xml", GaitPreset::LateralRolling2, 10.0);
     assert!(dy.abs() < 1e-6 && roll.abs() < 1e-3, "{dy} {roll}");
+}
+
+/// The compound serpenoid's families on the 3-D model (models/README.md, "Gait families"): 36
+/// slots from rest, the last 32 measured.
+fn family_motion(family: GaitFamily, amp_deg: f64, spatial_deg: f64, freq_deg: f64) -> Motion {
+    let model = Model::from_xml("models/snake8_3d.xml").unwrap();
+    measure(
+        &model,
+        family.gait(amp_deg, spatial_deg).into(),
+        freq_deg,
+        36,
+        4,
+        0.0,
+    )
+    .unwrap()
+}
+
+#[test]
+fn on_the_3d_model_side_winding_goes_sideways_rolling_rolls_and_linear_progression_goes_forward() {
+    // side-winding: the centre of mass moves across the body more than along it
+    let side = family_motion(GaitFamily::SideWinding, 20.0, 45.0, 22.0);
+    assert!(
+        side.across_body_mps.abs() > 1.4 * side.along_body_mps.abs()
+            && side.travel_speed_mps > 0.03,
+        "{side:?}"
+    );
+    // lateral rolling: the body turns about its long axis, more than two turns, and travels across
+    let rolling = family_motion(GaitFamily::LateralRolling, 20.0, 0.0, 10.0);
+    assert!(rolling.roll_deg.abs() > 720.0, "{rolling:?}");
+    assert!(
+        rolling.across_body_mps.abs() > 5.0 * rolling.along_body_mps.abs(),
+        "{rolling:?}"
+    );
+    // helix rolling coils and rolls too
+    let helix = family_motion(GaitFamily::HelixRolling, 45.0, 30.0, 10.0);
+    assert!(helix.roll_deg.abs() > 720.0, "{helix:?}");
+    // linear progression: forward along its own axis, heading 0, no roll, nothing sideways
+    let linear = family_motion(GaitFamily::LinearProgression, 30.0, 45.0, 22.0);
+    assert!(
+        linear.along_body_mps > 0.05 && linear.heading_deg.abs() < 1.0,
+        "{linear:?}"
+    );
+    assert!(
+        linear.across_body_mps.abs() < 1e-3 && linear.roll_deg.abs() < 1.0,
+        "{linear:?}"
+    );
+    // the planar snake cannot leave its plane with the same side-winding gait
+    let planar = Model::from_xml("models/snake8.xml").unwrap();
+    let gait = GaitFamily::SideWinding.gait(20.0, 45.0).into();
+    let flat = measure(&planar, gait, 22.0, 36, 4, 0.0).unwrap();
+    assert!(
+        flat.velocity_y_mps.abs() < 1e-6 && flat.roll_deg.abs() < 1e-3,
+        "{flat:?}"
+    );
+}
+
+#[test]
+fn mujocos_plane_contact_lists_world_y_friction_first_as_the_anisotropic_floor_assumes() {
+    // a box pushed by sideways gravity slides along the direction of the pair's smaller
+    // coefficient: the first one acts along world y
+    let dir = scratch("model_friction_axes");
+    let slide = |gravity: &str| {
+        let path = dir.join(format!("box_{}.xml", gravity.replace(' ', "_")));
+        std::fs::write(
+            &path,
+            format!(
+                r#"<mujoco><option timestep="0.002" gravity="{gravity}"/><worldbody>
+<geom name="floor" type="plane" size="5 5 0.1" contype="0" conaffinity="1"/>
+<body pos="0 0 0.05"><freejoint/><geom name="box" type="box" size="0.05 0.05 0.05" contype="1" conaffinity="0"/></body>
+</worldbody><contact><pair geom1="floor" geom2="box" condim="3" friction="0.1 1 0.005 0.0001 0.0001"/></contact></mujoco>"#
+            ),
+        )
+        .unwrap();
+        let model = Model::from_xml(&path).unwrap();
+        let mut data = Data::new(&model).unwrap();
+        for _ in 0..500 {
+            data.step().unwrap();
+        }
+        [data.qpos()[0], data.qpos()[1]]
+    };
+    let pushed_along_x = slide("3 0 -9.81");
+    let pushed_along_y = slide("0 3 -9.81");
+    assert!(
+        pushed_along_x[0].abs() < 1e-3,
+        "x held by mu = 1: {pushed_along_x:?}"
+    );
+    assert!(
+        pushed_along_y[1] > 0.5,
+        "y slides with mu = 0.1: {pushed_along_y:?}"
+    );
+    // and the generator writes an anisotropic floor in that order, through pairs only
+    let floor = SnakeParameters {
+        friction: 0.5,
+        friction_across: Some(1.0),
+        ..SnakeParameters::default()
+    };
+    let xml = floor.mjcf().unwrap();
+    assert!(xml.contains(r#"<pair geom1="floor" geom2="shell_9" condim="3" friction="1 0.5 "#));
+    assert!(
+        xml.contains(r#"name="floor" type="plane" size="20 20 0.1" contype="0" conaffinity="0""#)
+    );
+    let model = compiled(&floor, "anisotropic");
+    let mut data = Data::new(&model).unwrap();
+    for _ in 0..100 {
+        data.step().unwrap();
+    }
+    assert!(
+        data.ncon() > 0,
+        "the links rest on the floor through the pairs"
+    );
 }

@@ -204,7 +204,11 @@ fn continuous_phase_is_eq5_for_a_constant_action_and_never_jumps() {
         env.step_control(18.0).unwrap();
         for joint in 0..N_JOINTS {
             let ctrl = env.data().ctrl()[env.layout().joint_actuator[joint]];
-            assert_eq!(ctrl, gait.joint_angle_deg(joint + 1, t, 18.0).to_radians());
+            assert_eq!(
+                ctrl,
+                gait.joint_angle_at_wave_deg(joint + 1, 18.0 * t as f64)
+                    .to_radians()
+            );
         }
     }
 }

@@ -426,7 +426,7 @@ impl ExperimentConfig {
     /// The environment configuration.
     pub(crate) fn env_config(&self) -> Result<EnvConfig> {
         Ok(EnvConfig {
-            gait: self.gait.serpenoid(),
+            gait: self.gait.serpenoid().into(),
             phase: self.gait.phase,
             control_dt_s: self.env.control_dt_s,
             control_steps_per_slot: self.env.control_steps_per_slot,
