@@ -627,7 +627,12 @@ fn run(command: Command) -> Result<()> {
                 derived.summary()
             );
             if let Some(out) = &args.out {
-                let files = report::gaits::files(&sweep.records, &derived, &sweep.models)?;
+                let floor = &options.floors[0];
+                let mut poses = Vec::new();
+                for gait in report::gaits::animated_gaits(&derived) {
+                    poses.extend(snakegait::experiment::gaits::poses(&options, floor, gait)?);
+                }
+                let files = report::gaits::files(&sweep.records, &derived, &poses, &sweep.models)?;
                 report::gaits::write_folder(out, &files)?;
             }
             Ok(())

@@ -65,6 +65,20 @@ impl std::str::FromStr for VelocityPoint {
     }
 }
 
+/// Which way the measuring point's progress, velocity and goal distance are measured
+/// (docs/DESIGN.md, "Direction of travel").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Direction {
+    /// Along world x, the body's axis at rest (the paper's forward velocity), the default.
+    #[default]
+    Forward,
+    /// Along the measuring point's net displacement since the episode start, whichever way that
+    /// is: progress is the distance from the start in the floor plane, and a slot's velocity is
+    /// its displacement projected on that direction (for gaits that move sideways or roll).
+    Travel,
+}
+
 /// Lift of the start pose between neighbouring members of a start ensemble, metres (0.1 um):
 /// far below anything a robot controls, so two members differ only where the gait is chaotic
 /// (docs/DESIGN.md, "Steady and chaotic gaits").
@@ -115,10 +129,13 @@ pub struct EnvConfig {
     pub control_dt_s: f64,
     /// Control steps per time slot (one learning step).
     pub control_steps_per_slot: usize,
-    /// Forward progress of the measuring point that terminates an episode, metres.
+    /// Progress of the measuring point (along [`EnvConfig::direction`]) that terminates an
+    /// episode, metres.
     pub goal_distance_m: f64,
     /// The measuring point of velocity and progress.
     pub velocity_point: VelocityPoint,
+    /// Which way velocity and progress are measured.
+    pub direction: Direction,
     /// Slot cap that truncates an episode.
     pub max_slots: usize,
     /// Height added to the start pose, metres: 0 is the model's own start; the ensembles that
@@ -184,6 +201,7 @@ impl Default for EnvConfig {
             control_steps_per_slot: 10,
             goal_distance_m: 0.5,
             velocity_point: VelocityPoint::default(),
+            direction: Direction::default(),
             max_slots: 400,
             start_lift_m: 0.0,
         }
@@ -201,8 +219,8 @@ pub struct SlotReport {
     pub joint_power_w: [f64; N_JOINTS],
     /// Eq. (8): robot power, the sum of the joint powers, watts.
     pub power_w: f64,
-    /// Forward velocity of the measuring point ([`EnvConfig::velocity_point`]): its x
-    /// displacement over the slot / slot time.
+    /// Velocity of the measuring point ([`EnvConfig::velocity_point`]) along the direction
+    /// ([`EnvConfig::direction`]): its displacement over the slot along it / slot time.
     pub velocity_mps: f64,
     /// Forward velocity of the head link's centre of mass, m/s.
     pub head_velocity_mps: f64,
@@ -214,7 +232,7 @@ pub struct SlotReport {
     pub head: [f64; 3],
     /// The robot's centre of mass at the slot's end, world metres.
     pub com: [f64; 3],
-    /// Forward (x) progress of the measuring point since the episode start, metres.
+    /// Progress of the measuring point since the episode start along the direction, metres.
     pub progress_m: f64,
     /// Continuous state for the deep learners, scaled to about [-1, 1] (docs/DESIGN.md).
     pub observation: [f64; OBSERVATION_LEN],
@@ -479,9 +497,23 @@ impl SnakeEnv {
         );
         let com_dx = now.com[0] - self.prev.com[0];
         let (head_velocity_mps, com_velocity_mps) = (dx / slot_s, com_dx / slot_s);
-        let (velocity_mps, progress_m) = match self.config.velocity_point {
-            VelocityPoint::Com => (com_velocity_mps, now.com[0] - self.start.com[0]),
-            VelocityPoint::Head => (head_velocity_mps, now.head[0] - self.start.head[0]),
+        let (start, prev, point) = match self.config.velocity_point {
+            VelocityPoint::Com => (self.start.com, self.prev.com, now.com),
+            VelocityPoint::Head => (self.start.head, self.prev.head, now.head),
+        };
+        let (velocity_mps, progress_m) = match self.config.direction {
+            Direction::Forward => ((point[0] - prev[0]) / slot_s, point[0] - start[0]),
+            Direction::Travel => {
+                let net = [point[0] - start[0], point[1] - start[1]];
+                let distance = net[0].hypot(net[1]);
+                let step = [point[0] - prev[0], point[1] - prev[1]];
+                let along = if distance > 0.0 {
+                    (step[0] * net[0] + step[1] * net[1]) / distance
+                } else {
+                    0.0
+                };
+                (along / slot_s, distance)
+            }
         };
         let mut observation = [0.0; OBSERVATION_LEN];
         let qpos = self.data.qpos();

@@ -3,7 +3,7 @@
 //! `diagnostics`, in table order. A new record file, or a new column, is a change here; its writer,
 //! reader and the README's column table follow ([`super::schema`]).
 
-use super::gaits::{GaitRecord, Motion};
+use super::gaits::{GaitPoseRecord, GaitRecord, Motion};
 use super::schema::{frequencies_text, parse_frequencies, Cell, Field, Schema};
 use super::{
     DiagnosticKind, DiagnosticRecord, EpisodeRecord, FrontRecord, Method, OptimumHorizon,
@@ -605,6 +605,44 @@ pub(crate) static GAITS: Schema<GaitRecord> = Schema {
     ],
 };
 
+/// `gait_poses.parquet`: each family's best gait (at the first weight, on the first floor) link by
+/// link, control step by control step.
+pub(crate) static GAIT_POSES: Schema<GaitPoseRecord> = Schema {
+    stems: &["gait_poses"],
+    csv: false,
+    blank: || GaitPoseRecord {
+        family: GaitFamily::LinearProgression,
+        amp_deg: 0.0,
+        spatial_deg: 0.0,
+        freq_deg: 0.0,
+        frame: 0,
+        link: 0,
+        x_m: 0.0,
+        y_m: 0.0,
+        z_m: 0.0,
+    },
+    columns: &[
+        Field {
+            name: "family",
+            unit: "-",
+            meaning: "gait family (as in `gaits.parquet`)",
+            cell: Cell::Text(
+                |r| r.family.name().into(),
+                |r, v| GaitFamily::from_name(v).map(|v| r.family = v).is_ok(),
+            ),
+            absent: None,
+        },
+        real!(amp_deg, "deg", "the gait's amplitude `A`"),
+        real!(spatial_deg, "deg", "its spatial frequency `Omega`"),
+        real!(freq_deg, "deg/step", "its temporal frequency `F`"),
+        count!(frame, "control step since rest (0 is the start pose)"),
+        count!(link, "link, 0 = head"),
+        real!(x_m, "m", "x of the link's centre of mass"),
+        real!(y_m, "m", "y of the link's centre of mass"),
+        real!(z_m, "m", "z (height) of the link's centre of mass"),
+    ],
+};
+
 /// Every record file's stems (several when they share their columns) with its column table
 /// (name, type, unit, meaning), in the README's order: what `snakegait columns` prints.
 #[must_use]
@@ -618,6 +656,7 @@ pub fn column_tables() -> Vec<(&'static [&'static str], String)> {
         (OPTIMUM_POSES.stems, OPTIMUM_POSES.markdown()),
         (DIAGNOSTICS.stems, DIAGNOSTICS.markdown()),
         (GAITS.stems, GAITS.markdown()),
+        (GAIT_POSES.stems, GAIT_POSES.markdown()),
     ]
 }
 
@@ -764,6 +803,11 @@ pub(crate) fn read_optional_diagnostics(
     Ok(DIAGNOSTICS
         .read_optional(path, Some(run))?
         .unwrap_or_default())
+}
+
+/// The `gait_poses` table.
+pub(crate) fn gait_poses_frame(records: &[GaitPoseRecord]) -> Result<DataFrame> {
+    GAIT_POSES.frame(records, None)
 }
 
 /// The `gaits` table.

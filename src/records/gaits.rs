@@ -121,3 +121,27 @@ pub struct Motion {
     /// gait slower than [`MIN_TRAVEL_SPEED_MPS`], which goes nowhere.
     pub cost_of_transport: Option<f64>,
 }
+
+/// One link's centre of mass at one control step of a recorded gait (the animations of
+/// `snakegait gaits`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct GaitPoseRecord {
+    /// The gait's family.
+    pub family: GaitFamily,
+    /// Its amplitude, degrees.
+    pub amp_deg: f64,
+    /// Its spatial frequency, degrees per joint.
+    pub spatial_deg: f64,
+    /// Its temporal frequency, degrees per control step.
+    pub freq_deg: f64,
+    /// Control step since rest (0 is the start pose).
+    pub frame: u32,
+    /// Link, 0 = head.
+    pub link: u32,
+    /// World x of the link's centre of mass, metres.
+    pub x_m: f64,
+    /// World y.
+    pub y_m: f64,
+    /// World z (height).
+    pub z_m: f64,
+}

@@ -1,5 +1,5 @@
-//! Gait animations (README, "Figures"): the x-z side view of the nine links as an animated SVG
-//! (SMIL, no script), one frame per control step, played at real-time speed.
+//! Gait animations (README, "Figures"): the links' side view (x-z) or top view (x-y) as an
+//! animated SVG (SMIL, no script), one frame per control step, played at real-time speed.
 
 use super::OutputFile;
 use crate::records::{OptimumHorizon, OptimumPolicy, OptimumRecord, PoseRecord, RunDescription};
@@ -10,7 +10,16 @@ pub(crate) type Frame = Vec<[f64; 2]>;
 
 const WIDTH_PX: f64 = 900.0;
 
-/// The animated SVG of `frames`, `dt_s` apart, titled `title`.
+/// Which plane an animation shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum View {
+    /// x right, z up, above the floor line: frames are (x, z).
+    Side,
+    /// x right, y up, seen from above: frames are (x, y); sideways motion and rolling show here.
+    Top,
+}
+
+/// The animated SVG of `frames`, `dt_s` apart, titled `title`, seen from the side.
 ///
 /// ```
 /// let frames = vec![vec![[0.0, 0.03], [-0.065, 0.03]], vec![[0.01, 0.03], [-0.055, 0.04]]];
@@ -19,19 +28,40 @@ const WIDTH_PX: f64 = 900.0;
 /// ```
 #[must_use]
 pub fn animated_svg(title: &str, frames: &[Frame], dt_s: f64) -> String {
+    animated_view_svg(title, frames, dt_s, View::Side)
+}
+
+/// The animated SVG of `frames` in `view`.
+///
+/// ```
+/// use snakegait::report::animation::{animated_view_svg, View};
+/// let frames = vec![vec![[0.0, -0.2], [-0.065, -0.2]], vec![[0.0, 0.3], [-0.065, 0.3]]];
+/// assert!(animated_view_svg("test", &frames, 0.05, View::Top).contains("top view"));
+/// ```
+#[must_use]
+pub fn animated_view_svg(title: &str, frames: &[Frame], dt_s: f64, view: View) -> String {
     let points = frames.iter().flatten();
     let (x_lo, x_hi) = points
         .clone()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
             (lo.min(p[0]), hi.max(p[0]))
         });
-    let z_hi = points.fold(0.05_f64, |hi, p| hi.max(p[1]));
     let margin = 0.05;
+    // the vertical coordinate's range: from the floor up in a side view, the body's in a top one
+    let (v_lo, v_hi) = match view {
+        View::Side => (0.0, points.fold(0.05_f64, |hi, p| hi.max(p[1])) + margin),
+        View::Top => {
+            let (lo, hi) = points.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p[1]), hi.max(p[1]))
+            });
+            (lo - margin, hi + margin)
+        }
+    };
     let (x0, x1) = (x_lo - margin, x_hi + margin);
     let scale = WIDTH_PX / (x1 - x0).max(1e-6);
-    let height_px = ((z_hi + margin) * scale).max(120.0) + 60.0;
+    let height_px = ((v_hi - v_lo) * scale).max(120.0) + 60.0;
     let ground = height_px - 30.0;
-    let map = |p: &[f64; 2]| ((p[0] - x0) * scale, ground - p[1] * scale);
+    let map = |p: &[f64; 2]| ((p[0] - x0) * scale, ground - (p[1] - v_lo) * scale);
     let polyline = |frame: &Frame| {
         frame
             .iter()
@@ -43,12 +73,18 @@ pub fn animated_svg(title: &str, frames: &[Frame], dt_s: f64) -> String {
             .join(" ")
     };
     let duration = dt_s * frames.len() as f64;
+    let (plane, floor_line) = match view {
+        View::Side => (
+            "side view (x right, z up)",
+            format!("<line x1=\"0\" y1=\"{ground:.1}\" x2=\"{WIDTH_PX}\" y2=\"{ground:.1}\" stroke=\"#999999\" stroke-width=\"2\"/>\n"),
+        ),
+        View::Top => ("top view (x right, y up)", String::new()),
+    };
     let mut svg = format!(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{WIDTH_PX}\" height=\"{height_px:.0}\" \
          viewBox=\"0 0 {WIDTH_PX} {height_px:.0}\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n\
          <text x=\"10\" y=\"20\" font-family=\"DejaVu Sans, sans-serif\" font-size=\"15\">{}</text>\n\
-         <text x=\"10\" y=\"{:.0}\" font-family=\"DejaVu Sans, sans-serif\" font-size=\"12\">side view (x right, z up), {} frames of {} s, real time; 0.1 m = {:.0} px</text>\n\
-         <line x1=\"0\" y1=\"{ground:.1}\" x2=\"{WIDTH_PX}\" y2=\"{ground:.1}\" stroke=\"#999999\" stroke-width=\"2\"/>\n",
+         <text x=\"10\" y=\"{:.0}\" font-family=\"DejaVu Sans, sans-serif\" font-size=\"12\">{plane}, {} frames of {} s, real time; 0.1 m = {:.0} px</text>\n{floor_line}",
         super::page::escape(title),
         height_px - 8.0,
         frames.len(),

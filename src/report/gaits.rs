@@ -6,7 +6,7 @@
 
 use super::stats::{self, Better, Comparison, Verdict};
 use crate::error::Result;
-use crate::records::gaits::GaitRecord;
+use crate::records::gaits::{GaitPoseRecord, GaitRecord};
 use crate::records::io::frame;
 use crate::records::store::{parquet_bytes, OutputFile};
 use crate::robot::GaitFamily;
@@ -222,8 +222,11 @@ fn per_start(
     by_start.into_values().collect()
 }
 
-/// The metrics of C0: the name, how a record gives it, and which way is better.
-const C0_METRICS: [(&str, fn(&GaitRecord) -> Option<f64>, Better); 2] = [
+/// A metric of C0: its name, how a record gives it, and which way is better.
+type Metric = (&'static str, fn(&GaitRecord) -> Option<f64>, Better);
+
+/// The metrics of C0.
+const C0_METRICS: [Metric; 2] = [
     (
         "travel_speed_mps",
         |r| Some(r.motion.travel_speed_mps),
@@ -619,6 +622,7 @@ impl super::figures::Figure for Fronts<'_> {
 pub fn files(
     records: &[GaitRecord],
     report: &GaitReport,
+    poses: &[GaitPoseRecord],
     models: &[(String, String)],
 ) -> Result<Vec<OutputFile>> {
     let mut output = Vec::new();
@@ -645,6 +649,11 @@ pub fn files(
         "each family's points and front in (travel speed, power), per floor".into(),
     )?;
     output.extend(drawn.files);
+    output.push(OutputFile {
+        name: "gait_poses.parquet".into(),
+        bytes: parquet_bytes(&mut crate::records::columns::gait_poses_frame(poses)?)?,
+    });
+    output.extend(animations(poses, report));
     for (floor, xml) in models {
         output.push(OutputFile {
             name: format!("models/{floor}.xml"),
@@ -652,6 +661,62 @@ pub fn files(
         });
     }
     Ok(output)
+}
+
+/// Each recorded gait seen from above (`figures/gait_<family>_top.svg`): rolling and side-winding
+/// cannot be seen from the side.
+fn animations(poses: &[GaitPoseRecord], report: &GaitReport) -> Vec<OutputFile> {
+    let which = report
+        .best
+        .first()
+        .map(|(floor, weight, _, _)| format!("the family's best at w = {weight} on floor {floor}"))
+        .unwrap_or_default();
+    poses
+        .chunk_by(|a, b| a.family == b.family)
+        .map(|gait| {
+            let first = &gait[0];
+            let frames: Vec<super::animation::Frame> = gait
+                .chunk_by(|a, b| a.frame == b.frame)
+                .map(|frame| frame.iter().map(|r| [r.x_m, r.y_m]).collect())
+                .collect();
+            let title = format!(
+                "{}: A = {} deg, Omega = {} deg, F = {} deg/step ({which})",
+                first.family.name(),
+                first.amp_deg,
+                first.spatial_deg,
+                first.freq_deg
+            );
+            let dt_s = crate::env::EnvConfig::default().control_dt_s;
+            OutputFile {
+                name: format!("figures/gait_{}_top.svg", first.family.name()),
+                bytes: super::animation::animated_view_svg(
+                    &title,
+                    &frames,
+                    dt_s,
+                    super::animation::View::Top,
+                )
+                .into_bytes(),
+            }
+        })
+        .collect()
+}
+
+/// The gaits [`files`] animates: each family's best point at the first weight on the first
+/// floor.
+#[must_use]
+pub fn animated_gaits(report: &GaitReport) -> Vec<(GaitFamily, f64, f64, f64)> {
+    let Some((floor, weight, _, _)) = report.best.first() else {
+        return Vec::new();
+    };
+    report
+        .best
+        .iter()
+        .filter(|(f, w, _, _)| f == floor && w == weight)
+        .map(|&(_, _, family, i)| {
+            let p = &report.points[i];
+            (family, p.amp_deg, p.spatial_deg, p.freq_deg)
+        })
+        .collect()
 }
 
 /// The file a gaits folder is recognised by.

@@ -107,6 +107,10 @@ pub struct EnvSection {
     pub goal_distance_m: f64,
     /// Slot cap per episode.
     pub max_slots: usize,
+    /// Which way progress, velocity and the goal are measured: `forward` (x, the default) or
+    /// `travel` (along the measuring point's net displacement since the start).
+    #[serde(skip_serializing_if = "is_default")]
+    pub direction: crate::env::Direction,
 }
 
 /// `[physics]`: the model's integration, overridden without editing the MJCF (default: the
@@ -129,6 +133,7 @@ impl Default for EnvSection {
             control_dt_s: env.control_dt_s,
             control_steps_per_slot: env.control_steps_per_slot,
             goal_distance_m: env.goal_distance_m,
+            direction: env.direction,
             max_slots: env.max_slots,
         }
     }
@@ -432,6 +437,7 @@ impl ExperimentConfig {
             control_steps_per_slot: self.env.control_steps_per_slot,
             goal_distance_m: self.env.goal_distance_m,
             velocity_point: self.velocity_point,
+            direction: self.env.direction,
             max_slots: self.env.max_slots,
             start_lift_m: 0.0,
         })

@@ -9,7 +9,7 @@ pub use measure::measure;
 
 use crate::error::{Error, Result};
 use crate::mujoco::Model;
-use crate::records::gaits::{Floor, GaitRecord};
+use crate::records::gaits::{Floor, GaitPoseRecord, GaitRecord};
 use crate::robot::model::{JointArrangement, SnakeParameters};
 use crate::robot::GaitFamily;
 use rayon::prelude::*;
@@ -219,4 +219,48 @@ pub fn run(options: &SweepOptions, threads: Option<usize>) -> Result<Sweep> {
         models,
         wall_s: started.elapsed().as_secs_f64(),
     })
+}
+
+/// The links of `gait` at every control step of `options.slots` slots from rest on `floor`: the
+/// frames of its animation.
+pub fn poses(
+    options: &SweepOptions,
+    floor: &Floor,
+    (family, amp_deg, spatial_deg, freq_deg): (GaitFamily, f64, f64, f64),
+) -> Result<Vec<GaitPoseRecord>> {
+    let model = compile(&floor.name, &options.snake(floor).mjcf()?)?;
+    let config = crate::env::EnvConfig {
+        gait: family.gait(amp_deg, spatial_deg).into(),
+        max_slots: options.slots,
+        goal_distance_m: f64::MAX,
+        ..crate::env::EnvConfig::default()
+    };
+    let mut env = crate::env::SnakeEnv::new(&model, config)?;
+    let mut rows = Vec::new();
+    let mut log = |env: &crate::env::SnakeEnv, frame: u32| {
+        let xipos = env.data().xipos();
+        for (link, &body) in env.layout().link_bodies.iter().enumerate() {
+            let [x_m, y_m, z_m] = xipos[body];
+            rows.push(GaitPoseRecord {
+                family,
+                amp_deg,
+                spatial_deg,
+                freq_deg,
+                frame,
+                link: link as u32,
+                x_m,
+                y_m,
+                z_m,
+            });
+        }
+    };
+    log(&env, 0);
+    let mut frame = 0;
+    for _ in 0..options.slots {
+        env.step_slot_watched(freq_deg, |env| {
+            frame += 1;
+            log(env, frame);
+        })?;
+    }
+    Ok(rows)
 }
