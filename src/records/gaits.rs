@@ -136,6 +136,8 @@ pub struct GaitPoseRecord {
     pub freq_deg: f64,
     /// Control step since rest (0 is the start pose).
     pub frame: u32,
+    /// Simulated time of the frame since rest, seconds.
+    pub t_s: f64,
     /// Link, 0 = head.
     pub link: u32,
     /// World x of the link's centre of mass, metres.

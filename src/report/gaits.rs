@@ -686,7 +686,11 @@ fn animations(poses: &[GaitPoseRecord], report: &GaitReport) -> Vec<OutputFile> 
                 first.spatial_deg,
                 first.freq_deg
             );
-            let dt_s = crate::env::EnvConfig::default().control_dt_s;
+            // frames are a control step apart
+            let dt_s = gait
+                .iter()
+                .find(|r| r.frame == 1)
+                .map_or(0.0, |r| r.t_s - first.t_s);
             OutputFile {
                 name: format!("figures/gait_{}_top.svg", first.family.name()),
                 bytes: super::animation::animated_view_svg(

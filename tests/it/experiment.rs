@@ -610,6 +610,11 @@ fn bad_configs_are_rejected_with_key_and_value() {
         &["line 5 (velocity)", "sideways"],
     );
     assert_rejected(
+        GOOD,
+        &["--set", "env.direction=\"sideways\""],
+        &["env.direction", "sideways", "travel"],
+    );
+    assert_rejected(
         &GOOD.replace("w = 0.9", "w = 1.5"),
         &[],
         &["scenarios[0].schedule[1].w", "1.5"],

@@ -3,7 +3,7 @@
 //! planes the body bends.
 
 use crate::common::{assert_one_line_error, scratch, snakegait};
-use snakegait::env::{EnvConfig, SnakeEnv};
+use snakegait::env::{Direction, EnvConfig, SnakeEnv};
 use snakegait::experiment::gaits::measure;
 use snakegait::mujoco::{Data, Model};
 use snakegait::records::gaits::Motion;
@@ -293,5 +293,50 @@ fn mujocos_plane_contact_lists_world_y_friction_first_as_the_anisotropic_floor_a
     assert!(
         data.ncon() > 0,
         "the links rest on the floor through the pairs"
+    );
+}
+
+#[test]
+fn along_the_direction_of_travel_a_sideways_gait_reaches_its_goal() {
+    // the paper's gait rolls sideways on the 3-D model (+0.83 m across, -0.28 m along x in 10 s)
+    let model = Model::from_xml("models/snake8_3d.xml").unwrap();
+    let episode = |direction: Direction| {
+        let config = EnvConfig {
+            direction,
+            goal_distance_m: 0.3,
+            max_slots: 30,
+            ..EnvConfig::default()
+        };
+        let mut env = SnakeEnv::new(&model, config).unwrap();
+        let start = env.com();
+        let mut reports = Vec::new();
+        loop {
+            let report = env.step_slot(10.0).unwrap();
+            let done = report.terminated || report.truncated;
+            reports.push(report);
+            if done {
+                return (start, reports);
+            }
+        }
+    };
+    let (start, travel) = episode(Direction::Travel);
+    let last = travel.last().unwrap();
+    assert!(last.terminated, "never reached 0.3 m: {}", last.progress_m);
+    // progress is the distance from the start in the floor plane...
+    let distance = (last.com[0] - start[0]).hypot(last.com[1] - start[1]);
+    assert!((last.progress_m - distance).abs() < 1e-12);
+    // ... and the slots' velocities along the travel direction add up to about that distance
+    let travelled: f64 = travel.iter().map(|r| r.velocity_mps * 0.5).sum();
+    assert!(
+        (travelled - distance).abs() < 0.15 * distance,
+        "{travelled} vs {distance}"
+    );
+    // forward (x, the paper's) the same gait goes backwards and never gets there
+    let (_, forward) = episode(Direction::Forward);
+    let last = forward.last().unwrap();
+    assert!(
+        last.truncated && last.progress_m < 0.3,
+        "{}",
+        last.progress_m
     );
 }

@@ -247,6 +247,7 @@ pub fn poses(
                 spatial_deg,
                 freq_deg,
                 frame,
+                t_s: env.data().time(),
                 link: link as u32,
                 x_m,
                 y_m,
