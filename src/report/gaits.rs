@@ -686,11 +686,11 @@ fn animations(poses: &[GaitPoseRecord], report: &GaitReport) -> Vec<OutputFile> 
                 first.spatial_deg,
                 first.freq_deg
             );
-            // frames are a control step apart
+            // frames are a control step apart; the sum of physics steps rounded to the ns
             let dt_s = gait
                 .iter()
                 .find(|r| r.frame == 1)
-                .map_or(0.0, |r| r.t_s - first.t_s);
+                .map_or(0.0, |r| ((r.t_s - first.t_s) * 1e9).round() / 1e9);
             OutputFile {
                 name: format!("figures/gait_{}_top.svg", first.family.name()),
                 bytes: super::animation::animated_view_svg(
