@@ -211,8 +211,9 @@ pub fn run(options: &SweepOptions, threads: Option<usize>) -> Result<Sweep> {
             })
             .collect::<Result<Vec<_>>>()
     })?;
-    let steps_per_slot = crate::env::EnvConfig::default().control_steps_per_slot as u64
-        * (crate::env::EnvConfig::default().control_dt_s / compiled[0].timestep()).round() as u64;
+    let env = crate::env::EnvConfig::default();
+    let steps_per_slot = env.control_steps_per_slot as u64
+        * (env.control_dt_s / compiled[0].timestep()).round() as u64;
     Ok(Sweep {
         physics_steps: jobs.len() as u64 * options.slots as u64 * steps_per_slot,
         records,
