@@ -93,9 +93,10 @@ struct ModelArgs {
     /// Sliding friction across world x (along y): an anisotropic floor (default: isotropic).
     #[arg(long, allow_hyphen_values = true)]
     friction_across: Option<f64>,
-    /// Physics timestep, milliseconds.
-    #[arg(long, allow_hyphen_values = true, default_value_t = 2.0)]
-    timestep_ms: f64,
+    /// Physics timestep, milliseconds (default: the arrangement's converged step, 2 for `pitch`,
+    /// 0.5 for `pitch-yaw`).
+    #[arg(long, allow_hyphen_values = true)]
+    timestep_ms: Option<f64>,
     /// Numerical integrator: Euler, RK4 or implicit.
     #[arg(long, default_value = "Euler")]
     integrator: String,
@@ -128,7 +129,9 @@ impl ModelArgs {
             servo_torque_nm: self.servo_torque_nm,
             friction: self.friction,
             friction_across: self.friction_across,
-            timestep_s: self.timestep_ms / 1e3,
+            timestep_s: self
+                .timestep_ms
+                .map_or(joints.converged_timestep_s(), |ms| ms / 1e3),
             integrator: parse_integrator(self.integrator)?,
             ..SnakeParameters::default()
         })
@@ -189,6 +192,10 @@ struct GaitsArgs {
     /// Start-up slots left out of the measurement.
     #[arg(long, default_value_t = 4)]
     skip_slots: usize,
+    /// Physics timestep of the generated snakes, milliseconds (default: the arrangement's
+    /// converged step, 0.5 for `pitch-yaw`).
+    #[arg(long, allow_hyphen_values = true)]
+    timestep_ms: Option<f64>,
     /// Weights w of U at which each family's best point is given (comma-separated).
     #[arg(
         long,
@@ -252,6 +259,9 @@ impl GaitsArgs {
             starts: self.starts,
             slots: self.slots,
             skip_slots: self.skip_slots,
+            timestep_s: self
+                .timestep_ms
+                .map_or(joints.converged_timestep_s(), |ms| ms / 1e3),
         };
         let settings = snakegait::report::gaits::GaitSettings {
             weights: self.weights.clone(),

@@ -40,6 +40,24 @@ impl JointArrangement {
         JointArrangement::ALL.into_iter().find(|a| a.name() == name)
     }
 
+    /// The physics step at which this arrangement's shipped model meets `snakegait converge`'s
+    /// criterion (models/README.md): 2 ms for the planar snake, 0.5 ms for the 3-D one, whose
+    /// rolling motions make 2 ms and 1 ms move slot velocities by up to 91 % and 40 %. It is the
+    /// generator's default step, so `snakegait model --joints pitch-yaw` writes `snake8_3d.xml`.
+    ///
+    /// ```
+    /// use snakegait::robot::model::JointArrangement;
+    /// assert_eq!(JointArrangement::Pitch.converged_timestep_s(), 0.002);
+    /// assert_eq!(JointArrangement::PitchYaw.converged_timestep_s(), 0.0005);
+    /// ```
+    #[must_use]
+    pub fn converged_timestep_s(self) -> f64 {
+        match self {
+            JointArrangement::Pitch => 0.002,
+            JointArrangement::PitchYaw => 0.0005,
+        }
+    }
+
     /// The hinge axis of joint `joint` (1-based, odd = male, even = female), in its link's frame.
     fn axis(self, joint: usize) -> &'static str {
         match self {
@@ -80,7 +98,8 @@ pub struct SnakeParameters {
     /// direction (`None`: isotropic). The anisotropy is the floor's, fixed in the world, not the
     /// links' (models/README.md, "The model family").
     pub friction_across: Option<f64>,
-    /// Physics timestep, seconds.
+    /// Physics timestep, seconds (the generator's default: the arrangement's
+    /// [`JointArrangement::converged_timestep_s`]).
     pub timestep_s: f64,
     /// Numerical integrator.
     pub integrator: Integrator,

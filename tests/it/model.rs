@@ -48,15 +48,27 @@ fn the_generator_with_its_defaults_is_the_shipped_model() {
 }
 
 #[test]
-fn the_shipped_3d_model_is_the_generators_pitch_yaw_snake() {
+fn the_shipped_3d_model_is_the_generators_pitch_yaw_snake_at_its_converged_step() {
     let pitch_yaw = SnakeParameters {
         joints: JointArrangement::PitchYaw,
+        timestep_s: JointArrangement::PitchYaw.converged_timestep_s(),
         ..SnakeParameters::default()
     };
+    let shipped = std::fs::read_to_string("models/snake8_3d.xml").unwrap();
+    let regenerate =
+        "regenerate it with `snakegait model --joints pitch-yaw --out models/snake8_3d.xml`";
+    assert_eq!(shipped, pitch_yaw.mjcf().unwrap(), "{regenerate}");
+    // the command's default step for the arrangement is that step
+    let dir = scratch("model_3d");
+    generated(&dir, "snake8_3d.xml", &["--joints", "pitch-yaw"]);
     assert_eq!(
-        std::fs::read_to_string("models/snake8_3d.xml").unwrap(),
-        pitch_yaw.mjcf().unwrap(),
-        "regenerate it with `snakegait model --joints pitch-yaw --out models/snake8_3d.xml`"
+        std::fs::read_to_string(dir.join("snake8_3d.xml")).unwrap(),
+        shipped,
+        "{regenerate}"
+    );
+    assert_eq!(
+        Model::from_xml("models/snake8_3d.xml").unwrap().timestep(),
+        0.0005
     );
 }
 

@@ -36,6 +36,8 @@ pub struct SweepOptions {
     pub slots: usize,
     /// Start-up slots left out of the measurement.
     pub skip_slots: usize,
+    /// Physics timestep of the generated snakes, seconds.
+    pub timestep_s: f64,
 }
 
 /// Most starts per point, slots per rollout and rollouts of a sweep (bounds its work up front).
@@ -128,6 +130,7 @@ impl SweepOptions {
             joints: self.joints,
             friction: floor.friction_x,
             friction_across: floor.anisotropic().then_some(floor.friction_y),
+            timestep_s: self.timestep_s,
             ..SnakeParameters::default()
         }
     }
