@@ -5,7 +5,7 @@ use clap::{Args, Parser, Subcommand};
 use snakegait::env::{EnvConfig, SnakeEnv};
 use snakegait::experiment::{MergeTarget, RunOptions};
 use snakegait::mujoco::{self, Model, ObjectKind};
-use snakegait::robot::{Serpenoid, N_JOINTS};
+use snakegait::robot::Serpenoid;
 use snakegait::{report, Error, Result};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -836,12 +836,12 @@ fn rollout(
         .map(|_| env.step_slot(freq_deg))
         .collect::<Result<Vec<_>>>()?;
     if let Some(path) = animate {
-        let frames: Vec<Vec<[f64; 2]>> = env.take_poses().iter().map(|p| p.to_vec()).collect();
+        let frames = env.take_poses();
         let title = format!("constant gait F = {freq_deg} deg per control step");
         let svg = report::animation::animated_svg(&title, &frames, env.config().control_dt_s);
         snakegait::records::store::write_atomically(&path, svg.as_bytes())?;
     }
-    let csv = snakegait::env::rollout::to_csv(&reports);
+    let csv = snakegait::env::rollout::to_csv(env.layout().joints(), &reports);
     match out {
         Some(path) => snakegait::records::store::write_atomically(&path, csv.as_bytes()),
         None => {
@@ -877,7 +877,7 @@ fn info(path: PathBuf) -> Result<()> {
     for (link, mass) in masses.iter().enumerate() {
         outln!("link_{} mass_kg={mass:.4}", link + 1);
     }
-    for joint in 0..N_JOINTS {
+    for joint in 0..layout.joints() {
         let actuator = layout.joint_actuator[joint];
         let jid = model.require_id(ObjectKind::Joint, &format!("joint_{}", joint + 1))?;
         let [lo, hi] = model.jnt_range()[jid];

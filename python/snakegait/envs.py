@@ -26,8 +26,8 @@ from gymnasium.vector.utils import batch_space
 from snakegait import _snakegait
 
 # Asked of the Rust core, not repeated here: the number of actions comes from each
-# environment's config (``gait.actions_deg``).
-OBSERVATION_LEN = _snakegait.OBSERVATION_LEN
+# environment's config (``gait.actions_deg``), the observation's length from its model (three
+# numbers per joint: 24 for the paper's 8-joint snake).
 REWARD_DIM = _snakegait.REWARD_DIM
 MAX_START = _snakegait.MAX_START
 
@@ -98,14 +98,16 @@ def _check_start(start: int | str) -> int | str:
     raise ValueError(f"start = {start!r}: must be an integer in 0..={MAX_START} or 'random'")
 
 
-OBSERVATION_SPACE = gym.spaces.Box(-np.inf, np.inf, (OBSERVATION_LEN,), np.float32)
+def _observation_space(length: int) -> gym.spaces.Box:
+    return gym.spaces.Box(-np.inf, np.inf, (length,), np.float32)
 
 
 class SnakeGaitEnv(gym.Env, EzPickle):
     """The snake gait task with the scalar reward U = w f_p + (1 - w) f_v (eq. 15).
 
     Actions: ``Discrete(n)``, the ``n`` gait frequencies of ``gait.actions_deg`` (5 by default).
-    Observation: the 24 scaled joint values (per joint: slot-mean torque, slot-mean angular velocity, angle).
+    Observation: the scaled joint values, three per joint (slot-mean torque, slot-mean angular
+    velocity, angle): 24 for the paper's 8-joint snake, ``3 x joints`` for a generated model.
     ``reset(options={"w": w})`` changes the weight, ``options={"start": k}`` the start of the
     ensemble (0: the paper's start at rest; k: lifted by k x 0.1 um). ``start="random"`` draws
     each episode's start from the seeded ``np_random`` (``episode_start`` tells which).
@@ -125,7 +127,7 @@ class SnakeGaitEnv(gym.Env, EzPickle):
         self.start = _check_start(start)
         self.core = _snakegait.Env(_settings_json(config, settings), _config_path(config), float(w))
         self.action_space = gym.spaces.Discrete(self.core.actions)
-        self.observation_space = OBSERVATION_SPACE
+        self.observation_space = _observation_space(self.core.observation_len)
 
     @property
     def w(self) -> float:
@@ -203,7 +205,7 @@ class SnakeGaitVectorEnv(VectorEnv):
         self.core = _snakegait.VectorEnv(
             _settings_json(config, settings), _config_path(config), float(w), self.num_envs
         )
-        self.single_observation_space = OBSERVATION_SPACE
+        self.single_observation_space = _observation_space(self.core.observation_len)
         self.single_action_space = gym.spaces.Discrete(self.core.actions)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)

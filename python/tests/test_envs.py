@@ -150,7 +150,10 @@ def test_a_three_action_config_gives_three_actions_in_the_single_and_the_vector_
         vector.step(np.array([3, 0]))
     vector.close()
     assert MOSnakeGaitEnv(**SHORT).reward_dim == 2
-    assert snakegait.envs.OBSERVATION_LEN == env.observation_space.shape[0] == 24
+    # the observation's length is the model's (three numbers per joint), asked of the core
+    assert env.core.observation_len == env.observation_space.shape[0] == 24
+    assert vector.single_observation_space.shape == (24,)
+    assert env.core.fuzzy_states == 81
 
 
 def test_a_pickled_environment_replays_the_same_episode():

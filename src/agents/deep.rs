@@ -10,7 +10,7 @@
 use super::nn::{self, Activation, Adam, Mlp, MlpGrads, Workspace};
 use super::{check_at_least_one, check_discount, check_positive, check_unit_interval};
 use super::{top_gap, Agent, Belief, Observation, Transition};
-use crate::env::OBSERVATION_LEN;
+use crate::env::Spaces;
 use crate::error::Result;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -24,8 +24,9 @@ pub(crate) fn layer_sizes_of(inputs: usize, outputs: usize) -> [usize; 4] {
     [inputs, HIDDEN[0], HIDDEN[1], outputs]
 }
 
-fn layer_sizes(outputs: usize) -> [usize; 4] {
-    layer_sizes_of(OBSERVATION_LEN, outputs)
+/// Layer sizes of a network over `spaces`' observation with `outputs` outputs.
+fn layer_sizes(spaces: &Spaces, outputs: usize) -> [usize; 4] {
+    layer_sizes_of(spaces.observation_len, outputs)
 }
 
 /// `[dqn]`: DQN hyperparameters.
@@ -108,7 +109,7 @@ pub(crate) struct Replay<T> {
     slots: u64,
 }
 
-impl<T: Copy> Replay<T> {
+impl<T> Replay<T> {
     pub(crate) fn new(config: &DqnConfig) -> Replay<T> {
         Replay {
             buffer: Vec::with_capacity(config.buffer_size.min(1 << 16)),
@@ -136,8 +137,8 @@ impl<T: Copy> Replay<T> {
     }
 
     /// A stored transition drawn uniformly.
-    pub(crate) fn sample(&self, rng: &mut ChaCha8Rng) -> T {
-        self.buffer[rng.random_range(0..self.buffer.len())]
+    pub(crate) fn sample(&self, rng: &mut ChaCha8Rng) -> &T {
+        &self.buffer[rng.random_range(0..self.buffer.len())]
     }
 
     /// The exploration rate after the slots recorded so far (linear decay, then constant).
@@ -149,12 +150,12 @@ impl<T: Copy> Replay<T> {
 }
 
 /// One stored transition of a replay; `R` is its reward (DQN's U, MO-DQN's `[f_p, f_v]`).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub(crate) struct Stored<R> {
-    pub(crate) observation: [f64; OBSERVATION_LEN],
+    pub(crate) observation: Vec<f64>,
     pub(crate) action: usize,
     pub(crate) reward: R,
-    pub(crate) next: [f64; OBSERVATION_LEN],
+    pub(crate) next: Vec<f64>,
     pub(crate) terminal: bool,
 }
 
@@ -162,10 +163,10 @@ impl<R> Stored<R> {
     /// `t` with the reward the learner stores.
     pub(crate) fn of(t: &Transition<'_>, reward: R) -> Stored<R> {
         Stored {
-            observation: t.observation.continuous,
+            observation: t.observation.continuous.clone(),
             action: t.action,
             reward,
-            next: t.next_observation.continuous,
+            next: t.next_observation.continuous.clone(),
             terminal: t.terminal,
         }
     }
@@ -185,7 +186,7 @@ pub(crate) struct QLearner<T> {
     pub(crate) replay: Replay<T>,
 }
 
-impl<T: Copy> QLearner<T> {
+impl<T> QLearner<T> {
     /// A Q network of `sizes` (ReLU, SB3's DQN default) and its target copy, from `rng`.
     pub(crate) fn new(config: DqnConfig, sizes: &[usize], rng: &mut ChaCha8Rng) -> QLearner<T> {
         let q = Mlp::new(sizes, Activation::Relu, 1.0, rng);
@@ -241,12 +242,12 @@ pub struct Dqn {
 impl Dqn {
     /// Q and target networks initialised from `rng`; `config` is validated first (a zero
     /// `train_freq` or `batch_size` would fail later inside `learn`).
-    pub fn new(config: DqnConfig, actions: usize, rng: &mut ChaCha8Rng) -> Result<Dqn> {
+    pub fn new(config: DqnConfig, spaces: &Spaces, rng: &mut ChaCha8Rng) -> Result<Dqn> {
         config.validate()?;
-        super::check_action_count(actions)?;
+        super::check_action_count(spaces.actions)?;
         Ok(Dqn {
-            core: QLearner::new(config, &layer_sizes(actions), rng),
-            grad_out: vec![0.0; actions],
+            core: QLearner::new(config, &layer_sizes(spaces, spaces.actions), rng),
+            grad_out: vec![0.0; spaces.actions],
         })
     }
 
@@ -544,9 +545,9 @@ impl OnPolicyConfig {
 }
 
 /// One slot of a rollout.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 struct Step {
-    observation: [f64; OBSERVATION_LEN],
+    observation: Vec<f64>,
     action: usize,
     log_prob: f64,
     value: f64,
@@ -580,11 +581,12 @@ pub struct OnPolicy {
 impl OnPolicy {
     /// Networks initialised from `rng`; the policy head starts near uniform (gain 0.01, as SB3).
     /// `config` is validated first, its keys named under `on_policy`.
-    pub fn new(config: OnPolicyConfig, actions: usize, rng: &mut ChaCha8Rng) -> Result<OnPolicy> {
+    pub fn new(config: OnPolicyConfig, spaces: &Spaces, rng: &mut ChaCha8Rng) -> Result<OnPolicy> {
         config.validate("on_policy")?;
+        let actions = spaces.actions;
         super::check_action_count(actions)?;
-        let policy = Mlp::new(&layer_sizes(actions), Activation::Tanh, 0.01, rng);
-        let value = Mlp::new(&layer_sizes(1), Activation::Tanh, 1.0, rng);
+        let policy = Mlp::new(&layer_sizes(spaces, actions), Activation::Tanh, 0.01, rng);
+        let value = Mlp::new(&layer_sizes(spaces, 1), Activation::Tanh, 1.0, rng);
         Ok(OnPolicy {
             policy_adam: Adam::new(&policy, config.learning_rate),
             value_adam: Adam::new(&value, config.value_learning_rate),
@@ -670,7 +672,7 @@ impl OnPolicy {
         self.policy_grads.clear();
         self.value_grads.clear();
         for &i in indices {
-            let step = self.rollout[i];
+            let step = &self.rollout[i];
             if train_policy {
                 let advantage = (step.advantage - mean) / sd;
                 let out = self
@@ -777,7 +779,7 @@ impl Agent for OnPolicy {
             }
         });
         self.rollout.push(Step {
-            observation: t.observation.continuous,
+            observation: t.observation.continuous.clone(),
             action: t.action,
             log_prob,
             value,

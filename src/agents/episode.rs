@@ -104,7 +104,7 @@ impl SlotTimes {
 ///     fn boxed_clone(&self) -> Box<dyn Agent> { Box::new(self.clone()) }
 /// }
 ///
-/// let mut env = Corridor(0, Observation::initial());
+/// let mut env = Corridor(0, Observation::initial(24));
 /// let mut earned = Vec::new();
 /// let last = play_episode(&mut env, &mut Policy::Greedy(&Always(1)), 0, None, |a, _, s| {
 ///     earned.push((a, s.1));

@@ -13,7 +13,7 @@
 use super::deep::{layer_sizes_of, DqnConfig, QLearner, Stored};
 use super::nn;
 use super::{check_unit_interval, top_gap, Agent, Belief, Observation, Transition};
-use crate::env::OBSERVATION_LEN;
+use crate::env::Spaces;
 use crate::error::Result;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -123,13 +123,14 @@ impl MoDqn {
     pub fn new(
         config: DqnConfig,
         options: MoDqnConfig,
-        actions: usize,
+        spaces: &Spaces,
         rng: &mut ChaCha8Rng,
     ) -> Result<MoDqn> {
         config.validate()?;
         options.validate()?;
+        let actions = spaces.actions;
         super::check_action_count(actions)?;
-        let inputs = OBSERVATION_LEN + usize::from(options.conditioned);
+        let inputs = spaces.observation_len + usize::from(options.conditioned);
         Ok(MoDqn {
             core: QLearner::new(config, &layer_sizes_of(inputs, 2 * actions), rng),
             scratch: Scratch {
@@ -140,21 +141,21 @@ impl MoDqn {
         })
     }
 
-    /// The network input of `observation` at `weight`, into `input`.
-    fn fill_input(input: &mut [f64], observation: &[f64; OBSERVATION_LEN], weight: f64) {
-        input[..OBSERVATION_LEN].copy_from_slice(observation);
-        if let Some(w) = input.get_mut(OBSERVATION_LEN) {
+    /// The network input of `observation` at `weight`, into `input` (one longer than the
+    /// observation when conditioned).
+    fn fill_input(input: &mut [f64], observation: &[f64], weight: f64) {
+        input[..observation.len()].copy_from_slice(observation);
+        if let Some(w) = input.get_mut(observation.len()) {
             *w = weight;
         }
     }
 
     /// Both heads at `observation` and `weight`, with a workspace of their own.
-    fn heads(&self, observation: &[f64; OBSERVATION_LEN], weight: f64) -> Vec<f64> {
-        let mut buffer = [0.0; OBSERVATION_LEN + 1];
-        let input = &mut buffer[..self.scratch.input.len()];
-        Self::fill_input(input, observation, weight);
+    fn heads(&self, observation: &[f64], weight: f64) -> Vec<f64> {
+        let mut input = vec![0.0; self.scratch.input.len()];
+        Self::fill_input(&mut input, observation, weight);
         let q = &self.core.q;
-        q.forward(input, &mut q.workspace())
+        q.forward(&input, &mut q.workspace())
             .iter()
             .copied()
             .collect()
@@ -251,7 +252,7 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         Observation {
             state: 0,
-            continuous: std::array::from_fn(|_| rng.random_range(-1.0..1.0)),
+            continuous: (0..24).map(|_| rng.random_range(-1.0..1.0)).collect(),
         }
     }
 
@@ -265,7 +266,13 @@ mod tests {
                 ..MoDqnConfig::default()
             };
             let mut rng = ChaCha8Rng::seed_from_u64(5);
-            let agent = MoDqn::new(DqnConfig::default(), options, 5, &mut rng).unwrap();
+            let agent = MoDqn::new(
+                DqnConfig::default(),
+                options,
+                &Spaces::of_snake(4, 5),
+                &mut rng,
+            )
+            .unwrap();
             let obs = observation(9).continuous;
             let (action, targets, weight) = (3, [0.4, -2.5], 0.3);
             let loss_of = |net: &Mlp| {
@@ -312,7 +319,13 @@ mod tests {
                 ..MoDqnConfig::default()
             };
             let mut rng = ChaCha8Rng::seed_from_u64(1);
-            let mut agent = MoDqn::new(DqnConfig::default(), options, 5, &mut rng).unwrap();
+            let mut agent = MoDqn::new(
+                DqnConfig::default(),
+                options,
+                &Spaces::of_snake(4, 5),
+                &mut rng,
+            )
+            .unwrap();
             let last = agent.core.q.layers.last_mut().unwrap();
             last.w.fill(0.0);
             last.b
@@ -354,7 +367,13 @@ mod tests {
             conditioned: true,
             relabel_weights: vec![0.5, 1.5],
         };
-        let err = MoDqn::new(DqnConfig::default(), options, 5, &mut rng).unwrap_err();
+        let err = MoDqn::new(
+            DqnConfig::default(),
+            options,
+            &Spaces::of_snake(4, 5),
+            &mut rng,
+        )
+        .unwrap_err();
         assert!(
             err.to_string().contains("mo_dqn.relabel_weights[1]"),
             "{err}"

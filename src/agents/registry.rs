@@ -9,6 +9,7 @@ use super::deep::{Dqn, DqnConfig, OnPolicy, OnPolicyConfig};
 use super::mo_dqn::{MoDqn, MoDqnConfig};
 use super::tabular::{Bootstrap, FiMorl, FiSorl, TabularConfig};
 use super::Agent;
+use crate::env::Spaces;
 use crate::error::Result;
 use rand_chacha::ChaCha8Rng;
 
@@ -90,8 +91,8 @@ pub struct Learner {
     /// The config sections holding its hyperparameters (`--resume` may change a section no
     /// finished task used).
     pub sections: &'static [&'static str],
-    /// Builds a fresh learner for `actions` actions, initialised from the RNG.
-    pub build: fn(&Hyperparameters<'_>, usize, &mut ChaCha8Rng) -> Result<Box<dyn Agent>>,
+    /// Builds a fresh learner for an environment's spaces, initialised from the RNG.
+    pub build: fn(&Hyperparameters<'_>, &Spaces, &mut ChaCha8Rng) -> Result<Box<dyn Agent>>,
     /// Its replay buffer or rollout (`None`: a table, sized by the fuzzy states).
     pub buffer: Option<Buffer>,
     /// Its colour in figures, `[r, g, b]`: Okabe-Ito's seven, black and grey (MO-DQN's, the one
@@ -113,8 +114,8 @@ pub const LEARNERS: [Learner; 8] = [
         method: Method::FiMorl,
         name: "FI-MORL",
         sections: &["tabular"],
-        build: |h, actions, rng| {
-            let agent = FiMorl::new(h.tabular.clone(), Bootstrap::PerObjective, actions, rng)?;
+        build: |h, spaces, rng| {
+            let agent = FiMorl::new(h.tabular.clone(), Bootstrap::PerObjective, spaces, rng)?;
             Ok(Box::new(agent))
         },
         buffer: None,
@@ -127,8 +128,8 @@ pub const LEARNERS: [Learner; 8] = [
         method: Method::FiMorlS,
         name: "FI-MORL-S",
         sections: &["tabular"],
-        build: |h, actions, rng| {
-            let agent = FiMorl::new(h.tabular.clone(), Bootstrap::Scalarized, actions, rng)?;
+        build: |h, spaces, rng| {
+            let agent = FiMorl::new(h.tabular.clone(), Bootstrap::Scalarized, spaces, rng)?;
             Ok(Box::new(agent))
         },
         buffer: None,
@@ -141,7 +142,7 @@ pub const LEARNERS: [Learner; 8] = [
         method: Method::FiSorl,
         name: "FI-SORL",
         sections: &["tabular"],
-        build: |h, actions, rng| Ok(Box::new(FiSorl::new(h.tabular.clone(), actions, rng)?)),
+        build: |h, spaces, rng| Ok(Box::new(FiSorl::new(h.tabular.clone(), spaces, rng)?)),
         buffer: None,
         colour: [0x00, 0x72, 0xB2],
         family: Family::Tabular,
@@ -152,7 +153,7 @@ pub const LEARNERS: [Learner; 8] = [
         method: Method::Dqn,
         name: "DQN",
         sections: &["dqn"],
-        build: |h, actions, rng| Ok(Box::new(Dqn::new(h.dqn.clone(), actions, rng)?)),
+        build: |h, spaces, rng| Ok(Box::new(Dqn::new(h.dqn.clone(), spaces, rng)?)),
         buffer: Some(Buffer {
             key: "dqn.buffer_size",
             transitions: |h, _| h.dqn.buffer_size,
@@ -166,8 +167,8 @@ pub const LEARNERS: [Learner; 8] = [
         method: Method::MoDqn,
         name: "MO-DQN",
         sections: &["dqn", "mo_dqn"],
-        build: |h, actions, rng| {
-            let agent = MoDqn::new(h.dqn.clone(), h.mo_dqn.clone(), actions, rng)?;
+        build: |h, spaces, rng| {
+            let agent = MoDqn::new(h.dqn.clone(), h.mo_dqn.clone(), spaces, rng)?;
             Ok(Box::new(agent))
         },
         buffer: Some(Buffer {
@@ -183,7 +184,7 @@ pub const LEARNERS: [Learner; 8] = [
         method: Method::Ppo,
         name: "PPO",
         sections: &["ppo"],
-        build: |h, actions, rng| Ok(Box::new(OnPolicy::new(h.ppo.clone(), actions, rng)?)),
+        build: |h, spaces, rng| Ok(Box::new(OnPolicy::new(h.ppo.clone(), spaces, rng)?)),
         buffer: Some(Buffer {
             key: "ppo.n_steps",
             transitions: |h, max_slots| h.ppo.n_steps.most_slots(max_slots),
@@ -197,7 +198,7 @@ pub const LEARNERS: [Learner; 8] = [
         method: Method::Ac,
         name: "AC",
         sections: &["ac"],
-        build: |h, actions, rng| Ok(Box::new(OnPolicy::new(h.ac.clone(), actions, rng)?)),
+        build: |h, spaces, rng| Ok(Box::new(OnPolicy::new(h.ac.clone(), spaces, rng)?)),
         buffer: Some(Buffer {
             key: "ac.n_steps",
             transitions: |h, max_slots| h.ac.n_steps.most_slots(max_slots),
@@ -211,7 +212,7 @@ pub const LEARNERS: [Learner; 8] = [
         method: Method::Vpg,
         name: "VPG",
         sections: &["vpg"],
-        build: |h, actions, rng| Ok(Box::new(OnPolicy::new(h.vpg.clone(), actions, rng)?)),
+        build: |h, spaces, rng| Ok(Box::new(OnPolicy::new(h.vpg.clone(), spaces, rng)?)),
         buffer: Some(Buffer {
             key: "vpg.n_steps",
             transitions: |h, max_slots| h.vpg.n_steps.most_slots(max_slots),

@@ -2,8 +2,8 @@
 //! FI-SORL (one Q-table, eq. 16 with reward eq. 22) on the 81 fuzzy states.
 
 use super::{top_gap, Agent, Belief, Observation, StateBelief, Transition};
+use crate::env::Spaces;
 use crate::error::Result;
-use crate::fuzzy::N_STATES;
 use crate::math::argmax;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -80,9 +80,10 @@ pub struct QTable {
 }
 
 impl QTable {
-    /// A table with entries uniform in `[0, scale)`.
-    pub fn random(actions: usize, scale: f64, rng: &mut ChaCha8Rng) -> QTable {
-        let values = (0..N_STATES * actions)
+    /// A table over `spaces`' fuzzy states and actions with entries uniform in `[0, scale)`.
+    pub fn random(spaces: &Spaces, scale: f64, rng: &mut ChaCha8Rng) -> QTable {
+        let actions = spaces.actions;
+        let values = (0..spaces.states * actions)
             .map(|_| {
                 if scale > 0.0 {
                     rng.random_range(0.0..scale)
@@ -92,6 +93,12 @@ impl QTable {
             })
             .collect();
         QTable { values, actions }
+    }
+
+    /// The fuzzy states it has a row for.
+    #[must_use]
+    pub fn states(&self) -> usize {
+        self.values.len() / self.actions
     }
 
     /// The values of every action in `state`.
@@ -119,11 +126,6 @@ fn epsilon_greedy(
     }
 }
 
-/// Learning updates per fuzzy state.
-fn visit_counts() -> Vec<u64> {
-    vec![0; N_STATES]
-}
-
 /// FI-MORL: `Q1` learns `R1 = f_p`, `Q2` learns `R2 = f_v`; actions are epsilon-greedy on
 /// `w Q1 + (1 - w) Q2` (Algorithm 1), so a weight change needs no relearning. With
 /// [`Bootstrap::Scalarized`] it is FI-MORL-S.
@@ -140,18 +142,18 @@ impl FiMorl {
     pub fn new(
         config: TabularConfig,
         bootstrap: Bootstrap,
-        actions: usize,
+        spaces: &Spaces,
         rng: &mut ChaCha8Rng,
     ) -> Result<FiMorl> {
         config.validate("tabular")?;
-        super::check_action_count(actions)?;
-        let q1 = QTable::random(actions, config.init_scale, rng);
-        let q2 = QTable::random(actions, config.init_scale, rng);
+        super::check_action_count(spaces.actions)?;
+        let q1 = QTable::random(spaces, config.init_scale, rng);
+        let q2 = QTable::random(spaces, config.init_scale, rng);
         Ok(FiMorl {
             config,
             bootstrap,
             tables: [q1, q2],
-            visits: visit_counts(),
+            visits: vec![0; spaces.states],
         })
     }
 
@@ -182,7 +184,8 @@ impl FiMorl {
     /// use snakegait::agents::tabular::{Bootstrap, FiMorl, TabularConfig};
     /// let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     /// let config = TabularConfig { init_scale: 0.0, ..TabularConfig::default() };
-    /// let agent = FiMorl::new(config, Bootstrap::PerObjective, 5, &mut rng).unwrap();
+    /// let spaces = snakegait::env::Spaces::of_snake(4, 5);
+    /// let agent = FiMorl::new(config, Bootstrap::PerObjective, &spaces, &mut rng).unwrap();
     /// assert_eq!(agent.bootstrap_bias(0, 0.5), 0.0);
     /// ```
     #[must_use]
@@ -260,7 +263,7 @@ impl Agent for FiMorl {
     }
 
     fn state_beliefs(&self, weight: f64) -> Vec<StateBelief> {
-        (0..N_STATES)
+        (0..self.visits.len())
             .map(|state| {
                 let values = self.scalarized(state, weight);
                 StateBelief {
@@ -294,14 +297,14 @@ pub struct FiSorl {
 
 impl FiSorl {
     /// The table randomly initialised from `rng`; `config` is validated first.
-    pub fn new(config: TabularConfig, actions: usize, rng: &mut ChaCha8Rng) -> Result<FiSorl> {
+    pub fn new(config: TabularConfig, spaces: &Spaces, rng: &mut ChaCha8Rng) -> Result<FiSorl> {
         config.validate("tabular")?;
-        super::check_action_count(actions)?;
-        let table = QTable::random(actions, config.init_scale, rng);
+        super::check_action_count(spaces.actions)?;
+        let table = QTable::random(spaces, config.init_scale, rng);
         Ok(FiSorl {
             config,
             table,
-            visits: visit_counts(),
+            visits: vec![0; spaces.states],
         })
     }
 
@@ -356,7 +359,7 @@ impl Agent for FiSorl {
     }
 
     fn state_beliefs(&self, _weight: f64) -> Vec<StateBelief> {
-        (0..N_STATES)
+        (0..self.visits.len())
             .map(|state| {
                 let values = self.table.row(state);
                 StateBelief {
@@ -378,7 +381,7 @@ mod tests {
     /// A one-state bandit whose action `a` pays `[1 - a/4, a/4]`: action 0 is best for power,
     /// action 4 for velocity.
     fn pull(agent: &mut dyn Agent, weight: f64, rng: &mut ChaCha8Rng) -> usize {
-        let obs = Observation::initial();
+        let obs = Observation::initial(24);
         let action = agent.act(&obs, weight, rng);
         let f_v = action as f64 / 4.0;
         let rewards = [1.0 - f_v, f_v];
@@ -396,7 +399,7 @@ mod tests {
     }
 
     fn greedy_choice(agent: &dyn Agent, weight: f64) -> usize {
-        agent.greedy_action(&Observation::initial(), weight)
+        agent.greedy_action(&Observation::initial(24), weight)
     }
 
     #[test]
@@ -406,7 +409,13 @@ mod tests {
             init_scale: 0.0,
             ..TabularConfig::default()
         };
-        let mut agent = FiMorl::new(config, Bootstrap::PerObjective, 2, &mut rng).unwrap();
+        let mut agent = FiMorl::new(
+            config,
+            Bootstrap::PerObjective,
+            &Spaces::of_snake(4, 2),
+            &mut rng,
+        )
+        .unwrap();
         // state 0: action 0 best for power, action 1 for speed; state 1: action 0 best for both
         let [q1, q2] = &mut agent.tables;
         q1.values[..4].copy_from_slice(&[1.0, 0.0, 2.0, 1.0]);
@@ -417,7 +426,7 @@ mod tests {
         assert_eq!(agent.bootstrap_bias(0, 1.0), 0.0);
         assert_eq!(agent.bootstrap_bias(1, 0.5), 0.0);
         let states = agent.state_beliefs(0.5);
-        assert_eq!(states.len(), N_STATES);
+        assert_eq!(states.len(), 81);
         assert_eq!(states[0].bias_u, Some(0.5));
         assert_eq!((states[1].greedy_action, states[1].value_u), (0, 2.5));
     }
@@ -431,10 +440,10 @@ mod tests {
             ..TabularConfig::default()
         };
         let (obs, next) = (
-            Observation::initial(),
+            Observation::initial(24),
             Observation {
                 state: 1,
-                ..Observation::initial()
+                ..Observation::initial(24)
             },
         );
         let transition = Transition {
@@ -448,7 +457,8 @@ mod tests {
         };
         let mut targets = Vec::new();
         for bootstrap in [Bootstrap::PerObjective, Bootstrap::Scalarized] {
-            let mut agent = FiMorl::new(config.clone(), bootstrap, 2, &mut rng).unwrap();
+            let mut agent =
+                FiMorl::new(config.clone(), bootstrap, &Spaces::of_snake(4, 2), &mut rng).unwrap();
             // at the next state action 0 is best for power (Q1), action 1 for speed (Q2) and for
             // w = 0.5 overall
             agent.tables[0].values[2..4].copy_from_slice(&[1.0, 0.0]);
@@ -468,7 +478,13 @@ mod tests {
             epsilon: 0.3,
             ..TabularConfig::default()
         };
-        let mut agent = FiMorl::new(config, Bootstrap::PerObjective, 5, &mut rng).unwrap();
+        let mut agent = FiMorl::new(
+            config,
+            Bootstrap::PerObjective,
+            &Spaces::of_snake(4, 5),
+            &mut rng,
+        )
+        .unwrap();
         for _ in 0..2000 {
             pull(&mut agent, 0.5, &mut rng);
         }
@@ -483,7 +499,7 @@ mod tests {
             epsilon: 0.3,
             ..TabularConfig::default()
         };
-        let mut agent = FiSorl::new(config, 5, &mut rng).unwrap();
+        let mut agent = FiSorl::new(config, &Spaces::of_snake(4, 5), &mut rng).unwrap();
         for _ in 0..2000 {
             pull(&mut agent, 0.9, &mut rng);
         }
@@ -505,12 +521,18 @@ mod tests {
             init_scale: 0.0,
             ..TabularConfig::default()
         };
-        let mut agent = FiMorl::new(config, Bootstrap::PerObjective, 5, &mut rng).unwrap();
+        let mut agent = FiMorl::new(
+            config,
+            Bootstrap::PerObjective,
+            &Spaces::of_snake(4, 5),
+            &mut rng,
+        )
+        .unwrap();
         let (obs, next) = (
-            Observation::initial(),
+            Observation::initial(24),
             Observation {
                 state: 7,
-                ..Observation::initial()
+                ..Observation::initial(24)
             },
         );
         let transition = Transition {

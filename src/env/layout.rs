@@ -1,21 +1,22 @@
 //! Where the snake's parts live in a compiled model: ids and addresses looked up once by name.
+//! The snake's size comes from the model: as many two-joint modules as it names joints.
 
 use crate::error::{Error, Result};
 use crate::mujoco::{Model, ObjectKind};
-use crate::robot::{N_JOINTS, N_LINKS};
 
-/// Body, joint and actuator indices of the snake, resolved from the names `link_1..link_9` and
-/// `joint_1..joint_8` (head first); each joint's actuator is the one whose transmission drives it.
+/// Body, joint and actuator indices of the snake, resolved from the names `joint_1, joint_2, ...`
+/// (as many as the model has, two per module) and `link_1..link_{joints + 1}` (head first); each
+/// joint's actuator is the one whose transmission drives it.
 #[derive(Debug, Clone)]
 pub struct SnakeLayout {
     /// Body id of each link, head first.
-    pub link_bodies: [usize; N_LINKS],
+    pub link_bodies: Vec<usize>,
     /// `qpos` address of each joint.
-    pub joint_qpos: [usize; N_JOINTS],
+    pub joint_qpos: Vec<usize>,
     /// `qvel` address of each joint.
-    pub joint_dof: [usize; N_JOINTS],
+    pub joint_dof: Vec<usize>,
     /// Actuator driving each joint.
-    pub joint_actuator: [usize; N_JOINTS],
+    pub joint_actuator: Vec<usize>,
     /// Distance between consecutive joints (`2 alpha` of Table 1), from the model, metres.
     pub joint_spacing_m: f64,
     /// `qpos` address of the free base joint's height (its z coordinate).
@@ -34,30 +35,39 @@ impl SnakeLayout {
             path: model.path().to_path_buf(),
             message,
         };
-        let mut link_bodies = [0; N_LINKS];
-        for (index, body) in link_bodies.iter_mut().enumerate() {
-            *body = model.require_id(ObjectKind::Body, &format!("link_{}", index + 1))?;
+        let joints = (1..)
+            .take_while(|k| model.id(ObjectKind::Joint, &format!("joint_{k}")).is_some())
+            .count();
+        if joints == 0 || !joints.is_multiple_of(2) {
+            return Err(structure(format!(
+                "a snake of two-joint modules names joint_1 .. joint_2N; found {joints} joint(s)"
+            )));
         }
+        let link_bodies = (1..=joints + 1)
+            .map(|k| model.require_id(ObjectKind::Body, &format!("link_{k}")))
+            .collect::<Result<Vec<_>>>()?;
         let (mut joint_qpos, mut joint_dof, mut joint_actuator) =
-            ([0; N_JOINTS], [0; N_JOINTS], [0; N_JOINTS]);
-        for index in 0..N_JOINTS {
+            (Vec::new(), Vec::new(), Vec::new());
+        for index in 0..joints {
             let name = format!("joint_{}", index + 1);
             let joint = model.require_id(ObjectKind::Joint, &name)?;
             if model.jnt_type()[joint] != HINGE {
                 return Err(structure(format!("joint '{name}' must be a hinge")));
             }
-            joint_qpos[index] = model.jnt_qposadr()[joint] as usize;
-            joint_dof[index] = model.jnt_dofadr()[joint] as usize;
-            joint_actuator[index] = model
-                .actuator_trnid()
-                .iter()
-                .position(|trn| trn[0] as usize == joint)
-                .ok_or_else(|| structure(format!("no actuator drives joint '{name}'")))?;
+            joint_qpos.push(model.jnt_qposadr()[joint] as usize);
+            joint_dof.push(model.jnt_dofadr()[joint] as usize);
+            joint_actuator.push(
+                model
+                    .actuator_trnid()
+                    .iter()
+                    .position(|trn| trn[0] as usize == joint)
+                    .ok_or_else(|| structure(format!("no actuator drives joint '{name}'")))?,
+            );
         }
         let model_nu = model.nu();
-        if model_nu != N_JOINTS {
+        if model_nu != joints {
             return Err(structure(format!(
-                "expected {N_JOINTS} actuators, found {model_nu}"
+                "expected {joints} actuators (one per joint), found {model_nu}"
             )));
         }
         let base = (0..model.njnt())
@@ -73,5 +83,23 @@ impl SnakeLayout {
             joint_spacing_m,
             base_height_qpos: model.jnt_qposadr()[base] as usize + 2,
         })
+    }
+
+    /// Actuated joints: two per module, odd = male, even = female.
+    #[must_use]
+    pub fn joints(&self) -> usize {
+        self.joint_qpos.len()
+    }
+
+    /// Modules `N` of the paper's equations.
+    #[must_use]
+    pub fn modules(&self) -> usize {
+        self.joints() / 2
+    }
+
+    /// Rigid links: one more than the joints.
+    #[must_use]
+    pub fn links(&self) -> usize {
+        self.link_bodies.len()
     }
 }

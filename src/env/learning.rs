@@ -6,7 +6,7 @@
 
 use super::ENSEMBLE_LIFT_STEP_M;
 use super::{
-    scalarize, EnvConfig, Normalization, Observation, SlotReport, SnakeEnv, VelocityMeasure,
+    scalarize, EnvConfig, Normalization, Observation, SlotReport, SnakeEnv, Spaces, VelocityMeasure,
 };
 use crate::error::Result;
 use crate::fuzzy::StateEncoder;
@@ -76,6 +76,8 @@ impl Step {
 /// let mut env = LearningEnv::new(&model, EnvConfig::default(), task.into(), 0.5).unwrap();
 /// let start = env.reset(0).unwrap();
 /// assert_eq!(start.state, 0);
+/// assert_eq!(env.spaces().states, 81);
+/// assert_eq!(start.continuous.len(), env.spaces().observation_len);
 /// let step = env.step(2).unwrap();
 /// assert_eq!(step.reward_u, 0.5 * step.objectives[0] + 0.5 * step.objectives[1]);
 /// assert!(env.step(5).is_err(), "five actions: 0..5");
@@ -128,7 +130,7 @@ impl LearningEnv {
             .set_start_lift_m(f64::from(seed) * ENSEMBLE_LIFT_STEP_M)?;
         self.sim.reset()?;
         self.done = false;
-        Ok(Observation::initial())
+        Ok(Observation::initial(self.spaces().observation_len))
     }
 
     /// Plays action `action` for one slot.
@@ -155,7 +157,7 @@ impl LearningEnv {
             .objectives(slot.power_w, slot.objective_velocity_mps(task.velocity));
         let observation = Observation {
             state: task.encoder.state(&slot.joint_power_w),
-            continuous: slot.observation,
+            continuous: slot.observation.clone(),
         };
         let terminated = slot.terminated && task.terminal_at_goal;
         let truncated = !terminated && (slot.terminated || slot.truncated);
@@ -189,6 +191,12 @@ impl LearningEnv {
     #[must_use]
     pub fn actions(&self) -> usize {
         self.task.actions_deg.len()
+    }
+
+    /// The action, fuzzy-state and observation spaces (the snake's size decides the last two).
+    #[must_use]
+    pub fn spaces(&self) -> Spaces {
+        Spaces::of_snake(self.sim.layout().modules(), self.actions())
     }
 
     /// Physics steps one slot simulates.

@@ -25,13 +25,48 @@ pub use objectives::{scalarize, Normalization};
 use crate::error::{Error, Result};
 use crate::mujoco::{Data, Model};
 use crate::robot::gait::{GaitClock, PhaseMode};
-use crate::robot::{Gait, N_JOINTS, N_LINKS, N_MODULES};
+use crate::robot::Gait;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
-/// Length of the continuous observation (docs/DESIGN.md, "Objectives and observations"): per joint, slot-mean torque, slot-mean angular
-/// velocity and angle at the slot's end.
-pub const OBSERVATION_LEN: usize = 3 * N_JOINTS;
+/// Numbers of the continuous observation per joint (docs/DESIGN.md, "Objectives and
+/// observations"): slot-mean torque, slot-mean angular velocity and angle at the slot's end.
+pub const OBSERVATION_PER_JOINT: usize = 3;
+
+/// A learning environment's spaces (Gymnasium's `action_space` and `observation_space`): what a
+/// learner is built for. The snake's size decides the last two: `3^N` fuzzy states for `N`
+/// modules (eq. 20) and three numbers per joint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Spaces {
+    /// Discrete actions, `0..actions`.
+    pub actions: usize,
+    /// Two-joint modules `N` of the snake.
+    pub modules: usize,
+    /// Fuzzy states of eq. (20), `0..states`.
+    pub states: usize,
+    /// Length of the continuous observation.
+    pub observation_len: usize,
+}
+
+impl Spaces {
+    /// The spaces of a snake of `modules` two-joint modules with `actions` actions.
+    ///
+    /// ```
+    /// use snakegait::env::Spaces;
+    /// let paper = Spaces::of_snake(4, 5);
+    /// assert_eq!((paper.states, paper.observation_len), (81, 24));
+    /// assert_eq!(Spaces::of_snake(2, 5).states, 9);
+    /// ```
+    #[must_use]
+    pub fn of_snake(modules: usize, actions: usize) -> Spaces {
+        Spaces {
+            actions,
+            modules,
+            states: crate::fuzzy::n_states(modules),
+            observation_len: OBSERVATION_PER_JOINT * 2 * modules,
+        }
+    }
+}
 
 /// Objectives of the vector reward: eq. (14)'s `f_p` (power) and `f_v` (velocity).
 pub const REWARD_DIM: usize = 2;
@@ -90,19 +125,21 @@ const MAX_START_LIFT_M: f64 = 1e-3;
 /// What a learner observes at the start of a slot.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Observation {
-    /// Fuzzy state of eq. (20), `0..81`.
+    /// Fuzzy state of eq. (20), `0..3^N` (81 for the paper's four modules).
     pub state: usize,
-    /// Scaled continuous joint state (docs/DESIGN.md, "Objectives and observations").
-    pub continuous: [f64; OBSERVATION_LEN],
+    /// Scaled continuous joint state, three numbers per joint (docs/DESIGN.md, "Objectives and
+    /// observations").
+    pub continuous: Vec<f64>,
 }
 
 impl Observation {
-    /// The episode's first observation: all modules Low (`s_0`), joints at rest.
+    /// The episode's first observation of a snake whose observation has `len` numbers: all
+    /// modules Low (`s_0`), joints at rest.
     #[must_use]
-    pub fn initial() -> Observation {
+    pub fn initial(len: usize) -> Observation {
         Observation {
             state: 0,
-            continuous: [0.0; OBSERVATION_LEN],
+            continuous: vec![0.0; len],
         }
     }
 }
@@ -216,7 +253,7 @@ pub struct SlotReport {
     /// Simulated time at the slot's end, seconds since the episode start.
     pub t_end_s: f64,
     /// Eq. (6) as a time average: mean of `|tau_i * dphi_i|` over the slot's physics steps, watts.
-    pub joint_power_w: [f64; N_JOINTS],
+    pub joint_power_w: Vec<f64>,
     /// Eq. (8): robot power, the sum of the joint powers, watts.
     pub power_w: f64,
     /// Velocity of the measuring point ([`EnvConfig::velocity_point`]) along the direction
@@ -235,7 +272,7 @@ pub struct SlotReport {
     /// Progress of the measuring point since the episode start along the direction, metres.
     pub progress_m: f64,
     /// Continuous state for the deep learners, scaled to about [-1, 1] (docs/DESIGN.md).
-    pub observation: [f64; OBSERVATION_LEN],
+    pub observation: Vec<f64>,
     /// Mean number of contacts per physics step over the slot.
     pub mean_contacts: f64,
     /// The measuring point has progressed the goal distance.
@@ -257,25 +294,47 @@ impl SlotReport {
     /// Eq. (7): power of module `j` (1-based), the sum of its male and female joints, watts.
     ///
     /// # Panics
-    /// If `module` is outside `1..=N_MODULES`.
+    /// If `module` is outside `1..=N` for the snake's `N` modules.
     #[must_use]
     pub fn module_power_w(&self, module: usize) -> f64 {
+        let modules = self.joint_power_w.len() / 2;
         assert!(
-            (1..=N_MODULES).contains(&module),
-            "module {module} out of 1..={N_MODULES}"
+            (1..=modules).contains(&module),
+            "module {module} out of 1..={modules}"
         );
         self.joint_power_w[2 * module - 2] + self.joint_power_w[2 * module - 1]
     }
 }
 
-/// Per-slot sums filled by the physics loop.
+/// Per-slot sums filled by the physics loop, one entry per joint (allocated once per
+/// environment, cleared each slot).
 #[derive(Debug, Clone, Default)]
 struct SlotAccumulator {
-    power: [f64; N_JOINTS],
-    torque: [f64; N_JOINTS],
-    angvel: [f64; N_JOINTS],
+    power: Vec<f64>,
+    torque: Vec<f64>,
+    angvel: Vec<f64>,
     contacts: usize,
     steps: usize,
+}
+
+impl SlotAccumulator {
+    fn new(joints: usize) -> SlotAccumulator {
+        SlotAccumulator {
+            power: vec![0.0; joints],
+            torque: vec![0.0; joints],
+            angvel: vec![0.0; joints],
+            contacts: 0,
+            steps: 0,
+        }
+    }
+
+    fn clear(&mut self) {
+        for sums in [&mut self.power, &mut self.torque, &mut self.angvel] {
+            sums.fill(0.0);
+        }
+        self.contacts = 0;
+        self.steps = 0;
+    }
 }
 
 /// The snake on a flat floor, driven one time slot at a time.
@@ -300,12 +359,14 @@ pub struct SnakeEnv {
     start: Points,
     prev: Points,
     accumulator: SlotAccumulator,
+    /// The current control step's joint targets (allocated once).
+    targets: Vec<f64>,
     /// Link centres in the x-z plane after every control step, when asked for (animations).
     pose_log: Option<Vec<Pose>>,
 }
 
 /// The links' centres of mass in the x-z side view, head first, metres.
-pub type Pose = [[f64; 2]; N_LINKS];
+pub type Pose = Vec<[f64; 2]>;
 
 /// The two measuring points, world metres.
 #[derive(Debug, Clone, Copy, Default)]
@@ -319,9 +380,11 @@ impl SnakeEnv {
     pub fn new(model: &Arc<Model>, config: EnvConfig) -> Result<SnakeEnv> {
         config.validate()?;
         let physics_steps_per_control = physics_steps_per_control(model, &config)?;
+        let layout = SnakeLayout::resolve(model)?;
+        let joints = layout.joints();
         let mut env = SnakeEnv {
             data: Data::new(model)?,
-            layout: SnakeLayout::resolve(model)?,
+            layout,
             config,
             physics_steps_per_control,
             clock: GaitClock::new(PhaseMode::default()),
@@ -329,7 +392,8 @@ impl SnakeEnv {
             start: Points::default(),
             prev: Points::default(),
             pose_log: None,
-            accumulator: SlotAccumulator::default(),
+            accumulator: SlotAccumulator::new(joints),
+            targets: vec![0.0; joints],
         };
         env.reset()?;
         Ok(env)
@@ -378,7 +442,7 @@ impl SnakeEnv {
         freq_deg: f64,
         mut watch: impl FnMut(&SnakeEnv),
     ) -> Result<SlotReport> {
-        self.accumulator = SlotAccumulator::default();
+        self.accumulator.clear();
         for _ in 0..self.config.control_steps_per_slot {
             self.apply_gait(freq_deg);
             self.integrate_control_step()?;
@@ -406,10 +470,12 @@ impl SnakeEnv {
     fn log_pose(&mut self) -> Result<()> {
         self.data.kinematics()?;
         let xipos = self.data.xipos();
-        let pose: Pose = std::array::from_fn(|k| {
-            let p = xipos[self.layout.link_bodies[k]];
-            [p[0], p[2]]
-        });
+        let pose: Pose = self
+            .layout
+            .link_bodies
+            .iter()
+            .map(|&body| [xipos[body][0], xipos[body][2]])
+            .collect();
         if let Some(log) = &mut self.pose_log {
             log.push(pose);
         }
@@ -418,11 +484,10 @@ impl SnakeEnv {
 
     /// Stage 1: eq. (5) targets of the current control step into `ctrl` (held for the whole step).
     fn apply_gait(&mut self, freq_deg: f64) {
-        let mut targets = [0.0; N_JOINTS];
         let wave = self.clock.tick(freq_deg);
-        self.config.gait.targets_rad(wave, &mut targets);
+        self.config.gait.targets_rad(wave, &mut self.targets);
         let ctrl = self.data.ctrl_mut();
-        for (joint, target) in targets.iter().enumerate() {
+        for (joint, target) in self.targets.iter().enumerate() {
             ctrl[self.layout.joint_actuator[joint]] = *target;
         }
     }
@@ -434,7 +499,7 @@ impl SnakeEnv {
             self.data.step()?;
             let force = self.data.actuator_force();
             let qvel = self.data.qvel();
-            for joint in 0..N_JOINTS {
+            for joint in 0..self.layout.joints() {
                 let tau = force[self.layout.joint_actuator[joint]];
                 let omega = qvel[self.layout.joint_dof[joint]];
                 acc.power[joint] += (tau * omega).abs();
@@ -489,7 +554,8 @@ impl SnakeEnv {
         let acc = &self.accumulator;
         let steps = acc.steps.max(1) as f64;
         let slot_s = steps * self.data.model().timestep();
-        let joint_power_w = acc.power.map(|sum| sum / steps);
+        let joint_power_w: Vec<f64> = acc.power.iter().map(|sum| sum / steps).collect();
+        let power_w = joint_power_w.iter().sum();
         let now = self.points();
         let (dx, dy) = (
             now.head[0] - self.prev.head[0],
@@ -515,12 +581,13 @@ impl SnakeEnv {
                 (along / slot_s, distance)
             }
         };
-        let mut observation = [0.0; OBSERVATION_LEN];
+        let joints = self.layout.joints();
+        let mut observation = vec![0.0; OBSERVATION_PER_JOINT * joints];
         let qpos = self.data.qpos();
-        for joint in 0..N_JOINTS {
+        for joint in 0..joints {
             observation[joint] = acc.torque[joint] / steps / self.torque_scale(joint);
-            observation[N_JOINTS + joint] = acc.angvel[joint] / steps / OBS_ANGVEL_SCALE;
-            observation[2 * N_JOINTS + joint] =
+            observation[joints + joint] = acc.angvel[joint] / steps / OBS_ANGVEL_SCALE;
+            observation[2 * joints + joint] =
                 qpos[self.layout.joint_qpos[joint]] / std::f64::consts::FRAC_PI_2;
         }
         let terminated = progress_m >= self.config.goal_distance_m;
@@ -528,7 +595,7 @@ impl SnakeEnv {
             slot: self.slot,
             t_end_s: time_s,
             joint_power_w,
-            power_w: joint_power_w.iter().sum(),
+            power_w,
             velocity_mps,
             head_velocity_mps,
             com_velocity_mps,

@@ -83,7 +83,7 @@ fn folder_environment(
     manifest: &Manifest,
     config: &ExperimentConfig,
 ) -> Result<EnvFactory> {
-    let (fingerprint, compiled) = super::pipeline::model_fingerprints(&config.model)?;
+    let (fingerprint, compiled, _) = super::pipeline::model_fingerprints(&config.model)?;
     if let Some(recorded) = manifest
         .info
         .model_compiled_fnv1a
@@ -153,6 +153,7 @@ fn replay_tables(
     let diagnostics_path = dir.join("diagnostics.parquet");
     let diagnostics = read_optional_diagnostics(&diagnostics_path, run)?;
     let actions = factory.task().actions_deg.len();
+    let states = factory.spaces().states;
     let mut tables: HashMap<(Method, usize, u32, u32), Vec<Option<usize>>> = HashMap::new();
     for d in diagnostics
         .iter()
@@ -160,7 +161,7 @@ fn replay_tables(
     {
         let state = d.index as usize;
         let action = d.action.map(|a| a as usize).filter(|&a| a < actions);
-        if state >= crate::fuzzy::N_STATES || action.is_none() {
+        if state >= states || action.is_none() {
             return Err(refuse(
                 diagnostics_path,
                 format!(
@@ -169,13 +170,13 @@ fn replay_tables(
                     d.seed,
                     d.index,
                     d.action,
-                    crate::fuzzy::N_STATES
+                    states
                 ),
             ));
         }
         tables
             .entry((d.method, d.scenario, d.seed, d.episode))
-            .or_insert_with(|| vec![None; crate::fuzzy::N_STATES])[state] = action;
+            .or_insert_with(|| vec![None; states])[state] = action;
     }
     let reference = super::optimum::reference_factory(factory, &config.optimum)?;
     let starts = config.report.oracle_starts;

@@ -4,7 +4,8 @@
 //! size it instead of growing until the machine gives up.
 
 use super::config::ExperimentConfig;
-use crate::env::OBSERVATION_LEN;
+use crate::agents::registry::Family;
+use crate::env::Spaces;
 use crate::error::{Error, Result};
 use crate::records::Method;
 
@@ -34,17 +35,20 @@ pub(crate) struct Estimate {
     pub memory_bytes: u64,
     /// Worker threads the memory estimate assumes.
     pub threads: usize,
-    /// The key that sizes the largest learner's buffers (`dqn.buffer_size`, `ppo.n_steps`, ...),
-    /// if a learner has any: a memory refusal names it.
+    /// The key that sizes the largest learner's buffers (`dqn.buffer_size`, `ppo.n_steps`, ...,
+    /// or `model` for the tabular learners' 3^N-state tables), if a learner has any: a memory
+    /// refusal names it.
     pub buffer_key: Option<&'static str>,
 }
 
 impl Estimate {
     /// The bound of `config` whose slots are `physics_steps_per_slot` physics steps each
-    /// ([`crate::env::LearningEnv::physics_steps_per_slot`]), run on `threads` workers.
+    /// ([`crate::env::LearningEnv::physics_steps_per_slot`]) in environments of `spaces`, run
+    /// on `threads` workers.
     pub(crate) fn of(
         config: &ExperimentConfig,
         physics_steps_per_slot: u64,
+        spaces: &Spaces,
         threads: usize,
     ) -> Estimate {
         let methods = config.methods();
@@ -67,7 +71,7 @@ impl Estimate {
         let diagnostic_rollouts = greedy + learners * phase_ends;
         let horizon = super::runner::diagnostic_horizon(max_discount(config)) as u64;
         let diagnostic_rows =
-            diagnostic_rollouts + learners * phase_ends * (horizon + crate::fuzzy::N_STATES as u64);
+            diagnostic_rollouts + learners * phase_ends * (horizon + spaces.states as u64);
         let actions = config.gait.actions_deg.len() as u64;
         let oracle = actions * u64::from(report.oracle_starts);
         let evaluated = training + greedy + front + oracle;
@@ -77,8 +81,8 @@ impl Estimate {
         let largest = methods
             .iter()
             .copied()
-            .max_by_key(|&method| learner_bytes(config, method));
-        let per_learner = largest.map_or(0, |method| learner_bytes(config, method));
+            .max_by_key(|&method| learner_bytes(config, spaces, method));
+        let per_learner = largest.map_or(0, |method| learner_bytes(config, spaces, method));
         let records = (training + greedy + front) * BYTES_PER_EPISODE_RECORD
             + diagnostic_rows * BYTES_PER_DIAGNOSTIC_ROW;
         Estimate {
@@ -86,7 +90,7 @@ impl Estimate {
             physics_steps: slots.saturating_mul(physics_steps_per_slot),
             memory_bytes: records + per_learner * threads.min(learners.max(1) as usize) as u64,
             threads,
-            buffer_key: largest.and_then(|m| m.learner().buffer.map(|buffer| buffer.key)),
+            buffer_key: largest.map(|m| m.learner().buffer.map_or("model", |buffer| buffer.key)),
         }
     }
 
@@ -160,11 +164,18 @@ fn max_discount(config: &ExperimentConfig) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Bytes one learner of `method` holds in its buffers (replay buffer or rollout), at most.
-fn learner_bytes(config: &ExperimentConfig, method: Method) -> u64 {
-    let transition = ((2 * OBSERVATION_LEN + 4) * std::mem::size_of::<f64>()) as u64;
+/// Bytes one learner of `method` holds in its buffers, at most: a replay buffer or rollout of
+/// transitions (two observations, their two heap headers and four numbers each), or a tabular
+/// learner's tables over the `3^N` fuzzy states (two tables of values and the visit counts).
+fn learner_bytes(config: &ExperimentConfig, spaces: &Spaces, method: Method) -> u64 {
+    let word = std::mem::size_of::<f64>();
+    let learner = method.learner();
+    if learner.family == Family::Tabular {
+        return ((2 * spaces.actions + 1) * spaces.states * word) as u64;
+    }
+    let transition = ((2 * spaces.observation_len + 2 * 3 + 4) * word) as u64;
     let hyperparameters = config.hyperparameters(&config.tabular);
-    let transitions = method.learner().buffer.map_or(0, |buffer| {
+    let transitions = learner.buffer.map_or(0, |buffer| {
         (buffer.transitions)(&hyperparameters, config.env.max_slots)
     });
     transitions as u64 * transition
@@ -205,7 +216,7 @@ mod tests {
 
     #[test]
     fn the_estimate_of_a_small_config_is_counted_by_hand() {
-        let estimate = Estimate::of(&small(), 10 * 25, 1);
+        let estimate = Estimate::of(&small(), 10 * 25, &Spaces::of_snake(4, 5), 1);
         // 2 learners x 100 episodes; greedy after episodes 50, 100 (and the last): 2 x 3; the
         // front at the one phase end: 2 x (2 weights + the pose episode); oracle 5 actions x 8;
         // a diagnostic rollout after each greedy evaluation and at the phase end: 2 x (3 + 1)
@@ -217,19 +228,24 @@ mod tests {
             (252 * 400 + 8 * 66 + 5 * 40) * 10 * 25
         );
         // 212 learner records x 1 kB, 8 estimate rows and 2 x (66 path + 81 state) rows x 200 B,
-        // one replay buffer of 100,000 x (2 x 24 + 4) f64 (3 x 8 joints observed)
+        // one replay buffer of 100,000 x (2 x 24 + 2 x 3 + 4) words (3 x 8 joints observed, two
+        // vector headers)
         let records = 212 * 1_000 + (8 + 2 * (66 + 81)) * 200;
-        assert_eq!(estimate.memory_bytes, records + 100_000 * 52 * 8);
+        assert_eq!(estimate.memory_bytes, records + 100_000 * 58 * 8);
         // a second worker holds the second learner's buffer
         assert_eq!(
-            Estimate::of(&small(), 10 * 25, 8).memory_bytes,
-            records + 2 * 100_000 * 52 * 8
+            Estimate::of(&small(), 10 * 25, &Spaces::of_snake(4, 5), 8).memory_bytes,
+            records + 2 * 100_000 * 58 * 8
         );
+        // a snake of 8 modules observes 48 numbers, and has 6561 fuzzy states (rows)
+        let eight = Estimate::of(&small(), 10 * 25, &Spaces::of_snake(8, 5), 1);
+        let records = 212 * 1_000 + (8 + 2 * (66 + 6561)) * 200;
+        assert_eq!(eight.memory_bytes, records + 100_000 * 106 * 8);
     }
 
     #[test]
     fn the_check_refuses_what_cannot_fit_and_names_the_keys() {
-        let estimate = Estimate::of(&small(), 10 * 25, 1);
+        let estimate = Estimate::of(&small(), 10 * 25, &Spaces::of_snake(4, 5), 1);
         assert!(estimate.check(Some(estimate.memory_bytes)).is_ok());
         let err = estimate
             .check(Some(estimate.memory_bytes - 1))
@@ -242,7 +258,7 @@ mod tests {
         // a PPO-only run's memory is sized by its rollout, not by a replay buffer it has none of
         let mut ppo = small();
         ppo.methods = vec!["PPO".into()];
-        let only_ppo = Estimate::of(&ppo, 10 * 25, 1);
+        let only_ppo = Estimate::of(&ppo, 10 * 25, &Spaces::of_snake(4, 5), 1);
         let err = only_ppo
             .check(Some(only_ppo.memory_bytes - 1))
             .unwrap_err()
@@ -251,15 +267,23 @@ mod tests {
         // VPG's rollout is one episode (n_steps = 0): up to env.max_slots transitions, not none
         let mut vpg = small();
         vpg.methods = vec!["VPG".into()];
-        let (with_vpg, records_only) = (Estimate::of(&vpg, 10 * 25, 1), {
+        let (with_vpg, records_only) = (Estimate::of(&vpg, 10 * 25, &Spaces::of_snake(4, 5), 1), {
             let mut tabular = small();
             tabular.methods = vec!["FI-SORL".into()];
-            Estimate::of(&tabular, 10 * 25, 1)
+            Estimate::of(&tabular, 10 * 25, &Spaces::of_snake(4, 5), 1)
         });
+        // (less FI-SORL's values and visits, 11 words per state)
         assert_eq!(
             with_vpg.memory_bytes - records_only.memory_bytes,
-            400 * 52 * 8
+            400 * 58 * 8 - 11 * 81 * 8
         );
+        // a tabular learner on 16 modules holds 3^16 x 11 words (3.8 GB): refused, naming the model
+        let mut tabular = small();
+        tabular.methods = vec!["FI-MORL".into()];
+        let big = Estimate::of(&tabular, 10 * 25, &Spaces::of_snake(16, 5), 1);
+        assert!(big.memory_bytes > 3u64.pow(16) * 11 * 8);
+        let err = big.check(Some(2_000_000_000)).unwrap_err().to_string();
+        assert!(err.contains("model") && err.contains("memory"), "{err}");
         let huge = Estimate {
             physics_steps: MAX_PHYSICS_STEPS + 1,
             ..estimate

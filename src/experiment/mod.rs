@@ -11,7 +11,7 @@ pub mod optimum;
 pub mod partial;
 pub mod runner;
 
-use crate::env::{EnvConfig, LearningEnv, LearningTask, Normalization};
+use crate::env::{EnvConfig, LearningEnv, LearningTask, Normalization, SnakeLayout, Spaces};
 use crate::error::Result;
 use crate::fuzzy::{ModuleFis, StateEncoder};
 use crate::mujoco::Model;
@@ -66,9 +66,11 @@ pub(crate) fn prepare_announcing<'a>(
     let physics_steps_per_slot = crate::env::physics_steps_per_control(&model, &env)
         .map_err(|err| err.in_config(config_path))?
         * env.control_steps_per_slot;
+    let modules = SnakeLayout::resolve(&model)?.modules();
     let estimate = estimate::Estimate::of(
         config,
         physics_steps_per_slot as u64,
+        &Spaces::of_snake(modules, config.gait.actions_deg.len()),
         rayon::current_num_threads(),
     );
     estimate
@@ -88,6 +90,7 @@ pub struct EnvFactory {
     model: Arc<Model>,
     env_config: EnvConfig,
     task: Arc<LearningTask>,
+    spaces: Spaces,
 }
 
 impl EnvFactory {
@@ -106,7 +109,9 @@ impl EnvFactory {
         normalization: Normalization,
     ) -> Result<EnvFactory> {
         let variable = config.fuzzy.variable(normalization.joint_p_max_w);
+        let modules = SnakeLayout::resolve(&model)?.modules();
         Ok(EnvFactory {
+            spaces: Spaces::of_snake(modules, config.gait.actions_deg.len()),
             env_config: config.env_config()?,
             task: Arc::new(LearningTask {
                 actions_deg: config.gait.actions_deg.clone(),
@@ -128,10 +133,19 @@ impl EnvFactory {
     ) -> Result<EnvFactory> {
         env_config.validate()?;
         crate::env::physics_steps_per_control(&model, &env_config)?;
+        let modules = SnakeLayout::resolve(&model)?.modules();
+        crate::ensure!(
+            modules == self.spaces.modules,
+            "model",
+            model.path().display(),
+            "has {modules} modules where the task's snake has {}",
+            self.spaces.modules
+        );
         Ok(EnvFactory {
             model,
             env_config,
             task: Arc::clone(&self.task),
+            spaces: self.spaces,
         })
     }
 
@@ -155,6 +169,13 @@ impl EnvFactory {
     #[must_use]
     pub fn env_config(&self) -> &EnvConfig {
         &self.env_config
+    }
+
+    /// The action, fuzzy-state and observation spaces of its environments (what learners are
+    /// built for).
+    #[must_use]
+    pub fn spaces(&self) -> Spaces {
+        self.spaces
     }
 
     /// What turns slots into a learning problem (actions, normalisation, fuzzy states).

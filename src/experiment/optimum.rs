@@ -401,7 +401,7 @@ pub(crate) fn ascend_table(
     for _ in 0..passes {
         let mut node = Node::root(factory, weight)?;
         let mut first_visits = Vec::new();
-        let mut seen = [false; crate::fuzzy::N_STATES];
+        let mut seen = vec![false; factory.spaces().states];
         while !node.scored.done && node.scored.actions.len() < max_slots {
             let state = node.observation.state;
             if !std::mem::replace(&mut seen[state], true) {
@@ -453,7 +453,7 @@ pub(crate) fn ascend_table(
 /// end are not visited.
 fn table_of_sequence(factory: &EnvFactory, weight: f64, actions: &[usize]) -> Result<Vec<usize>> {
     let last = *actions.last().expect("a sequence has an action");
-    let mut table = vec![None; crate::fuzzy::N_STATES];
+    let mut table = vec![None; factory.spaces().states];
     let mut node = Node::root(factory, weight)?;
     for &action in actions {
         if node.scored.done {
@@ -931,7 +931,7 @@ impl<'a> Search<'a> {
         let starts = (0..actions)
             .map(|a| {
                 (
-                    vec![a; crate::fuzzy::N_STATES],
+                    vec![a; shipped.spaces().states],
                     OptimumSource::ConstantTable,
                 )
             })
@@ -1191,11 +1191,11 @@ mod tests {
         let (_, factory) = factory(4);
         let actions = factory.task().actions_deg.len();
         for weight in [0.1, 0.5, 0.9] {
-            let start = vec![0; crate::fuzzy::N_STATES];
+            let start = vec![0; factory.spaces().states];
             let (table, found, _) = ascend_table(&factory, weight, start.clone(), 50, 10).unwrap();
             assert_eq!(play_table(&factory, weight, &table, 10), found);
             assert!(found.return_u() >= play_table(&factory, weight, &start, 10).return_u());
-            for state in 0..crate::fuzzy::N_STATES {
+            for state in 0..factory.spaces().states {
                 for action in 0..actions {
                     let mut changed = table.clone();
                     changed[state] = action;
@@ -1217,7 +1217,7 @@ mod tests {
         );
         // a sequence longer than its episode (found at another step) still gives a table
         let long = table_of_sequence(&factory, 0.5, &[1; 12]).unwrap();
-        assert_eq!(long, vec![1; crate::fuzzy::N_STATES]);
+        assert_eq!(long, vec![1; factory.spaces().states]);
         // one start at the shipped step is the episode itself
         let reference = reference_factory(&factory, &config.optimum).unwrap();
         let (replays, steps) =
@@ -1227,7 +1227,7 @@ mod tests {
         // the best table tops every constant action (each is a table)
         let search = Search::new(&factory, &config.optimum, 3).unwrap();
         let best = search.table_at(0.5, &[2, 0, 4]).unwrap();
-        assert_eq!(best.table_deg.len(), crate::fuzzy::N_STATES);
+        assert_eq!(best.table_deg.len(), factory.spaces().states);
         assert!(best.return_u >= best.best_constant_u);
     }
 

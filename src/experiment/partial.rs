@@ -35,6 +35,13 @@ pub struct RunIdentity {
     /// alone).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub model_compiled_fnv1a: Option<String>,
+    /// Modules of the model's snake (sizes the fuzzy states and observations); recorded only
+    /// when not the paper's four, so four-module identities keep their bytes.
+    #[serde(
+        default = "crate::records::paper_modules",
+        skip_serializing_if = "crate::records::is_paper_modules"
+    )]
+    pub modules: usize,
 }
 
 /// What `--resume` may change about a run without touching a finished task (README, "Long
@@ -820,6 +827,7 @@ pub(crate) fn identity_of_results(
         shard: None,
         model_fnv1a: manifest.info.model_fnv1a.clone().unwrap_or_default(),
         model_compiled_fnv1a: manifest.info.model_compiled_fnv1a.clone(),
+        modules: manifest.records.setup.modules,
     })
 }
 

@@ -131,23 +131,25 @@ fn identity(
     config: &ExperimentConfig,
     shard: Option<(usize, usize)>,
 ) -> Result<partial::RunIdentity> {
-    let (file, compiled) = model_fingerprints(&config.model)?;
+    let (file, compiled, modules) = model_fingerprints(&config.model)?;
     Ok(partial::RunIdentity {
         config: config.clone(),
         shard: shard.map(|(index, count)| partial::Shard { index, count }),
         model_fnv1a: file,
         model_compiled_fnv1a: Some(compiled),
+        modules,
     })
 }
 
 /// FNV-1a (hex) of model file `path`'s bytes and of the binary model MuJoCo compiles from it
-/// (with every file it includes).
-pub(crate) fn model_fingerprints(path: &Path) -> Result<(String, String)> {
+/// (with every file it includes), and the modules of its snake.
+pub(crate) fn model_fingerprints(path: &Path) -> Result<(String, String, usize)> {
     // compiled first: it refuses a file, or an include, that is not a regular file
     let model = crate::mujoco::Model::from_xml(path)?;
+    let modules = crate::env::SnakeLayout::resolve(&model)?.modules();
     let bytes = std::fs::read(path).map_err(|err| Error::io(path, err))?;
     let hex = |bytes: &[u8]| format!("{:016x}", crate::math::fnv1a(bytes));
-    Ok((hex(&bytes), hex(&model.binary()?)))
+    Ok((hex(&bytes), hex(&model.binary()?), modules))
 }
 
 /// How a file or folder is named in a results folder's provenance (`config_file`,
@@ -376,7 +378,10 @@ fn plan_tasks(
     partial: &Partial,
     experiment: &runner::Experiment<'_>,
 ) -> Result<Plan> {
-    let run = config.describe(experiment.normalization().joint_p_max_w)?;
+    let run = config.describe(
+        experiment.normalization().joint_p_max_w,
+        experiment.spaces().modules,
+    )?;
     let all = runner::tasks(config);
     let mine = match options.shard {
         Some((index, count)) => partial::shard_of(&all, index, count),
@@ -528,7 +533,7 @@ fn write_results(
         partial.write("info.json", format!("{}\n", to_json(&info)?).as_bytes())?;
         None
     } else {
-        let manifest = manifest(config, info, threads, wall_s)?;
+        let manifest = manifest(config, info, identity.modules, threads, wall_s)?;
         Some(finish(&out_dir, partial, &records, &manifest)?)
     };
     Ok(RunSummary {
@@ -652,7 +657,10 @@ pub fn merge(
     let first = MergeInput::open(first_dir)?;
     let merged = mode.merged(&first)?;
     let config = &merged.identity.config;
-    let run = config.describe(first.info.calibration.normalization.joint_p_max_w)?;
+    let run = config.describe(
+        first.info.calibration.normalization.joint_p_max_w,
+        merged.identity.modules,
+    )?;
     run.validate().map_err(|err| Error::Results {
         path: mode.config_path(&first),
         message: err.to_string(),
@@ -750,7 +758,7 @@ pub fn merge(
     info.model_compiled_fnv1a = merged.identity.model_compiled_fnv1a.clone();
     info.merged_from = Some(inputs.iter().map(|p| recorded_path(p)).collect());
     let wall_s = started.elapsed().as_secs_f64();
-    let manifest = manifest(config, info, 0, wall_s)?;
+    let manifest = manifest(config, info, merged.identity.modules, 0, wall_s)?;
     let table4 = finish(out_dir, partial, &records, &manifest)?;
     Ok(MergeSummary {
         out_dir: out_dir.to_path_buf(),
@@ -943,11 +951,12 @@ fn calibration_info(summaries: &[ActionSummary], normalization: &Normalization) 
 fn manifest(
     config: &ExperimentConfig,
     info: RunInfo,
+    modules: usize,
     threads: usize,
     wall_s: f64,
 ) -> Result<Manifest> {
     Ok(Manifest {
-        records: config.describe(info.calibration.normalization.joint_p_max_w)?,
+        records: config.describe(info.calibration.normalization.joint_p_max_w, modules)?,
         report_settings: config.report.settings(),
         info,
         config: serde_json::to_value(config)?,

@@ -1,11 +1,11 @@
 //! Mamdani fuzzy inference of Section IV: per module, two joint powers -> one linguistic label
-//! (Table 3, eqs. 17-19); four module labels -> one of 81 states (eq. 20).
+//! (Table 3, eqs. 17-19); `N` module labels -> one of `3^N` states (eq. 20; 81 for the paper's
+//! four modules).
 //!
 //! Membership functions and rules are data, so a config can change the breakpoints and the tests
 //! can fire each rule on purpose.
 
 use crate::error::Result;
-use crate::robot::{N_JOINTS, N_MODULES};
 use serde::{Deserialize, Serialize};
 
 /// Linguistic terms of every fuzzy variable (sets A, B and C of Section IV).
@@ -28,8 +28,28 @@ impl Label {
     }
 }
 
-/// Number of states of eq. (20): `3^N` for `N` = 4 modules.
-pub const N_STATES: usize = 81;
+/// Most modules a fuzzy state encodes: `3^20` (3.5e9) states still fit a `u32`-sized table index
+/// and are far past any table's memory (models/README.md, "The model family": one 5-action
+/// table of f64 is `3^N x 40` bytes, 1.7 GB at 16 modules).
+pub const MAX_MODULES: usize = 20;
+
+/// Number of states of eq. (20): `3^N` for `N` modules.
+///
+/// ```
+/// assert_eq!(snakegait::fuzzy::n_states(4), 81);
+/// assert_eq!(snakegait::fuzzy::n_states(2), 9);
+/// ```
+///
+/// # Panics
+/// If `modules` exceeds [`MAX_MODULES`].
+#[must_use]
+pub fn n_states(modules: usize) -> usize {
+    assert!(
+        modules <= MAX_MODULES,
+        "{modules} modules: at most {MAX_MODULES}"
+    );
+    3usize.pow(modules as u32)
+}
 
 /// A membership function with breakpoints in watts.
 ///
@@ -249,19 +269,21 @@ impl StateEncoder {
         StateEncoder { fis }
     }
 
-    /// Module labels for joint powers `P_1..P_8` (module `j` has joints `2j-1`, `2j`).
+    /// Module labels for joint powers `P_1..P_2N` (module `j` has joints `2j-1`, `2j`).
     #[must_use]
-    pub fn labels(&self, joint_power_w: &[f64; N_JOINTS]) -> [Label; N_MODULES] {
-        std::array::from_fn(|j| {
-            self.fis
-                .infer(joint_power_w[2 * j], joint_power_w[2 * j + 1])
-        })
+    pub fn labels(&self, joint_power_w: &[f64]) -> Vec<Label> {
+        joint_power_w
+            .chunks_exact(2)
+            .map(|module| self.fis.infer(module[0], module[1]))
+            .collect()
     }
 
     /// The state index of eq. (20).
     #[must_use]
-    pub fn state(&self, joint_power_w: &[f64; N_JOINTS]) -> usize {
-        encode_state(&self.labels(joint_power_w))
+    pub fn state(&self, joint_power_w: &[f64]) -> usize {
+        joint_power_w.chunks_exact(2).fold(0, |state, module| {
+            state * 3 + self.fis.infer(module[0], module[1]) as usize
+        })
     }
 }
 
@@ -271,23 +293,25 @@ impl StateEncoder {
 /// use snakegait::fuzzy::{decode_state, encode_state, Label::*};
 /// assert_eq!(encode_state(&[Low, Low, Low, Low]), 0);
 /// assert_eq!(encode_state(&[High, High, High, High]), 80);
-/// assert_eq!(decode_state(encode_state(&[Low, High, Medium, Low])), [Low, High, Medium, Low]);
+/// assert_eq!(decode_state(encode_state(&[Low, High, Medium, Low]), 4), [Low, High, Medium, Low]);
+/// assert_eq!(decode_state(5, 2), [Medium, High]);
 /// ```
 #[must_use]
-pub fn encode_state(labels: &[Label; N_MODULES]) -> usize {
+pub fn encode_state(labels: &[Label]) -> usize {
     labels
         .iter()
         .fold(0, |state, label| state * 3 + *label as usize)
 }
 
-/// Inverse of [`encode_state`].
+/// Inverse of [`encode_state`] for a snake of `modules` modules.
 ///
 /// # Panics
-/// If `state` is not below [`N_STATES`].
+/// If `state` is not below [`n_states`]`(modules)`.
 #[must_use]
-pub fn decode_state(state: usize) -> [Label; N_MODULES] {
-    assert!(state < N_STATES, "state {state} out of 0..{N_STATES}");
-    let mut labels = [Label::Low; N_MODULES];
+pub fn decode_state(state: usize, modules: usize) -> Vec<Label> {
+    let states = n_states(modules);
+    assert!(state < states, "state {state} out of 0..{states}");
+    let mut labels = vec![Label::Low; modules];
     let mut rest = state;
     for label in labels.iter_mut().rev() {
         *label = Label::from_index(rest % 3);
@@ -351,17 +375,26 @@ mod tests {
     }
 
     #[test]
-    fn state_index_round_trips_over_all_81_states() {
-        for state in 0..N_STATES {
-            assert_eq!(encode_state(&decode_state(state)), state);
+    fn state_index_round_trips_over_all_3_to_the_n_states() {
+        for modules in [1, 2, 4, 6] {
+            for state in 0..n_states(modules) {
+                assert_eq!(encode_state(&decode_state(state, modules)), state);
+            }
         }
         let encoder = StateEncoder::new(fis());
-        assert_eq!(encoder.state(&[0.0; N_JOINTS]), 0);
+        assert_eq!(encoder.state(&[0.0; 8]), 0);
         let powers = [0.05, 0.05, 0.95, 0.95, 0.45, 0.05, 0.95, 0.45];
         assert_eq!(
             encoder.labels(&powers),
             [Label::Low, Label::High, Label::Medium, Label::High]
         );
+        assert_eq!(
+            encoder.state(&powers),
+            encode_state(&encoder.labels(&powers))
+        );
+        // two modules: 9 states, the same labels per module (Low, High: 0 x 3 + 2)
+        assert_eq!(encoder.state(&powers[..4]), 2);
+        assert_eq!(encoder.state(&[0.95; 4]), n_states(2) - 1);
     }
 
     #[test]

@@ -174,6 +174,18 @@ impl Env {
         self.env().actions()
     }
 
+    /// Length of the observation: three numbers per joint of the model's snake.
+    #[getter]
+    fn observation_len(&mut self) -> usize {
+        self.env().spaces().observation_len
+    }
+
+    /// Fuzzy states of eq. (20): 3^N for the model's N modules.
+    #[getter]
+    fn fuzzy_states(&mut self) -> usize {
+        self.env().spaces().states
+    }
+
     /// Physics steps per slot.
     #[getter]
     fn physics_steps_per_slot(&mut self) -> usize {
@@ -295,6 +307,13 @@ impl VectorEnv {
     fn actions(&mut self) -> usize {
         let envs = self.envs.get_mut().unwrap_or_else(|p| p.into_inner());
         envs.first().map_or(0, LearningEnv::actions)
+    }
+
+    /// Length of each environment's observation (three numbers per joint).
+    #[getter]
+    fn observation_len(&mut self) -> usize {
+        let envs = self.envs.get_mut().unwrap_or_else(|p| p.into_inner());
+        envs.first().map_or(0, |env| env.spaces().observation_len)
     }
 
     /// Resets every environment, environment `i` to start `starts[i]`.
@@ -428,8 +447,6 @@ mod extension {
     fn init(module: &Bound<'_, PyModule>) -> PyResult<()> {
         // The largest start index `reset` takes (a lift of 1 mm).
         module.add("MAX_START", super::MAX_START)?;
-        // The observation's length: the Python spaces ask, rather than repeat it.
-        module.add("OBSERVATION_LEN", crate::env::OBSERVATION_LEN)?;
         // Objectives of the vector reward (f_p, f_v; eq. 14).
         module.add("REWARD_DIM", crate::env::REWARD_DIM)
     }

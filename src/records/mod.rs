@@ -183,6 +183,23 @@ pub struct Setup {
     pub fuzzy: crate::fuzzy::FuzzyConfig,
     /// The calibrated power scale of the memberships, watts.
     pub joint_p_max_w: f64,
+    /// Modules of the snake (Fig. 2 draws its joints); written only when not the paper's four,
+    /// so the manifests of four-module runs keep their bytes.
+    #[serde(default = "paper_modules", skip_serializing_if = "is_paper_modules")]
+    pub modules: usize,
+}
+
+/// The paper's module count, the default of records that do not say.
+#[must_use]
+pub fn paper_modules() -> usize {
+    crate::robot::PAPER_MODULES
+}
+
+/// Whether `modules` is the paper's (then it is not written).
+#[allow(clippy::trivially_copy_pass_by_ref)] // serde's skip_serializing_if passes a reference
+#[must_use]
+pub fn is_paper_modules(modules: &usize) -> bool {
+    *modules == crate::robot::PAPER_MODULES
 }
 
 /// Most seeds a run may have (README, "Upper bounds").

@@ -10,7 +10,6 @@ use crate::error::{Error, Result};
 use crate::records::{
     oracle_at, DiagnosticKind, EpisodeRecord, FrontRecord, Method, RunDescription, RunRecords,
 };
-use crate::robot::N_JOINTS;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::fmt::Display;
@@ -440,8 +439,8 @@ impl Figure for JointAngles<'_> {
             .label_style((FONT, 13))
             .draw()
             .map_err(err)?;
-        for joint in 1..=N_JOINTS {
-            let c = SERIES_COLOURS[joint - 1];
+        for joint in 1..=2 * setup.modules {
+            let c = SERIES_COLOURS[(joint - 1) % SERIES_COLOURS.len()];
             let kind = if joint % 2 == 1 { "male" } else { "female" };
             labelled_line(
                 &mut chart,

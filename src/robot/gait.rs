@@ -372,7 +372,7 @@ mod tests {
     #[test]
     fn targets_are_eq5_in_radians() {
         let gait = GaitPreset::Paper.gait();
-        let mut targets = [0.0; crate::robot::N_JOINTS];
+        let mut targets = [0.0; 2 * crate::robot::PAPER_MODULES];
         Gait::from(gait).targets_rad(5.0 * 18.0, &mut targets);
         for (index, target) in targets.iter().enumerate() {
             assert_eq!(

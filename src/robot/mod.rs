@@ -6,12 +6,10 @@ pub mod gait;
 pub mod kinematics;
 pub mod model;
 
-/// Number of modules in the snake.
-pub const N_MODULES: usize = 4;
-/// Number of actuated joints: two per module, odd = male, even = female.
-pub const N_JOINTS: usize = 2 * N_MODULES;
-/// Number of rigid links: one more than the joints.
-pub const N_LINKS: usize = N_JOINTS + 1;
+/// Modules of the paper's snake (`models/snake8.xml`): 8 joints, 9 links, 81 fuzzy states. Any
+/// other size is a generated model (`snakegait model --modules`); the environment reads the size
+/// from the model it is given.
+pub const PAPER_MODULES: usize = 4;
 
 pub use compound::{CompoundSerpenoid, GaitFamily, Wave};
 pub use gait::{Gait, GaitPreset, Serpenoid};

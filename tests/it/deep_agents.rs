@@ -6,10 +6,15 @@ use rand_chacha::ChaCha8Rng;
 use snakegait::agents::deep::{Dqn, DqnConfig, OnPolicy, OnPolicyConfig};
 use snakegait::agents::episode::{play_episode, Environment, Feedback, Policy};
 use snakegait::agents::{Agent, Observation};
-use snakegait::env::OBSERVATION_LEN;
+use snakegait::env::Spaces;
+
+/// The paper's snake's spaces (a 24-number observation) with `actions` actions.
+fn spaces(actions: usize) -> Spaces {
+    Spaces::of_snake(4, actions)
+}
 
 fn one_hot(index: usize) -> Observation {
-    let mut continuous = [0.0; OBSERVATION_LEN];
+    let mut continuous = vec![0.0; spaces(1).observation_len];
     continuous[index] = 1.0;
     Observation {
         state: index,
@@ -130,9 +135,11 @@ fn constructors_refuse_settings_that_would_fail_inside_learning() {
         train_freq: 0,
         ..DqnConfig::default()
     };
-    let err = Dqn::new(zero_freq, 5, &mut rng).unwrap_err().to_string();
+    let err = Dqn::new(zero_freq, &spaces(5), &mut rng)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("dqn.train_freq: 0"), "{err}");
-    let err = Dqn::new(DqnConfig::default(), 0, &mut rng)
+    let err = Dqn::new(DqnConfig::default(), &spaces(0), &mut rng)
         .unwrap_err()
         .to_string();
     assert!(err.contains("0 actions"), "{err}");
@@ -140,11 +147,11 @@ fn constructors_refuse_settings_that_would_fail_inside_learning() {
         n_epochs: 0,
         ..OnPolicyConfig::ppo()
     };
-    let err = OnPolicy::new(no_epochs, 5, &mut rng)
+    let err = OnPolicy::new(no_epochs, &spaces(5), &mut rng)
         .unwrap_err()
         .to_string();
     assert!(err.contains("on_policy.n_epochs: 0"), "{err}");
-    assert!(Dqn::new(DqnConfig::default(), 5, &mut rng).is_ok());
+    assert!(Dqn::new(DqnConfig::default(), &spaces(5), &mut rng).is_ok());
 }
 
 fn agents(actions: usize, rng: &mut ChaCha8Rng) -> Vec<(&'static str, Box<dyn Agent>)> {
@@ -158,7 +165,7 @@ fn agents(actions: usize, rng: &mut ChaCha8Rng) -> Vec<(&'static str, Box<dyn Ag
                         exploration_slots: 2000,
                         ..DqnConfig::default()
                     },
-                    actions,
+                    &spaces(actions),
                     rng,
                 )
                 .expect("a valid config"),
@@ -173,7 +180,7 @@ fn agents(actions: usize, rng: &mut ChaCha8Rng) -> Vec<(&'static str, Box<dyn Ag
                         value_learning_rate: 1e-3,
                         ..OnPolicyConfig::ppo()
                     },
-                    actions,
+                    &spaces(actions),
                     rng,
                 )
                 .expect("a valid config"),
@@ -181,7 +188,9 @@ fn agents(actions: usize, rng: &mut ChaCha8Rng) -> Vec<(&'static str, Box<dyn Ag
         ),
         (
             "AC",
-            Box::new(OnPolicy::new(OnPolicyConfig::ac(), actions, rng).expect("a valid config")),
+            Box::new(
+                OnPolicy::new(OnPolicyConfig::ac(), &spaces(actions), rng).expect("a valid config"),
+            ),
         ),
         (
             "VPG",
@@ -191,7 +200,7 @@ fn agents(actions: usize, rng: &mut ChaCha8Rng) -> Vec<(&'static str, Box<dyn Ag
                         learning_rate: 1e-3,
                         ..OnPolicyConfig::vpg()
                     },
-                    actions,
+                    &spaces(actions),
                     rng,
                 )
                 .expect("a valid config"),

@@ -1,7 +1,7 @@
 //! The experiment runner end to end through the binary: determinism across thread counts, forked
 //! scenarios, the results folder's schema, and bad configs.
 
-use crate::common::{assert_one_line_error, read_parquet, scratch, snakegait};
+use crate::common::{assert_one_line_error, assert_success, read_parquet, scratch, snakegait};
 use polars::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -847,4 +847,61 @@ fn snakegait_columns_lists_the_columns_every_record_file_has() {
         assert_eq!(listed, written, "{stem}.parquet");
     }
     assert_one_line_error(&snakegait(&["columns", "table5"]), &["table5", "episodes"]);
+}
+
+/// A run on a generated snake of two modules (models/README.md, "Any number of modules"): the
+/// learners are built for its 9 fuzzy states and 12-number observation, the manifest records
+/// its size, the diagnostics list its 9 states and Fig. 2 draws its four joints.
+#[test]
+fn a_run_on_a_two_module_snake_learns_over_its_nine_fuzzy_states() {
+    let dir = scratch("two_modules");
+    let model = dir.join("snake4.xml");
+    assert_success(&snakegait(&[
+        "model",
+        "--modules",
+        "2",
+        "--out",
+        model.to_str().unwrap(),
+    ]));
+    let out = dir.join("run");
+    let model_set = format!("model={:?}", model.to_str().unwrap());
+    run_smoke_from(
+        "experiments/smoke.toml",
+        &out,
+        &[
+            "--set",
+            &model_set,
+            "--set",
+            r#"methods=["FI-MORL","DQN"]"#,
+            "--set",
+            "seeds=1",
+            "--set",
+            "episodes=6",
+            "--set",
+            r#"scenarios=[{ name = "a", schedule = [{ episode = 0, w = 0.5 }, { episode = 3, w = 0.9 }] }]"#,
+            "--set",
+            "report.greedy_every=3",
+            "--set",
+            "report.steady_window=2",
+            "--set",
+            "report.curve_block=2",
+        ],
+    );
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["records"]["setup"]["modules"], 2);
+    let diagnostics = read_parquet(&out.join("diagnostics.parquet"));
+    let kinds = diagnostics.column("kind").unwrap().str().unwrap();
+    let index = diagnostics.column("index").unwrap().i64().unwrap();
+    let states: Vec<i64> = kinds
+        .iter()
+        .zip(index.iter())
+        .filter(|(kind, _)| *kind == Some("state"))
+        .map(|(_, i)| i.unwrap())
+        .collect();
+    // FI-MORL's table at each of the two phase ends: every one of the 3^2 states
+    assert_eq!(states.len(), 2 * 9);
+    assert!(states.iter().all(|&s| (0..9).contains(&s)));
+    let fig2 = std::fs::read_to_string(out.join("figures/fig2_joint_angles.svg")).unwrap();
+    assert!(fig2.contains("joint 4") && !fig2.contains("joint 5"));
 }

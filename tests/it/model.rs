@@ -3,7 +3,7 @@
 //! planes the body bends.
 
 use crate::common::{assert_one_line_error, scratch, snakegait};
-use snakegait::env::{Direction, EnvConfig, SnakeEnv};
+use snakegait::env::{Direction, EnvConfig, Observation, SnakeEnv};
 use snakegait::experiment::gaits::measure;
 use snakegait::mujoco::{Data, Model};
 use snakegait::records::gaits::Motion;
@@ -351,4 +351,107 @@ fn along_the_direction_of_travel_a_sideways_gait_reaches_its_goal() {
         "{}",
         last.progress_m
     );
+}
+
+#[test]
+fn snakes_of_two_and_eight_modules_crawl_with_3_to_the_n_fuzzy_states_and_every_learner_learns() {
+    use rand::SeedableRng;
+    use snakegait::agents::deep::{DqnConfig, OnPolicyConfig, Rollout};
+    use snakegait::agents::episode::{play_episode, Policy};
+    use snakegait::agents::mo_dqn::MoDqnConfig;
+    use snakegait::agents::registry::{Hyperparameters, LEARNERS};
+    use snakegait::agents::tabular::TabularConfig;
+    use snakegait::env::{LearningEnv, LearningTask, Normalization};
+    use snakegait::fuzzy::{FuzzyConfig, ModuleFis, StateEncoder};
+    // small buffers and rollouts, so every deep learner takes gradient steps within 12 slots
+    let dqn = DqnConfig {
+        learning_starts: 4,
+        batch_size: 4,
+        ..DqnConfig::default()
+    };
+    let ppo = OnPolicyConfig {
+        n_steps: Rollout::Slots(6),
+        ..OnPolicyConfig::ppo()
+    };
+    let (tabular, mo_dqn) = (TabularConfig::default(), MoDqnConfig::default());
+    let (ac, vpg) = (OnPolicyConfig::ac(), OnPolicyConfig::vpg());
+    let hyperparameters = Hyperparameters {
+        tabular: &tabular,
+        dqn: &dqn,
+        mo_dqn: &mo_dqn,
+        ppo: &ppo,
+        ac: &ac,
+        vpg: &vpg,
+    };
+    for modules in [2, 8] {
+        let model = compiled(
+            &SnakeParameters {
+                modules,
+                ..SnakeParameters::default()
+            },
+            &format!("modules_{modules}"),
+        );
+        let task = LearningTask {
+            actions_deg: vec![10.0, 22.0, 31.0],
+            normalization: Normalization {
+                p_min_w: 0.0,
+                p_max_w: 0.5 * modules as f64,
+                v_min_mps: 0.0,
+                v_max_mps: 0.1,
+                joint_p_max_w: 0.25,
+            },
+            velocity: Default::default(),
+            terminal_at_goal: false,
+            encoder: StateEncoder::new(ModuleFis::table3(FuzzyConfig::default().variable(0.25))),
+        };
+        let config = EnvConfig {
+            max_slots: 12,
+            ..EnvConfig::default()
+        };
+        let mut env = LearningEnv::new(&model, config, task.into(), 0.5).unwrap();
+        let spaces = env.spaces();
+        assert_eq!(spaces.modules, modules);
+        assert_eq!(
+            spaces.states,
+            3usize.pow(modules as u32),
+            "eq. (20): 3^N states"
+        );
+        assert_eq!(spaces.observation_len, 3 * 2 * modules);
+        // the paper's gait (eq. 5, the default) at F = 22 moves the snake forward
+        env.reset(0).unwrap();
+        let mut last = None;
+        for _ in 0..12 {
+            let step = env.step(1).unwrap();
+            assert_eq!(step.slot.joint_power_w.len(), 2 * modules);
+            assert_eq!(step.observation.continuous.len(), spaces.observation_len);
+            assert!(step.observation.state < spaces.states);
+            last = Some(step);
+        }
+        let progress = last.unwrap().slot.progress_m;
+        assert!(progress > 0.01, "{modules} modules: {progress} m in 6 s");
+        // every learner of the registry is built for these spaces and learns from its episodes
+        for learner in &LEARNERS {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+            let mut agent = (learner.build)(&hyperparameters, &spaces, &mut rng).unwrap();
+            for seed in 0..2 {
+                let mut policy = Policy::Learning(agent.as_mut(), &mut rng);
+                play_episode(
+                    &mut env,
+                    &mut policy,
+                    seed,
+                    None,
+                    |action, observation, _| {
+                        assert!(action < spaces.actions);
+                        assert_eq!(observation.continuous.len(), spaces.observation_len);
+                    },
+                )
+                .unwrap();
+            }
+            let greedy = agent.greedy_action(&Observation::initial(spaces.observation_len), 0.5);
+            assert!(greedy < spaces.actions, "{}", learner.name);
+            if learner.family == snakegait::agents::registry::Family::Tabular {
+                assert_eq!(agent.state_beliefs(0.5).len(), spaces.states);
+            }
+        }
+    }
 }

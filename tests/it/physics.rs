@@ -4,7 +4,7 @@ use rand::{Rng, SeedableRng};
 use snakegait::env::{EnvConfig, SlotReport, SnakeEnv, VelocityPoint};
 use snakegait::mujoco::Model;
 use snakegait::robot::gait::PhaseMode;
-use snakegait::robot::{kinematics, N_JOINTS, PAPER_ACTIONS_DEG};
+use snakegait::robot::{kinematics, PAPER_ACTIONS_DEG};
 use std::sync::Arc;
 
 fn model() -> Arc<Model> {
@@ -130,7 +130,7 @@ fn eq1_joint_angles_and_eq3_chain_match_mujoco() {
             .map(|&b| kinematics::link_angle(&data.xmat()[b]))
             .collect();
         let phi = kinematics::joint_angles(&thetas);
-        assert_eq!(phi.len(), N_JOINTS);
+        assert_eq!(phi.len(), layout.joints());
         for (joint, (angle, &adr)) in phi.iter().zip(&layout.joint_qpos).enumerate() {
             let q = data.qpos()[adr];
             assert!(
@@ -151,7 +151,13 @@ fn eq1_joint_angles_and_eq3_chain_match_mujoco() {
             let com = data.xipos()[body];
             assert!((centre.x - com[0]).abs() < 1e-9 && (centre.y - com[2]).abs() < 1e-9);
         }
-        let com = kinematics::centre_of_mass_xy(&layout.link_bodies.map(|b| data.xipos()[b]));
+        let com = kinematics::centre_of_mass_xy(
+            &layout
+                .link_bodies
+                .iter()
+                .map(|&b| data.xipos()[b])
+                .collect::<Vec<_>>(),
+        );
         assert!(com.x < head[0], "eq. (4) centre lies behind the head");
     }
 }
@@ -175,7 +181,7 @@ fn check_targets(phase: PhaseMode, expected: impl Fn(u64, f64, f64) -> f64) {
         assert_eq!(env.control_step(), t);
         env.step_control(freq).unwrap();
         let at = expected(t, freq, wave);
-        for joint in 0..N_JOINTS {
+        for joint in 0..env.layout().joints() {
             let ctrl = env.data().ctrl()[env.layout().joint_actuator[joint]];
             assert_eq!(
                 ctrl,
@@ -202,7 +208,7 @@ fn continuous_phase_is_eq5_for_a_constant_action_and_never_jumps() {
     let gait = env.config().gait;
     for t in 0..25u64 {
         env.step_control(18.0).unwrap();
-        for joint in 0..N_JOINTS {
+        for joint in 0..env.layout().joints() {
             let ctrl = env.data().ctrl()[env.layout().joint_actuator[joint]];
             assert_eq!(
                 ctrl,
@@ -244,7 +250,7 @@ fn identical_inputs_give_identical_rollouts_across_threads() {
     let model = model();
     let csv = |freq: f64| {
         let (_, reports) = constant_rollout(&model, freq, 20);
-        snakegait::env::rollout::to_csv(&reports)
+        snakegait::env::rollout::to_csv(8, &reports)
     };
     let sequential = [csv(12.0), csv(31.0)];
     assert_eq!(sequential[0], csv(12.0));

@@ -454,7 +454,8 @@ impl ExperimentConfig {
     #[cfg(feature = "report")]
     /// What the run's records are about, for the report (manifest key `records`), with the
     /// calibrated membership scale `joint_p_max_w`.
-    pub(crate) fn describe(&self, joint_p_max_w: f64) -> Result<RunDescription> {
+    /// `modules` is the model's snake's.
+    pub(crate) fn describe(&self, joint_p_max_w: f64, modules: usize) -> Result<RunDescription> {
         Ok(RunDescription {
             name: self.name.clone(),
             methods: self.methods(),
@@ -476,6 +477,7 @@ impl ExperimentConfig {
                 control_dt_s: self.env.control_dt_s,
                 fuzzy: self.fuzzy.clone(),
                 joint_p_max_w,
+                modules,
             },
         })
     }

@@ -157,8 +157,14 @@ impl<'a> Experiment<'a> {
         tabular: &TabularConfig,
         rng: &mut ChaCha8Rng,
     ) -> Result<Box<dyn Agent>> {
-        let actions = self.config.gait.actions_deg.len();
-        (method.learner().build)(&self.config.hyperparameters(tabular), actions, rng)
+        let spaces = self.factory.spaces();
+        (method.learner().build)(&self.config.hyperparameters(tabular), &spaces, rng)
+    }
+
+    #[cfg(feature = "report")]
+    /// The spaces its learners are built for.
+    pub(crate) fn spaces(&self) -> crate::env::Spaces {
+        self.factory.spaces()
     }
 
     /// A fresh learning environment with this experiment's model, time structure, actions,
