@@ -310,7 +310,7 @@ fn mujocos_plane_contact_lists_world_y_friction_first_as_the_anisotropic_floor_a
 
 #[test]
 fn along_the_direction_of_travel_a_sideways_gait_reaches_its_goal() {
-    // the paper's gait rolls sideways on the 3-D model (+0.83 m across, -0.28 m along x in 10 s)
+    // the paper's gait rolls sideways on the 3-D model (+0.74 m across, -0.35 m along x in 10 s)
     let model = Model::from_xml("models/snake8_3d.xml").unwrap();
     let episode = |direction: Direction| {
         let config = EnvConfig {
