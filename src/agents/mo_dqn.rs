@@ -245,6 +245,11 @@ impl Agent for MoDqn {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// MO-DQN with SB3's DQN settings on the paper's snake (a 24-number observation), 5 actions.
+    fn paper_sized(options: MoDqnConfig, rng: &mut ChaCha8Rng) -> Result<MoDqn> {
+        MoDqn::new(DqnConfig::default(), options, &Spaces::of_snake(4, 5), rng)
+    }
     use crate::agents::nn::Mlp;
     use rand::SeedableRng;
 
@@ -266,13 +271,7 @@ mod tests {
                 ..MoDqnConfig::default()
             };
             let mut rng = ChaCha8Rng::seed_from_u64(5);
-            let agent = MoDqn::new(
-                DqnConfig::default(),
-                options,
-                &Spaces::of_snake(4, 5),
-                &mut rng,
-            )
-            .unwrap();
+            let agent = paper_sized(options, &mut rng).unwrap();
             let obs = observation(9).continuous;
             let (action, targets, weight) = (3, [0.4, -2.5], 0.3);
             let loss_of = |net: &Mlp| {
@@ -319,13 +318,7 @@ mod tests {
                 ..MoDqnConfig::default()
             };
             let mut rng = ChaCha8Rng::seed_from_u64(1);
-            let mut agent = MoDqn::new(
-                DqnConfig::default(),
-                options,
-                &Spaces::of_snake(4, 5),
-                &mut rng,
-            )
-            .unwrap();
+            let mut agent = paper_sized(options, &mut rng).unwrap();
             let last = agent.core.q.layers.last_mut().unwrap();
             last.w.fill(0.0);
             last.b
@@ -367,13 +360,7 @@ mod tests {
             conditioned: true,
             relabel_weights: vec![0.5, 1.5],
         };
-        let err = MoDqn::new(
-            DqnConfig::default(),
-            options,
-            &Spaces::of_snake(4, 5),
-            &mut rng,
-        )
-        .unwrap_err();
+        let err = paper_sized(options, &mut rng).unwrap_err();
         assert!(
             err.to_string().contains("mo_dqn.relabel_weights[1]"),
             "{err}"

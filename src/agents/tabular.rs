@@ -378,6 +378,17 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
 
+    /// FI-MORL on the paper's snake (81 states) with `actions` actions.
+    fn fi_morl(config: TabularConfig, actions: usize, rng: &mut ChaCha8Rng) -> FiMorl {
+        FiMorl::new(
+            config,
+            Bootstrap::PerObjective,
+            &Spaces::of_snake(4, actions),
+            rng,
+        )
+        .unwrap()
+    }
+
     /// A one-state bandit whose action `a` pays `[1 - a/4, a/4]`: action 0 is best for power,
     /// action 4 for velocity.
     fn pull(agent: &mut dyn Agent, weight: f64, rng: &mut ChaCha8Rng) -> usize {
@@ -409,13 +420,7 @@ mod tests {
             init_scale: 0.0,
             ..TabularConfig::default()
         };
-        let mut agent = FiMorl::new(
-            config,
-            Bootstrap::PerObjective,
-            &Spaces::of_snake(4, 2),
-            &mut rng,
-        )
-        .unwrap();
+        let mut agent = fi_morl(config, 2, &mut rng);
         // state 0: action 0 best for power, action 1 for speed; state 1: action 0 best for both
         let [q1, q2] = &mut agent.tables;
         q1.values[..4].copy_from_slice(&[1.0, 0.0, 2.0, 1.0]);
@@ -478,13 +483,7 @@ mod tests {
             epsilon: 0.3,
             ..TabularConfig::default()
         };
-        let mut agent = FiMorl::new(
-            config,
-            Bootstrap::PerObjective,
-            &Spaces::of_snake(4, 5),
-            &mut rng,
-        )
-        .unwrap();
+        let mut agent = fi_morl(config, 5, &mut rng);
         for _ in 0..2000 {
             pull(&mut agent, 0.5, &mut rng);
         }
@@ -521,13 +520,7 @@ mod tests {
             init_scale: 0.0,
             ..TabularConfig::default()
         };
-        let mut agent = FiMorl::new(
-            config,
-            Bootstrap::PerObjective,
-            &Spaces::of_snake(4, 5),
-            &mut rng,
-        )
-        .unwrap();
+        let mut agent = fi_morl(config, 5, &mut rng);
         let (obs, next) = (
             Observation::initial(24),
             Observation {
