@@ -48,6 +48,9 @@ pub enum Error {
         /// MuJoCo's message.
         message: String,
     },
+    /// Offscreen rendering is unavailable or failed (no EGL / OpenGL, a MuJoCo GL error).
+    #[error("rendering: {0}")]
+    Render(String),
     /// The simulation raised a warning (bad qacc, auto-reset, contact overflow...); the rollout is void.
     #[error("{}: MuJoCo simulation warning {warning} ({message}; detected at the end of the slot, t = {time_s:.3} s)", model.display())]
     SimulationWarning {

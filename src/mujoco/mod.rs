@@ -25,6 +25,8 @@ mod ffi {
     include!(concat!(env!("OUT_DIR"), "/mujoco_ffi.rs"));
 }
 
+pub mod render;
+
 use crate::error::{Error, Result};
 use std::cell::RefCell;
 use std::ffi::{c_char, c_int, CStr, CString};
@@ -403,6 +405,34 @@ impl Model {
         Integrator::from_raw(self.raw().opt.integrator)
     }
 
+    /// A copy whose offscreen framebuffer (`visual/global/offwidth`, `offheight`) is `width x
+    /// height` pixels, for a renderer of that frame size; the physics is the same.
+    pub(crate) fn with_offscreen_size(&self, width: usize, height: usize) -> Result<Arc<Model>> {
+        self.edited_copy(|raw| {
+            raw.vis.global.offwidth = width as c_int;
+            raw.vis.global.offheight = height as c_int;
+        })
+    }
+
+    /// A copy of the model (same file path) with `edit` applied to its raw struct before it is
+    /// shared.
+    fn edited_copy(&self, edit: impl FnOnce(&mut ffi::mjModel)) -> Result<Arc<Model>> {
+        // SAFETY: a null destination makes MuJoCo allocate the copy; the source is valid.
+        let raw = guarded("mj_copyModel", || unsafe {
+            ffi::mj_copyModel(std::ptr::null_mut(), self.raw.as_ptr())
+        })?;
+        let mut raw = NonNull::new(raw).ok_or(Error::Mujoco {
+            call: "mj_copyModel",
+            message: "allocation failed".into(),
+        })?;
+        // SAFETY: the copy is ours alone until it is wrapped and shared below.
+        edit(unsafe { raw.as_mut() });
+        Ok(Arc::new(Model {
+            raw,
+            path: self.path.clone(),
+        }))
+    }
+
     /// A copy of this model with another timestep and integrator (`mj_copyModel`, then
     /// `opt.timestep` / `opt.integrator`): the same compiled model, no XML round trip, so every
     /// other parameter is bit-identical. The copy remembers the file it came from.
@@ -425,22 +455,10 @@ impl Model {
                 ),
             });
         }
-        // SAFETY: a null destination makes MuJoCo allocate the copy; the source is valid.
-        let raw = guarded("mj_copyModel", || unsafe {
-            ffi::mj_copyModel(std::ptr::null_mut(), self.raw.as_ptr())
-        })?;
-        let mut raw = NonNull::new(raw).ok_or(Error::Mujoco {
-            call: "mj_copyModel",
-            message: "allocation failed".into(),
-        })?;
-        // SAFETY: the copy is ours alone until it is wrapped and shared below.
-        let opt = unsafe { &mut raw.as_mut().opt };
-        opt.timestep = timestep_s;
-        opt.integrator = integrator as c_int;
-        Ok(Arc::new(Model {
-            raw,
-            path: self.path.clone(),
-        }))
+        self.edited_copy(|raw| {
+            raw.opt.timestep = timestep_s;
+            raw.opt.integrator = integrator as c_int;
+        })
     }
 
     /// Gravity vector in m/s^2 (`opt.gravity`).

@@ -17,5 +17,6 @@ mod mujoco_safety;
 mod optimum;
 mod physics;
 mod python;
+mod render;
 mod report;
 mod security;
