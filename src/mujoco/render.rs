@@ -1,6 +1,6 @@
 //! Offscreen rendering with MuJoCo's own renderer (`mjv_` scene, `mjr_` OpenGL context) in an
 //! EGL context that needs no display: Mesa's surfaceless platform, software-rasterised where the
-//! machine has no GPU (Debian packages `libegl1`, `libegl-mesa0`, `libgl1-mesa-dri`).
+//! machine has no GPU (Debian packages `libegl-dev` and `libgl1-mesa-dri`, in the README's set-up).
 //!
 //! EGL is opened at run time (`dlopen`), not linked, so the simulation needs no GL library and a
 //! machine without one gets [`Error::Render`] from [`Renderer::new`], a one-line reason, instead
@@ -69,6 +69,35 @@ fn render_error(message: impl Into<String>) -> Error {
     Error::Render(message.into())
 }
 
+/// The function `name` of the library `handle`, as the function-pointer type `F` that spells its
+/// C signature.
+fn function<F: Copy>(handle: *mut c_void, name: &str) -> Result<F> {
+    assert_eq!(std::mem::size_of::<F>(), std::mem::size_of::<*mut c_void>());
+    let c_name = CString::new(name).expect("EGL names hold no NUL");
+    // SAFETY: a valid handle and a NUL-terminated symbol name.
+    let found = unsafe { dlsym(handle, c_name.as_ptr()) };
+    if found.is_null() {
+        return Err(render_error(format!("the EGL library has no {name}")));
+    }
+    // SAFETY: `found` is the named EGL function and `F` its signature (a pointer-sized
+    // function pointer, checked above).
+    Ok(unsafe { std::mem::transmute_copy::<*mut c_void, F>(&found) })
+}
+
+/// `eglGetPlatformDisplayEXT`, an extension function EGL hands out through `eglGetProcAddress`.
+fn platform_display(get_proc: GetProcAddress) -> Result<GetPlatformDisplay> {
+    let name = CString::new("eglGetPlatformDisplayEXT").expect("no NUL");
+    // SAFETY: eglGetProcAddress takes a NUL-terminated name and returns null when unknown.
+    let found = unsafe { get_proc(name.as_ptr()) };
+    if found.is_null() {
+        return Err(render_error(
+            "EGL has no eglGetPlatformDisplayEXT (Mesa's surfaceless platform is needed)",
+        ));
+    }
+    // SAFETY: the extension's documented signature, a pointer-sized function pointer.
+    Ok(unsafe { std::mem::transmute::<*mut c_void, GetPlatformDisplay>(found) })
+}
+
 impl Egl {
     /// Opens the EGL library `name` and looks up the entry points.
     fn open(name: &str) -> Result<Egl> {
@@ -80,45 +109,20 @@ impl Egl {
             // SAFETY: dlerror returns a NUL-terminated message after a failed dlopen.
             let reason = unsafe { std::ffi::CStr::from_ptr(dlerror()) }.to_string_lossy();
             return Err(render_error(format!(
-                "no EGL library ({reason}); install libegl1, libegl-mesa0 and libgl1-mesa-dri"
+                "no EGL library ({reason}); install libegl-dev and libgl1-mesa-dri"
             )));
         }
-        let symbol = |name: &str| -> Result<*mut c_void> {
-            let c_name = CString::new(name).expect("EGL names hold no NUL");
-            // SAFETY: a valid handle and a NUL-terminated symbol name.
-            let found = unsafe { dlsym(handle, c_name.as_ptr()) };
-            if found.is_null() {
-                Err(render_error(format!(
-                    "{name} missing from {c_name:?}'s EGL"
-                )))
-            } else {
-                Ok(found)
-            }
-        };
-        // SAFETY: each pointer is the named EGL 1.4 function, whose C signature the type spells.
-        unsafe {
-            let get_proc: GetProcAddress = std::mem::transmute(symbol("eglGetProcAddress")?);
-            let platform = CString::new("eglGetPlatformDisplayEXT").expect("no NUL");
-            let get_platform_display = get_proc(platform.as_ptr());
-            if get_platform_display.is_null() {
-                return Err(render_error(
-                    "EGL has no eglGetPlatformDisplayEXT (Mesa's surfaceless platform is needed)",
-                ));
-            }
-            Ok(Egl {
-                initialize: std::mem::transmute(symbol("eglInitialize")?),
-                choose_config: std::mem::transmute(symbol("eglChooseConfig")?),
-                bind_api: std::mem::transmute(symbol("eglBindAPI")?),
-                create_context: std::mem::transmute(symbol("eglCreateContext")?),
-                make_current: std::mem::transmute(symbol("eglMakeCurrent")?),
-                destroy_context: std::mem::transmute(symbol("eglDestroyContext")?),
-                terminate: std::mem::transmute(symbol("eglTerminate")?),
-                get_error: std::mem::transmute(symbol("eglGetError")?),
-                get_platform_display: std::mem::transmute::<*mut c_void, GetPlatformDisplay>(
-                    get_platform_display,
-                ),
-            })
-        }
+        Ok(Egl {
+            initialize: function(handle, "eglInitialize")?,
+            choose_config: function(handle, "eglChooseConfig")?,
+            bind_api: function(handle, "eglBindAPI")?,
+            create_context: function(handle, "eglCreateContext")?,
+            make_current: function(handle, "eglMakeCurrent")?,
+            destroy_context: function(handle, "eglDestroyContext")?,
+            terminate: function(handle, "eglTerminate")?,
+            get_error: function(handle, "eglGetError")?,
+            get_platform_display: platform_display(function(handle, "eglGetProcAddress")?)?,
+        })
     }
 
     fn failed(&self, call: &str) -> Error {
