@@ -1,12 +1,12 @@
 //! Where the snake's parts live in a compiled model: ids and addresses looked up once by name.
-//! The snake's size comes from the model: as many two-joint modules as it names joints.
+//! The snake's size comes from the model: one joint per actuator, two per module.
 
 use crate::error::{Error, Result};
 use crate::mujoco::{Model, ObjectKind};
 
-/// Body, joint and actuator indices of the snake, resolved from the names `joint_1, joint_2, ...`
-/// (as many as the model has, two per module) and `link_1..link_{joints + 1}` (head first); each
-/// joint's actuator is the one whose transmission drives it.
+/// Body, joint and actuator indices of the snake, resolved from the names `joint_1..joint_J`
+/// (one per actuator, two per module) and `link_1..link_{J + 1}` (head first); each joint's
+/// actuator is the one whose transmission drives it.
 #[derive(Debug, Clone)]
 pub struct SnakeLayout {
     /// Body id of each link, head first.
@@ -35,12 +35,10 @@ impl SnakeLayout {
             path: model.path().to_path_buf(),
             message,
         };
-        let joints = (1..)
-            .take_while(|k| model.id(ObjectKind::Joint, &format!("joint_{k}")).is_some())
-            .count();
+        let joints = model.nu();
         if joints == 0 || !joints.is_multiple_of(2) {
             return Err(structure(format!(
-                "a snake of two-joint modules names joint_1 .. joint_2N; found {joints} joint(s)"
+                "a snake of two-joint modules has an even number of actuators, one per joint; found {joints}"
             )));
         }
         let link_bodies = (1..=joints + 1)
@@ -63,12 +61,6 @@ impl SnakeLayout {
                     .position(|trn| trn[0] as usize == joint)
                     .ok_or_else(|| structure(format!("no actuator drives joint '{name}'")))?,
             );
-        }
-        let model_nu = model.nu();
-        if model_nu != joints {
-            return Err(structure(format!(
-                "expected {joints} actuators (one per joint), found {model_nu}"
-            )));
         }
         let base = (0..model.njnt())
             .find(|&j| model.jnt_type()[j] == FREE)
