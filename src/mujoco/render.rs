@@ -353,29 +353,21 @@ impl Renderer {
         let mut camera = ffi::mjvCamera::default();
         // SAFETY: a default camera, then plain field writes.
         unsafe { ffi::mjv_defaultCamera(&mut camera) };
-        match view {
-            View::Tracking { body } => {
-                camera.type_ = ffi::mjCAMERA_TRACKING as c_int;
-                camera.trackbodyid = body as c_int;
-                camera.distance = 1.2;
-                camera.azimuth = 135.0;
-                camera.elevation = -25.0;
-            }
-            View::Top { lookat } => {
-                camera.type_ = ffi::mjCAMERA_FREE as c_int;
-                camera.lookat = lookat;
-                camera.distance = 1.5;
-                camera.azimuth = 90.0;
-                camera.elevation = -89.9;
-            }
-            View::Side { lookat } => {
-                camera.type_ = ffi::mjCAMERA_FREE as c_int;
-                camera.lookat = lookat;
-                camera.distance = 1.2;
-                camera.azimuth = 90.0;
-                camera.elevation = 0.0;
-            }
+        // (camera type, tracked body, look-at point, distance m, azimuth deg, elevation deg)
+        let (kind, body, lookat, distance, azimuth, elevation) = match view {
+            View::Tracking { body } => (ffi::mjCAMERA_TRACKING, body, [0.0; 3], 1.2, 135.0, -25.0),
+            View::Top { lookat } => (ffi::mjCAMERA_FREE, 0, lookat, 1.5, 90.0, -89.9),
+            View::Side { lookat } => (ffi::mjCAMERA_FREE, 0, lookat, 1.2, 90.0, 0.0),
+        };
+        camera.type_ = kind as c_int;
+        if kind == ffi::mjCAMERA_TRACKING {
+            camera.trackbodyid = body as c_int;
+        } else {
+            camera.lookat = lookat;
         }
+        camera.distance = distance;
+        camera.azimuth = azimuth;
+        camera.elevation = elevation;
         let viewport = ffi::mjrRect {
             left: 0,
             bottom: 0,
