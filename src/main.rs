@@ -61,6 +61,81 @@ struct Cli {
     run: RunArgs,
 }
 
+/// `snakegait render`'s flags.
+#[derive(Args)]
+struct RenderArgs {
+    /// A results folder: renders its greedy policies (the one --method picks, else every
+    /// method, scenario and phase of --seed into the folder's `clips/`).
+    results_dir: Option<PathBuf>,
+    /// Learner of the policy to render (with RESULTS_DIR).
+    #[arg(long, requires = "results_dir")]
+    method: Option<String>,
+    /// Scenario of the policy (default: the folder's first).
+    #[arg(long, requires = "method")]
+    scenario: Option<String>,
+    /// Seed of the policy.
+    #[arg(long, default_value_t = 0, requires = "results_dir")]
+    seed: u32,
+    /// Phase whose end's greedy policy is rendered (`before`, `after`, ...).
+    #[arg(long, default_value = "after", requires = "method")]
+    phase: String,
+    /// MJCF model file of a constant gait (without RESULTS_DIR).
+    #[arg(long, default_value = DEFAULT_MODEL, conflicts_with = "results_dir")]
+    model: PathBuf,
+    /// Constant gait frequency F, degrees per control step (without RESULTS_DIR).
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "results_dir")]
+    freq_deg: Option<f64>,
+    /// Eq. (5) preset of the constant gait (`paper`, `fig2`, Table 2's columns).
+    #[arg(long, conflicts_with_all = ["results_dir", "family"])]
+    preset: Option<String>,
+    /// Compound-serpenoid family of the constant gait (`linear_progression`, `side_winding`,
+    /// `lateral_rolling`, `helix_rolling`), with --amp-deg and --spatial-deg.
+    #[arg(long, conflicts_with = "results_dir", requires_all = ["amp_deg", "spatial_deg"])]
+    family: Option<String>,
+    /// The family's amplitude A, degrees.
+    #[arg(long, allow_hyphen_values = true, requires = "family")]
+    amp_deg: Option<f64>,
+    /// The family's spatial frequency Omega, degrees.
+    #[arg(long, allow_hyphen_values = true, requires = "family")]
+    spatial_deg: Option<f64>,
+    /// Slots of the constant gait (0.5 s each).
+    #[arg(long, default_value_t = 20, conflicts_with = "results_dir")]
+    slots: usize,
+    /// Camera: `tracking` (follows the robot), `top` or `side` (fixed over the path's middle).
+    #[arg(long, default_value = "tracking")]
+    camera: String,
+    /// Frame width, pixels.
+    #[arg(long, default_value_t = 640)]
+    width: usize,
+    /// Frame height, pixels.
+    #[arg(long, default_value_t = 480)]
+    height: usize,
+    /// Frames per second of simulated time (20: one per 50 ms control step).
+    #[arg(long, allow_hyphen_values = true, default_value_t = 20.0)]
+    fps: f64,
+    /// The animated PNG to write (required unless rendering a whole folder or --frames).
+    #[arg(long, value_name = "FILE.png")]
+    out: Option<PathBuf>,
+    /// Also write every frame as a PNG into this new folder.
+    #[arg(long, value_name = "DIR")]
+    frames: Option<PathBuf>,
+    /// Hide the progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+impl RenderArgs {
+    fn options(&self) -> Result<snakegait::experiment::clips::ClipOptions> {
+        use snakegait::experiment::clips::{Camera, ClipOptions};
+        Ok(ClipOptions {
+            width: self.width,
+            height: self.height,
+            fps: self.fps,
+            camera: Camera::from_name(&self.camera)?,
+        })
+    }
+}
+
 /// Running an experiment config.
 /// `snakegait model`'s flags: [`SnakeParameters`]' fields (robot/model.rs) and the output.
 #[derive(Args)]
@@ -437,6 +512,9 @@ enum Command {
     /// Compare the gait families of Table 2 (compound serpenoid) on generated snakes: sweeps,
     /// fronts, best points and claim C0.
     Gaits(GaitsArgs),
+    /// Render a gait, or a results folder's learned greedy policies, with MuJoCo's renderer
+    /// (offscreen) to animated PNGs.
+    Render(RenderArgs),
     /// The columns of the record files (name, type, unit, meaning), as the README lists them.
     Columns {
         /// One record file by name (`episodes`, `greedy`, `oracle`, ...; default: all).
@@ -622,6 +700,7 @@ fn run(command: Command) -> Result<()> {
             }
             Ok(())
         }
+        Command::Render(args) => render(&args),
         Command::Gaits(args) => {
             if let Some(out) = &args.out {
                 report::gaits::check_out(out)?;
@@ -796,6 +875,134 @@ fn bounded(flag: &str, value: usize, max: usize) -> Result<usize> {
     } else {
         Err(snakegait::invalid!(flag, value, "must be in 1..={max}"))
     }
+}
+
+/// `snakegait render`: one clip to --out (and --frames), or a folder's clips into its `clips/`.
+fn render(args: &RenderArgs) -> Result<()> {
+    use snakegait::experiment::clips;
+    let options = args.options()?;
+    let progress = |frames: u64| {
+        let bar = if args.quiet {
+            indicatif::ProgressBar::hidden()
+        } else {
+            indicatif::ProgressBar::with_draw_target(
+                Some(frames),
+                indicatif::ProgressDrawTarget::stderr(),
+            )
+        };
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{elapsed_precise} [{bar:40}] {pos}/{len} frames, ETA {eta}",
+            )
+            .expect("static template"),
+        );
+        bar
+    };
+    if let (Some(dir), None) = (&args.results_dir, &args.method) {
+        if args.out.is_some() || args.frames.is_some() {
+            return Err(snakegait::invalid!(
+                "--out",
+                "(set)",
+                "a whole folder's clips go into its clips/; pick one policy with --method"
+            ));
+        }
+        let written = clips::render_folder(dir, args.seed, &options, &progress(0))?;
+        outln!(
+            "{} clips and stills in {}",
+            written.len(),
+            dir.join("clips").display()
+        );
+        return Ok(());
+    }
+    if args.out.is_none() && args.frames.is_none() {
+        return Err(snakegait::invalid!(
+            "--out",
+            "(none)",
+            "name the animated PNG to write (or --frames DIR)"
+        ));
+    }
+    let (model, env, freqs_deg, stop_at_goal) = match (&args.results_dir, &args.method) {
+        (Some(dir), Some(method)) => {
+            let scenario = match &args.scenario {
+                Some(name) => name.clone(),
+                None => snakegait::records::store::read_manifest(dir)?
+                    .records
+                    .scenarios[0]
+                    .name
+                    .clone(),
+            };
+            let choice = clips::PolicyChoice {
+                method: snakegait::records::Method::from_name(method).ok_or_else(|| {
+                    snakegait::invalid!("--method", method, "is not a learner's name")
+                })?,
+                scenario,
+                seed: args.seed,
+                phase: args.phase.clone(),
+            };
+            let policy = clips::folder_policy(dir, &choice)?;
+            (policy.model, policy.env, policy.freqs_deg, true)
+        }
+        _ => {
+            let freq_deg = args.freq_deg.ok_or_else(|| {
+                snakegait::invalid!(
+                    "--freq-deg",
+                    "(none)",
+                    "name a gait frequency or a results folder"
+                )
+            })?;
+            if !(freq_deg.is_finite() && freq_deg > 0.0) {
+                return Err(snakegait::invalid!(
+                    "--freq-deg",
+                    freq_deg,
+                    "must be a positive number of degrees per control step"
+                ));
+            }
+            let gait: snakegait::robot::Gait = match (&args.preset, &args.family) {
+                (_, Some(family)) => snakegait::robot::GaitFamily::from_name(family)?
+                    .gait(args.amp_deg.unwrap_or(0.0), args.spatial_deg.unwrap_or(0.0))
+                    .into(),
+                (Some(preset), None) => snakegait::robot::GaitPreset::from_name(preset)?
+                    .gait()
+                    .into(),
+                (None, None) => snakegait::robot::GaitPreset::Paper.gait().into(),
+            };
+            let slots = bounded("--slots", args.slots, MAX_ROLLOUT_SLOTS)?.max(1);
+            let env = EnvConfig {
+                gait,
+                max_slots: slots,
+                ..EnvConfig::default()
+            };
+            (
+                Model::from_xml(&args.model)?,
+                env,
+                vec![freq_deg; slots],
+                false,
+            )
+        }
+    };
+    if let Some(dir) = &args.frames {
+        clips::check_new_folder(dir)?;
+    }
+    let slots = freqs_deg.len().min(env.max_slots);
+    let bar = progress(clips::frame_count(&env, slots, &options)?);
+    let clip = clips::render_gait(&model, &env, &freqs_deg, stop_at_goal, &options, &|| {
+        bar.inc(1)
+    })?;
+    bar.finish_and_clear();
+    if let Some(dir) = &args.frames {
+        clips::write_frames(dir, &clip)?;
+    }
+    if let Some(path) = &args.out {
+        snakegait::records::store::write_atomically(path, &clip.apng()?)?;
+    }
+    outln!(
+        "{} frames at {} fps, {} slots, progress {:.3} m",
+        clip.frames.len(),
+        clip.fps,
+        clip.slots,
+        clip.progress_m
+    );
+    Ok(())
 }
 
 fn rollout(

@@ -45,7 +45,7 @@ fn refuse(path: PathBuf, message: String) -> Error {
 
 /// The folder's config with `overrides` applied; only `optimum.` keys may be overridden, since
 /// the folder's tasks were computed with everything else.
-fn folder_config(
+pub(crate) fn folder_config(
     manifest_path: &Path,
     manifest: &Manifest,
     overrides: &[String],
@@ -83,6 +83,24 @@ fn folder_environment(
     manifest: &Manifest,
     config: &ExperimentConfig,
 ) -> Result<EnvFactory> {
+    folder_model(manifest_path, manifest, config)?;
+    let factory = EnvFactory::calibrated(config, manifest_path)?;
+    if factory.task().normalization != manifest.info.calibration.normalization {
+        return Err(refuse(
+            manifest_path.into(),
+            "its calibration differs from the one this build computes for its config (another build of the physics)".into(),
+        ));
+    }
+    Ok(factory)
+}
+
+/// The folder's model with its `[physics]`, checked to be the one its run simulated: the same
+/// file and included files (fingerprints) and the same timestep and integrator.
+pub(crate) fn folder_model(
+    manifest_path: &Path,
+    manifest: &Manifest,
+    config: &ExperimentConfig,
+) -> Result<std::sync::Arc<crate::mujoco::Model>> {
     let (fingerprint, compiled, _) = super::pipeline::model_fingerprints(&config.model)?;
     if let Some(recorded) = manifest
         .info
@@ -109,8 +127,7 @@ fn folder_environment(
             ),
         ));
     }
-    let factory = EnvFactory::calibrated(config, manifest_path)?;
-    let model = factory.model();
+    let model = config.load_model(manifest_path)?;
     let physics = manifest.info.physics.as_ref();
     if physics.map(|p| (p.timestep_s.to_bits(), p.integrator.as_str()))
         != Some((model.timestep().to_bits(), model.integrator().name()))
@@ -128,13 +145,7 @@ fn folder_environment(
             ),
         ));
     }
-    if factory.task().normalization != manifest.info.calibration.normalization {
-        return Err(refuse(
-            manifest_path.into(),
-            "its calibration differs from the one this build computes for its config (another build of the physics)".into(),
-        ));
-    }
-    Ok(factory)
+    Ok(model)
 }
 
 /// The folder's front records with every tabular learner's phase-end greedy policy replayed at

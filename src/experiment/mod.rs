@@ -1,6 +1,8 @@
 //! Experiments: config -> calibration -> parallel runner -> records, handed to the report.
 
 pub mod calibration;
+#[cfg(feature = "report")]
+pub mod clips;
 pub mod config;
 pub(crate) mod constant;
 pub mod converge;

@@ -391,6 +391,7 @@ impl Renderer {
                 ffi::mjCAT_ALL as c_int,
                 scene,
             );
+            add_floor_grid(scene, camera.lookat);
             ffi::mjr_render(viewport, scene, context);
             ffi::mjr_readPixels(rgb.as_mut_ptr(), std::ptr::null_mut(), viewport, context);
         })?;
@@ -405,6 +406,58 @@ impl Renderer {
             height: self.height,
             rgb: flipped,
         })
+    }
+}
+
+/// Spacing of the floor grid's lines, metres.
+pub const GRID_SPACING_M: f64 = 0.1;
+/// Lines of the grid on each side of its centre (a 6 m square).
+const GRID_HALF_LINES: i32 = 30;
+
+/// Adds a grid of thin dark lines on the floor, centred on the grid point nearest `lookat`, as
+/// decoration geoms of the scene: the model's floor is one flat colour, against which a gait's
+/// travel is invisible. The grid is fixed in the world (a tracking camera moves over it) and
+/// lies 1.5 mm above the floor plane, below every link (the links rest 3 cm up), so it never
+/// hides the robot. Lines beyond the scene's free geoms are left out.
+///
+/// # Safety
+/// `scene` is a scene made by `mjv_makeScene` and updated by `mjv_updateScene`.
+unsafe fn add_floor_grid(scene: &mut ffi::mjvScene, lookat: [f64; 3]) {
+    let extent_m = f64::from(GRID_HALF_LINES) * GRID_SPACING_M;
+    let centre = lookat.map(|v| (v / GRID_SPACING_M).round() * GRID_SPACING_M);
+    let rgba = [0.45f32, 0.45, 0.5, 1.0];
+    let identity = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
+    for line in -GRID_HALF_LINES..=GRID_HALF_LINES {
+        let offset_m = f64::from(line) * GRID_SPACING_M;
+        // (half sizes, centre) of a line along x, then of one along y
+        let along_x = (
+            [extent_m, 0.0015, 0.0005],
+            [centre[0], centre[1] + offset_m, 0.001],
+        );
+        let along_y = (
+            [0.0015, extent_m, 0.0005],
+            [centre[0] + offset_m, centre[1], 0.001],
+        );
+        for (size, pos) in [along_x, along_y] {
+            if scene.ngeom >= scene.maxgeom {
+                return;
+            }
+            // SAFETY (the caller's): `geoms` holds `maxgeom` entries and `ngeom` is below it.
+            let geom = unsafe { &mut *scene.geoms.add(scene.ngeom as usize) };
+            // SAFETY: a geom slot of the scene and arrays of the lengths MuJoCo reads (3, 3, 9, 4).
+            unsafe {
+                ffi::mjv_initGeom(
+                    geom,
+                    ffi::mjGEOM_BOX as c_int,
+                    size.as_ptr(),
+                    pos.as_ptr(),
+                    identity.as_ptr(),
+                    rgba.as_ptr(),
+                )
+            };
+            geom.category = ffi::mjCAT_DECOR as c_int;
+            scene.ngeom += 1;
+        }
     }
 }
 

@@ -17,7 +17,6 @@ pub fn snakegait(args: &[&str]) -> Output {
         .expect("binary runs")
 }
 
-/// Non-zero exit, exactly one line on stderr that contains every `needle`, and no panic.
 /// The command succeeded; else its standard error is the failure message.
 pub fn assert_success(output: &Output) {
     assert!(
@@ -27,6 +26,7 @@ pub fn assert_success(output: &Output) {
     );
 }
 
+/// Non-zero exit, exactly one line on stderr that contains every `needle`, and no panic.
 pub fn assert_one_line_error(output: &Output, needles: &[&str]) {
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(!output.status.success(), "accepted; stderr: {stderr}");

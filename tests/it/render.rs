@@ -149,3 +149,197 @@ fn two_threads_render_with_two_renderers_and_a_machine_without_egl_gets_one_line
         "{message}"
     );
 }
+
+/// The frames of the animated PNG `bytes`, each composed onto the one before (APNG's default
+/// disposal and source blending, which `Clip::apng` writes), as RGB rows.
+fn decode_apng(bytes: &[u8]) -> (usize, usize, Vec<Vec<u8>>) {
+    let mut reader = png::Decoder::new(std::io::Cursor::new(bytes))
+        .read_info()
+        .unwrap();
+    let (width, height) = (reader.info().width as usize, reader.info().height as usize);
+    let count = reader.info().animation_control.unwrap().num_frames as usize;
+    let mut canvas = vec![0u8; width * height * 3];
+    let mut frames = Vec::new();
+    let mut buffer = vec![0u8; reader.output_buffer_size()];
+    for _ in 0..count {
+        let output = reader.next_frame(&mut buffer).unwrap();
+        let control = reader.info().frame_control.unwrap();
+        let (x, y) = (control.x_offset as usize, control.y_offset as usize);
+        let (w, h) = (control.width as usize, control.height as usize);
+        assert_eq!((output.width as usize, output.height as usize), (w, h));
+        for row in 0..h {
+            let target = ((y + row) * width + x) * 3;
+            canvas[target..target + w * 3].copy_from_slice(&buffer[row * w * 3..(row + 1) * w * 3]);
+        }
+        frames.push(canvas.clone());
+    }
+    (width, height, frames)
+}
+
+#[test]
+fn a_clip_is_an_animated_png_whose_frames_decode_to_the_rendered_ones() {
+    use snakegait::experiment::clips::{render_gait, Camera, ClipOptions};
+    let model = Model::from_xml("models/snake8.xml").unwrap();
+    let env = EnvConfig::default();
+    for camera in Camera::ALL {
+        let options = ClipOptions {
+            width: 96,
+            height: 72,
+            fps: 10.0,
+            camera,
+        };
+        let counted = std::cell::Cell::new(0);
+        let clip = render_gait(&model, &env, &[22.0; 3], false, &options, &|| {
+            counted.set(counted.get() + 1)
+        })
+        .unwrap();
+        // the start and one frame per two 50 ms control steps of three 10-step slots
+        assert_eq!((clip.frames.len(), counted.get(), clip.slots), (16, 16, 3));
+        assert!(
+            clip.frames.windows(2).any(|p| p[0] != p[1]),
+            "{camera:?} moves"
+        );
+        let (width, height, decoded) = decode_apng(&clip.apng().unwrap());
+        assert_eq!((width, height), (96, 72));
+        let rendered: Vec<Vec<u8>> = clip.frames.iter().map(|f| f.rgb.clone()).collect();
+        assert!(decoded == rendered, "{camera:?}: the decoded frames differ");
+    }
+    // a frame rate that is not the control rate divided by a whole number is refused
+    let odd = ClipOptions {
+        fps: 7.0,
+        ..ClipOptions::default()
+    };
+    let err = render_gait(&model, &env, &[22.0], false, &odd, &|| {}).unwrap_err();
+    assert!(err.to_string().contains("--fps"), "{err}");
+}
+
+#[test]
+fn a_folders_greedy_policy_renders_as_the_episode_its_records_hold() {
+    use crate::common::{assert_one_line_error, assert_success, coarse_smoke, scratch, snakegait};
+    use snakegait::experiment::clips::{folder_policies, folder_policy};
+    let dir = scratch("render-folder");
+    let config = dir.join("render.toml");
+    let text = coarse_smoke(r#"["FI-MORL", "DQN"]"#, 6).replace("episode = 20", "episode = 3");
+    std::fs::write(&config, text).unwrap();
+    let results = dir.join("results");
+    assert_success(&snakegait(&[
+        "run",
+        config.to_str().unwrap(),
+        "--out",
+        results.to_str().unwrap(),
+        "--quiet",
+    ]));
+    let choices = folder_policies(&results).unwrap();
+    // two learners x two scenarios x two seeds x two phases, each with its greedy path
+    assert_eq!(choices.len(), 16, "{choices:?}");
+    // the replay: the path's actions through the learning environment earn the recorded U,
+    // slot by slot, to the last bit
+    let choice = choices
+        .iter()
+        .find(|c| {
+            c.method.name() == "DQN" && c.seed == 1 && c.scenario == "to_0.1" && c.phase == "after"
+        })
+        .unwrap();
+    let policy = folder_policy(&results, choice).unwrap();
+    assert_eq!(policy.weight, 0.1);
+    let loaded = snakegait::experiment::config::ExperimentConfig::load(&config, &[]).unwrap();
+    let factory = snakegait::experiment::EnvFactory::calibrated(&loaded, &config).unwrap();
+    let mut env = factory.env(policy.weight).unwrap();
+    env.reset(0).unwrap();
+    for (slot, (freq, recorded)) in policy
+        .freqs_deg
+        .iter()
+        .zip(&policy.recorded_reward_u)
+        .enumerate()
+    {
+        let action = loaded
+            .gait
+            .actions_deg
+            .iter()
+            .position(|f| f == freq)
+            .unwrap();
+        let step = env.step(action).unwrap();
+        assert_eq!(step.reward_u.to_bits(), recorded.to_bits(), "slot {slot}");
+        if step.terminated || step.truncated {
+            break;
+        }
+    }
+    // one policy to a file; then seed 0's every policy into the folder's clips/
+    let clip = dir.join("dqn.png");
+    let one = snakegait(&[
+        "render",
+        results.to_str().unwrap(),
+        "--method",
+        "DQN",
+        "--seed",
+        "1",
+        "--scenario",
+        "to_0.1",
+        "--width",
+        "64",
+        "--height",
+        "48",
+        "--fps",
+        "5",
+        "--out",
+        clip.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_success(&one);
+    let (_, _, frames) = decode_apng(&std::fs::read(&clip).unwrap());
+    assert!(frames.len() > 1 && frames.windows(2).any(|p| p[0] != p[1]));
+    assert_success(&snakegait(&[
+        "render",
+        results.to_str().unwrap(),
+        "--camera",
+        "top",
+        "--width",
+        "64",
+        "--height",
+        "48",
+        "--fps",
+        "5",
+        "--quiet",
+    ]));
+    let mut written: Vec<String> = std::fs::read_dir(results.join("clips"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    written.sort();
+    assert_eq!(written.len(), 16, "{written:?}");
+    assert!(written.contains(&"FI-MORL_to_0.9_seed0_before_top.png".to_string()));
+    assert!(written.contains(&"FI-MORL_to_0.9_seed0_before_top_still.png".to_string()));
+    // bad choices are one line naming the flag; a machine without EGL too
+    assert_one_line_error(
+        &snakegait(&[
+            "render",
+            results.to_str().unwrap(),
+            "--method",
+            "PPO",
+            "--out",
+            "x.png",
+        ]),
+        &["--method", "PPO", "FI-MORL, DQN"],
+    );
+    assert_one_line_error(
+        &snakegait(&[
+            "render",
+            results.to_str().unwrap(),
+            "--method",
+            "DQN",
+            "--phase",
+            "middle",
+            "--out",
+            "x.png",
+        ]),
+        &["--phase", "middle", "before, after"],
+    );
+    let no_gl = std::process::Command::new(env!("CARGO_BIN_EXE_snakegait"))
+        .args(["render", "--freq-deg", "22", "--slots", "1", "--out"])
+        .arg(dir.join("none.png"))
+        .env("SNAKEGAIT_EGL_LIBRARY", "libEGL-missing.so.0")
+        .output()
+        .unwrap();
+    assert_one_line_error(&no_gl, &["no EGL library"]);
+    assert!(!dir.join("none.png").exists());
+}

@@ -1,0 +1,578 @@
+//! Clips: a gait, or a results folder's learned greedy policy, rendered by MuJoCo's own renderer
+//! (src/mujoco/render.rs) to an animated PNG (README, "Rendering"; docs/DESIGN.md, "Clips").
+//!
+//! A clip is played from rest, slot by slot, with a frame every few control steps, so it shows
+//! the simulated time in real time. A folder's greedy policy is replayed from its
+//! `diagnostics.parquet`: the path rows hold, slot by slot, the action the greedy policy took
+//! from rest at the end of each phase, and the environment is deterministic, so the replay is the
+//! very episode the learner was judged on (tested against the rows' rewards).
+
+use super::add_optimum::{folder_config, folder_model};
+use crate::env::{EnvConfig, SnakeEnv};
+use crate::error::{Error, Result};
+use crate::mujoco::render::{Frame, Renderer, View};
+use crate::mujoco::Model;
+use crate::records::columns::read_optional_diagnostics;
+use crate::records::manifest::Manifest;
+use crate::records::store::read_manifest;
+use crate::records::{DiagnosticKind, Method};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Where a clip's camera looks from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Camera {
+    /// Follows the robot's centre of mass from behind and above (MuJoCo's tracking camera).
+    Tracking,
+    /// Straight down, fixed over the middle of the clip's path.
+    Top,
+    /// From the side, fixed beside the middle of the clip's path.
+    Side,
+}
+
+impl Camera {
+    /// Every camera, as the command line names them.
+    pub const ALL: [Camera; 3] = [Camera::Tracking, Camera::Top, Camera::Side];
+
+    /// The camera's name (`tracking`, `top`, `side`).
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Camera::Tracking => "tracking",
+            Camera::Top => "top",
+            Camera::Side => "side",
+        }
+    }
+
+    /// The camera called `name`.
+    pub fn from_name(name: &str) -> Result<Camera> {
+        Camera::ALL
+            .into_iter()
+            .find(|c| c.name() == name)
+            .ok_or_else(|| crate::invalid!("--camera", name, "must be one of tracking, top, side"))
+    }
+}
+
+/// How a clip is rendered.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClipOptions {
+    /// Frame width, pixels.
+    pub width: usize,
+    /// Frame height, pixels.
+    pub height: usize,
+    /// Frames per second of simulated time; one frame every `1 / (fps x control_dt_s)` control
+    /// steps, which must be a whole number.
+    pub fps: f64,
+    /// The camera.
+    pub camera: Camera,
+}
+
+impl Default for ClipOptions {
+    /// 640 x 480, 20 frames per second (one per 50 ms control step), tracking camera.
+    fn default() -> Self {
+        ClipOptions {
+            width: 640,
+            height: 480,
+            fps: 20.0,
+            camera: Camera::Tracking,
+        }
+    }
+}
+
+impl ClipOptions {
+    /// Control steps between frames at control step `control_dt_s`.
+    fn control_steps_per_frame(&self, control_dt_s: f64) -> Result<usize> {
+        let steps = 1.0 / (self.fps * control_dt_s);
+        if !(self.fps.is_finite() && self.fps > 0.0)
+            || steps < 1.0 - 1e-9
+            || (steps - steps.round()).abs() > 1e-6
+        {
+            return Err(crate::invalid!(
+                "--fps",
+                self.fps,
+                "must be {} divided by a whole number (one frame every whole number of {} s control steps)",
+                1.0 / control_dt_s,
+                control_dt_s
+            ));
+        }
+        Ok(steps.round() as usize)
+    }
+}
+
+/// A rendered clip.
+#[derive(Debug, Clone)]
+pub struct Clip {
+    /// The frames, from the start at rest.
+    pub frames: Vec<Frame>,
+    /// Frames per second of simulated time.
+    pub fps: f64,
+    /// Slots played.
+    pub slots: usize,
+    /// Progress along the environment's direction at the end, metres.
+    pub progress_m: f64,
+}
+
+impl Clip {
+    /// The clip as an animated PNG (APNG), looping, each frame shown for `1 / fps` s.
+    pub fn apng(&self) -> Result<Vec<u8>> {
+        let first = self.frames.first().ok_or_else(|| {
+            crate::invalid!("clip", "0 frames", "a clip needs at least one frame")
+        })?;
+        let delay_ms = (1000.0 / self.fps).round().clamp(1.0, f64::from(u16::MAX)) as u16;
+        let mut bytes = Vec::new();
+        {
+            let mut encoder = png_encoder(&mut bytes, first);
+            encoder
+                .set_animated(self.frames.len() as u32, 0)
+                .and_then(|()| encoder.set_frame_delay(delay_ms, 1000))
+                .map_err(png_error)?;
+            let mut writer = encoder.write_header().map_err(png_error)?;
+            writer.write_image_data(&first.rgb).map_err(png_error)?;
+            // each later frame is stored as the rectangle that changed since the one before
+            // (APNG's default disposal keeps the rest): a fixed camera's frames differ only
+            // around the robot
+            for pair in self.frames.windows(2) {
+                let (x, y, width, height) = changed_rectangle(&pair[0], &pair[1]);
+                writer
+                    .reset_frame_position()
+                    .and_then(|()| writer.set_frame_dimension(width as u32, height as u32))
+                    .and_then(|()| writer.set_frame_position(x as u32, y as u32))
+                    .map_err(png_error)?;
+                writer
+                    .write_image_data(&rectangle(&pair[1], x, y, width, height))
+                    .map_err(png_error)?;
+            }
+            writer.finish().map_err(png_error)?;
+        }
+        Ok(bytes)
+    }
+}
+
+/// The smallest rectangle `(x, y, width, height)` outside which `later` equals `earlier` (a
+/// single pixel when they are equal).
+fn changed_rectangle(earlier: &Frame, later: &Frame) -> (usize, usize, usize, usize) {
+    let row = later.width * 3;
+    let (mut left, mut right, mut top, mut bottom) = (later.width, 0, later.height, 0);
+    for (y, (a, b)) in earlier
+        .rgb
+        .chunks_exact(row)
+        .zip(later.rgb.chunks_exact(row))
+        .enumerate()
+    {
+        if a == b {
+            continue;
+        }
+        let differs = |x: &usize| a[x * 3..x * 3 + 3] != b[x * 3..x * 3 + 3];
+        let first = (0..later.width).find(differs).unwrap_or(0);
+        let last = (0..later.width).rev().find(differs).unwrap_or(0);
+        (left, right, top, bottom) = (left.min(first), right.max(last), top.min(y), y);
+    }
+    if top > bottom {
+        return (0, 0, 1, 1);
+    }
+    (left, top, right + 1 - left, bottom + 1 - top)
+}
+
+/// The pixels of `frame` in the rectangle at `(x, y)` of `width x height`, row by row.
+fn rectangle(frame: &Frame, x: usize, y: usize, width: usize, height: usize) -> Vec<u8> {
+    let row = frame.width * 3;
+    (y..y + height)
+        .flat_map(|line| &frame.rgb[line * row + x * 3..line * row + (x + width) * 3])
+        .copied()
+        .collect()
+}
+
+/// One frame as a PNG.
+pub fn png(frame: &Frame) -> Result<Vec<u8>> {
+    let mut bytes = Vec::new();
+    {
+        let mut writer = png_encoder(&mut bytes, frame)
+            .write_header()
+            .map_err(png_error)?;
+        writer.write_image_data(&frame.rgb).map_err(png_error)?;
+        writer.finish().map_err(png_error)?;
+    }
+    Ok(bytes)
+}
+
+fn png_encoder<'a>(bytes: &'a mut Vec<u8>, frame: &Frame) -> png::Encoder<'a, &'a mut Vec<u8>> {
+    let mut encoder = png::Encoder::new(bytes, frame.width as u32, frame.height as u32);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_compression(png::Compression::Default);
+    encoder.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+    encoder
+}
+
+fn png_error(err: png::EncodingError) -> Error {
+    Error::Render(format!("PNG encoding failed: {err}"))
+}
+
+/// The gait frequencies `freqs_deg` (one per slot) played from rest on `model` with
+/// environment `env`, rendered. With `stop_at_goal` the clip ends with the slot that ends the
+/// episode (the goal or the slot cap), as an episode of the runner does; else it plays every
+/// slot. `on_frame` is told each frame rendered (a progress bar).
+///
+/// The path is simulated once before rendering so that a fixed camera can be centred on it (the
+/// simulation is deterministic: the second pass is the same motion).
+pub fn render_gait(
+    model: &Arc<Model>,
+    env: &EnvConfig,
+    freqs_deg: &[f64],
+    stop_at_goal: bool,
+    options: &ClipOptions,
+    on_frame: &dyn Fn(),
+) -> Result<Clip> {
+    let every = options.control_steps_per_frame(env.control_dt_s)?;
+    let mut sim = SnakeEnv::new(model, env.clone())?;
+    let (mut low, mut high) = ([f64::MAX; 3], [f64::MIN; 3]);
+    let mut track = |sim: &SnakeEnv| {
+        for (axis, x) in sim.com().into_iter().enumerate() {
+            low[axis] = low[axis].min(x);
+            high[axis] = high[axis].max(x);
+        }
+    };
+    track(&sim);
+    let (mut slots, mut progress_m) = (0, 0.0);
+    for &freq_deg in freqs_deg {
+        let report = sim.step_slot_watched(freq_deg, &mut track)?;
+        slots += 1;
+        progress_m = report.progress_m;
+        if stop_at_goal && (report.terminated || report.truncated) {
+            break;
+        }
+    }
+    let mut centre = [0.0; 3];
+    for axis in 0..3 {
+        centre[axis] = 0.5 * (low[axis] + high[axis]);
+    }
+    let view = match options.camera {
+        Camera::Tracking => View::Tracking {
+            body: sim.layout().link_bodies[0],
+        },
+        Camera::Top => View::Top { lookat: centre },
+        Camera::Side => View::Side { lookat: centre },
+    };
+    let mut renderer = Renderer::new(model, options.width, options.height)?;
+    let mut sim = SnakeEnv::new(model, env.clone())?;
+    let mut frames = vec![renderer.render(sim.data(), view)?];
+    on_frame();
+    let mut failure = None;
+    let mut control_step = 0usize;
+    for &freq_deg in &freqs_deg[..slots] {
+        sim.step_slot_watched(freq_deg, |sim| {
+            control_step += 1;
+            if control_step.is_multiple_of(every) && failure.is_none() {
+                match renderer.render(sim.data(), view) {
+                    Ok(frame) => {
+                        frames.push(frame);
+                        on_frame();
+                    }
+                    Err(err) => failure = Some(err),
+                }
+            }
+        })?;
+        if let Some(err) = failure {
+            return Err(err);
+        }
+    }
+    Ok(Clip {
+        frames,
+        fps: options.fps,
+        slots,
+        progress_m,
+    })
+}
+
+/// The frames `render_gait` renders for `slots` slots at control steps of `control_dt_s` with
+/// `control_steps_per_slot` of them (the start and one per `1 / fps` s): what a progress bar
+/// counts up to.
+pub fn frame_count(env: &EnvConfig, slots: usize, options: &ClipOptions) -> Result<u64> {
+    let every = options.control_steps_per_frame(env.control_dt_s)?;
+    Ok(1 + (slots * env.control_steps_per_slot / every) as u64)
+}
+
+/// Which learned policy of a results folder a clip shows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PolicyChoice {
+    /// The learner.
+    pub method: Method,
+    /// The scenario's name.
+    pub scenario: String,
+    /// The seed.
+    pub seed: u32,
+    /// The phase's name (`before`, `after`, ...): the greedy policy at its end.
+    pub phase: String,
+}
+
+/// A results folder's greedy policy, ready to render: its model and environment (checked to be
+/// the run's) and the gait frequency of each slot of the greedy episode from rest.
+pub struct FolderPolicy {
+    /// The folder's model, with its `[physics]`.
+    pub model: Arc<Model>,
+    /// The folder's environment.
+    pub env: EnvConfig,
+    /// The gait frequency of each slot of the greedy path (beyond the goal: the clip stops at
+    /// the episode's end).
+    pub freqs_deg: Vec<f64>,
+    /// The U the run recorded for each slot of the path.
+    pub recorded_reward_u: Vec<f64>,
+    /// The weight `w` in force.
+    pub weight: f64,
+}
+
+fn refuse(path: PathBuf, message: String) -> Error {
+    Error::Results { path, message }
+}
+
+/// The folder's manifest and config, and its model checked against the manifest.
+pub(crate) fn folder_setup(
+    dir: &Path,
+) -> Result<(Manifest, super::config::ExperimentConfig, Arc<Model>)> {
+    let manifest = read_manifest(dir)?;
+    let manifest_path = dir.join("manifest.json");
+    let config = folder_config(&manifest_path, &manifest, &[])?;
+    let model = folder_model(&manifest_path, &manifest, &config)?;
+    Ok((manifest, config, model))
+}
+
+/// The greedy policies of folder `dir` that its diagnostics keep: every (method, scenario, seed,
+/// phase) with a path.
+pub fn folder_policies(dir: &Path) -> Result<Vec<PolicyChoice>> {
+    let manifest = read_manifest(dir)?;
+    let run = &manifest.records;
+    let diagnostics = read_optional_diagnostics(&dir.join("diagnostics.parquet"), run)?;
+    let mut choices: Vec<(usize, PolicyChoice)> = Vec::new();
+    for d in diagnostics
+        .iter()
+        .filter(|d| d.kind == DiagnosticKind::Path && d.index == 0)
+    {
+        let scenario = &run.scenarios[d.scenario];
+        let phase = scenario.phase_of(d.episode, run.episodes);
+        let choice = PolicyChoice {
+            method: d.method,
+            scenario: scenario.name.clone(),
+            seed: d.seed,
+            phase: phase.name,
+        };
+        if !choices.iter().any(|(_, c)| *c == choice) {
+            choices.push((d.scenario, choice));
+        }
+    }
+    choices.sort_by_key(|(scenario, c)| {
+        let order = run.methods.iter().position(|m| *m == c.method);
+        (order, *scenario, c.seed, phase_order(&c.phase))
+    });
+    Ok(choices.into_iter().map(|(_, c)| c).collect())
+}
+
+/// `before` first, `after` last, `phase_k` by k between.
+fn phase_order(name: &str) -> (u8, u32) {
+    match name {
+        "before" => (0, 0),
+        "after" => (2, 0),
+        other => (1, other.trim_start_matches("phase_").parse().unwrap_or(0)),
+    }
+}
+
+/// Folder `dir`'s greedy policy `choice`, from its diagnostics' path rows.
+pub fn folder_policy(dir: &Path, choice: &PolicyChoice) -> Result<FolderPolicy> {
+    let (manifest, config, model) = folder_setup(dir)?;
+    let run = &manifest.records;
+    let name = |what: &str, value: &str, known: Vec<String>| {
+        crate::invalid!(
+            what,
+            value,
+            "is not in the folder; it has {}",
+            known.join(", ")
+        )
+    };
+    if !run.methods.contains(&choice.method) {
+        return Err(name(
+            "--method",
+            choice.method.name(),
+            run.methods.iter().map(|m| m.name().to_string()).collect(),
+        ));
+    }
+    let scenario_index = run.scenario_index(&choice.scenario).ok_or_else(|| {
+        name(
+            "--scenario",
+            &choice.scenario,
+            run.scenarios.iter().map(|s| s.name.clone()).collect(),
+        )
+    })?;
+    let scenario = &run.scenarios[scenario_index];
+    let phases = scenario.phases(run.episodes);
+    let phase = phases
+        .iter()
+        .find(|p| p.name == choice.phase)
+        .ok_or_else(|| {
+            name(
+                "--phase",
+                &choice.phase,
+                phases.iter().map(|p| p.name.clone()).collect(),
+            )
+        })?;
+    if choice.seed >= run.seeds {
+        return Err(crate::invalid!(
+            "--seed",
+            choice.seed,
+            "must be below the folder's {} seeds",
+            run.seeds
+        ));
+    }
+    let diagnostics_path = dir.join("diagnostics.parquet");
+    let mut path: Vec<_> = read_optional_diagnostics(&diagnostics_path, run)?
+        .into_iter()
+        .filter(|d| {
+            d.kind == DiagnosticKind::Path
+                && d.method == choice.method
+                && d.scenario == scenario_index
+                && d.seed == choice.seed
+                && d.episode + 1 == phase.end
+        })
+        .collect();
+    path.sort_by_key(|d| d.index);
+    if path.is_empty() {
+        return Err(refuse(
+            diagnostics_path,
+            format!(
+                "holds no greedy path of {} seed {} in {} at the end of phase {} (a learner without a value estimate has none)",
+                choice.method.name(),
+                choice.seed,
+                choice.scenario,
+                choice.phase
+            ),
+        ));
+    }
+    let actions = &config.gait.actions_deg;
+    let freqs_deg = path
+        .iter()
+        .map(|d| {
+            d.action
+                .and_then(|a| actions.get(a as usize).copied())
+                .ok_or_else(|| {
+                    refuse(
+                        diagnostics_path.clone(),
+                        format!(
+                            "a path row of {} seed {} names action {:?}, not one of the {} actions",
+                            choice.method.name(),
+                            choice.seed,
+                            d.action,
+                            actions.len()
+                        ),
+                    )
+                })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(FolderPolicy {
+        model,
+        env: config.env_config()?,
+        recorded_reward_u: path
+            .iter()
+            .map(|d| d.reward_u.unwrap_or(f64::NAN))
+            .collect(),
+        freqs_deg,
+        weight: phase.weight,
+    })
+}
+
+/// The file name of `choice`'s clip in a folder's `clips/`.
+#[must_use]
+pub fn clip_name(choice: &PolicyChoice, camera: Camera) -> String {
+    format!(
+        "clips/{}_{}_seed{}_{}_{}.png",
+        choice.method.name(),
+        choice.scenario,
+        choice.seed,
+        choice.phase,
+        camera.name()
+    )
+}
+
+/// The frame at the middle of a clip: a still of its steady gait for the report's summary.
+#[must_use]
+pub fn still(clip: &Clip) -> &Frame {
+    &clip.frames[clip.frames.len() / 2]
+}
+
+/// Renders every greedy policy of seed `seed` in results folder `dir` (each method, scenario
+/// and phase whose path the diagnostics keep) into `dir/clips/`: an animated PNG per policy
+/// ([`clip_name`]) and a still of its middle frame (`..._still.png`). Every file is written
+/// atomically; returns the names written. `progress` counts frames.
+pub fn render_folder(
+    dir: &Path,
+    seed: u32,
+    options: &ClipOptions,
+    progress: &indicatif::ProgressBar,
+) -> Result<Vec<String>> {
+    let choices: Vec<PolicyChoice> = folder_policies(dir)?
+        .into_iter()
+        .filter(|c| c.seed == seed)
+        .collect();
+    if choices.is_empty() {
+        return Err(refuse(
+            dir.join("diagnostics.parquet"),
+            format!("holds no greedy path of seed {seed} to render"),
+        ));
+    }
+    let policies = choices
+        .iter()
+        .map(|choice| folder_policy(dir, choice))
+        .collect::<Result<Vec<_>>>()?;
+    let total: u64 = policies
+        .iter()
+        .map(|p| frame_count(&p.env, p.freqs_deg.len().min(p.env.max_slots), options))
+        .sum::<Result<u64>>()?;
+    progress.set_length(total);
+    let mut written = Vec::new();
+    for (choice, policy) in choices.iter().zip(&policies) {
+        let clip = render_gait(
+            &policy.model,
+            &policy.env,
+            &policy.freqs_deg,
+            true,
+            options,
+            &|| progress.inc(1),
+        )?;
+        let name = clip_name(choice, options.camera);
+        let still_name = name.replace(".png", "_still.png");
+        let files = [
+            crate::records::store::OutputFile {
+                name: name.clone(),
+                bytes: clip.apng()?,
+            },
+            crate::records::store::OutputFile {
+                name: still_name.clone(),
+                bytes: png(still(&clip))?,
+            },
+        ];
+        crate::records::store::write_files(dir, &files)?;
+        written.extend([name, still_name]);
+    }
+    progress.finish_and_clear();
+    Ok(written)
+}
+
+/// Refuses `dir` for `--frames` when something is already there (frames never overwrite a
+/// user's files).
+pub fn check_new_folder(dir: &Path) -> Result<()> {
+    if std::fs::symlink_metadata(dir).is_ok() {
+        return Err(refuse(
+            dir.to_path_buf(),
+            "already exists; --frames writes a new folder".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// Writes `clip`'s frames as `frame_00000.png`, ... into the new folder `dir`.
+pub fn write_frames(dir: &Path, clip: &Clip) -> Result<()> {
+    check_new_folder(dir)?;
+    std::fs::create_dir_all(dir).map_err(|err| Error::io(dir, err))?;
+    for (index, frame) in clip.frames.iter().enumerate() {
+        let path = dir.join(format!("frame_{index:05}.png"));
+        crate::records::store::write_new(&path, &png(frame)?)?;
+    }
+    Ok(())
+}
