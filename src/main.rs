@@ -126,7 +126,8 @@ struct RenderArgs {
 
 impl RenderArgs {
     fn options(&self) -> Result<snakegait::experiment::clips::ClipOptions> {
-        use snakegait::experiment::clips::{Camera, ClipOptions};
+        use snakegait::experiment::clips::ClipOptions;
+        use snakegait::mujoco::render::Camera;
         Ok(ClipOptions {
             width: self.width,
             height: self.height,

@@ -25,9 +25,15 @@ import time
 import tomllib
 
 import numpy as np
+import torch
 from morl_baselines.multi_policy.envelope.envelope import Envelope
 
 import snakegait
+
+# One thread: on the 2-core machines of BENCHMARKS.md torch's default thread count made these
+# small networks 6-10x slower (sb3_agents.py dqn: 165 s against 25.8 s), and a multi-threaded
+# reduction changed morl_front.py's hypervolume with the thread count (0.511 against 0.528).
+torch.set_num_threads(1)
 
 DEFAULT_FRONT_WEIGHTS = [round(0.05 * k, 2) for k in range(21)]
 

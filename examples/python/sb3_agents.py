@@ -18,10 +18,16 @@ import time
 
 import gymnasium as gym
 import numpy as np
+import torch
 from stable_baselines3 import DQN, PPO
 from stable_baselines3.common.callbacks import BaseCallback
 
 import snakegait
+
+# One thread: on the 2-core machines of BENCHMARKS.md torch's default thread count made these
+# small networks 6-10x slower (sb3_agents.py dqn: 165 s against 25.8 s), and a multi-threaded
+# reduction changed morl_front.py's hypervolume with the thread count (0.511 against 0.528).
+torch.set_num_threads(1)
 
 TOTAL_TIMESTEPS = 10_000_000
 EXPLORATION_SLOTS = 5000

@@ -6,8 +6,9 @@ point) and ``snakegait/MOSnakeGait-v0`` (vector reward ``[f_p, f_v]``).
 
 import gymnasium
 
-from snakegait._snakegait import hypervolume
+from snakegait._snakegait import RenderError, hypervolume
 from snakegait.envs import (
+    EnvState,
     MOSnakeGaitEnv,
     SnakeGaitEnv,
     SnakeGaitVectorEnv,
@@ -16,6 +17,8 @@ from snakegait.envs import (
 )
 
 __all__ = [
+    "EnvState",
+    "RenderError",
     "SnakeGaitEnv",
     "MOSnakeGaitEnv",
     "SnakeGaitVectorEnv",
@@ -24,9 +27,18 @@ __all__ = [
     "settings_of",
 ]
 
+# The environments' own slot cap (`env.max_slots`, 400 by default) truncates episodes; the spec
+# says so to wrappers and trainers that read `spec.max_episode_steps`.
+MAX_EPISODE_STEPS = 400
+
 gymnasium.register(
     id="snakegait/SnakeGait-v0",
     entry_point="snakegait.envs:SnakeGaitEnv",
     vector_entry_point="snakegait.envs:SnakeGaitVectorEnv",
+    max_episode_steps=MAX_EPISODE_STEPS,
 )
-gymnasium.register(id="snakegait/MOSnakeGait-v0", entry_point="snakegait.envs:MOSnakeGaitEnv")
+gymnasium.register(
+    id="snakegait/MOSnakeGait-v0",
+    entry_point="snakegait.envs:MOSnakeGaitEnv",
+    max_episode_steps=MAX_EPISODE_STEPS,
+)

@@ -1,5 +1,6 @@
 """The Python package's contract (README, "Python"): Gymnasium's and MO-Gymnasium's checkers, the
-runner's oracle, the vector environment against single ones, pickling and bad arguments.
+runner's oracle, the vector environment against single ones, pickling, rendering, state
+snapshots, episode conventions and bad arguments.
 
 Run by `cargo test --release` (tests/it/python.rs), which builds the package with maturin into
 a virtualenv under target/ first.
@@ -259,6 +260,8 @@ def test_the_type_stubs_declare_what_the_extension_has():
             cls = getattr(_snakegait, node.name)
             assert inspect.isclass(cls), node.name
             for member in node.body:
+                if isinstance(member, ast.Expr):
+                    continue  # a class declared with `...` alone
                 name = member.name if isinstance(member, ast.FunctionDef) else getattr(member.target, "id", None)
                 if name and name != "__init__":
                     assert hasattr(cls, name), f"{node.name}.{name}"
@@ -271,3 +274,137 @@ def test_the_type_stubs_declare_what_the_extension_has():
             declared += 1
     assert declared >= 15
     assert (resources.files("snakegait") / "py.typed").is_file()
+
+
+def test_rgb_array_frames_have_the_documented_shape_and_show_the_robot_move():
+    env = gym.make("snakegait/SnakeGait-v0", render_mode="rgb_array", width=96, height=72, camera="top", **SHORT)
+    assert env.metadata["render_fps"] == 2.0 and "rgb_array" in env.metadata["render_modes"]
+    env.reset(seed=0)
+    first = env.render()
+    assert first.shape == (72, 96, 3) and first.dtype == np.uint8
+    np.testing.assert_array_equal(env.render(), first)  # the same state, the same pixels
+    for _ in range(4):
+        env.step(3)
+    assert not np.array_equal(env.render(), first)
+    env.close()
+    # without a render mode, render() warns and returns None (Gymnasium's convention)
+    plain = SnakeGaitEnv(**SHORT)
+    plain.reset()
+    with pytest.warns(UserWarning):
+        assert plain.render() is None
+
+
+def test_record_video_writes_a_playable_clip_with_one_frame_per_slot(tmp_path):
+    import imageio_ffmpeg
+    from gymnasium.wrappers import RecordVideo
+
+    env = RecordVideo(
+        gym.make("snakegait/SnakeGait-v0", render_mode="rgb_array", width=96, height=64, env={"max_slots": 6}),
+        str(tmp_path),
+        episode_trigger=lambda episode: True,
+        disable_logger=True,
+    )
+    steps = play(env, [3] * 6, seed=0)
+    env.close()
+    (video,) = tmp_path.glob("*.mp4")
+    frames, seconds = imageio_ffmpeg.count_frames_and_secs(str(video))
+    # the frame after reset and one per slot, at two frames (slots) per second
+    assert (frames, seconds) == (len(steps) + 1, (len(steps) + 1) / 2)
+
+
+def test_the_vector_environment_renders_one_frame_per_environment():
+    vector = snakegait.SnakeGaitVectorEnv(num_envs=2, render_mode="rgb_array", width=64, height=48, **SHORT)
+    vector.reset(seed=0)
+    vector.step(np.array([0, 4]))
+    frames = vector.render()
+    assert len(frames) == 2 and frames[0].shape == (48, 64, 3)
+    assert not np.array_equal(frames[0], frames[1]), "two gaits, two pictures"
+    vector.close()
+
+
+def test_human_rendering_without_a_display_raises_a_clear_error(monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(gym.error.Error, match="needs a display"):
+        SnakeGaitEnv(render_mode="human", **SHORT)
+    with pytest.raises(ValueError, match="render_mode = 'ascii'"):
+        SnakeGaitEnv(render_mode="ascii", **SHORT)
+
+
+def test_a_machine_without_egl_gets_a_one_line_render_error(monkeypatch):
+    monkeypatch.setenv("SNAKEGAIT_EGL_LIBRARY", "libEGL-missing.so.0")
+    env = SnakeGaitEnv(render_mode="rgb_array", **SHORT)
+    env.reset()
+    with pytest.raises(snakegait.RenderError) as raised:
+        env.render()
+    assert "no EGL library" in str(raised.value) and "\n" not in str(raised.value)
+
+
+def test_a_restored_state_continues_bit_for_bit_and_a_deepcopy_keeps_the_episode():
+    import copy
+
+    env = SnakeGaitEnv(w=0.3, **SHORT)
+    env.reset(seed=0)
+    for action in [4, 1, 3]:
+        env.step(action)
+    state = env.get_state()
+    later = [env.step(action) for action in [0, 2, 4]]
+    env.set_state(state)
+    again = [env.step(action) for action in [0, 2, 4]]
+    for (o1, r1, *_, i1), (o2, r2, *_, i2) in zip(later, again):
+        np.testing.assert_array_equal(o1, o2)
+        assert r1 == r2 and i1 == i2
+    env.set_state(state)
+    twin = copy.deepcopy(env)
+    for action in [0, 2]:
+        (o1, r1, *_, i1), (o2, r2, *_, i2) = twin.step(action), env.step(action)
+        np.testing.assert_array_equal(o1, o2)
+        assert r1 == r2 and i1 == i2
+    assert i1["slot"] == 5, "the copy went on from slot 3, not from rest"
+    with pytest.raises(ValueError, match="another environment"):
+        SnakeGaitEnv(**SHORT).set_state(state)
+
+
+def test_step_before_reset_raises_and_the_spec_caps_episodes():
+    with pytest.raises(gym.error.ResetNeeded):
+        SnakeGaitEnv(**SHORT).step(0)
+    with pytest.raises(gym.error.ResetNeeded):
+        snakegait.SnakeGaitVectorEnv(num_envs=2, **SHORT).step(np.array([0, 0]))
+    assert gym.spec("snakegait/SnakeGait-v0").max_episode_steps == 400
+    assert gym.spec("snakegait/MOSnakeGait-v0").max_episode_steps == 400
+
+
+def test_vector_info_holds_the_single_environments_keys():
+    single = SnakeGaitEnv(**SHORT)
+    single.reset(seed=0)
+    single_info = single.step(2)[4]
+    vector = snakegait.SnakeGaitVectorEnv(num_envs=2, **SHORT)
+    vector.reset(seed=0)
+    info = vector.step(np.array([2, 2]))[4]
+    assert {k for k in info if not k.startswith("_")} == set(single_info)
+    assert info["slot"].dtype == np.int64 and info["slot"][0] == single_info["slot"]
+    np.testing.assert_array_equal(info["joint_power_w"][0], single_info["joint_power_w"])
+    assert info["reward_u"][0] == single_info["reward_u"]
+    vector.close()
+
+
+def test_the_async_vector_environment_works_under_the_default_fork_start_method():
+    import subprocess
+    import sys
+
+    script = (
+        "import gymnasium as gym, numpy as np, snakegait\n"
+        "v = gym.make_vec('snakegait/SnakeGait-v0', num_envs=2, vectorization_mode='async', env={'max_slots': 4})\n"
+        "v.reset(seed=0)\n"
+        "print(v.step(np.array([0, 4]))[1].tolist())\n"
+        "v.close()\n"
+    )
+    # forked from a parent that made an environment (Gymnasium makes one to read the spaces)
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    local = SnakeGaitEnv(env={"max_slots": 4})
+    expected = []
+    for action in [0, 4]:
+        local.reset(seed=0)
+        expected.append(local.step(action)[1])
+    assert done.stdout.strip() == str(expected)

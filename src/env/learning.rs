@@ -205,6 +205,14 @@ impl LearningEnv {
         self.sim.config().control_steps_per_slot * self.sim.physics_steps_per_control()
     }
 
+    /// Whether `other` is an environment of the same task (model, actions, calibration): what
+    /// a snapshot must be to be restored into this one.
+    #[must_use]
+    pub fn is_of_same_task(&self, other: &LearningEnv) -> bool {
+        Arc::ptr_eq(&self.task, &other.task)
+            && Arc::ptr_eq(self.sim.data().model(), other.sim.data().model())
+    }
+
     /// The simulation underneath, for reading (poses, the model's state).
     #[must_use]
     pub fn sim(&self) -> &SnakeEnv {

@@ -10,7 +10,7 @@
 use super::add_optimum::{folder_config, folder_model};
 use crate::env::{EnvConfig, SnakeEnv};
 use crate::error::{Error, Result};
-use crate::mujoco::render::{Frame, Renderer, View};
+use crate::mujoco::render::{Camera, Frame, Renderer, View};
 use crate::mujoco::Model;
 use crate::records::columns::read_optional_diagnostics;
 use crate::records::manifest::Manifest;
@@ -18,40 +18,6 @@ use crate::records::store::read_manifest;
 use crate::records::{DiagnosticKind, Method};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-
-/// Where a clip's camera looks from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Camera {
-    /// Follows the robot's centre of mass from behind and above (MuJoCo's tracking camera).
-    Tracking,
-    /// Straight down, fixed over the middle of the clip's path.
-    Top,
-    /// From the side, fixed beside the middle of the clip's path.
-    Side,
-}
-
-impl Camera {
-    /// Every camera, as the command line names them.
-    pub const ALL: [Camera; 3] = [Camera::Tracking, Camera::Top, Camera::Side];
-
-    /// The camera's name (`tracking`, `top`, `side`).
-    #[must_use]
-    pub fn name(self) -> &'static str {
-        match self {
-            Camera::Tracking => "tracking",
-            Camera::Top => "top",
-            Camera::Side => "side",
-        }
-    }
-
-    /// The camera called `name`.
-    pub fn from_name(name: &str) -> Result<Camera> {
-        Camera::ALL
-            .into_iter()
-            .find(|c| c.name() == name)
-            .ok_or_else(|| crate::invalid!("--camera", name, "must be one of tracking, top, side"))
-    }
-}
 
 /// How a clip is rendered.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -223,6 +223,41 @@ impl Drop for EglContext {
     }
 }
 
+/// The cameras of snakegait's clips and environments, by name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Camera {
+    /// Follows the robot's centre of mass from behind and above (MuJoCo's tracking camera).
+    Tracking,
+    /// Straight down: in a clip fixed over the middle of its path, in an environment over the
+    /// robot's centre of mass.
+    Top,
+    /// From the side: beside the middle of a clip's path, or beside the centre of mass.
+    Side,
+}
+
+impl Camera {
+    /// Every camera, as the command line names them.
+    pub const ALL: [Camera; 3] = [Camera::Tracking, Camera::Top, Camera::Side];
+
+    /// The camera's name (`tracking`, `top`, `side`).
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Camera::Tracking => "tracking",
+            Camera::Top => "top",
+            Camera::Side => "side",
+        }
+    }
+
+    /// The camera called `name`.
+    pub fn from_name(name: &str) -> Result<Camera> {
+        Camera::ALL
+            .into_iter()
+            .find(|c| c.name() == name)
+            .ok_or_else(|| crate::invalid!("camera", name, "must be one of tracking, top, side"))
+    }
+}
+
 /// Where the camera looks from.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum View {

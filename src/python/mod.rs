@@ -13,12 +13,20 @@ use crate::env::{LearningEnv, Step};
 use crate::error::Error;
 use crate::experiment::config::ExperimentConfig;
 use crate::experiment::EnvFactory;
+use crate::mujoco::render::{Camera, View};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBytes, PyDict};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
+
+pyo3::create_exception!(
+    _snakegait,
+    RenderError,
+    PyRuntimeError,
+    "No frame could be rendered (no EGL or OpenGL on this machine): the message says why."
+);
 
 /// What bad input raises ([`PyValueError`], with the one-line message) and what a failing
 /// simulation raises ([`PyRuntimeError`]).
@@ -31,8 +39,33 @@ fn to_python(err: Error) -> PyErr {
         | Error::UnknownName { .. }
         | Error::ModelStructure { .. }
         | Error::Io { .. } => PyValueError::new_err(err.to_string()),
+        Error::Render(_) => RenderError::new_err(err.to_string()),
         other => PyRuntimeError::new_err(other.to_string()),
     }
+}
+
+/// This process's thread pool, made on first use in each process. rayon's global pool is not
+/// used: a process forked from one that used it (Gymnasium's async vector environment under
+/// Linux's default `fork` start method, which first makes an environment in the parent) inherits
+/// the pool without its threads, and its first parallel call waited for them forever.
+fn pool() -> PyResult<Arc<rayon::ThreadPool>> {
+    static POOL: Mutex<Option<(u32, Arc<rayon::ThreadPool>)>> = Mutex::new(None);
+    let pid = std::process::id();
+    let mut owned = POOL.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    if let Some((owner, pool)) = owned.as_ref() {
+        if *owner == pid {
+            return Ok(Arc::clone(pool));
+        }
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .build()
+        .map(Arc::new)
+        .map_err(|err| PyRuntimeError::new_err(format!("no thread pool: {err}")))?;
+    // a parent's pool is forgotten, not dropped: its threads are not in this process
+    if let Some(inherited) = owned.replace((pid, Arc::clone(&pool))) {
+        std::mem::forget(inherited);
+    }
+    Ok(pool)
 }
 
 /// The environments' factory of JSON `settings` (config keys, [`crate::experiment::config::ENV_KEYS`])
@@ -57,7 +90,9 @@ fn factory(settings: &str, config: Option<PathBuf>) -> PyResult<EnvFactory> {
     let file = config.as_deref().unwrap_or(origin);
     let config =
         ExperimentConfig::of_environment(origin, config.as_deref(), table).map_err(to_python)?;
-    EnvFactory::calibrated(&config, file).map_err(to_python)
+    pool()?
+        .install(|| EnvFactory::calibrated(&config, file))
+        .map_err(to_python)
 }
 
 /// The action index `action` as the environment takes it (an error names negative ones too).
@@ -209,6 +244,42 @@ impl Env {
         Ok(out)
     }
 
+    /// A snapshot of the environment: MuJoCo's whole state (`mj_copyData`), the gait's phase,
+    /// the slot, the measuring points and the weight. `set_state` of it continues bit for bit.
+    fn get_state(&mut self) -> State {
+        State {
+            env: Mutex::new(self.env().clone()),
+        }
+    }
+
+    /// Returns the environment to `state`, a snapshot of this environment or of a copy of it.
+    fn set_state(&mut self, state: &State) -> PyResult<()> {
+        let snapshot = state.env.lock().unwrap_or_else(|p| p.into_inner());
+        let env = self.env();
+        if !env.is_of_same_task(&snapshot) {
+            return Err(PyValueError::new_err(
+                "state: a snapshot of another environment (its model, actions or calibration differ)",
+            ));
+        }
+        *env = snapshot.clone();
+        Ok(())
+    }
+
+    /// An independent copy in the same state, mid-episode included.
+    fn copy(&mut self) -> Env {
+        Env {
+            factory: self.factory.clone(),
+            env: Mutex::new(self.env().clone()),
+        }
+    }
+
+    /// Control steps per second and per slot (what a frame rate is made of).
+    #[getter]
+    fn slot_s(&mut self) -> f64 {
+        let config = self.factory.env_config();
+        config.control_dt_s * config.control_steps_per_slot as f64
+    }
+
     /// The oracle's episode of constant action `action` from start `start`, as the runner
     /// computes it (its means over the episode's slots): `slots`, `power_w`, `velocity_mps`,
     /// `f_p`, `f_v`.
@@ -249,6 +320,94 @@ impl Env {
     }
 }
 
+/// A snapshot of an [`Env`] (`Env.get_state`).
+#[pyclass(module = "snakegait._snakegait")]
+struct State {
+    // not `Sync` (MuJoCo's data), so behind a lock as [`Env`]'s is
+    env: Mutex<LearningEnv>,
+}
+
+/// The camera view of `camera` in `sim`'s current state: the tracking camera follows the
+/// robot's centre of mass, the top and side views look at it.
+fn view_of(sim: &crate::env::SnakeEnv, camera: Camera) -> View {
+    match camera {
+        Camera::Tracking => View::Tracking {
+            body: sim.layout().link_bodies[0],
+        },
+        Camera::Top => View::Top { lookat: sim.com() },
+        Camera::Side => View::Side { lookat: sim.com() },
+    }
+}
+
+/// MuJoCo's offscreen renderer for one environment's model (`render_mode="rgb_array"`). Bound
+/// to the thread that made it, as its OpenGL context is.
+#[pyclass(module = "snakegait._snakegait", unsendable)]
+struct Renderer {
+    renderer: crate::mujoco::render::Renderer,
+    camera: Camera,
+}
+
+#[pymethods]
+impl Renderer {
+    #[new]
+    #[pyo3(signature = (env, width, height, camera))]
+    fn new(
+        env: &Bound<'_, PyAny>,
+        width: usize,
+        height: usize,
+        camera: &str,
+    ) -> PyResult<Renderer> {
+        let camera = Camera::from_name(camera).map_err(to_python)?;
+        let model = if let Ok(env) = env.cast::<Env>() {
+            Arc::clone(env.borrow().factory.model())
+        } else {
+            let mut vector = env.cast::<VectorEnv>()?.borrow_mut();
+            let envs = vector.envs.get_mut().unwrap_or_else(|p| p.into_inner());
+            Arc::clone(envs[0].sim().data().model())
+        };
+        let renderer =
+            crate::mujoco::render::Renderer::new(&model, width, height).map_err(to_python)?;
+        Ok(Renderer { renderer, camera })
+    }
+
+    /// The frame of `env`'s current state: `height` rows of `width` RGB pixels, top row first.
+    fn render<'py>(
+        &mut self,
+        py: Python<'py>,
+        mut env: PyRefMut<'_, Env>,
+    ) -> PyResult<Bound<'py, PyBytes>> {
+        let sim = env.env().sim();
+        let frame = self
+            .renderer
+            .render(sim.data(), view_of(sim, self.camera))
+            .map_err(to_python)?;
+        Ok(PyBytes::new(py, &frame.rgb))
+    }
+
+    /// The frame of environment `index` of the vector environment `envs`.
+    fn render_vector<'py>(
+        &mut self,
+        py: Python<'py>,
+        mut envs: PyRefMut<'_, VectorEnv>,
+        index: usize,
+    ) -> PyResult<Bound<'py, PyBytes>> {
+        let envs = envs.envs.get_mut().unwrap_or_else(|p| p.into_inner());
+        let env = envs.get(index).ok_or_else(|| {
+            to_python(crate::invalid!(
+                "index",
+                index,
+                "must be below {}",
+                envs.len()
+            ))
+        })?;
+        let frame = self
+            .renderer
+            .render(env.sim().data(), view_of(env.sim(), self.camera))
+            .map_err(to_python)?;
+        Ok(PyBytes::new(py, &frame.rgb))
+    }
+}
+
 /// `num_envs` environments stepped together on rayon's threads, with Gymnasium's default
 /// (next-step) autoreset: the step after an episode's end resets that environment instead of
 /// playing its action (the Rust half of `snakegait.SnakeGaitVectorEnv`).
@@ -256,10 +415,12 @@ impl Env {
 struct VectorEnv {
     envs: Mutex<Vec<LearningEnv>>,
     ended: Vec<bool>,
+    joints: usize,
 }
 
 /// A vector step as Python receives it: observations, rewards, terminated, truncated, which
-/// environments were reset instead of stepped, and each info key's values (0 where reset).
+/// environments were reset instead of stepped, each one-number info key's values and the joint
+/// powers (0 where reset): the single environment's info keys, one array per key.
 type VectorStep = (
     Vec<Vec<f64>>,
     Vec<f64>,
@@ -267,7 +428,16 @@ type VectorStep = (
     Vec<bool>,
     Vec<bool>,
     Vec<(&'static str, Vec<f64>)>,
+    Vec<Vec<f64>>,
 );
+
+/// The info keys of a vector step that are one number per environment besides [`FLOAT_INFO`]:
+/// the counts Python turns into integers, and U.
+const VECTOR_EXTRA_INFO: [(&str, StepField); 3] = [
+    ("slot", |s| s.slot.slot as f64),
+    ("fuzzy_state", |s| s.observation.state as f64),
+    ("reward_u", |s| s.reward_u),
+];
 
 /// What one environment of a vector step did.
 enum Outcome {
@@ -297,6 +467,7 @@ impl VectorEnv {
             .collect::<Result<Vec<_>, _>>()
             .map_err(to_python)?;
         Ok(VectorEnv {
+            joints: factory.spaces().modules * 2,
             envs: Mutex::new(envs),
             ended: vec![false; num_envs],
         })
@@ -320,12 +491,15 @@ impl VectorEnv {
     fn reset(&mut self, py: Python<'_>, starts: Vec<u32>) -> PyResult<Vec<Vec<f64>>> {
         let envs = self.envs.get_mut().unwrap_or_else(|p| p.into_inner());
         check_len("starts", starts.len(), envs.len())?;
+        let pool = pool()?;
         let observations = py
             .detach(|| {
-                envs.par_iter_mut()
-                    .zip(&starts)
-                    .map(|(env, &start)| env.reset(start).map(|o| o.continuous.to_vec()))
-                    .collect::<Result<Vec<_>, _>>()
+                pool.install(|| {
+                    envs.par_iter_mut()
+                        .zip(&starts)
+                        .map(|(env, &start)| env.reset(start).map(|o| o.continuous.to_vec()))
+                        .collect::<Result<Vec<_>, _>>()
+                })
             })
             .map_err(to_python)?;
         self.ended.fill(false);
@@ -349,19 +523,22 @@ impl VectorEnv {
             .collect::<Result<Vec<_>, _>>()
             .map_err(to_python)?;
         let ended = &self.ended;
+        let pool = pool()?;
         let outcomes = py
             .detach(|| {
-                envs.par_iter_mut()
-                    .enumerate()
-                    .map(|(i, env)| {
-                        if ended[i] {
-                            env.reset(starts[i])
-                                .map(|o| Outcome::Reset(o.continuous.to_vec()))
-                        } else {
-                            env.step(actions[i]).map(|s| Outcome::Stepped(Box::new(s)))
-                        }
-                    })
-                    .collect::<Result<Vec<_>, _>>()
+                pool.install(|| {
+                    envs.par_iter_mut()
+                        .enumerate()
+                        .map(|(i, env)| {
+                            if ended[i] {
+                                env.reset(starts[i])
+                                    .map(|o| Outcome::Reset(o.continuous.to_vec()))
+                            } else {
+                                env.step(actions[i]).map(|s| Outcome::Stepped(Box::new(s)))
+                            }
+                        })
+                        .collect::<Result<Vec<_>, _>>()
+                })
             })
             .map_err(to_python)?;
         Ok(self.collect(outcomes))
@@ -386,24 +563,26 @@ impl VectorEnv {
             vec![false; n],
             vec![false; n],
             vec![false; n],
-            (FLOAT_INFO.iter().map(|(key, _)| *key))
-                .chain(["fuzzy_state"])
-                .map(|key| (key, vec![0.0; n]))
+            (FLOAT_INFO.iter().chain(&VECTOR_EXTRA_INFO))
+                .map(|(key, _)| (*key, vec![0.0; n]))
                 .collect(),
+            Vec::with_capacity(n),
         );
         for (i, outcome) in outcomes.into_iter().enumerate() {
             match outcome {
                 Outcome::Reset(observation) => {
                     out.0.push(observation);
+                    out.6.push(vec![0.0; self.joints]);
                     out.4[i] = true;
                     self.ended[i] = false;
                 }
                 Outcome::Stepped(step) => {
-                    let values = (FLOAT_INFO.iter().map(|(_, value)| value(&step)))
-                        .chain([step.observation.state as f64]);
+                    let values = (FLOAT_INFO.iter().chain(&VECTOR_EXTRA_INFO))
+                        .map(|(_, value)| value(&step));
                     for ((_, column), value) in out.5.iter_mut().zip(values) {
                         column[i] = value;
                     }
+                    out.6.push(step.slot.joint_power_w.to_vec());
                     out.1[i] = step.reward_u;
                     out.2[i] = step.terminated;
                     out.3[i] = step.truncated;
@@ -439,7 +618,7 @@ fn hypervolume(points: Vec<(f64, f64)>) -> f64 {
 #[pymodule(name = "_snakegait")]
 mod extension {
     #[pymodule_export]
-    use super::{hypervolume, Env, VectorEnv};
+    use super::{hypervolume, Env, Renderer, State, VectorEnv};
 
     use pyo3::prelude::*;
 
@@ -448,6 +627,7 @@ mod extension {
         // The largest start index `reset` takes (a lift of 1 mm).
         module.add("MAX_START", super::MAX_START)?;
         // Objectives of the vector reward (f_p, f_v; eq. 14).
-        module.add("REWARD_DIM", crate::env::REWARD_DIM)
+        module.add("REWARD_DIM", crate::env::REWARD_DIM)?;
+        module.add("RenderError", module.py().get_type::<super::RenderError>())
     }
 }

@@ -178,7 +178,8 @@ fn decode_apng(bytes: &[u8]) -> (usize, usize, Vec<Vec<u8>>) {
 
 #[test]
 fn a_clip_is_an_animated_png_whose_frames_decode_to_the_rendered_ones() {
-    use snakegait::experiment::clips::{render_gait, Camera, ClipOptions};
+    use snakegait::experiment::clips::{render_gait, ClipOptions};
+    use snakegait::mujoco::render::Camera;
     let model = Model::from_xml("models/snake8.xml").unwrap();
     let env = EnvConfig::default();
     for camera in Camera::ALL {
