@@ -258,6 +258,9 @@ impl std::fmt::Display for Integrator {
     }
 }
 
+/// Side of the shadow map a renderer draws, pixels (MuJoCo's default is 4096).
+pub(crate) const OFFSCREEN_SHADOW_SIZE: c_int = 1024;
+
 /// A compiled, immutable MuJoCo model (`mjModel`).
 pub struct Model {
     raw: NonNull<ffi::mjModel>,
@@ -406,11 +409,16 @@ impl Model {
     }
 
     /// A copy whose offscreen framebuffer (`visual/global/offwidth`, `offheight`) is `width x
-    /// height` pixels, for a renderer of that frame size; the physics is the same.
+    /// height` pixels, without multisampling and with a [`OFFSCREEN_SHADOW_SIZE`] shadow map,
+    /// for a renderer of that frame size; the physics is the same.
     pub(crate) fn with_offscreen_size(&self, width: usize, height: usize) -> Result<Arc<Model>> {
         self.edited_copy(|raw| {
             raw.vis.global.offwidth = width as c_int;
             raw.vis.global.offheight = height as c_int;
+            // MuJoCo's defaults (a 4096-pixel shadow map, 4x multisampling) cost 3.7 times the
+            // frame time on the software rasteriser (BENCHMARKS.md, "Rendering")
+            raw.vis.quality.shadowsize = OFFSCREEN_SHADOW_SIZE;
+            raw.vis.quality.offsamples = 0;
         })
     }
 
@@ -873,6 +881,18 @@ impl Data {
     pub fn xipos(&self) -> &[[f64; 3]] {
         // SAFETY: nbody x 3 contiguous doubles.
         unsafe { raw_slice(self.raw().xipos as *const [f64; 3], self.model.nbody()) }
+    }
+
+    /// Centre of mass of each body's subtree (`subtree_com`): the whole robot's for its root.
+    #[must_use]
+    pub fn subtree_com(&self) -> &[[f64; 3]] {
+        // SAFETY: nbody x 3 contiguous doubles.
+        unsafe {
+            raw_slice(
+                self.raw().subtree_com as *const [f64; 3],
+                self.model.nbody(),
+            )
+        }
     }
 
     /// Each pipeline stage's accumulated wall time since the last reset, microseconds, indexed

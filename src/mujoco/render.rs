@@ -397,6 +397,10 @@ impl Renderer {
         camera.type_ = kind as c_int;
         if kind == ffi::mjCAMERA_TRACKING {
             camera.trackbodyid = body as c_int;
+            // MuJoCo's tracking camera moves its look-at point only part of the way to the body
+            // each update (it smooths a viewer's camera); a frame's camera is new, so it starts
+            // at the body's subtree centre of mass, where the update leaves it
+            camera.lookat = data.subtree_com().get(body).copied().unwrap_or_default();
         } else {
             camera.lookat = lookat;
         }
@@ -446,6 +450,9 @@ impl Renderer {
 
 /// Spacing of the floor grid's lines, metres.
 pub const GRID_SPACING_M: f64 = 0.1;
+/// Half the width of a grid line, metres: 7 mm lines stay at least a pixel wide in a 320-pixel
+/// top view of 1.2 m (thinner ones broke up without multisampling).
+const GRID_HALF_WIDTH_M: f64 = 0.0035;
 /// Lines of the grid on each side of its centre (a 6 m square).
 const GRID_HALF_LINES: i32 = 30;
 
@@ -466,11 +473,11 @@ unsafe fn add_floor_grid(scene: &mut ffi::mjvScene, lookat: [f64; 3]) {
         let offset_m = f64::from(line) * GRID_SPACING_M;
         // (half sizes, centre) of a line along x, then of one along y
         let along_x = (
-            [extent_m, 0.0015, 0.0005],
+            [extent_m, GRID_HALF_WIDTH_M, 0.0005],
             [centre[0], centre[1] + offset_m, 0.001],
         );
         let along_y = (
-            [0.0015, extent_m, 0.0005],
+            [GRID_HALF_WIDTH_M, extent_m, 0.0005],
             [centre[0] + offset_m, centre[1], 0.001],
         );
         for (size, pos) in [along_x, along_y] {
