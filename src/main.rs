@@ -951,13 +951,7 @@ fn render(args: &RenderArgs) -> Result<()> {
                     "name a gait frequency or a results folder"
                 )
             })?;
-            if !(freq_deg.is_finite() && freq_deg > 0.0) {
-                return Err(snakegait::invalid!(
-                    "--freq-deg",
-                    freq_deg,
-                    "must be a positive number of degrees per control step"
-                ));
-            }
+            let freq_deg = positive_freq_deg(freq_deg)?;
             let gait: snakegait::robot::Gait = match (&args.preset, &args.family) {
                 (_, Some(family)) => snakegait::robot::GaitFamily::from_name(family)?
                     .gait(args.amp_deg.unwrap_or(0.0), args.spatial_deg.unwrap_or(0.0))
@@ -1006,6 +1000,19 @@ fn render(args: &RenderArgs) -> Result<()> {
     Ok(())
 }
 
+/// `--freq-deg`, refused unless a positive, finite number.
+fn positive_freq_deg(freq_deg: f64) -> Result<f64> {
+    if freq_deg.is_finite() && freq_deg > 0.0 {
+        Ok(freq_deg)
+    } else {
+        Err(snakegait::invalid!(
+            "--freq-deg",
+            freq_deg,
+            "must be a positive number of degrees per control step"
+        ))
+    }
+}
+
 fn rollout(
     model: PathBuf,
     gait: Serpenoid,
@@ -1022,13 +1029,7 @@ fn rollout(
             value: velocity_point.into(),
             reason,
         })?;
-    if !(freq_deg.is_finite() && freq_deg > 0.0) {
-        return Err(snakegait::invalid!(
-            "--freq-deg",
-            freq_deg,
-            "must be a positive number of degrees per control step"
-        ));
-    }
+    let freq_deg = positive_freq_deg(freq_deg)?;
     let model = Model::from_xml(model)?;
     let config = EnvConfig {
         gait: gait.into(),
