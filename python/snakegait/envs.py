@@ -173,7 +173,8 @@ class _Frames:
         return self.renderer
 
     def frame(self, data: bytes) -> np.ndarray:
-        return np.frombuffer(data, dtype=np.uint8).reshape(self.height, self.width, 3)
+        # a writable array of its own, as Gymnasium's MuJoCo environments return
+        return np.frombuffer(data, dtype=np.uint8).reshape(self.height, self.width, 3).copy()
 
 
 class SnakeGaitEnv(gym.Env, EzPickle):

@@ -281,7 +281,7 @@ def test_rgb_array_frames_have_the_documented_shape_and_show_the_robot_move():
     assert env.metadata["render_fps"] == 2.0 and "rgb_array" in env.metadata["render_modes"]
     env.reset(seed=0)
     first = env.render()
-    assert first.shape == (72, 96, 3) and first.dtype == np.uint8
+    assert first.shape == (72, 96, 3) and first.dtype == np.uint8 and first.flags.writeable
     np.testing.assert_array_equal(env.render(), first)  # the same state, the same pixels
     for _ in range(4):
         env.step(3)
