@@ -370,6 +370,9 @@ struct RunArgs {
     /// Run only shard I of N (0-based) of the tasks into the partial folder --out.
     #[arg(long, value_name = "I/N")]
     shard: Option<String>,
+    /// Render no clips at the end, whatever `[render]` says.
+    #[arg(long)]
+    no_render: bool,
 }
 
 #[derive(Subcommand)]
@@ -408,6 +411,9 @@ enum Command {
         /// Override a key of --config (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE", requires = "config")]
         set: Vec<String>,
+        /// Render no clips, whatever the merged config's `[render]` says.
+        #[arg(long)]
+        no_render: bool,
     },
     /// Run one constant gait and write its per-slot CSV.
     Rollout {
@@ -564,12 +570,13 @@ fn run(command: Command) -> Result<()> {
             inputs,
             config,
             set,
+            no_render,
         } => {
             let target = config.map(|config_file| MergeTarget {
                 config_file,
                 overrides: set,
             });
-            let summary = snakegait::experiment::merge(&out, &inputs, target.as_ref())?;
+            let summary = snakegait::experiment::merge(&out, &inputs, target.as_ref(), !no_render)?;
             out!("{}", report::tables::format_table4(&summary.table4)?);
             eprintln!(
                 "results in {} ({} tasks from {} inputs, {} dropped)",
@@ -803,6 +810,7 @@ fn experiment(cli: &RunArgs) -> Result<()> {
         progress: !cli.quiet,
         resume: cli.resume,
         shard,
+        render: !cli.no_render,
     };
     let summary = snakegait::experiment::run(config, &options)?;
     if let Some(table4) = &summary.table4 {
@@ -883,20 +891,8 @@ fn render(args: &RenderArgs) -> Result<()> {
     use snakegait::experiment::clips;
     let options = args.options()?;
     let progress = |frames: u64| {
-        let bar = if args.quiet {
-            indicatif::ProgressBar::hidden()
-        } else {
-            indicatif::ProgressBar::with_draw_target(
-                Some(frames),
-                indicatif::ProgressDrawTarget::stderr(),
-            )
-        };
-        bar.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{elapsed_precise} [{bar:40}] {pos}/{len} frames, ETA {eta}",
-            )
-            .expect("static template"),
-        );
+        let bar = clips::frames_bar(!args.quiet);
+        bar.set_length(frames);
         bar
     };
     if let (Some(dir), None) = (&args.results_dir, &args.method) {
@@ -940,7 +936,7 @@ fn render(args: &RenderArgs) -> Result<()> {
                 seed: args.seed,
                 phase: args.phase.clone(),
             };
-            let policy = clips::folder_policy(dir, &choice)?;
+            let policy = clips::FolderSource::read(dir)?.source().policy(&choice)?;
             (policy.model, policy.env, policy.freqs_deg, true)
         }
         _ => {

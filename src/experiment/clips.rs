@@ -8,14 +8,15 @@
 //! very episode the learner was judged on (tested against the rows' rewards).
 
 use super::add_optimum::{folder_config, folder_model};
+use super::config::{control_steps_per_frame, RenderConfig};
 use crate::env::{EnvConfig, SnakeEnv};
 use crate::error::{Error, Result};
 use crate::mujoco::render::{Camera, Frame, Renderer, View};
 use crate::mujoco::Model;
 use crate::records::columns::read_optional_diagnostics;
-use crate::records::manifest::Manifest;
-use crate::records::store::read_manifest;
-use crate::records::{DiagnosticKind, Method};
+use crate::records::manifest::{Clips, Manifest, RenderedClip};
+use crate::records::store::{manifest_file, read_manifest, write_files, OutputFile};
+use crate::records::{DiagnosticKind, DiagnosticRecord, Method, RunDescription};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -48,20 +49,26 @@ impl Default for ClipOptions {
 impl ClipOptions {
     /// Control steps between frames at control step `control_dt_s`.
     fn control_steps_per_frame(&self, control_dt_s: f64) -> Result<usize> {
-        let steps = 1.0 / (self.fps * control_dt_s);
-        if !(self.fps.is_finite() && self.fps > 0.0)
-            || steps < 1.0 - 1e-9
-            || (steps - steps.round()).abs() > 1e-6
-        {
-            return Err(crate::invalid!(
+        control_steps_per_frame(self.fps, control_dt_s).ok_or_else(|| {
+            crate::invalid!(
                 "--fps",
                 self.fps,
                 "must be {} divided by a whole number (one frame every whole number of {} s control steps)",
                 1.0 / control_dt_s,
                 control_dt_s
-            ));
+            )
+        })
+    }
+}
+
+impl From<&RenderConfig> for ClipOptions {
+    fn from(config: &RenderConfig) -> Self {
+        ClipOptions {
+            width: config.width,
+            height: config.height,
+            fps: config.fps,
+            camera: config.camera,
         }
-        Ok(steps.round() as usize)
     }
 }
 
@@ -302,34 +309,260 @@ pub(crate) fn folder_setup(
     Ok((manifest, config, model))
 }
 
-/// The greedy policies of folder `dir` that its diagnostics keep: every (method, scenario, seed,
-/// phase) with a path.
-pub fn folder_policies(dir: &Path) -> Result<Vec<PolicyChoice>> {
-    let manifest = read_manifest(dir)?;
-    let run = &manifest.records;
-    let diagnostics = read_optional_diagnostics(&dir.join("diagnostics.parquet"), run)?;
-    let mut choices: Vec<(usize, PolicyChoice)> = Vec::new();
-    for d in diagnostics
-        .iter()
-        .filter(|d| d.kind == DiagnosticKind::Path && d.index == 0)
-    {
-        let scenario = &run.scenarios[d.scenario];
-        let phase = scenario.phase_of(d.episode, run.episodes);
-        let choice = PolicyChoice {
-            method: d.method,
-            scenario: scenario.name.clone(),
-            seed: d.seed,
-            phase: phase.name,
+/// What a clip of a run's policies is rendered from: the run's config, model and records.
+pub struct RunSource<'a> {
+    /// The run's config.
+    pub config: &'a super::config::ExperimentConfig,
+    /// Its model, with its `[physics]`.
+    pub model: &'a Arc<Model>,
+    /// What its records hold.
+    pub run: &'a RunDescription,
+    /// Its diagnostics (the greedy paths).
+    pub diagnostics: &'a [DiagnosticRecord],
+    /// Where the diagnostics are kept, for errors.
+    pub diagnostics_path: PathBuf,
+}
+
+impl RunSource<'_> {
+    /// The greedy policies the diagnostics keep: every (method, scenario, seed, phase) with a
+    /// path, by method (config order), scenario, seed and phase.
+    #[must_use]
+    pub fn policies(&self) -> Vec<PolicyChoice> {
+        let run = self.run;
+        let mut choices: Vec<(usize, PolicyChoice)> = Vec::new();
+        for d in self
+            .diagnostics
+            .iter()
+            .filter(|d| d.kind == DiagnosticKind::Path && d.index == 0)
+        {
+            let scenario = &run.scenarios[d.scenario];
+            let phase = scenario.phase_of(d.episode, run.episodes);
+            let choice = PolicyChoice {
+                method: d.method,
+                scenario: scenario.name.clone(),
+                seed: d.seed,
+                phase: phase.name,
+            };
+            if !choices.iter().any(|(_, c)| *c == choice) {
+                choices.push((d.scenario, choice));
+            }
+        }
+        choices.sort_by_key(|(scenario, c)| {
+            let order = run.methods.iter().position(|m| *m == c.method);
+            (order, *scenario, c.seed, phase_order(&c.phase))
+        });
+        choices.into_iter().map(|(_, c)| c).collect()
+    }
+
+    /// The greedy policy `choice`, from the diagnostics' path rows.
+    pub fn policy(&self, choice: &PolicyChoice) -> Result<FolderPolicy> {
+        let run = self.run;
+        let name = |what: &str, value: &str, known: Vec<String>| {
+            crate::invalid!(
+                what,
+                value,
+                "is not in the folder; it has {}",
+                known.join(", ")
+            )
         };
-        if !choices.iter().any(|(_, c)| *c == choice) {
-            choices.push((d.scenario, choice));
+        if !run.methods.contains(&choice.method) {
+            return Err(name(
+                "--method",
+                choice.method.name(),
+                run.methods.iter().map(|m| m.name().to_string()).collect(),
+            ));
+        }
+        let scenario_index = run.scenario_index(&choice.scenario).ok_or_else(|| {
+            name(
+                "--scenario",
+                &choice.scenario,
+                run.scenarios.iter().map(|s| s.name.clone()).collect(),
+            )
+        })?;
+        let scenario = &run.scenarios[scenario_index];
+        let phases = scenario.phases(run.episodes);
+        let phase = phases
+            .iter()
+            .find(|p| p.name == choice.phase)
+            .ok_or_else(|| {
+                name(
+                    "--phase",
+                    &choice.phase,
+                    phases.iter().map(|p| p.name.clone()).collect(),
+                )
+            })?;
+        if choice.seed >= run.seeds {
+            return Err(crate::invalid!(
+                "--seed",
+                choice.seed,
+                "must be below the folder's {} seeds",
+                run.seeds
+            ));
+        }
+        let mut path: Vec<&DiagnosticRecord> = self
+            .diagnostics
+            .iter()
+            .filter(|d| {
+                d.kind == DiagnosticKind::Path
+                    && d.method == choice.method
+                    && d.scenario == scenario_index
+                    && d.seed == choice.seed
+                    && d.episode + 1 == phase.end
+            })
+            .collect();
+        path.sort_by_key(|d| d.index);
+        if path.is_empty() {
+            return Err(refuse(
+                self.diagnostics_path.clone(),
+                format!(
+                    "holds no greedy path of {} seed {} in {} at the end of phase {} (a learner without a value estimate has none)",
+                    choice.method.name(),
+                    choice.seed,
+                    choice.scenario,
+                    choice.phase
+                ),
+            ));
+        }
+        let actions = &self.config.gait.actions_deg;
+        let freqs_deg = path
+            .iter()
+            .map(|d| {
+                d.action
+                    .and_then(|a| actions.get(a as usize).copied())
+                    .ok_or_else(|| {
+                        refuse(
+                            self.diagnostics_path.clone(),
+                            format!(
+                                "a path row of {} seed {} names action {:?}, not one of the {} actions",
+                                choice.method.name(),
+                                choice.seed,
+                                d.action,
+                                actions.len()
+                            ),
+                        )
+                    })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(FolderPolicy {
+            model: Arc::clone(self.model),
+            env: self.config.env_config()?,
+            recorded_reward_u: path
+                .iter()
+                .map(|d| d.reward_u.unwrap_or(f64::NAN))
+                .collect(),
+            freqs_deg,
+            weight: phase.weight,
+        })
+    }
+
+    /// Renders every greedy policy of seed `seed` the diagnostics keep: an animated PNG per
+    /// policy ([`clip_name`]) and a still of its middle frame (`..._still.png`), with the
+    /// manifest's record of them. `progress` counts frames.
+    pub fn render(
+        &self,
+        seed: u32,
+        options: &ClipOptions,
+        progress: &indicatif::ProgressBar,
+    ) -> Result<(Vec<OutputFile>, Clips)> {
+        let choices: Vec<PolicyChoice> = self
+            .policies()
+            .into_iter()
+            .filter(|c| c.seed == seed)
+            .collect();
+        if choices.is_empty() {
+            return Err(refuse(
+                self.diagnostics_path.clone(),
+                format!("holds no greedy path of seed {seed} to render"),
+            ));
+        }
+        let policies = choices
+            .iter()
+            .map(|choice| self.policy(choice))
+            .collect::<Result<Vec<_>>>()?;
+        let total: u64 = policies
+            .iter()
+            .map(|p| frame_count(&p.env, p.freqs_deg.len().min(p.env.max_slots), options))
+            .sum::<Result<u64>>()?;
+        progress.set_length(total);
+        let mut files = Vec::new();
+        let mut rendered = Vec::new();
+        for (choice, policy) in choices.iter().zip(&policies) {
+            let clip = render_gait(
+                &policy.model,
+                &policy.env,
+                &policy.freqs_deg,
+                true,
+                options,
+                &|| progress.inc(1),
+            )?;
+            let name = clip_name(choice, options.camera);
+            let still_name = name.replace(".png", "_still.png");
+            files.push(OutputFile {
+                name: name.clone(),
+                bytes: clip.apng()?,
+            });
+            files.push(OutputFile {
+                name: still_name.clone(),
+                bytes: png(still(&clip))?,
+            });
+            rendered.push(RenderedClip {
+                method: choice.method,
+                scenario: choice.scenario.clone(),
+                phase: choice.phase.clone(),
+                clip: name,
+                still: still_name,
+            });
+        }
+        progress.finish_and_clear();
+        Ok((files, clips_record(seed, options, rendered, None)))
+    }
+}
+
+/// A progress bar of frames rendered on stderr (hidden unless `visible`).
+#[must_use]
+pub fn frames_bar(visible: bool) -> indicatif::ProgressBar {
+    super::pipeline::progress_bar(visible, 0, "frames")
+}
+
+/// The manifest's record of clips rendered with `options` (`skipped`: why there are none).
+fn clips_record(
+    seed: u32,
+    options: &ClipOptions,
+    rendered: Vec<RenderedClip>,
+    skipped: Option<String>,
+) -> Clips {
+    Clips {
+        camera: options.camera.name().to_string(),
+        width: options.width,
+        height: options.height,
+        fps: options.fps,
+        seed,
+        rendered,
+        skipped,
+    }
+}
+
+/// The clips a finished run renders into its folder (`[render]`, README, "Rendering"), or,
+/// when they cannot be rendered (no OpenGL context, say), none and why: a one-line warning on
+/// stderr, never a failed run.
+pub(crate) fn run_clips(
+    source: &RunSource<'_>,
+    progress: &indicatif::ProgressBar,
+) -> (Vec<OutputFile>, Clips) {
+    let settings = &source.config.render;
+    let options = ClipOptions::from(settings);
+    match source.render(settings.seed, &options, progress) {
+        Ok(rendered) => rendered,
+        Err(err) => {
+            progress.finish_and_clear();
+            let reason = err.to_string();
+            eprintln!("warning: no clips rendered: {reason}");
+            (
+                Vec::new(),
+                clips_record(settings.seed, &options, Vec::new(), Some(reason)),
+            )
         }
     }
-    choices.sort_by_key(|(scenario, c)| {
-        let order = run.methods.iter().position(|m| *m == c.method);
-        (order, *scenario, c.seed, phase_order(&c.phase))
-    });
-    Ok(choices.into_iter().map(|(_, c)| c).collect())
 }
 
 /// `before` first, `after` last, `phase_k` by k between.
@@ -341,106 +574,41 @@ fn phase_order(name: &str) -> (u8, u32) {
     }
 }
 
-/// Folder `dir`'s greedy policy `choice`, from its diagnostics' path rows.
-pub fn folder_policy(dir: &Path, choice: &PolicyChoice) -> Result<FolderPolicy> {
-    let (manifest, config, model) = folder_setup(dir)?;
-    let run = &manifest.records;
-    let name = |what: &str, value: &str, known: Vec<String>| {
-        crate::invalid!(
-            what,
-            value,
-            "is not in the folder; it has {}",
-            known.join(", ")
-        )
-    };
-    if !run.methods.contains(&choice.method) {
-        return Err(name(
-            "--method",
-            choice.method.name(),
-            run.methods.iter().map(|m| m.name().to_string()).collect(),
-        ));
-    }
-    let scenario_index = run.scenario_index(&choice.scenario).ok_or_else(|| {
-        name(
-            "--scenario",
-            &choice.scenario,
-            run.scenarios.iter().map(|s| s.name.clone()).collect(),
-        )
-    })?;
-    let scenario = &run.scenarios[scenario_index];
-    let phases = scenario.phases(run.episodes);
-    let phase = phases
-        .iter()
-        .find(|p| p.name == choice.phase)
-        .ok_or_else(|| {
-            name(
-                "--phase",
-                &choice.phase,
-                phases.iter().map(|p| p.name.clone()).collect(),
-            )
-        })?;
-    if choice.seed >= run.seeds {
-        return Err(crate::invalid!(
-            "--seed",
-            choice.seed,
-            "must be below the folder's {} seeds",
-            run.seeds
-        ));
-    }
-    let diagnostics_path = dir.join("diagnostics.parquet");
-    let mut path: Vec<_> = read_optional_diagnostics(&diagnostics_path, run)?
-        .into_iter()
-        .filter(|d| {
-            d.kind == DiagnosticKind::Path
-                && d.method == choice.method
-                && d.scenario == scenario_index
-                && d.seed == choice.seed
-                && d.episode + 1 == phase.end
-        })
-        .collect();
-    path.sort_by_key(|d| d.index);
-    if path.is_empty() {
-        return Err(refuse(
+/// A results folder's config, model, description and diagnostics, read once.
+pub struct FolderSource {
+    manifest: Manifest,
+    config: super::config::ExperimentConfig,
+    model: Arc<Model>,
+    diagnostics: Vec<DiagnosticRecord>,
+    diagnostics_path: PathBuf,
+}
+
+impl FolderSource {
+    /// Reads folder `dir` (its model checked against its manifest).
+    pub fn read(dir: &Path) -> Result<FolderSource> {
+        let (manifest, config, model) = folder_setup(dir)?;
+        let diagnostics_path = dir.join("diagnostics.parquet");
+        let diagnostics = read_optional_diagnostics(&diagnostics_path, &manifest.records)?;
+        Ok(FolderSource {
+            manifest,
+            config,
+            model,
+            diagnostics,
             diagnostics_path,
-            format!(
-                "holds no greedy path of {} seed {} in {} at the end of phase {} (a learner without a value estimate has none)",
-                choice.method.name(),
-                choice.seed,
-                choice.scenario,
-                choice.phase
-            ),
-        ));
-    }
-    let actions = &config.gait.actions_deg;
-    let freqs_deg = path
-        .iter()
-        .map(|d| {
-            d.action
-                .and_then(|a| actions.get(a as usize).copied())
-                .ok_or_else(|| {
-                    refuse(
-                        diagnostics_path.clone(),
-                        format!(
-                            "a path row of {} seed {} names action {:?}, not one of the {} actions",
-                            choice.method.name(),
-                            choice.seed,
-                            d.action,
-                            actions.len()
-                        ),
-                    )
-                })
         })
-        .collect::<Result<Vec<_>>>()?;
-    Ok(FolderPolicy {
-        model,
-        env: config.env_config()?,
-        recorded_reward_u: path
-            .iter()
-            .map(|d| d.reward_u.unwrap_or(f64::NAN))
-            .collect(),
-        freqs_deg,
-        weight: phase.weight,
-    })
+    }
+
+    /// The folder as a source of clips.
+    #[must_use]
+    pub fn source(&self) -> RunSource<'_> {
+        RunSource {
+            config: &self.config,
+            model: &self.model,
+            run: &self.manifest.records,
+            diagnostics: &self.diagnostics,
+            diagnostics_path: self.diagnostics_path.clone(),
+        }
+    }
 }
 
 /// The file name of `choice`'s clip in a folder's `clips/`.
@@ -462,62 +630,26 @@ pub fn still(clip: &Clip) -> &Frame {
     &clip.frames[clip.frames.len() / 2]
 }
 
-/// Renders every greedy policy of seed `seed` in results folder `dir` (each method, scenario
-/// and phase whose path the diagnostics keep) into `dir/clips/`: an animated PNG per policy
-/// ([`clip_name`]) and a still of its middle frame (`..._still.png`). Every file is written
-/// atomically; returns the names written. `progress` counts frames.
+/// `snakegait render RESULTS_DIR`: renders every greedy policy of seed `seed` in results
+/// folder `dir` into its `clips/` ([`RunSource::render`]), records them in its manifest and
+/// rewrites its derived files, so the page links them. Every file is written atomically;
+/// returns the clips' names. `progress` counts frames.
 pub fn render_folder(
     dir: &Path,
     seed: u32,
     options: &ClipOptions,
     progress: &indicatif::ProgressBar,
 ) -> Result<Vec<String>> {
-    let choices: Vec<PolicyChoice> = folder_policies(dir)?
-        .into_iter()
-        .filter(|c| c.seed == seed)
-        .collect();
-    if choices.is_empty() {
-        return Err(refuse(
-            dir.join("diagnostics.parquet"),
-            format!("holds no greedy path of seed {seed} to render"),
-        ));
-    }
-    let policies = choices
-        .iter()
-        .map(|choice| folder_policy(dir, choice))
-        .collect::<Result<Vec<_>>>()?;
-    let total: u64 = policies
-        .iter()
-        .map(|p| frame_count(&p.env, p.freqs_deg.len().min(p.env.max_slots), options))
-        .sum::<Result<u64>>()?;
-    progress.set_length(total);
-    let mut written = Vec::new();
-    for (choice, policy) in choices.iter().zip(&policies) {
-        let clip = render_gait(
-            &policy.model,
-            &policy.env,
-            &policy.freqs_deg,
-            true,
-            options,
-            &|| progress.inc(1),
-        )?;
-        let name = clip_name(choice, options.camera);
-        let still_name = name.replace(".png", "_still.png");
-        let files = [
-            crate::records::store::OutputFile {
-                name: name.clone(),
-                bytes: clip.apng()?,
-            },
-            crate::records::store::OutputFile {
-                name: still_name.clone(),
-                bytes: png(still(&clip))?,
-            },
-        ];
-        crate::records::store::write_files(dir, &files)?;
-        written.extend([name, still_name]);
-    }
-    progress.finish_and_clear();
-    Ok(written)
+    let folder = FolderSource::read(dir)?;
+    let (files, clips) = folder.source().render(seed, options, progress)?;
+    write_files(dir, &files)?;
+    let manifest = Manifest {
+        clips: Some(clips),
+        ..folder.manifest
+    };
+    write_files(dir, &[manifest_file(&manifest)?])?;
+    crate::report::rewrite(dir)?;
+    Ok(files.into_iter().map(|f| f.name).collect())
 }
 
 /// Refuses `dir` for `--frames` when something is already there (frames never overwrite a

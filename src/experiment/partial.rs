@@ -46,8 +46,8 @@ pub struct RunIdentity {
 
 /// What `--resume` may change about a run without touching a finished task (README, "Long
 /// runs"): the lists of methods and seeds, the report's settings that only the derived tables
-/// read, and the section of a method none of whose tasks has finished. `used` names the methods
-/// with finished tasks.
+/// read, the clips (`[render]`, rendered from the records at the end), and the section of a
+/// method none of whose tasks has finished. `used` names the methods with finished tasks.
 fn may_differ(key: &str, used: &[Method]) -> bool {
     const REPORT_ONLY: [&str; 8] = [
         "steady_window",
@@ -64,6 +64,7 @@ fn may_differ(key: &str, used: &[Method]) -> bool {
     };
     let section = key.split('.').next().unwrap_or(key);
     matches!(key, "methods" | "seeds")
+        || section == "render"
         || key
             .strip_prefix("report.")
             .is_some_and(|k| REPORT_ONLY.contains(&k))

@@ -2,6 +2,7 @@
 //! parallel runner, the manifest and the report (the `report` feature).
 
 use super::calibration::ActionSummary;
+use super::clips;
 use super::config::ExperimentConfig;
 use super::partial::{self, MergeInput, Partial};
 use super::runner::{self, Task, TaskRecords};
@@ -50,6 +51,8 @@ pub struct RunOptions {
     pub resume: bool,
     /// Run only shard `(index, count)` of the tasks into a partial folder.
     pub shard: Option<(usize, usize)>,
+    /// Render the clips `[render]` asks for at the end (`--no-render`: false).
+    pub render: bool,
 }
 
 /// What a finished run reports.
@@ -185,17 +188,18 @@ fn task_list(ids: &[&String]) -> String {
     }
 }
 
-fn progress_bar(show: bool, episodes: u64) -> ProgressBar {
+/// A progress bar on stderr counting `unit` up to `length` (hidden unless `show`).
+pub(crate) fn progress_bar(show: bool, length: u64, unit: &str) -> ProgressBar {
     let progress = if show {
-        ProgressBar::with_draw_target(Some(episodes), ProgressDrawTarget::stderr())
+        ProgressBar::with_draw_target(Some(length), ProgressDrawTarget::stderr())
     } else {
         ProgressBar::hidden()
     };
     progress.set_style(
-        ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:40}] {pos}/{len} episodes, ETA {eta}",
-        )
-        .expect("static template"),
+        ProgressStyle::with_template(&format!(
+            "{{elapsed_precise}} [{{bar:40}}] {{pos}}/{{len}} {unit}, ETA {{eta}}"
+        ))
+        .expect("a template of literal keys"),
     );
     progress
 }
@@ -437,6 +441,7 @@ fn execute(
     let progress = progress_bar(
         options.progress,
         plan.todo.iter().map(|t| experiment.task_episodes(t)).sum(),
+        "episodes",
     );
     let (sender, receiver) = std::sync::mpsc::channel::<(String, TaskRecords)>();
     let (computed, (oracle, oracle_steps)) = std::thread::scope(|scope| {
@@ -534,7 +539,13 @@ fn write_results(
         None
     } else {
         let manifest = manifest(config, info, identity.modules, threads, wall_s)?;
-        Some(finish(&out_dir, partial, &records, &manifest)?)
+        let rendering = Rendering {
+            wanted: options.render,
+            progress: options.progress,
+        };
+        let (manifest, clips) =
+            rendering.clips(manifest, config, || Ok(model.clone()), &records, &out_dir)?;
+        Some(finish(&out_dir, partial, &records, &manifest, clips)?)
     };
     Ok(RunSummary {
         out_dir,
@@ -547,18 +558,61 @@ fn write_results(
     })
 }
 
-/// Derives every table, figure and the page, writes the results folder through the partial
-/// folder's staging area, renames it into place (replacing an earlier results folder) and removes
-/// the partial folder.
+/// Whether a finished run renders its clips, and shows their progress.
+struct Rendering {
+    /// Not turned off by `--no-render`.
+    wanted: bool,
+    /// Draw a progress bar.
+    progress: bool,
+}
+
+impl Rendering {
+    /// The clips of `[render]` for a finished run's `records` (none when turned off) and the
+    /// manifest that records them; `model` loads the run's model when there are clips to
+    /// render. A run whose clips cannot be rendered gets a warning and a manifest that says why
+    /// (`clips::run_clips`).
+    fn clips(
+        &self,
+        manifest: Manifest,
+        config: &ExperimentConfig,
+        model: impl FnOnce() -> Result<std::sync::Arc<crate::mujoco::Model>>,
+        records: &RunRecords,
+        out_dir: &Path,
+    ) -> Result<(Manifest, Vec<OutputFile>)> {
+        if !(self.wanted && config.render.clips) {
+            return Ok((manifest, Vec::new()));
+        }
+        let model = model()?;
+        let source = clips::RunSource {
+            config,
+            model: &model,
+            run: &manifest.records,
+            diagnostics: &records.diagnostics,
+            diagnostics_path: out_dir.join("diagnostics.parquet"),
+        };
+        let (files, rendered) = clips::run_clips(&source, &clips::frames_bar(self.progress));
+        let manifest = Manifest {
+            clips: Some(rendered),
+            ..manifest
+        };
+        Ok((manifest, files))
+    }
+}
+
+/// Derives every table, figure and the page, writes the results folder (with `clips`, the
+/// rendered clips) through the partial folder's staging area, renames it into place (replacing
+/// an earlier results folder) and removes the partial folder.
 fn finish(
     out_dir: &Path,
     partial: Partial,
     records: &RunRecords,
     manifest: &Manifest,
+    clips: Vec<OutputFile>,
 ) -> Result<DataFrame> {
     let derived = report::derive(records, manifest)?;
     let mut output = files::record_files(&manifest.records, records)?;
     output.extend(derived.files);
+    output.extend(clips);
     output.push(OutputFile::csv(
         "normalization",
         &mut normalization_frame(&manifest.info.calibration.normalization)?,
@@ -624,6 +678,7 @@ pub fn merge(
     out_dir: &Path,
     inputs: &[PathBuf],
     target: Option<&MergeTarget>,
+    render: bool,
 ) -> Result<MergeSummary> {
     let mode = match target {
         Some(target) => MergeMode::Joined(target),
@@ -759,7 +814,13 @@ pub fn merge(
     info.merged_from = Some(inputs.iter().map(|p| recorded_path(p)).collect());
     let wall_s = started.elapsed().as_secs_f64();
     let manifest = manifest(config, info, merged.identity.modules, 0, wall_s)?;
-    let table4 = finish(out_dir, partial, &records, &manifest)?;
+    let rendering = Rendering {
+        wanted: render,
+        progress: false,
+    };
+    let model = || config.load_model(&mode.config_path(&first));
+    let (manifest, clips) = rendering.clips(manifest, config, model, &records, out_dir)?;
+    let table4 = finish(out_dir, partial, &records, &manifest, clips)?;
     Ok(MergeSummary {
         out_dir: out_dir.to_path_buf(),
         table4,
@@ -967,6 +1028,7 @@ fn manifest(
         git_commit: BUILD_COMMIT.map(str::to_string),
         threads,
         wall_time_s: wall_s,
+        clips: None,
     })
 }
 

@@ -224,7 +224,8 @@ impl Drop for EglContext {
 }
 
 /// The cameras of snakegait's clips and environments, by name.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Camera {
     /// Follows the robot's centre of mass from behind and above (MuJoCo's tracking camera).
     Tracking,

@@ -155,6 +155,45 @@ pub struct Manifest {
     pub records: RunDescription,
     /// How `report` aggregates them.
     pub report_settings: ReportSettings,
+    /// The clips rendered into `clips/` (absent from folders without them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clips: Option<Clips>,
+}
+
+/// The clips of a folder's learned greedy policies in its `clips/` (README, "Rendering"), as the
+/// report page links them, or why there are none.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Clips {
+    /// The camera (`top`, `side`, `tracking`).
+    pub camera: String,
+    /// Frame width, pixels.
+    pub width: usize,
+    /// Frame height, pixels.
+    pub height: usize,
+    /// Frames per second of simulated time.
+    pub fps: f64,
+    /// The seed whose policies were rendered.
+    pub seed: u32,
+    /// Every clip, by method (config order), scenario and phase.
+    pub rendered: Vec<RenderedClip>,
+    /// Why no clip was rendered (no OpenGL context, say).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub skipped: Option<String>,
+}
+
+/// One rendered clip of a learned greedy policy.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RenderedClip {
+    /// The learner.
+    pub method: super::Method,
+    /// The scenario's name.
+    pub scenario: String,
+    /// The phase whose end's greedy policy it shows.
+    pub phase: String,
+    /// The animated PNG, relative to the folder.
+    pub clip: String,
+    /// Its middle frame as a PNG, relative to the folder.
+    pub still: String,
 }
 
 /// The commit this binary was built from (`build.rs`), if it was built in a git checkout.

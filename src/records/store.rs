@@ -68,9 +68,9 @@ pub(crate) fn manifest_file(manifest: &Manifest) -> Result<OutputFile> {
     })
 }
 
-/// The top-level files a results folder holds (README, "Results folder"); `figures/` holds only
-/// `.svg` and `.png` files.
-const RESULTS_FILES: [&str; 27] = [
+/// The top-level files a results folder holds (README, "Results folder"), and its folders
+/// ([`RESULTS_FOLDERS`]).
+const RESULTS_FILES: [&str; 28] = [
     "episodes.parquet",
     "episodes.csv",
     "greedy.parquet",
@@ -98,7 +98,13 @@ const RESULTS_FILES: [&str; 27] = [
     "manifest.json",
     "report.html",
     "figures",
+    "clips",
 ];
+
+/// The folders of a results folder and the endings of the files they hold: `figures/` the
+/// figures, `clips/` the rendered clips and stills (README, "Rendering").
+const RESULTS_FOLDERS: [(&str, &[&str]); 2] =
+    [("figures", &[".svg", ".png"]), ("clips", &[".png"])];
 
 /// Whether `name` is a temporary file [`write_atomically`] makes beside a results file
 /// (`.<result name>.tmp-<16 hex digits>`).
@@ -149,27 +155,28 @@ pub(crate) fn foreign_entries(dir: &Path) -> Result<Vec<String>> {
             // a `report` writing beside a starting run, or one that was killed mid-write
             continue;
         }
+        let folder = RESULTS_FOLDERS.iter().find(|(folder, _)| *folder == name);
         if !RESULTS_FILES.contains(&name.as_str()) {
             foreign.push(name);
-        } else if name != "figures" && !kind.is_file() {
-            // a folder or a link under a result's name holds the user's files, not ours
-            foreign.push(format!("{name} (not a regular file)"));
-        } else if name == "figures" {
-            let figures = entry.path();
-            if figures.is_symlink() || !figures.is_dir() {
+        } else if let Some((_, endings)) = folder {
+            let path = entry.path();
+            if path.is_symlink() || !path.is_dir() {
                 foreign.push(name);
                 continue;
             }
-            for figure in std::fs::read_dir(&figures).map_err(|err| Error::io(&figures, err))? {
-                let figure = figure.map_err(|err| Error::io(&figures, err))?;
-                let file = figure.file_name().to_string_lossy().into_owned();
-                let figure_file = |name: &str| name.ends_with(".svg") || name.ends_with(".png");
-                let drawn = (figure_file(&file) || temporary_stem(&file).is_some_and(figure_file))
-                    && figure.file_type().is_ok_and(|t| t.is_file());
-                if !drawn {
-                    foreign.push(format!("figures/{file}"));
+            for inner in std::fs::read_dir(&path).map_err(|err| Error::io(&path, err))? {
+                let inner = inner.map_err(|err| Error::io(&path, err))?;
+                let file = inner.file_name().to_string_lossy().into_owned();
+                let ours = |name: &str| endings.iter().any(|ending| name.ends_with(ending));
+                let written = (ours(&file) || temporary_stem(&file).is_some_and(ours))
+                    && inner.file_type().is_ok_and(|t| t.is_file());
+                if !written {
+                    foreign.push(format!("{name}/{file}"));
                 }
             }
+        } else if !kind.is_file() {
+            // a folder or a link under a result's name holds the user's files, not ours
+            foreign.push(format!("{name} (not a regular file)"));
         }
     }
     foreign.sort();

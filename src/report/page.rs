@@ -6,6 +6,8 @@
 use super::claims::ClaimRow;
 use super::figures::FigureFiles;
 use crate::records::io::Columns;
+use crate::records::manifest::Clips;
+use crate::records::Method;
 use polars::prelude::DataFrame;
 use std::fmt::Write;
 use std::path::Path;
@@ -133,6 +135,69 @@ fn claims_table(claims: &[ClaimRow]) -> String {
     html + "</tbody></table>"
 }
 
+/// The summary's row of stills: each method's gait at the end of its first scenario's last phase,
+/// linking its clip (none without clips).
+fn stills_row(clips: Option<&Clips>) -> String {
+    let Some(clips) = clips.filter(|c| !c.rendered.is_empty()) else {
+        return String::new();
+    };
+    let mut row = String::from("<tr><th>gaits (rendered)</th><td id=\"stills\">");
+    let first_scenario = &clips.rendered[0].scenario;
+    // the clips are in method order, so each method's are together
+    let mut methods: Vec<Method> = clips.rendered.iter().map(|c| c.method).collect();
+    methods.dedup();
+    for method in methods {
+        let Some(clip) = (clips.rendered.iter().rev())
+            .find(|c| c.method == method && c.scenario == *first_scenario)
+        else {
+            continue;
+        };
+        let _ = write!(
+            row,
+            "<figure style=\"display:inline-block;margin:0 6px\"><a href=\"{}\"><img src=\"{}\" width=\"{}\" alt=\"{} {} {}\"></a><figcaption>{} ({})</figcaption></figure>",
+            escape(&clip.clip),
+            escape(&clip.still),
+            clips.width.min(240),
+            escape(method.name()),
+            escape(&clip.scenario),
+            escape(&clip.phase),
+            escape(method.name()),
+            escape(&clip.phase),
+        );
+    }
+    row + "</td></tr>"
+}
+
+/// The rendered clips, linked: one per method, scenario and phase.
+fn clips_section(clips: Option<&Clips>) -> String {
+    let Some(clips) = clips else {
+        return String::new();
+    };
+    let mut html = format!(
+        "<h2>Rendered clips</h2>\n<p>Seed {}'s greedy policy at the end of each phase, from rest to the goal, rendered by MuJoCo (README, \"Rendering\"): {} camera, {} x {} pixels, {} frames per second of simulated time (animated PNG, plays in any browser).</p>\n<ul id=\"clips\">",
+        clips.seed,
+        escape(&clips.camera),
+        clips.width,
+        clips.height,
+        clips.fps
+    );
+    for clip in &clips.rendered {
+        let _ = write!(
+            html,
+            "<li>{} {} {}: <a href=\"{}\">clip</a>, <a href=\"{}\">still</a></li>",
+            escape(clip.method.name()),
+            escape(&clip.scenario),
+            escape(&clip.phase),
+            escape(&clip.clip),
+            escape(&clip.still)
+        );
+    }
+    if let Some(reason) = &clips.skipped {
+        let _ = write!(html, "<li>none rendered: {}</li>", escape(reason));
+    }
+    html + "</ul>\n"
+}
+
 /// Everything the page shows.
 pub(crate) struct PageInputs<'a> {
     /// `manifest.json`.
@@ -176,7 +241,7 @@ pub(crate) fn page(inputs: &PageInputs<'_>) -> String {
          <tr><th>methods</th><td>{}</td></tr><tr><th>seeds</th><td>{}</td></tr>\
          <tr><th>episodes</th><td>{}</td></tr><tr><th>velocity point</th><td>{}</td></tr>\
          <tr><th>snakegait / MuJoCo</th><td>{} / {}</td></tr><tr><th>threads</th><td>{}</td></tr>\
-         <tr><th>wall time (s)</th><td>{}</td></tr><tr><th>git commit</th><td>{}</td></tr>\
+         <tr><th>wall time (s)</th><td>{}</td></tr><tr><th>git commit</th><td>{}</td></tr>{}\
          </tbody></table>\n",
         escape(name),
         escape(&m.info.config_file),
@@ -190,6 +255,7 @@ pub(crate) fn page(inputs: &PageInputs<'_>) -> String {
         m.threads,
         m.wall_time_s,
         escape(m.git_commit.as_deref().unwrap_or("–")),
+        stills_row(m.clips.as_ref()),
     );
     html += "<h2>Claims</h2>\n<p>Each row compares method A with B; the difference is oriented so that positive favours A. \
              Verdict: <b>holds</b> when the 95 % interval excludes 0 in A's favour, <b>fails</b> when it excludes 0 against A, \
@@ -238,7 +304,11 @@ pub(crate) fn page(inputs: &PageInputs<'_>) -> String {
         );
     }
     html += "</ul>\n";
+    html += &clips_section(m.clips.as_ref());
     html += "<h2>Skipped</h2>\n<ul id=\"skipped\">";
+    if let Some(reason) = m.clips.as_ref().and_then(|c| c.skipped.as_ref()) {
+        let _ = write!(html, "<li>clips: {}</li>", escape(reason));
+    }
     for (stem, reason) in inputs.skipped_figures {
         let _ = write!(html, "<li>figure {stem}: {}</li>", escape(reason));
     }

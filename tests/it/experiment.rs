@@ -647,6 +647,16 @@ fn bad_configs_are_rejected_with_key_and_value() {
         &["report.greedy_every=-1", "u32"],
     );
     assert_rejected("name = ", &[], &["line 1"]);
+    // [render]: every key named with its value
+    for (set, needles) in [
+        ("render.fps=30", &["render.fps", "30", "20 Hz"][..]),
+        ("render.seed=1", &["render.seed", "below seeds (1)"]),
+        ("render.width=0", &["render.width", "1..=4096"]),
+        ("render.height=5000", &["render.height", "5000"]),
+        ("render.camera=\"overhead\"", &["render.camera", "overhead"]),
+    ] {
+        assert_rejected(GOOD, &["--set", set], needles);
+    }
 }
 
 #[test]

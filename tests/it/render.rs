@@ -214,23 +214,111 @@ fn a_clip_is_an_animated_png_whose_frames_decode_to_the_rendered_ones() {
     assert!(err.to_string().contains("--fps"), "{err}");
 }
 
+/// The report page of `results` and its manifest's `clips`.
+fn page_and_clips(results: &std::path::Path) -> (String, serde_json::Value) {
+    let page = std::fs::read_to_string(results.join("report.html")).unwrap();
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(results.join("manifest.json")).unwrap())
+            .unwrap();
+    (page, manifest["clips"].clone())
+}
+
 #[test]
 fn a_folders_greedy_policy_renders_as_the_episode_its_records_hold() {
     use crate::common::{assert_one_line_error, assert_success, coarse_smoke, scratch, snakegait};
-    use snakegait::experiment::clips::{folder_policies, folder_policy};
+    use snakegait::experiment::clips::FolderSource;
     let dir = scratch("render-folder");
     let config = dir.join("render.toml");
     let text = coarse_smoke(r#"["FI-MORL", "DQN"]"#, 6).replace("episode = 20", "episode = 3");
     std::fs::write(&config, text).unwrap();
     let results = dir.join("results");
-    assert_success(&snakegait(&[
-        "run",
-        config.to_str().unwrap(),
-        "--out",
-        results.to_str().unwrap(),
-        "--quiet",
-    ]));
-    let choices = folder_policies(&results).unwrap();
+    // the run renders seed 0's policies at its end ([render], small frames)
+    let render_settings = [
+        "--set",
+        "render.clips=true",
+        "--set",
+        "render.width=64",
+        "--set",
+        "render.height=48",
+        "--set",
+        "render.fps=5",
+    ];
+    let run = |extra: &[&str], egl: Option<&str>| {
+        let mut command = std::process::Command::new(env!("CARGO_BIN_EXE_snakegait"));
+        command
+            .args(["run", config.to_str().unwrap(), "--out"])
+            .arg(&results)
+            .args(render_settings)
+            .args(extra)
+            .arg("--quiet");
+        if let Some(library) = egl {
+            command.env("SNAKEGAIT_EGL_LIBRARY", library);
+        }
+        command.output().unwrap()
+    };
+    assert_success(&run(&[], None));
+    let (page, clips) = page_and_clips(&results);
+    let rendered = clips["rendered"].as_array().unwrap();
+    // two learners x two scenarios x two phases of seed 0
+    assert_eq!(rendered.len(), 8, "{clips}");
+    assert_eq!(
+        (
+            clips["camera"].as_str(),
+            clips["width"].as_u64(),
+            clips["seed"].as_u64()
+        ),
+        (Some("side"), Some(64), Some(0))
+    );
+    for clip in rendered {
+        for key in ["clip", "still"] {
+            let name = clip[key].as_str().unwrap();
+            assert!(results.join(name).is_file(), "{name}");
+            assert!(
+                page.contains(&format!("href=\"{name}\"")),
+                "{name} not linked"
+            );
+        }
+    }
+    let (_, _, frames) =
+        decode_apng(&std::fs::read(results.join("clips/DQN_to_0.1_seed0_after_side.png")).unwrap());
+    assert!(frames.len() > 1 && frames.windows(2).any(|p| p[0] != p[1]));
+    // the summary shows a still of each learner's gait, linking its clip
+    for still in [
+        "clips/FI-MORL_to_0.9_seed0_after_side_still.png",
+        "clips/DQN_to_0.9_seed0_after_side_still.png",
+    ] {
+        assert!(page.contains(&format!("<img src=\"{still}\"")), "{still}");
+    }
+    assert!(
+        !page.contains("data:image"),
+        "clips are linked, not inlined"
+    );
+    // `report` reads the clips from the manifest: the same page, without rendering
+    assert_success(&snakegait(&["report", results.to_str().unwrap()]));
+    assert_eq!(page_and_clips(&results).0, page);
+    // without a GL context the run still completes, says why, and its page has no clips
+    let no_gl = run(&["--resume"], Some("libEGL-missing.so.0"));
+    assert_success(&no_gl);
+    let stderr = String::from_utf8_lossy(&no_gl.stderr);
+    assert!(
+        stderr.contains("warning: no clips rendered") && stderr.contains("no EGL library"),
+        "{stderr}"
+    );
+    let (page, clips) = page_and_clips(&results);
+    assert_eq!(clips["rendered"].as_array().map(Vec::len), Some(0));
+    assert!(clips["skipped"]
+        .as_str()
+        .unwrap()
+        .contains("no EGL library"));
+    assert!(
+        page.contains("<li>clips: ") && !page.contains("<img src=\"clips/"),
+        "{page}"
+    );
+    // --no-render: no clips and no record of them
+    assert_success(&run(&["--resume", "--no-render"], None));
+    assert!(page_and_clips(&results).1.is_null());
+    let folder = FolderSource::read(&results).unwrap();
+    let choices = folder.source().policies();
     // two learners x two scenarios x two seeds x two phases, each with its greedy path
     assert_eq!(choices.len(), 16, "{choices:?}");
     // the replay: the path's actions through the learning environment earn the recorded U,
@@ -241,7 +329,7 @@ fn a_folders_greedy_policy_renders_as_the_episode_its_records_hold() {
             c.method.name() == "DQN" && c.seed == 1 && c.scenario == "to_0.1" && c.phase == "after"
         })
         .unwrap();
-    let policy = folder_policy(&results, choice).unwrap();
+    let policy = folder.source().policy(choice).unwrap();
     assert_eq!(policy.weight, 0.1);
     let loaded = snakegait::experiment::config::ExperimentConfig::load(&config, &[]).unwrap();
     let factory = snakegait::experiment::EnvFactory::calibrated(&loaded, &config).unwrap();
@@ -310,6 +398,10 @@ fn a_folders_greedy_policy_renders_as_the_episode_its_records_hold() {
     assert_eq!(written.len(), 16, "{written:?}");
     assert!(written.contains(&"FI-MORL_to_0.9_seed0_before_top.png".to_string()));
     assert!(written.contains(&"FI-MORL_to_0.9_seed0_before_top_still.png".to_string()));
+    // and records them, so the page links them again
+    let (page, clips) = page_and_clips(&results);
+    assert_eq!(clips["rendered"].as_array().map(Vec::len), Some(8));
+    assert!(page.contains("href=\"clips/DQN_to_0.1_seed0_after_top.png\""));
     // bad choices are one line naming the flag; a machine without EGL too
     assert_one_line_error(
         &snakegait(&[

@@ -248,6 +248,58 @@ impl ReportConfig {
     }
 }
 
+/// `[render]`: the clips of the learned greedy policies that a run renders into its folder's
+/// `clips/` at the end (README, "Rendering"); the report page links them.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RenderConfig {
+    /// Render the clips (`--no-render` turns them off for one run).
+    pub clips: bool,
+    /// The seed whose policies are rendered.
+    pub seed: u32,
+    /// The camera: `side` (default: the planar snake's waves are vertical), `top` (for a snake
+    /// that bends sideways) or `tracking`; the fixed ones keep a clip small.
+    pub camera: crate::mujoco::render::Camera,
+    /// Frame width, pixels.
+    pub width: usize,
+    /// Frame height, pixels.
+    pub height: usize,
+    /// Frames per second of simulated time; must divide the control rate.
+    pub fps: f64,
+}
+
+impl Default for RenderConfig {
+    /// Seed 0, side view, 320 x 240 at 10 frames per second: a full weight_change run's 32
+    /// clips cost about 1 % of the run and a few megabytes (BENCHMARKS.md, "Rendering").
+    fn default() -> Self {
+        RenderConfig {
+            clips: true,
+            seed: 0,
+            camera: crate::mujoco::render::Camera::Side,
+            width: 320,
+            height: 240,
+            fps: 10.0,
+        }
+    }
+}
+
+/// Control steps of `control_dt_s` between frames at `fps` frames per second of simulated
+/// time, when that is a whole number of at least one.
+///
+/// ```
+/// use snakegait::experiment::config::control_steps_per_frame;
+/// assert_eq!(control_steps_per_frame(10.0, 0.05), Some(2));
+/// assert_eq!(control_steps_per_frame(20.0, 0.05), Some(1));
+/// assert_eq!(control_steps_per_frame(30.0, 0.05), None);
+/// assert_eq!(control_steps_per_frame(40.0, 0.05), None);
+/// ```
+#[must_use]
+pub fn control_steps_per_frame(fps: f64, control_dt_s: f64) -> Option<usize> {
+    let steps = 1.0 / (fps * control_dt_s);
+    (fps.is_finite() && fps > 0.0 && steps >= 1.0 - 1e-9 && (steps - steps.round()).abs() <= 1e-6)
+        .then(|| steps.round() as usize)
+}
+
 /// The largest config file read (a config is a few kilobytes; this refuses `/dev/zero` and
 /// other files that are not configs before reading them).
 pub(crate) const MAX_CONFIG_BYTES: u64 = 1 << 20;
@@ -352,6 +404,10 @@ pub struct ExperimentConfig {
     /// The optimum's search (README, "`[optimum]`").
     #[serde(default)]
     pub optimum: super::optimum::OptimumConfig,
+    /// The clips a run renders at its end (README, "Rendering"); not serialised while it is the
+    /// default, so the manifests of earlier runs keep their bytes.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub render: RenderConfig,
 }
 
 fn is_default<T: Default + PartialEq>(value: &T) -> bool {

@@ -212,6 +212,7 @@ impl ExperimentConfig {
             )])?;
         }
         self.optimum.validate()?;
+        self.validate_render()?;
         let report = &self.report;
         report.settings().validate()?;
         first_violation([rule(
@@ -228,6 +229,41 @@ impl ExperimentConfig {
                 "must be in [0, 1]",
             )
         }))
+    }
+
+    fn validate_render(&self) -> Result<()> {
+        use crate::mujoco::render::MAX_SIDE;
+        let render = &self.render;
+        let dt = self.env.control_dt_s;
+        first_violation([
+            rule(
+                "render.seed",
+                render.seed,
+                render.seed < self.seeds,
+                format!("must be below seeds ({})", self.seeds),
+            ),
+            rule(
+                "render.width",
+                render.width,
+                (1..=MAX_SIDE).contains(&render.width),
+                format!("must be in 1..={MAX_SIDE} pixels"),
+            ),
+            rule(
+                "render.height",
+                render.height,
+                (1..=MAX_SIDE).contains(&render.height),
+                format!("must be in 1..={MAX_SIDE} pixels"),
+            ),
+            rule(
+                "render.fps",
+                render.fps,
+                super::control_steps_per_frame(render.fps, dt).is_some(),
+                format!(
+                    "must be the control rate {} Hz divided by a whole number",
+                    1.0 / dt
+                ),
+            ),
+        ])
     }
 
     fn validate_methods(&self) -> Result<()> {
