@@ -157,6 +157,18 @@ def test_a_three_action_config_gives_three_actions_in_the_single_and_the_vector_
     assert env.core.fuzzy_states == 81
 
 
+def test_a_mixed_family_config_gives_one_action_per_gait():
+    # experiments/gait_choice.toml: linear progression and lateral rolling at two settings each
+    env = SnakeGaitEnv(config="experiments/gait_choice.toml", env={"max_slots": 4})
+    assert env.action_space == gym.spaces.Discrete(4)
+    steps = play(env, [0, 1, 2, 3])
+    assert len(steps) == 4
+    assert all(np.isfinite(reward) for _, reward, *_ in steps)
+    # the two families draw different power at once: each action plays its own gait
+    powers = [info["power_w"] for *_, info in steps]
+    assert len(set(np.round(powers, 6))) == 4, powers
+
+
 def test_a_pickled_environment_replays_the_same_episode():
     env = SnakeGaitEnv(w=0.7, start=3, env={"max_slots": 6}, calibration={"slots": 10})
     copy = pickle.loads(pickle.dumps(env))

@@ -155,11 +155,24 @@ pub enum VelocityMeasure {
     Eq10,
 }
 
+/// The gait one action frequency plays instead of [`EnvConfig::gait`]: an action set that mixes
+/// gait families (README, "`[gait]` `actions`"). Actions are named by their frequency in every
+/// record, so the frequencies of an action set are distinct.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ActionGait {
+    /// The action's gait frequency F, degrees per control step.
+    pub freq_deg: f64,
+    /// The joints' shape while the action plays.
+    pub gait: Gait,
+}
+
 /// Time structure and episode limits (README, `[env]`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct EnvConfig {
     /// The joints' shape: eq. (5), or a compound serpenoid of the gait families.
     pub gait: Gait,
+    /// Gaits of their own for some action frequencies (empty: `gait` plays every frequency).
+    pub action_gaits: Vec<ActionGait>,
     /// How eq. (5)'s phase follows a change of action.
     pub phase: PhaseMode,
     /// Control step (zero-order hold of the targets), seconds.
@@ -181,11 +194,33 @@ pub struct EnvConfig {
 }
 
 impl EnvConfig {
+    /// The gait that action frequency `freq_deg` plays.
+    #[must_use]
+    pub fn gait_at(&self, freq_deg: f64) -> &Gait {
+        self.action_gaits
+            .iter()
+            .find(|a| a.freq_deg == freq_deg)
+            .map_or(&self.gait, |a| &a.gait)
+    }
+
     /// The rules every environment configuration must meet (checked by config validation, with
     /// the config's keys, and by [`SnakeEnv::new`]); the control step's fit to the model's
     /// timestep needs the model and is checked by [`SnakeEnv::new`] alone.
     pub fn validate(&self) -> Result<()> {
         self.gait.validate()?;
+        for (index, action) in self.action_gaits.iter().enumerate() {
+            action.gait.validate()?;
+            if self.action_gaits[..index]
+                .iter()
+                .any(|a| a.freq_deg == action.freq_deg)
+            {
+                return Err(crate::invalid!(
+                    format!("gait.actions[{index}].freq_deg"),
+                    action.freq_deg,
+                    "is another action's frequency; records name an action by its frequency"
+                ));
+            }
+        }
         let invalid = |key: &str, value: String, reason: &str| {
             Err(Error::InvalidValue {
                 key: key.into(),
@@ -233,6 +268,7 @@ impl Default for EnvConfig {
     fn default() -> Self {
         EnvConfig {
             gait: crate::robot::GaitPreset::Paper.gait().into(),
+            action_gaits: Vec::new(),
             phase: PhaseMode::default(),
             control_dt_s: 0.05,
             control_steps_per_slot: 10,
@@ -485,7 +521,9 @@ impl SnakeEnv {
     /// Stage 1: eq. (5) targets of the current control step into `ctrl` (held for the whole step).
     fn apply_gait(&mut self, freq_deg: f64) {
         let wave = self.clock.tick(freq_deg);
-        self.config.gait.targets_rad(wave, &mut self.targets);
+        self.config
+            .gait_at(freq_deg)
+            .targets_rad(wave, &mut self.targets);
         let ctrl = self.data.ctrl_mut();
         for (joint, target) in self.targets.iter().enumerate() {
             ctrl[self.layout.joint_actuator[joint]] = *target;

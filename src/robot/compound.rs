@@ -128,7 +128,10 @@ impl CompoundSerpenoid {
 /// The gait families of Table 2 as the compound serpenoid writes them (Tesch et al. 2009), each
 /// with the parameters a sweep varies: an amplitude `A` and a spatial frequency `Omega` (the
 /// temporal frequency is the action `F`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
 pub enum GaitFamily {
     /// A dorsal wave only: the body arches in the vertical plane and inches forward.
     LinearProgression,

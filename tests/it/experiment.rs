@@ -647,6 +647,42 @@ fn bad_configs_are_rejected_with_key_and_value() {
         &["report.greedy_every=-1", "u32"],
     );
     assert_rejected("name = ", &[], &["line 1"]);
+    // a mixed-family action set: frequencies distinct, families known, one list of actions
+    let action = |freq: u32, family: &str| {
+        format!("{{ freq_deg = {freq}, family = \"{family}\", amp_deg = 20, spatial_deg = 45 }}")
+    };
+    let actions = |list: &[String]| format!("gait.actions=[{}]", list.join(", "));
+    assert_rejected(
+        GOOD,
+        &[
+            "--set",
+            &actions(&[action(10, "side_winding"), action(10, "linear_progression")]),
+        ],
+        &["gait.actions[1].freq_deg", "10"],
+    );
+    assert_rejected(
+        GOOD,
+        &["--set", &actions(&[action(10, "slithering")])],
+        &["slithering"],
+    );
+    assert_rejected(
+        GOOD,
+        &[
+            "--set",
+            &actions(&[action(10, "side_winding")]),
+            "--set",
+            "gait.actions_deg=[12]",
+        ],
+        &["gait.actions_deg", "not both"],
+    );
+    assert_rejected(
+        GOOD,
+        &[
+            "--set",
+            &actions(&[action(10, "side_winding").replace("amp_deg = 20", "amp_deg = 120")]),
+        ],
+        &["gait.actions[0].amp_deg", "120"],
+    );
     // [render]: every key named with its value
     for (set, needles) in [
         ("render.fps=30", &["render.fps", "30", "20 Hz"][..]),

@@ -136,3 +136,114 @@ fn bad_gait_sweep_flags_are_one_line_errors_that_write_nothing() {
         assert!(!Path::new(out).exists(), "{flag} {value} wrote {out}");
     }
 }
+
+/// `experiments/gait_choice.toml` shortened: one seed, two learners, four ten-slot episodes with
+/// the change at the third, a short calibration, one oracle start, no optimum; small clips.
+fn short_gait_choice(dir: &Path) -> std::path::PathBuf {
+    let text = std::fs::read_to_string("experiments/gait_choice.toml")
+        .unwrap()
+        .replace("seeds = 4", "seeds = 1")
+        .replace("episodes = 1000", "episodes = 4")
+        .replace("episode = 500", "episode = 2")
+        .replace(
+            r#"methods = ["FI-MORL", "FI-SORL", "DQN", "MO-DQN"]"#,
+            r#"methods = ["FI-MORL", "DQN"]"#,
+        )
+        .replace(
+            "direction = \"travel\"",
+            "direction = \"travel\"\nmax_slots = 10",
+        )
+        .replace(
+            "camera = \"top\"",
+            "camera = \"top\"\nwidth = 48\nheight = 36\nfps = 5",
+        );
+    assert!(text.contains("episodes = 4") && text.contains("max_slots = 10"));
+    let text = text
+        + "\n[calibration]\nslots = 4\n\n[optimum]\nenabled = false\n\n[report]\n\
+           steady_window = 2\ncurve_block = 2\ngreedy_every = 2\nfront_weights = [0.5]\noracle_starts = 1\n";
+    let path = dir.join("gait_choice.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn a_mixed_family_action_set_plays_each_actions_gait_through_the_runner_and_the_report() {
+    use crate::common::{assert_success, load_config};
+    // each action plays its own family: linear progression (actions 0, 1) leaves the yaw joints
+    // (each module's second) straight, lateral rolling (2, 3) bends them
+    let config = load_config("experiments/gait_choice.toml", &[]);
+    assert_eq!(config.gait.actions_deg, [31.0, 10.0, 22.0, 12.0]);
+    let factory = snakegait::experiment::EnvFactory::calibrated(
+        &config,
+        Path::new("experiments/gait_choice.toml"),
+    )
+    .unwrap();
+    let mut env = factory.env(0.5).unwrap();
+    assert_eq!(env.actions(), 4);
+    let yaw_targets = |env: &snakegait::env::LearningEnv| -> f64 {
+        let sim = env.sim();
+        let actuators = &sim.layout().joint_actuator;
+        (1..actuators.len())
+            .step_by(2)
+            .map(|joint| sim.data().ctrl()[actuators[joint]].abs())
+            .fold(0.0, f64::max)
+    };
+    env.reset(0).unwrap();
+    for (action, bends) in [(0, false), (2, true), (1, false), (3, true)] {
+        env.step(action).unwrap();
+        assert_eq!(yaw_targets(&env) > 0.01, bends, "action {action}");
+    }
+    // the whole run: calibration, oracle, learners, report and clips over the four gaits
+    let dir = scratch("gait-choice");
+    let out = dir.join("results");
+    let run = snakegait(&[
+        "run",
+        short_gait_choice(&dir).to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_success(&run);
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    let families: Vec<&str> = manifest["config"]["gait"]["actions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a["family"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        families,
+        [
+            "linear_progression",
+            "linear_progression",
+            "lateral_rolling",
+            "lateral_rolling"
+        ]
+    );
+    let oracle = read_parquet(&out.join("oracle.parquet"));
+    let mut freqs: Vec<f64> = oracle
+        .column("freq_deg")
+        .unwrap()
+        .f64()
+        .unwrap()
+        .into_no_null_iter()
+        .collect();
+    freqs.sort_by(f64::total_cmp);
+    freqs.dedup();
+    assert_eq!(freqs, [10.0, 12.0, 22.0, 31.0]);
+    let table4 = std::fs::read_to_string(out.join("table4.csv")).unwrap();
+    assert!(
+        table4.contains("FI-MORL") && table4.contains("DQN"),
+        "{table4}"
+    );
+    assert_eq!(
+        manifest["clips"]["rendered"].as_array().map(Vec::len),
+        Some(8),
+        "{}",
+        manifest["clips"]
+    );
+    assert!(std::fs::read_to_string(out.join("report.html"))
+        .unwrap()
+        .contains("clips/DQN_to_0.1_seed0_after_top.png"));
+}

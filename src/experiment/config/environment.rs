@@ -95,9 +95,13 @@ impl ExperimentConfig {
                 message: "missing: name the MJCF model file".into(),
             });
         }
-        let config =
+        let mut config =
             overrides::from_table(table).map_err(|err| config_error(origin, err.message()))?;
-        config.validate().map_err(|err| err.in_config(origin))?;
+        config
+            .gait
+            .resolve_actions()
+            .and_then(|()| config.validate())
+            .map_err(|err| err.in_config(origin))?;
         Ok(config)
     }
 }

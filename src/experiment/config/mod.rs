@@ -62,8 +62,13 @@ pub struct GaitConfig {
     pub phase_male_deg: Option<f64>,
     /// Female phase override.
     pub phase_female_deg: Option<f64>,
-    /// Actions: gait frequencies `F`, degrees per control step.
+    /// Actions: gait frequencies `F`, degrees per control step (with `actions`: theirs).
     pub actions_deg: Vec<f64>,
+    /// Actions that mix gait families: each a compound-serpenoid family with its amplitude and
+    /// spatial frequency at a frequency of its own (README, "`[gait]` `actions`"); empty: every
+    /// action of `actions_deg` plays the eq. (5) gait above.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub actions: Vec<GaitAction>,
     /// How eq. (5)'s phase follows a change of action: `continuous` (default) or `literal`.
     pub phase: PhaseMode,
 }
@@ -77,12 +82,58 @@ impl Default for GaitConfig {
             phase_male_deg: None,
             phase_female_deg: None,
             actions_deg: PAPER_ACTIONS_DEG.to_vec(),
+            actions: Vec::new(),
             phase: PhaseMode::default(),
         }
     }
 }
 
+/// One action of a mixed-family action set: a compound-serpenoid gait family (Tesch et al. 2009,
+/// `snakegait gaits`) with its amplitude and spatial frequency, at gait frequency `freq_deg`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GaitAction {
+    /// Gait frequency F, degrees per control step; distinct across the actions (records name an
+    /// action by its frequency).
+    pub freq_deg: f64,
+    /// The family (`linear_progression`, `side_winding`, `lateral_rolling`, `helix_rolling`).
+    pub family: crate::robot::GaitFamily,
+    /// Amplitude A, degrees.
+    pub amp_deg: f64,
+    /// Spatial frequency Omega, degrees per joint pair.
+    pub spatial_deg: f64,
+}
+
 impl GaitConfig {
+    /// `actions_deg` from `actions` when those are given (the two may not disagree): every
+    /// part of a run reads the action frequencies from `actions_deg`.
+    pub(crate) fn resolve_actions(&mut self) -> Result<()> {
+        if self.actions.is_empty() {
+            return Ok(());
+        }
+        let freqs: Vec<f64> = self.actions.iter().map(|a| a.freq_deg).collect();
+        if self.actions_deg != freqs && self.actions_deg != PAPER_ACTIONS_DEG {
+            return Err(crate::invalid!(
+                "gait.actions_deg",
+                format!("{:?}", self.actions_deg),
+                "give the action frequencies in gait.actions or in gait.actions_deg, not both"
+            ));
+        }
+        self.actions_deg = freqs;
+        Ok(())
+    }
+
+    /// The gait of each action of `actions`.
+    fn action_gaits(&self) -> Vec<crate::env::ActionGait> {
+        self.actions
+            .iter()
+            .map(|a| crate::env::ActionGait {
+                freq_deg: a.freq_deg,
+                gait: a.family.gait(a.amp_deg, a.spatial_deg).into(),
+            })
+            .collect()
+    }
+
     /// The resolved eq. (5) parameters.
     pub(crate) fn serpenoid(&self) -> Serpenoid {
         let base = self.preset.gait();
@@ -456,9 +507,11 @@ impl ExperimentConfig {
     /// an error names the file and the key, and the override when one set the bad value.
     pub fn load(path: &Path, overrides: &[String]) -> Result<ExperimentConfig> {
         let text = read_config_text(path)?;
-        let config = overrides::resolve(path, &text, overrides)?;
+        let mut config = overrides::resolve(path, &text, overrides)?;
         config
-            .validate()
+            .gait
+            .resolve_actions()
+            .and_then(|()| config.validate())
             .map_err(|err| overrides::attribute(err, path, overrides))?;
         Ok(config)
     }
@@ -488,6 +541,7 @@ impl ExperimentConfig {
     pub(crate) fn env_config(&self) -> Result<EnvConfig> {
         Ok(EnvConfig {
             gait: self.gait.serpenoid().into(),
+            action_gaits: self.gait.action_gaits(),
             phase: self.gait.phase,
             control_dt_s: self.env.control_dt_s,
             control_steps_per_slot: self.env.control_steps_per_slot,

@@ -344,7 +344,28 @@ impl ExperimentConfig {
     }
 
     fn validate_actions(&self) -> Result<()> {
-        crate::records::validate_actions("gait.actions_deg", &self.gait.actions_deg)
+        let key = if self.gait.actions.is_empty() {
+            "gait.actions_deg"
+        } else {
+            "gait.actions"
+        };
+        crate::records::validate_actions(key, &self.gait.actions_deg)?;
+        first_violation(self.gait.actions.iter().enumerate().flat_map(|(index, a)| {
+            [
+                rule(
+                    format!("gait.actions[{index}].amp_deg"),
+                    a.amp_deg,
+                    (0.0..=90.0).contains(&a.amp_deg),
+                    "must be within 0..=90 deg, the joint range",
+                ),
+                rule(
+                    format!("gait.actions[{index}].spatial_deg"),
+                    a.spatial_deg,
+                    a.spatial_deg.is_finite(),
+                    "must be a finite number",
+                ),
+            ]
+        }))
     }
 
     fn validate_calibration(&self) -> Result<()> {
