@@ -457,7 +457,8 @@ impl RunSource<'_> {
 
     /// Renders every greedy policy of seed `seed` the diagnostics keep: an animated PNG per
     /// policy ([`clip_name`]) and a still of its middle frame (`..._still.png`), with the
-    /// manifest's record of them. `progress` counts frames.
+    /// manifest's record of them; a policy that plays an earlier one's actions links that
+    /// one's files. `progress` counts frames.
     pub fn render(
         &self,
         seed: u32,
@@ -479,37 +480,53 @@ impl RunSource<'_> {
             .iter()
             .map(|choice| self.policy(choice))
             .collect::<Result<Vec<_>>>()?;
-        let total: u64 = policies
-            .iter()
-            .map(|p| frame_count(&p.env, p.freqs_deg.len().min(p.env.max_slots), options))
+        // a policy playing an earlier one's actions (every scenario's shared first phase, a
+        // policy a weight change left as it was) is the same clip: linked, not rendered again
+        let first_of = |index: usize| {
+            (0..index)
+                .find(|&earlier| policies[earlier].freqs_deg == policies[index].freqs_deg)
+                .unwrap_or(index)
+        };
+        let total: u64 = (policies.iter().enumerate())
+            .filter(|&(index, _)| first_of(index) == index)
+            .map(|(_, p)| frame_count(&p.env, p.freqs_deg.len().min(p.env.max_slots), options))
             .sum::<Result<u64>>()?;
         progress.set_length(total);
         let mut files = Vec::new();
-        let mut rendered = Vec::new();
-        for (choice, policy) in choices.iter().zip(&policies) {
-            let clip = render_gait(
-                &policy.model,
-                &policy.env,
-                &policy.freqs_deg,
-                true,
-                options,
-                &|| progress.inc(1),
-            )?;
-            let name = clip_name(choice, options.camera);
-            let still_name = name.replace(".png", "_still.png");
-            files.push(OutputFile {
-                name: name.clone(),
-                bytes: clip.apng()?,
-            });
-            files.push(OutputFile {
-                name: still_name.clone(),
-                bytes: png(still(&clip))?,
-            });
+        let mut rendered: Vec<RenderedClip> = Vec::new();
+        for (index, (choice, policy)) in choices.iter().zip(&policies).enumerate() {
+            let (clip, still_name) = match first_of(index) {
+                earlier if earlier < index => (
+                    rendered[earlier].clip.clone(),
+                    rendered[earlier].still.clone(),
+                ),
+                _ => {
+                    let clip = render_gait(
+                        &policy.model,
+                        &policy.env,
+                        &policy.freqs_deg,
+                        true,
+                        options,
+                        &|| progress.inc(1),
+                    )?;
+                    let name = clip_name(choice, options.camera);
+                    let still_name = name.replace(".png", "_still.png");
+                    files.push(OutputFile {
+                        name: name.clone(),
+                        bytes: clip.apng()?,
+                    });
+                    files.push(OutputFile {
+                        name: still_name.clone(),
+                        bytes: png(still(&clip))?,
+                    });
+                    (name, still_name)
+                }
+            };
             rendered.push(RenderedClip {
                 method: choice.method,
                 scenario: choice.scenario.clone(),
                 phase: choice.phase.clone(),
-                clip: name,
+                clip,
                 still: still_name,
             });
         }

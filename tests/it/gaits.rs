@@ -237,13 +237,15 @@ fn a_mixed_family_action_set_plays_each_actions_gait_through_the_runner_and_the_
         table4.contains("FI-MORL") && table4.contains("DQN"),
         "{table4}"
     );
-    assert_eq!(
-        manifest["clips"]["rendered"].as_array().map(Vec::len),
-        Some(8),
-        "{}",
-        manifest["clips"]
-    );
-    assert!(std::fs::read_to_string(out.join("report.html"))
-        .unwrap()
-        .contains("clips/DQN_to_0.1_seed0_after_top.png"));
+    let rendered = manifest["clips"]["rendered"].as_array().unwrap();
+    assert_eq!(rendered.len(), 8, "{}", manifest["clips"]);
+    let page = std::fs::read_to_string(out.join("report.html")).unwrap();
+    for clip in rendered {
+        let name = clip["clip"].as_str().unwrap();
+        assert!(
+            name.ends_with("_top.png") && out.join(name).is_file(),
+            "{name}"
+        );
+        assert!(page.contains(&format!("href=\"{name}\"")), "{name}");
+    }
 }

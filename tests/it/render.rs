@@ -279,14 +279,19 @@ fn a_folders_greedy_policy_renders_as_the_episode_its_records_hold() {
             );
         }
     }
+    let entry = |method: &str, scenario: &str, phase: &str, key: &str| {
+        rendered
+            .iter()
+            .find(|c| c["method"] == method && c["scenario"] == scenario && c["phase"] == phase)
+            .map(|c| c[key].as_str().unwrap().to_string())
+            .unwrap()
+    };
     let (_, _, frames) =
-        decode_apng(&std::fs::read(results.join("clips/DQN_to_0.1_seed0_after_side.png")).unwrap());
+        decode_apng(&std::fs::read(results.join(entry("DQN", "to_0.1", "after", "clip"))).unwrap());
     assert!(frames.len() > 1 && frames.windows(2).any(|p| p[0] != p[1]));
     // the summary shows a still of each learner's gait, linking its clip
-    for still in [
-        "clips/FI-MORL_to_0.9_seed0_after_side_still.png",
-        "clips/DQN_to_0.9_seed0_after_side_still.png",
-    ] {
+    for method in ["FI-MORL", "DQN"] {
+        let still = entry(method, "to_0.9", "after", "still");
         assert!(page.contains(&format!("<img src=\"{still}\"")), "{still}");
     }
     assert!(
@@ -395,13 +400,32 @@ fn a_folders_greedy_policy_renders_as_the_episode_its_records_hold() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     written.sort();
-    assert_eq!(written.len(), 16, "{written:?}");
     assert!(written.contains(&"FI-MORL_to_0.9_seed0_before_top.png".to_string()));
     assert!(written.contains(&"FI-MORL_to_0.9_seed0_before_top_still.png".to_string()));
-    // and records them, so the page links them again
+    // and records them, so the page links them again; the first phase, shared by both
+    // scenarios, is one clip that both link
     let (page, clips) = page_and_clips(&results);
-    assert_eq!(clips["rendered"].as_array().map(Vec::len), Some(8));
-    assert!(page.contains("href=\"clips/DQN_to_0.1_seed0_after_top.png\""));
+    let rendered = clips["rendered"].as_array().unwrap();
+    assert_eq!(rendered.len(), 8);
+    let linked = |scenario: &str, phase: &str| {
+        rendered
+            .iter()
+            .find(|c| c["method"] == "FI-MORL" && c["scenario"] == scenario && c["phase"] == phase)
+            .map(|c| c["clip"].as_str().unwrap().to_string())
+            .unwrap()
+    };
+    assert_eq!(linked("to_0.1", "before"), linked("to_0.9", "before"));
+    let mut distinct: Vec<&str> = rendered
+        .iter()
+        .map(|c| c["clip"].as_str().unwrap())
+        .collect();
+    distinct.sort_unstable();
+    distinct.dedup();
+    assert!(distinct.len() <= 6, "{distinct:?}");
+    assert_eq!(written.len(), 2 * distinct.len(), "{written:?}");
+    for name in &distinct {
+        assert!(name.ends_with("_top.png") && page.contains(&format!("href=\"{name}\"")));
+    }
     // bad choices are one line naming the flag; a machine without EGL too
     assert_one_line_error(
         &snakegait(&[
