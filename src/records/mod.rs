@@ -177,6 +177,10 @@ pub struct Setup {
     pub gait: crate::robot::Serpenoid,
     /// The actions: frequencies `F`, degrees per control step.
     pub actions_deg: Vec<f64>,
+    /// The gait family of each action of a mixed-family set (`[gait] actions`); empty, and not
+    /// written, when every action plays the eq. (5) gait.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub action_families: Vec<String>,
     /// Control step, seconds.
     pub control_dt_s: f64,
     /// Membership breakpoints, as fractions of `joint_p_max_w`.
@@ -319,6 +323,15 @@ impl RunDescription {
         setup.gait.validate()?;
         setup.fuzzy.validate()?;
         validate_actions("setup.actions_deg", &setup.actions_deg)?;
+        ensure!(
+            setup.action_families.is_empty()
+                || (setup.action_families.len() == setup.actions_deg.len()
+                    && (setup.action_families.iter())
+                        .all(|name| crate::robot::GaitFamily::from_name(name).is_ok())),
+            "setup.action_families",
+            format!("{:?}", setup.action_families),
+            "must name one known gait family per action"
+        );
         ensure!(
             setup.control_dt_s > 0.0 && setup.control_dt_s <= crate::robot::MAX_CONTROL_DT_S,
             "setup.control_dt_s",

@@ -552,6 +552,57 @@ pub(crate) fn claims<'a>(
         &[Method::FiMorl],
         OURS_M3,
     ));
+    rows.extend(gait_choice(&cx));
+    rows
+}
+
+/// G1 (only for a run whose actions mix gait families): each learner's greedy return over the last
+/// `steady_window` episodes of each phase against the best single family's constant gait at
+/// the phase's weight (the best oracle value among one family's actions, best over families; one
+/// value).
+fn gait_choice(cx: &Context<'_>) -> Vec<ClaimRow> {
+    let setup = &cx.run.setup;
+    let mut families = setup.action_families.clone();
+    families.sort();
+    families.dedup();
+    // a claim about gait choice only where the run offers one: other runs' tables keep their rows
+    if families.len() < 2 {
+        return Vec::new();
+    }
+    let best_single_family = |weight: f64| {
+        (setup.actions_deg.iter().zip(&setup.action_families))
+            .filter_map(|(&freq_deg, family)| {
+                (cx.records.oracle.iter())
+                    .find(|r| r.weight == weight && r.freq_deg == freq_deg)
+                    .map(|r| (r.return_u, family, freq_deg))
+            })
+            .max_by(|a, b| a.0.total_cmp(&b.0))
+    };
+    let mut rows = Vec::new();
+    for p in cx.series {
+        let scenario = &cx.run.scenarios[p.scenario].name;
+        let a = p.greedy_tail_means(cx.settings.steady_window, |r| r.return_u);
+        let best = best_single_family(p.phase.weight);
+        let rival = best.map_or("best single family".to_string(), |(_, family, freq)| {
+            format!("best single family ({family}, F = {freq})")
+        });
+        let label = format!("G1/{scenario}/{}/{}", p.phase.name, p.method.name());
+        let numbers = a
+            .zip(best)
+            .and_then(|(a, (u, _, _))| cx.compare(&label, &a, &[u], Better::Higher));
+        rows.push(compared(
+            "G1",
+            (scenario, &p.phase.name),
+            "greedy_return_u",
+            (p.method.name(), &rival),
+            OURS_G1,
+            numbers,
+            format!(
+                "w = {}; the family's best constant gait (oracle_u over its actions); higher is better",
+                p.phase.weight
+            ),
+        ));
+    }
     rows
 }
 
@@ -637,6 +688,8 @@ const OURS_S2: &str = "ours, not the paper's: after each change FI-MORL-S reache
 const OURS_M1: &str =
     "ours, not the paper's: after each change MO-DQN reaches the oracle no later than FI-MORL";
 const OURS_M2: &str = "ours, not the paper's: at w = 0.5 MO-DQN's return is no lower than the best single-objective deep learner's";
+/// Our claim about learning across gait families (issue 34, docs/RESULTS.md, "Our claims").
+const OURS_G1: &str = "ours, not the paper's: a learner that may switch gait families beats the best single family at each weight";
 const OURS_M3: &str = "ours, not the paper's: MO-DQN's front has a larger hypervolume than FI-MORL's and the constant actions'";
 
 /// `claims.csv` (columns in the README) of [`claims`]' rows.

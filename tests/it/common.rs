@@ -171,3 +171,30 @@ pub fn read_parquet(path: &Path) -> polars::prelude::DataFrame {
         .finish()
         .unwrap()
 }
+
+/// A cell as text, strings without quotes.
+pub fn text(value: polars::prelude::AnyValue<'_>) -> String {
+    match value {
+        polars::prelude::AnyValue::String(s) => s.to_string(),
+        other => other.to_string(),
+    }
+}
+
+/// The data rows of a CSV file as strings (polars parses the quoting).
+pub fn read_csv_rows(path: &Path) -> Vec<Vec<String>> {
+    use polars::prelude::SerReader;
+    let frame = polars::prelude::CsvReadOptions::default()
+        .try_into_reader_with_file_path(Some(path.to_path_buf()))
+        .unwrap()
+        .finish()
+        .unwrap();
+    (0..frame.height())
+        .map(|i| {
+            frame
+                .columns()
+                .iter()
+                .map(|c| text(c.get(i).unwrap()))
+                .collect()
+        })
+        .collect()
+}

@@ -1,7 +1,9 @@
 //! The experiment runner end to end through the binary: determinism across thread counts, forked
 //! scenarios, the results folder's schema, and bad configs.
 
-use crate::common::{assert_one_line_error, assert_success, read_parquet, scratch, snakegait};
+use crate::common::{
+    assert_one_line_error, assert_success, read_csv_rows, read_parquet, scratch, snakegait, text,
+};
 use polars::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -42,32 +44,6 @@ fn shared_smoke() -> &'static Path {
         run_smoke(&out, &[]);
         out
     })
-}
-
-/// A cell as text, strings without quotes.
-fn text(value: AnyValue<'_>) -> String {
-    match value {
-        AnyValue::String(s) => s.to_string(),
-        other => other.to_string(),
-    }
-}
-
-/// The data rows of a CSV file as strings (no quoted commas in the fields read).
-fn read_parquet_csv(path: &Path) -> Vec<Vec<String>> {
-    let frame = CsvReadOptions::default()
-        .try_into_reader_with_file_path(Some(path.to_path_buf()))
-        .unwrap()
-        .finish()
-        .unwrap();
-    (0..frame.height())
-        .map(|i| {
-            frame
-                .columns()
-                .iter()
-                .map(|c| text(c.get(i).unwrap()))
-                .collect()
-        })
-        .collect()
 }
 
 #[test]
@@ -487,7 +463,7 @@ fn results_folder_has_the_documented_schema() {
          verdict,note"
     );
     // every claim has a row, and every verdict is one of the documented words
-    let claims = read_parquet_csv(&out.join("claims.csv"));
+    let claims = read_csv_rows(&out.join("claims.csv"));
     for claim in ["C1", "C2", "C3", "C4", "C5", "C6", "S1", "S2"] {
         assert!(claims.iter().any(|row| row[0] == claim), "{claim} missing");
     }

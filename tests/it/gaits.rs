@@ -237,6 +237,18 @@ fn a_mixed_family_action_set_plays_each_actions_gait_through_the_runner_and_the_
         table4.contains("FI-MORL") && table4.contains("DQN"),
         "{table4}"
     );
+    assert_eq!(
+        manifest["records"]["setup"]["action_families"],
+        serde_json::json!(families)
+    );
+    // G1: every learner's greedy return in every phase against the best single family's
+    let claims = crate::common::read_csv_rows(&out.join("claims.csv"));
+    let g1: Vec<&Vec<String>> = claims.iter().filter(|row| row[0] == "G1").collect();
+    assert_eq!(g1.len(), 8, "{claims:?}");
+    for row in g1 {
+        assert!(row[5].starts_with("best single family ("), "{row:?}");
+        assert_ne!(row[18], "skipped", "{row:?}");
+    }
     let rendered = manifest["clips"]["rendered"].as_array().unwrap();
     assert_eq!(rendered.len(), 8, "{}", manifest["clips"]);
     let page = std::fs::read_to_string(out.join("report.html")).unwrap();

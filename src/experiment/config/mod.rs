@@ -584,6 +584,9 @@ impl ExperimentConfig {
             setup: Setup {
                 gait: self.gait.serpenoid(),
                 actions_deg: self.gait.actions_deg.clone(),
+                action_families: (self.gait.actions.iter())
+                    .map(|a| a.family.name().to_string())
+                    .collect(),
                 control_dt_s: self.env.control_dt_s,
                 fuzzy: self.fuzzy.clone(),
                 joint_p_max_w,
