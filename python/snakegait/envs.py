@@ -133,6 +133,10 @@ class _Window:
     def show(self, frame: np.ndarray) -> None:
         pygame = self.pygame
         if self.screen is None:
+            # SDL's accelerated window framebuffer makes a GLX context current on the thread that
+            # holds MuJoCo's EGL context; the X server refuses it (BadAccess) and Xlib ends the
+            # process. The plain window surface needs no GL.
+            os.environ.setdefault("SDL_FRAMEBUFFER_ACCELERATION", "0")
             pygame.init()
             self.screen = pygame.display.set_mode((frame.shape[1], frame.shape[0]))
         pygame.event.pump()

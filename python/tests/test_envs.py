@@ -6,7 +6,12 @@ Run by `cargo test --release` (tests/it/python.rs), which builds the package wit
 a virtualenv under target/ first.
 """
 
+import os
 import pickle
+import shutil
+import subprocess
+import sys
+import time
 
 import gymnasium as gym
 import mo_gymnasium
@@ -332,6 +337,56 @@ def test_the_vector_environment_renders_one_frame_per_environment():
     assert len(frames) == 2 and frames[0].shape == (48, 64, 3)
     assert not np.array_equal(frames[0], frames[1]), "two gaits, two pictures"
     vector.close()
+
+
+HUMAN_EPISODE = """
+import gymnasium as gym, numpy as np, pygame, snakegait
+env = gym.make("snakegait/SnakeGait-v0", render_mode="human", width=160, height=120, camera="side")
+env.reset(seed=0)
+for _ in range(3):
+    env.step(2)
+    assert env.render() is None
+window = pygame.display.get_surface()
+pixels = pygame.surfarray.array3d(window).reshape(-1, 3)
+print(window.get_size(), len(np.unique(pixels, axis=0)))
+env.close()
+assert pygame.display.get_surface() is None
+"""
+
+
+def test_human_rendering_shows_the_frames_in_a_window_on_a_display():
+    # a virtual X display (the set-up's xvfb package); the episode runs in a process of its own,
+    # since an X error ends the process that gets it
+    xvfb = shutil.which("Xvfb")
+    if xvfb is None:
+        pytest.skip("needs Xvfb (the README set-up's xvfb package)")
+    number = 90 + os.getpid() % 100
+    server = subprocess.Popen(
+        [xvfb, f":{number}", "-screen", "0", "640x480x24", "-nolisten", "tcp"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        socket = f"/tmp/.X11-unix/X{number}"
+        for _ in range(100):
+            if os.path.exists(socket):
+                break
+            time.sleep(0.1)
+        episode = subprocess.run(
+            [sys.executable, "-c", HUMAN_EPISODE],
+            env={**os.environ, "DISPLAY": f":{number}"},
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+    finally:
+        server.terminate()
+        server.wait()
+    assert episode.returncode == 0, episode.stderr
+    size, colours = episode.stdout.split(")")
+    # the window has the frame's size and shows the rendered scene, not a blank surface
+    assert size.strip("(") == "160, 120"
+    assert int(colours) > 50, episode.stdout
 
 
 def test_human_rendering_without_a_display_raises_a_clear_error(monkeypatch):
