@@ -299,9 +299,7 @@ fn refuse(path: PathBuf, message: String) -> Error {
 }
 
 /// The folder's manifest and config, and its model checked against the manifest.
-pub(crate) fn folder_setup(
-    dir: &Path,
-) -> Result<(Manifest, super::config::ExperimentConfig, Arc<Model>)> {
+fn folder_setup(dir: &Path) -> Result<(Manifest, super::config::ExperimentConfig, Arc<Model>)> {
     let manifest = read_manifest(dir)?;
     let manifest_path = dir.join("manifest.json");
     let config = folder_config(&manifest_path, &manifest, &[])?;
