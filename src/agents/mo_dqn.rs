@@ -256,6 +256,7 @@ mod tests {
     fn observation(seed: u64) -> Observation {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         Observation {
+            slot: 0,
             state: 0,
             continuous: (0..24).map(|_| rng.random_range(-1.0..1.0)).collect(),
         }

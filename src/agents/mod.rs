@@ -7,6 +7,7 @@
 pub mod deep;
 pub mod episode;
 pub mod mo_dqn;
+pub mod mo_ec;
 pub(crate) mod nn;
 pub use nn::MAX_ACTIONS;
 pub mod registry;

@@ -7,6 +7,7 @@
 
 use super::deep::{Dqn, DqnConfig, OnPolicy, OnPolicyConfig};
 use super::mo_dqn::{MoDqn, MoDqnConfig};
+use super::mo_ec::{MoEc, MoEcConfig};
 use super::tabular::{Bootstrap, FiMorl, FiSorl, TabularConfig};
 use super::Agent;
 use crate::env::Spaces;
@@ -33,6 +34,8 @@ pub enum Method {
     Ac,
     /// Vanilla policy gradient (REINFORCE with a value baseline).
     Vpg,
+    /// Multi-objective episodic control over action sequences (this project's, docs/DESIGN.md).
+    MoEc,
 }
 
 /// What a learner is built from: the config's hyperparameter sections (`tabular` may be a
@@ -51,6 +54,8 @@ pub struct Hyperparameters<'a> {
     pub ac: &'a OnPolicyConfig,
     /// `[vpg]`.
     pub vpg: &'a OnPolicyConfig,
+    /// `[mo_ec]`.
+    pub mo_ec: &'a MoEcConfig,
 }
 
 /// How a learner represents what it knows.
@@ -60,6 +65,8 @@ pub enum Family {
     Tabular,
     /// Neural networks over the continuous observation.
     Deep,
+    /// A memory of the action sequences played from rest and their mean objectives.
+    Episodic,
 }
 
 /// Where a learner comes from: the claims compare the paper's learners with each other, and
@@ -95,8 +102,8 @@ pub struct Learner {
     pub build: fn(&Hyperparameters<'_>, &Spaces, &mut ChaCha8Rng) -> Result<Box<dyn Agent>>,
     /// Its replay buffer or rollout (`None`: a table, sized by the fuzzy states).
     pub buffer: Option<Buffer>,
-    /// Its colour in figures, `[r, g, b]`: Okabe-Ito's seven, black and grey (MO-DQN's, the one
-    /// left; DQN's neighbour in Table 4), distinguishable with colour blindness.
+    /// Its colour in figures, `[r, g, b]`: Okabe-Ito's seven (MO-EC's yellow the last), black and
+    /// grey (MO-DQN's, DQN's neighbour in Table 4), distinguishable with colour blindness.
     pub colour: [u8; 3],
     /// How it represents what it knows.
     pub family: Family,
@@ -109,7 +116,7 @@ pub struct Learner {
 }
 
 /// Every learner, in Table 4 order; entry `i` is [`Method::ALL`]`[i]`.
-pub const LEARNERS: [Learner; 8] = [
+pub const LEARNERS: [Learner; 9] = [
     Learner {
         method: Method::FiMorl,
         name: "FI-MORL",
@@ -221,6 +228,17 @@ pub const LEARNERS: [Learner; 8] = [
         family: Family::Deep,
         origin: Origin::Paper,
         random_stream: Method::Vpg,
+    },
+    Learner {
+        method: Method::MoEc,
+        name: "MO-EC",
+        sections: &["mo_ec"],
+        build: |h, spaces, _| Ok(Box::new(MoEc::new(h.mo_ec.clone(), spaces)?)),
+        buffer: None,
+        colour: [0xF0, 0xE4, 0x42],
+        family: Family::Episodic,
+        origin: Origin::Ours,
+        random_stream: Method::MoEc,
     },
 ];
 

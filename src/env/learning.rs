@@ -156,6 +156,7 @@ impl LearningEnv {
             .normalization
             .objectives(slot.power_w, slot.objective_velocity_mps(task.velocity));
         let observation = Observation {
+            slot: slot.slot,
             state: task.encoder.state(&slot.joint_power_w),
             continuous: slot.observation.clone(),
         };

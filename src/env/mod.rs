@@ -125,6 +125,9 @@ const MAX_START_LIFT_M: f64 = 1e-3;
 /// What a learner observes at the start of a slot.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Observation {
+    /// Slots played since the episode's start (0 at rest): the time since rest, which an
+    /// open-loop policy acts on (as Gymnasium's `TimeAwareObservation` adds it).
+    pub slot: usize,
     /// Fuzzy state of eq. (20), `0..3^N` (81 for the paper's four modules).
     pub state: usize,
     /// Scaled continuous joint state, three numbers per joint (docs/DESIGN.md, "Objectives and
@@ -138,6 +141,7 @@ impl Observation {
     #[must_use]
     pub fn initial(len: usize) -> Observation {
         Observation {
+            slot: 0,
             state: 0,
             continuous: vec![0.0; len],
         }

@@ -1,15 +1,18 @@
-//! `claims.csv`: the paper's claims C1-C6 (Section V), each answered from the records with
+//! `claims.csv`: the paper's claims C1-C6 (Section V) and ours, each answered from the records with
 //! bootstrap intervals over seeds and a verdict (docs/DESIGN.md, "Claims"). A claim the run's data
 //! cannot answer is a row with the verdict `skipped` and the reason in `note`.
 
-use super::front::{constant_action_points, front_groups, CONSTANT_ACTIONS};
+use super::front::{constant_action_points, front_groups, BEST_KNOWN_FRONT, CONSTANT_ACTIONS};
 use super::series::{Field, PhaseSeries};
 use super::stats::{self, hypervolume, Better, Verdict};
+use super::yardstick::best_known;
 use super::Settings;
 use crate::agents::registry::{Family, Origin, LEARNERS};
 use crate::error::Result;
 use crate::records::io::frame;
-use crate::records::{optimum_at, oracle_at, EpisodeRecord, Method, RunDescription, RunRecords};
+use crate::records::{
+    optimum_at, oracle_at, EpisodeRecord, FrontRecord, Method, RunDescription, RunRecords,
+};
 use polars::prelude::{Column, DataFrame};
 
 /// The paper's deep single-objective baselines (DQN, PPO, AC, VPG): the registry's deep
@@ -219,6 +222,25 @@ fn reconvergence(
     (subject, rivals): (Method, &[Method]),
     paper_value: &str,
 ) -> Vec<ClaimRow> {
+    reconvergence_to(
+        cx,
+        claim,
+        direction,
+        (subject, rivals),
+        paper_value,
+        &[Yardstick::Oracle, Yardstick::Optimum],
+    )
+}
+
+/// [`reconvergence`] against the `wanted` yardsticks only.
+fn reconvergence_to(
+    cx: &Context<'_>,
+    claim: &'static str,
+    direction: f64,
+    (subject, rivals): (Method, &[Method]),
+    paper_value: &str,
+    wanted_yardsticks: &[Yardstick],
+) -> Vec<ClaimRow> {
     let mut rows = Vec::new();
     let present = |m: Method| cx.run.methods.contains(&m);
     let wanted: Vec<_> = changes(cx.run)
@@ -241,11 +263,9 @@ fn reconvergence(
         )];
     }
     // the optimum's rows only where the records hold one, so older folders keep their claims
-    let yardsticks: &[Yardstick] = if cx.records.optimum.is_empty() {
-        &[Yardstick::Oracle]
-    } else {
-        &[Yardstick::Oracle, Yardstick::Optimum]
-    };
+    let yardsticks = wanted_yardsticks
+        .iter()
+        .filter(|&&y| y == Yardstick::Oracle || !cx.records.optimum.is_empty());
     for &yardstick in yardsticks {
         let (metric, what) = match yardstick {
             Yardstick::Oracle => ("episodes_to_oracle", ""),
@@ -548,12 +568,109 @@ pub(crate) fn claims<'a>(
     rows.extend(front_hypervolume(
         &cx,
         "M3",
-        Method::MoDqn,
-        &[Method::FiMorl],
+        (Method::MoDqn, &[Method::FiMorl]),
+        None,
         OURS_M3,
     ));
     rows.extend(gait_choice(&cx));
+    rows.extend(near_optimum(&cx, Method::MoEc));
+    rows.extend(reconvergence_to(
+        &cx,
+        "O2",
+        0.0,
+        (Method::MoEc, &[Method::FiMorl, Method::MoDqn]),
+        OURS_O2,
+        &[Yardstick::Optimum],
+    ));
+    rows.extend(front_hypervolume(
+        &cx,
+        "O3",
+        (Method::MoEc, &[Method::FiMorl, Method::MoDqn]),
+        Some(O3_BEST_KNOWN_FRACTION),
+        OURS_O3,
+    ));
     rows
+}
+
+/// O3's bar: this fraction of the best-known front's hypervolume.
+const O3_BEST_KNOWN_FRACTION: f64 = 0.95;
+
+/// O1: `subject`'s final greedy policy of each phase at its trained weight, per seed, against
+/// the optimum there less `report.optimum_tolerance` (one value): at the shipped step from start 0
+/// (what a greedy evaluation measures) and replayed on the reference step from the lifted starts
+/// (what the robot does, the optimum's own measure).
+fn near_optimum(cx: &Context<'_>, subject: Method) -> Vec<ClaimRow> {
+    let tolerance = cx.settings.optimum_tolerance;
+    let mut rows = Vec::new();
+    for group in front_groups(&cx.records.front) {
+        let first = &group[0][0];
+        if first.method != subject {
+            continue;
+        }
+        let Some(optimum) = optimum_at(&cx.records.optimum, first.w_trained) else {
+            continue;
+        };
+        let scenario = &cx.run.scenarios[first.scenario];
+        let phase = scenario.phase_of(first.episode, cx.run.episodes);
+        let trained: Vec<&FrontRecord> = group
+            .iter()
+            .filter_map(|seed| seed.iter().find(|r| r.w_eval == r.w_trained))
+            .collect();
+        let shipped: Vec<f64> = trained.iter().map(|r| r.return_u).collect();
+        let reference: Option<Vec<f64>> = trained
+            .iter()
+            .map(|r| r.replays.map(|x| x.reference_return_u))
+            .collect();
+        let bar = optimum.return_u - tolerance;
+        for (metric, values, measured) in [
+            (
+                "greedy_return_u",
+                Some(shipped),
+                "the shipped step from start 0",
+            ),
+            (
+                "reference_return_u",
+                reference,
+                "the reference step, mean of the lifted starts",
+            ),
+        ] {
+            let label = format!("O1/{}/{}/{metric}", scenario.name, phase.name);
+            let within = values
+                .as_ref()
+                .map_or(0, |v| v.iter().filter(|&&u| u >= bar).count());
+            let seeds = values.as_ref().map_or(0, Vec::len);
+            let numbers = values
+                .as_ref()
+                .and_then(|v| cx.compare(&label, v, &[bar], Better::Higher));
+            rows.push(compared(
+                "O1",
+                (&scenario.name, &phase.name),
+                metric,
+                (
+                    subject.name(),
+                    &format!("optimum - {tolerance} ({bar:.4})"),
+                ),
+                OURS_O1,
+                numbers,
+                format!(
+                    "w = {}; the final greedy policy on {measured}; {within} of {seeds} seeds within {tolerance} of the optimum {:.4}",
+                    first.w_trained, optimum.return_u
+                ),
+            ));
+        }
+    }
+    if rows.is_empty() {
+        vec![skipped(
+            "O1",
+            OURS_O1,
+            &format!(
+                "needs {} in `methods`, `front_weights` and the optimum",
+                subject.name()
+            ),
+        )]
+    } else {
+        rows
+    }
 }
 
 /// G1 (only for a run whose actions mix gait families): each learner's greedy return over the last
@@ -611,8 +728,8 @@ fn gait_choice(cx: &Context<'_>) -> Vec<ClaimRow> {
 fn front_hypervolume(
     cx: &Context<'_>,
     claim: &'static str,
-    subject: Method,
-    rivals: &[Method],
+    (subject, rivals): (Method, &[Method]),
+    best_known_fraction: Option<f64>,
     paper_value: &str,
 ) -> Vec<ClaimRow> {
     let groups = front_groups(&cx.records.front);
@@ -631,6 +748,8 @@ fn front_hypervolume(
                     .collect::<Vec<f64>>()
             })
     };
+    let best = best_known(cx.records);
+    let best_hypervolume = hypervolume(&best.iter().map(|b| (b.f_p, b.f_v)).collect::<Vec<_>>());
     let constant: Vec<(f64, f64)> = constant_action_points(&cx.records.oracle)
         .into_iter()
         .map(|(_, p, v)| (p, v))
@@ -651,6 +770,12 @@ fn front_hypervolume(
             .collect();
         if !constant.is_empty() {
             against.push((CONSTANT_ACTIONS.into(), vec![hypervolume(&constant)]));
+        }
+        if let Some(fraction) = best_known_fraction.filter(|_| !best.is_empty()) {
+            against.push((
+                format!("{fraction} x {BEST_KNOWN_FRONT}"),
+                vec![fraction * best_hypervolume],
+            ));
         }
         for (rival, b) in against {
             let label = format!("{claim}/{}/{}/{rival}", scenario.name, phase.name);
@@ -690,6 +815,10 @@ const OURS_M1: &str =
 const OURS_M2: &str = "ours, not the paper's: at w = 0.5 MO-DQN's return is no lower than the best single-objective deep learner's";
 /// Our claim about learning across gait families (issue 34, docs/RESULTS.md, "Our claims").
 const OURS_G1: &str = "ours, not the paper's: a learner that may switch gait families beats the best single family at each weight";
+/// Our claims about MO-EC, the near-optimal learner (docs/RESULTS.md, "Our claims").
+const OURS_O1: &str = "ours, not the paper's: MO-EC's final greedy return is within 0.02 of the optimum at every trained weight";
+const OURS_O2: &str = "ours, not the paper's: after each change MO-EC gets within 0.02 of the optimum sooner than FI-MORL and MO-DQN";
+const OURS_O3: &str = "ours, not the paper's: MO-EC's front has at least 0.95 of the best-known front's hypervolume and more than FI-MORL's and MO-DQN's";
 const OURS_M3: &str = "ours, not the paper's: MO-DQN's front has a larger hypervolume than FI-MORL's and the constant actions'";
 
 /// `claims.csv` (columns in the README) of [`claims`]' rows.

@@ -220,7 +220,13 @@ pub(crate) struct PageInputs<'a> {
 pub(crate) fn page(inputs: &PageInputs<'_>) -> String {
     let m = inputs.manifest;
     let name = &m.records.name;
-    let methods: Vec<&str> = m.records.methods.iter().map(|x| x.name()).collect();
+    // this project's learners are marked as ours wherever the page lists the run's learners
+    let methods: Vec<String> = (m.records.methods.iter())
+        .map(|x| match x.learner().origin {
+            crate::agents::registry::Origin::Ours => format!("{} (ours)", x.name()),
+            crate::agents::registry::Origin::Paper => x.name().to_string(),
+        })
+        .collect();
     let velocity_point = match &m.config["velocity_point"] {
         serde_json::Value::String(point) => point.clone(),
         _ => "–".into(),

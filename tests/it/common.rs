@@ -38,7 +38,7 @@ pub fn assert_one_line_error(output: &Output, needles: &[&str]) {
 }
 
 /// The methods of `experiments/smoke.toml`, in Table 4 order: every method.
-pub const SMOKE_METHODS: [&str; 8] = [
+pub const SMOKE_METHODS: [&str; 9] = [
     "FI-MORL",
     "FI-MORL-S",
     "FI-SORL",
@@ -47,6 +47,7 @@ pub const SMOKE_METHODS: [&str; 8] = [
     "PPO",
     "AC",
     "VPG",
+    "MO-EC",
 ];
 
 /// The text of `experiments/smoke.toml` with other `methods` (a TOML array) and `episodes`, on
@@ -56,7 +57,7 @@ pub fn coarse_smoke(methods: &str, episodes: u32) -> String {
     let text = std::fs::read_to_string("experiments/smoke.toml").unwrap();
     let cut = text
         .replace(
-            r#"methods = ["FI-MORL", "FI-MORL-S", "FI-SORL", "DQN", "MO-DQN", "PPO", "AC", "VPG"]"#,
+            r#"methods = ["FI-MORL", "FI-MORL-S", "FI-SORL", "DQN", "MO-DQN", "PPO", "AC", "VPG", "MO-EC"]"#,
             &format!("methods = {methods}"),
         )
         .replace("episodes = 40", &format!("episodes = {episodes}"))

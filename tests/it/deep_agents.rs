@@ -17,6 +17,7 @@ fn one_hot(index: usize) -> Observation {
     let mut continuous = vec![0.0; spaces(1).observation_len];
     continuous[index] = 1.0;
     Observation {
+        slot: 0,
         state: index,
         continuous,
     }

@@ -8,6 +8,9 @@ use polars::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+/// The smoke config's methods: every learner.
+const METHODS: usize = crate::common::SMOKE_METHODS.len();
+
 /// The smoke config on the coarse 5 ms variant of the model (`[physics]`): these tests are about
 /// the runner and its files, not physics (docs/DESIGN.md, "What the learning tests assert").
 fn run_smoke(out: &Path, extra: &[&str]) {
@@ -104,11 +107,11 @@ fn forked_scenario_equals_the_scenario_run_alone() {
     };
     let forked = only(read_parquet(&both.join("episodes.parquet")));
     let separate = only(read_parquet(&alone.join("episodes.parquet")));
-    assert_eq!(forked.height(), 8 * 2 * 40);
+    assert_eq!(forked.height(), METHODS * 2 * 40);
     assert!(forked.equals_missing(&separate));
     let forked = only(read_parquet(&both.join("greedy.parquet")));
     let separate = only(read_parquet(&alone.join("greedy.parquet")));
-    assert_eq!(forked.height(), 8 * 2 * 4);
+    assert_eq!(forked.height(), METHODS * 2 * 4);
     assert!(forked.equals_missing(&separate));
     let forked = only(read_parquet(&both.join("diagnostics.parquet")));
     let separate = only(read_parquet(&alone.join("diagnostics.parquet")));
@@ -284,12 +287,12 @@ fn results_folder_has_the_documented_schema() {
         .map(|(n, t)| (n.to_string(), t.clone()))
         .collect();
     assert_eq!(schema, expected);
-    // 8 methods x 2 scenarios x 2 seeds x 40 episodes
-    assert_eq!(episodes.height(), 1280);
+    // every method x 2 scenarios x 2 seeds x 40 episodes
+    assert_eq!(episodes.height(), METHODS * 2 * 2 * 40);
     // the greedy evaluations have the episodes' schema, one row after every 10th episode
     let greedy = read_parquet(&out.join("greedy.parquet"));
     assert_eq!(greedy.schema(), episodes.schema());
-    assert_eq!(greedy.height(), 8 * 2 * 2 * 4);
+    assert_eq!(greedy.height(), METHODS * 2 * 2 * 4);
     let evaluated: Vec<i64> = greedy
         .column("episode")
         .unwrap()
@@ -306,8 +309,8 @@ fn results_folder_has_the_documented_schema() {
         .map(|n| n.to_string())
         .collect();
     assert_eq!(names, table4_columns());
-    // 8 methods x 2 scenarios x (before, after)
-    assert_eq!(table4.height(), 32);
+    // every method x 2 scenarios x (before, after)
+    assert_eq!(table4.height(), METHODS * 4);
     let methods: Vec<&str> = table4
         .column("method")
         .unwrap()
@@ -364,10 +367,13 @@ fn results_folder_has_the_documented_schema() {
         steady_state.lines().next().unwrap(),
         steady_columns.join(",")
     );
-    assert_eq!(read_csv("steady_state.csv").lines().count(), 1 + 32);
+    assert_eq!(
+        read_csv("steady_state.csv").lines().count(),
+        1 + METHODS * 4
+    );
     assert!(read_csv("curves.csv")
         .starts_with("method,scenario,block,episode_start,episode_end,weight,return_u_mean"));
-    assert_eq!(read_csv("curves.csv").lines().count(), 1 + 8 * 2 * 4);
+    assert_eq!(read_csv("curves.csv").lines().count(), 1 + METHODS * 2 * 4);
     let normalization = read_csv("normalization.csv");
     assert!(normalization.starts_with("p_min_w,p_max_w,v_min_mps,v_max_mps,joint_p_max_w\n"));
     assert_eq!(normalization.lines().count(), 2);
@@ -390,10 +396,10 @@ fn results_folder_has_the_documented_schema() {
          reference_return_u,reference_return_u_ci_low,reference_return_u_ci_high,ensemble_return_u,\
          ensemble_return_u_ci_low,ensemble_return_u_ci_high"
     );
-    // 8 methods x 2 scenarios x 2 seeds x 2 phase ends x 5 front weights
+    // every method x 2 scenarios x 2 seeds x 2 phase ends x 5 front weights
     assert_eq!(
         read_parquet(&out.join("front.parquet")).height(),
-        8 * 2 * 2 * 2 * 5
+        METHODS * 2 * 2 * 2 * 5
     );
     assert_eq!(
         header(&out.join("diagnostics.csv")),
@@ -410,10 +416,10 @@ fn results_folder_has_the_documented_schema() {
         .collect();
     let count = |kind: &str| kinds.iter().filter(|&&k| k == kind).count();
     // an estimate after every greedy evaluation (episodes 9, 19, 29, 39; the phase ends among them)
-    assert_eq!(count("estimate"), 8 * 2 * 2 * 4);
+    assert_eq!(count("estimate"), METHODS * 2 * 2 * 4);
     // at each phase end the greedy path over the 66-slot horizon of gamma = 0.9, and the 81 fuzzy
     // states of the three tabular learners
-    assert_eq!(count("path"), 8 * 2 * 2 * 2 * 66);
+    assert_eq!(count("path"), METHODS * 2 * 2 * 2 * 66);
     assert_eq!(count("state"), 3 * 2 * 2 * 2 * 81);
     assert_eq!(
         header(&out.join("hypervolume.csv")),
@@ -429,7 +435,10 @@ fn results_folder_has_the_documented_schema() {
     );
     // the learners' rows, the constant actions' and the best-known front's (here, with the
     // optimum off, the best evaluated policy at each front weight)
-    assert_eq!(read_csv("hypervolume.csv").lines().count(), 1 + 32 + 2);
+    assert_eq!(
+        read_csv("hypervolume.csv").lines().count(),
+        1 + METHODS * 4 + 2
+    );
     assert_eq!(
         header(&out.join("optimum.csv")),
         "policy,horizon,weight,return_u,return_u_ci_low,return_u_ci_high,shipped_return_u,\
@@ -659,6 +668,23 @@ fn bad_configs_are_rejected_with_key_and_value() {
         ],
         &["gait.actions[0].amp_deg", "120"],
     );
+    // [mo_ec]: every key named with its value, nothing written
+    for (set, needles) in [
+        ("mo_ec.focus=1.5", &["mo_ec.focus", "1.5"][..]),
+        (
+            "mo_ec.search_weights=[0.5, 2.0]",
+            &["mo_ec.search_weights[1]", "2"],
+        ),
+        ("mo_ec.beam_width=0", &["mo_ec.beam_width", "0"]),
+        (
+            "mo_ec.kick_slots=1",
+            &["mo_ec.kick_slots", "1", "at least 2"],
+        ),
+        ("mo_ec.gamma=1.0", &["mo_ec.gamma", "1"]),
+        ("mo_ec.beam=3", &["beam"]),
+    ] {
+        assert_rejected(GOOD, &["--set", set], needles);
+    }
     // [render]: every key named with its value
     for (set, needles) in [
         ("render.fps=30", &["render.fps", "30", "20 Hz"][..]),

@@ -312,3 +312,71 @@ fn mo_dqn_holds_the_new_oracle_after_a_change_to_w_09_where_dqn_does_not() {
     assert!(mean(single.iter().copied()) > BOUND, "{summary}");
     assert!(mo.iter().zip(&single).all(|(m, s)| m < s), "{summary}");
 }
+
+/// MO-EC climbs above the best constant action at its weight, never loses what it found while
+/// the weight stays, and serves the next weight at once from its memory (docs/DESIGN.md, "What
+/// the learning tests assert"). Measured (coarse model, 3 seeds x 300 episodes, the weight
+/// changed at 200; every seed the same to 4 digits): greedy at w = 0.5 after 200 episodes 0.6107
+/// against the best constant action's 0.5910; the policy trained at 0.5 only, evaluated at 0.9,
+/// 0.8903 (best constant 0.8900) and at 0.1, 0.7405 (best constant 0.6477).
+#[test]
+fn mo_ec_beats_the_best_constant_action_and_re_weights_at_once() {
+    let schedules = r#"scenarios=[{ name = "to_0.9", schedule = [{ episode = 0, w = 0.5 }, { episode = 200, w = 0.9 }] }, { name = "to_0.1", schedule = [{ episode = 0, w = 0.5 }, { episode = 200, w = 0.1 }] }]"#;
+    let config = config(&[
+        "episodes=300",
+        "seeds=3",
+        schedules,
+        r#"methods=["MO-EC"]"#,
+        "report.greedy_every=10",
+    ]);
+    let experiment = experiment(&config);
+    let oracle = |w: f64| {
+        (0..config.gait.actions_deg.len())
+            .map(|a| policy_return(&experiment, &mut Constant(a), w, 1, 0))
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    let runs = experiment.run(&indicatif::ProgressBar::hidden()).unwrap();
+    // the policy trained at w = 0.5 only, evaluated at the new weight (the front at the end of
+    // the first phase), before any episode at it
+    let at_once = |w: f64| -> Vec<f64> {
+        let mut rows: Vec<_> = (runs.front.iter())
+            .filter(|r| r.method == Method::MoEc && r.scenario == 0 && r.episode == 199)
+            .filter(|r| r.w_eval == w)
+            .collect();
+        rows.sort_by_key(|r| r.seed);
+        rows.iter().map(|r| r.return_u).collect()
+    };
+    let greedy = |scenario: usize| by_seed(&runs.greedy, Method::MoEc, scenario);
+    let before: Vec<f64> = (greedy(0).iter())
+        .map(|seed| seed.iter().find(|r| r.episode == 199).unwrap().return_u)
+        .collect();
+    let (w05, w09, w01) = (oracle(0.5), oracle(0.9), oracle(0.1));
+    let summary = format!(
+        "best constant action at 0.5 / 0.9 / 0.1: {w05:.4} / {w09:.4} / {w01:.4}; greedy at 0.5 after 200 episodes {before:.4?}; at once at 0.9 {:.4?}, at 0.1 {:.4?}",
+        at_once(0.9),
+        at_once(0.1)
+    );
+    println!("{summary}");
+    assert_eq!(before.len(), 3, "{summary}");
+    assert!(before.iter().all(|&u| u >= w05 + 0.01), "{summary}");
+    // its memory holds every constant action's episode, so it is never below the best of them
+    assert!(at_once(0.9).iter().all(|&u| u >= w09), "{summary}");
+    assert!(at_once(0.1).iter().all(|&u| u >= w01 + 0.05), "{summary}");
+    // while the weight stays, the greedy return never falls (it replays its best episode)
+    for scenario in [0, 1] {
+        for seed in greedy(scenario) {
+            for pair in seed.windows(2) {
+                let same_phase = (pair[0].episode < 200) == (pair[1].episode < 200);
+                assert!(
+                    !same_phase || pair[1].return_u >= pair[0].return_u,
+                    "scenario {scenario} seed {}: {:.4} after episode {} fell to {:.4} after {}",
+                    pair[0].seed,
+                    pair[0].return_u,
+                    pair[0].episode,
+                    pair[1].return_u,
+                    pair[1].episode
+                );
+            }
+        }
+    }
+}

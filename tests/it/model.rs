@@ -359,6 +359,7 @@ fn snakes_of_two_and_eight_modules_crawl_with_3_to_the_n_fuzzy_states_and_every_
     use snakegait::agents::deep::{DqnConfig, OnPolicyConfig, Rollout};
     use snakegait::agents::episode::{play_episode, Policy};
     use snakegait::agents::mo_dqn::MoDqnConfig;
+    use snakegait::agents::mo_ec::MoEcConfig;
     use snakegait::agents::registry::{Hyperparameters, LEARNERS};
     use snakegait::agents::tabular::TabularConfig;
     use snakegait::env::{LearningEnv, LearningTask, Normalization};
@@ -375,6 +376,7 @@ fn snakes_of_two_and_eight_modules_crawl_with_3_to_the_n_fuzzy_states_and_every_
     };
     let (tabular, mo_dqn) = (TabularConfig::default(), MoDqnConfig::default());
     let (ac, vpg) = (OnPolicyConfig::ac(), OnPolicyConfig::vpg());
+    let mo_ec = MoEcConfig::default();
     let hyperparameters = Hyperparameters {
         tabular: &tabular,
         dqn: &dqn,
@@ -382,6 +384,7 @@ fn snakes_of_two_and_eight_modules_crawl_with_3_to_the_n_fuzzy_states_and_every_
         ppo: &ppo,
         ac: &ac,
         vpg: &vpg,
+        mo_ec: &mo_ec,
     };
     for modules in [2, 8] {
         let model = compiled(

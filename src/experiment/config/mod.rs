@@ -8,6 +8,7 @@ pub mod validate;
 
 use crate::agents::deep::{DqnConfig, OnPolicyConfig};
 use crate::agents::mo_dqn::MoDqnConfig;
+use crate::agents::mo_ec::MoEcConfig;
 use crate::agents::tabular::TabularConfig;
 use crate::agents::Hyperparameters;
 use crate::env::{EnvConfig, VelocityPoint};
@@ -449,6 +450,10 @@ pub struct ExperimentConfig {
     /// VPG's hyperparameters.
     #[serde(default = "OnPolicyConfig::vpg")]
     pub vpg: OnPolicyConfig,
+    /// MO-EC's hyperparameters; not serialised while they are the defaults, so the manifests
+    /// of runs made before MO-EC keep their bytes.
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub mo_ec: MoEcConfig,
     /// Output settings.
     #[serde(default)]
     pub report: ReportConfig,
@@ -477,6 +482,7 @@ impl ExperimentConfig {
             ppo: &self.ppo,
             ac: &self.ac,
             vpg: &self.vpg,
+            mo_ec: &self.mo_ec,
         }
     }
 

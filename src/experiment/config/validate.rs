@@ -195,6 +195,7 @@ impl ExperimentConfig {
         }
         self.dqn.validate()?;
         self.mo_dqn.validate()?;
+        self.mo_ec.validate()?;
         for (section, config) in [("ppo", &self.ppo), ("ac", &self.ac), ("vpg", &self.vpg)] {
             config.validate(section)?;
         }
