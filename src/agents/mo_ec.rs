@@ -62,7 +62,7 @@ pub struct MoEcConfig {
 impl Default for MoEcConfig {
     fn default() -> Self {
         MoEcConfig {
-            focus: 0.5,
+            focus: 0.75,
             search_weights: (0..=10).map(|k| f64::from(k) * 0.1).collect(),
             beam_width: 10,
             kick_slots: 3,

@@ -316,7 +316,7 @@ fn mo_dqn_holds_the_new_oracle_after_a_change_to_w_09_where_dqn_does_not() {
 /// MO-EC climbs above the best constant action at its weight, never loses what it found while
 /// the weight stays, and serves the next weight at once from its memory (docs/DESIGN.md, "What
 /// the learning tests assert"). Measured (coarse model, 3 seeds x 300 episodes, the weight
-/// changed at 200; every seed the same to 4 digits): greedy at w = 0.5 after 200 episodes 0.6107
+/// changed at 200; every seed the same to 4 digits): greedy at w = 0.5 after 200 episodes 0.6281
 /// against the best constant action's 0.5910; the policy trained at 0.5 only, evaluated at 0.9,
 /// 0.8903 (best constant 0.8900) and at 0.1, 0.7405 (best constant 0.6477).
 #[test]
@@ -358,7 +358,7 @@ fn mo_ec_beats_the_best_constant_action_and_re_weights_at_once() {
     );
     println!("{summary}");
     assert_eq!(before.len(), 3, "{summary}");
-    assert!(before.iter().all(|&u| u >= w05 + 0.01), "{summary}");
+    assert!(before.iter().all(|&u| u >= w05 + 0.02), "{summary}");
     // its memory holds every constant action's episode, so it is never below the best of them
     assert!(at_once(0.9).iter().all(|&u| u >= w09), "{summary}");
     assert!(at_once(0.1).iter().all(|&u| u >= w01 + 0.05), "{summary}");
