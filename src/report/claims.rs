@@ -263,10 +263,17 @@ fn reconvergence_to(
         )];
     }
     // the optimum's rows only where the records hold one, so older folders keep their claims
-    let yardsticks = wanted_yardsticks
-        .iter()
-        .filter(|&&y| y == Yardstick::Oracle || !cx.records.optimum.is_empty());
-    for &yardstick in yardsticks {
+    let yardsticks: Vec<Yardstick> = (wanted_yardsticks.iter().copied())
+        .filter(|&y| y == Yardstick::Oracle || !cx.records.optimum.is_empty())
+        .collect();
+    if yardsticks.is_empty() {
+        return vec![skipped(
+            claim,
+            paper_value,
+            "needs the optimum (`optimum.enabled`)",
+        )];
+    }
+    for yardstick in yardsticks {
         let (metric, what) = match yardstick {
             Yardstick::Oracle => ("episodes_to_oracle", ""),
             Yardstick::Optimum => ("episodes_to_optimum", "; against the optimum"),
@@ -616,6 +623,10 @@ fn near_optimum(cx: &Context<'_>, subject: Method) -> Vec<ClaimRow> {
             .iter()
             .filter_map(|seed| seed.iter().find(|r| r.w_eval == r.w_trained))
             .collect();
+        // a trained weight that is no front weight has no evaluation of the final policy
+        if trained.is_empty() {
+            continue;
+        }
         let shipped: Vec<f64> = trained.iter().map(|r| r.return_u).collect();
         let reference: Option<Vec<f64>> = trained
             .iter()

@@ -473,7 +473,9 @@ fn results_folder_has_the_documented_schema() {
     );
     // every claim has a row, and every verdict is one of the documented words
     let claims = read_csv_rows(&out.join("claims.csv"));
-    for claim in ["C1", "C2", "C3", "C4", "C5", "C6", "S1", "S2"] {
+    for claim in [
+        "C1", "C2", "C3", "C4", "C5", "C6", "S1", "S2", "M1", "M2", "M3", "O1", "O2", "O3",
+    ] {
         assert!(claims.iter().any(|row| row[0] == claim), "{claim} missing");
     }
     for row in &claims {

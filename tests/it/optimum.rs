@@ -2,7 +2,9 @@
 //! `--threads`, `snakegait optimum` adding it to a finished folder, the tables that read it, and
 //! refused inputs that change nothing.
 
-use crate::common::{assert_one_line_error, read_parquet, scratch, snakegait, snapshot};
+use crate::common::{
+    assert_one_line_error, read_csv_rows, read_parquet, scratch, snakegait, snapshot,
+};
 use std::path::{Path, PathBuf};
 
 /// A one-method run whose episodes end after 4 slots, on the coarse 5 ms model, with a small
@@ -236,5 +238,89 @@ fn bad_optimum_values_name_the_key_and_write_nothing() {
         ]);
         assert_one_line_error(&output, &[key]);
         assert!(!out.exists(), "{set} wrote {}", out.display());
+    }
+}
+
+/// O1 and O3 read MO-EC's phase-end policies against the optimum and the best-known front: their
+/// numbers are the yardstick's and the hypervolume table's, computed independently.
+#[test]
+fn mo_ec_claims_compare_its_final_policies_with_the_optimum_and_the_best_known_front() {
+    let dir = scratch("optimum-mo-ec");
+    let fi_morl = config(&dir, "models/snake8.xml", true);
+    let text = std::fs::read_to_string(&fi_morl)
+        .unwrap()
+        .replace(r#"methods = ["FI-MORL"]"#, r#"methods = ["MO-EC"]"#);
+    assert!(text.contains(r#"methods = ["MO-EC"]"#));
+    let path = dir.join("mo_ec.toml");
+    std::fs::write(&path, text).unwrap();
+    let out = dir.join("run");
+    run(&path, &out, &[]);
+    let claims = read_csv_rows(&out.join("claims.csv"));
+    let yardstick = read_csv_rows(&out.join("yardstick.csv"));
+    let header = |file: &str| -> Vec<String> {
+        let text = std::fs::read_to_string(out.join(file)).unwrap();
+        text.lines()
+            .next()
+            .unwrap()
+            .split(',')
+            .map(String::from)
+            .collect()
+    };
+    let (claim_columns, yardstick_columns) = (header("claims.csv"), header("yardstick.csv"));
+    let at = |columns: &[String], row: &[String], name: &str| -> String {
+        row[columns.iter().position(|c| c == name).unwrap()].clone()
+    };
+    let number = |text: String| -> f64 { text.parse().unwrap() };
+    let o1: Vec<&Vec<String>> = claims.iter().filter(|r| r[0] == "O1").collect();
+    // the first phase's end at w = 0.5 in both scenarios (0.1 and 0.9 are no front weights
+    // here, so the second phases' final policies have no evaluation at their weight), shipped
+    // step and reference step
+    assert_eq!(o1.len(), 2 * 2, "{o1:?}");
+    for row in o1 {
+        let (scenario, phase) = (&row[1], &row[2]);
+        let ours = yardstick
+            .iter()
+            .find(|y| &y[1] == scenario && &y[2] == phase)
+            .unwrap();
+        let optimum = number(at(&yardstick_columns, ours, "optimum_u"));
+        let measured = match row[3].as_str() {
+            "greedy_return_u" => "greedy_u_mean",
+            "reference_return_u" => "reference_greedy_u_mean",
+            other => panic!("unexpected O1 metric {other}"),
+        };
+        let a = number(at(&claim_columns, row, "a_mean"));
+        let b = number(at(&claim_columns, row, "b_mean"));
+        assert!((a - number(at(&yardstick_columns, ours, measured))).abs() < 1e-12);
+        assert!((b - (optimum - 0.02)).abs() < 1e-12, "{row:?}");
+        let verdict = at(&claim_columns, row, "verdict");
+        // two seeds: the verdict follows the interval of their mean against the one bar
+        let (low, high) = (
+            number(at(&claim_columns, row, "diff_ci_low")),
+            number(at(&claim_columns, row, "diff_ci_high")),
+        );
+        let expected = if low > 0.0 {
+            "holds"
+        } else if high < 0.0 {
+            "fails"
+        } else {
+            "inconclusive"
+        };
+        assert_eq!(verdict, expected, "{row:?}");
+    }
+    // O3's bar is 0.95 of the best-known front's hypervolume
+    let hypervolume = read_csv_rows(&out.join("hypervolume.csv"));
+    let best = hypervolume
+        .iter()
+        .find(|r| r[0] == "best-known front")
+        .unwrap();
+    let best_hv = number(at(&header("hypervolume.csv"), best, "hypervolume_mean"));
+    let bar: Vec<&Vec<String>> = claims
+        .iter()
+        .filter(|r| r[0] == "O3" && r[5] == "0.95 x best-known front")
+        .collect();
+    assert_eq!(bar.len(), 2 * 2, "{bar:?}");
+    for row in bar {
+        // both written to six decimals
+        assert!((number(at(&claim_columns, row, "b_mean")) - 0.95 * best_hv).abs() < 2e-6);
     }
 }
