@@ -218,15 +218,8 @@ impl MoEc {
     }
 
     fn child(&self, node: u32, action: u8) -> Option<u32> {
-        let mut child = self.nodes[node as usize].first_child;
-        while child != NONE {
-            let c = &self.nodes[child as usize];
-            if c.action == action {
-                return Some(child);
-            }
-            child = c.next_sibling;
-        }
-        None
+        self.children(node)
+            .find(|&c| self.nodes[c as usize].action == action)
     }
 
     fn children(&self, node: u32) -> impl Iterator<Item = u32> + '_ {

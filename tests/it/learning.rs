@@ -316,7 +316,7 @@ fn mo_dqn_holds_the_new_oracle_after_a_change_to_w_09_where_dqn_does_not() {
 /// MO-EC climbs above the best constant action at its weight, never loses what it found while
 /// the weight stays, and serves the next weight at once from its memory (docs/DESIGN.md, "What
 /// the learning tests assert"). Measured (coarse model, 3 seeds x 300 episodes, the weight
-/// changed at 200; every seed the same to 4 digits): greedy at w = 0.5 after 200 episodes 0.6281
+/// changed at 200; every seed the same to 4 digits, so the test runs 2): greedy at w = 0.5 after 200 episodes 0.6281
 /// against the best constant action's 0.5910; the policy trained at 0.5 only, evaluated at 0.9,
 /// 0.8903 (best constant 0.8900) and at 0.1, 0.7405 (best constant 0.6477).
 #[test]
@@ -324,7 +324,7 @@ fn mo_ec_beats_the_best_constant_action_and_re_weights_at_once() {
     let schedules = r#"scenarios=[{ name = "to_0.9", schedule = [{ episode = 0, w = 0.5 }, { episode = 200, w = 0.9 }] }, { name = "to_0.1", schedule = [{ episode = 0, w = 0.5 }, { episode = 200, w = 0.1 }] }]"#;
     let config = config(&[
         "episodes=300",
-        "seeds=3",
+        "seeds=2",
         schedules,
         r#"methods=["MO-EC"]"#,
         "report.greedy_every=10",
@@ -357,7 +357,7 @@ fn mo_ec_beats_the_best_constant_action_and_re_weights_at_once() {
         at_once(0.1)
     );
     println!("{summary}");
-    assert_eq!(before.len(), 3, "{summary}");
+    assert_eq!(before.len(), 2, "{summary}");
     assert!(before.iter().all(|&u| u >= w05 + 0.02), "{summary}");
     // its memory holds every constant action's episode, so it is never below the best of them
     assert!(at_once(0.9).iter().all(|&u| u >= w09), "{summary}");
