@@ -97,6 +97,15 @@ impl MoEcConfig {
 /// No node (a missing child or sibling, the root's parent).
 const NONE: u32 = u32::MAX;
 
+/// Bytes MO-EC holds after `episodes` episodes of at most `max_slots` slots, at most: a trie
+/// node per slot played and a remembered episode (its actions and numbers) per episode.
+#[must_use]
+pub fn memory_bound_bytes(episodes: u64, max_slots: usize) -> u64 {
+    let node = std::mem::size_of::<Node>();
+    let episode = std::mem::size_of::<Episode>() + max_slots;
+    episodes * (max_slots * node + episode) as u64
+}
+
 /// One played prefix.
 #[derive(Debug, Clone)]
 struct Node {
@@ -617,6 +626,14 @@ mod tests {
         let belief = agent.belief(&Observation::initial(24), 0.9).unwrap();
         // 0.9 x (1 + 2 x 0.9 + 0.81 + 0.729 / 0.1)
         assert!((belief.value_u - 0.9 * (1.0 + 1.8 + 0.81 + 7.29)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn its_memory_bound_counts_a_node_per_slot_and_an_episode_per_episode() {
+        // a 40-byte node per slot and per episode its 72 bytes plus an action byte per slot:
+        // weight_change's 5000 episodes of at most 400 slots
+        assert_eq!(std::mem::size_of::<Node>(), 40);
+        assert_eq!(memory_bound_bytes(5000, 400), 5000 * (400 * 40 + 72 + 400));
     }
 
     #[test]

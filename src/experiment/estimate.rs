@@ -167,15 +167,17 @@ fn max_discount(config: &ExperimentConfig) -> f64 {
 /// Bytes one learner of `method` holds in its buffers, at most: a replay buffer or rollout of
 /// transitions (two observations, their two heap headers and four numbers each), a tabular
 /// learner's tables over the `3^N` fuzzy states (two tables of values and the visit counts), or
-/// an episodic learner's memory of one sequence per episode.
+/// an episodic learner's memory (its trie and its episodes).
 fn learner_bytes(config: &ExperimentConfig, spaces: &Spaces, method: Method) -> u64 {
     let word = std::mem::size_of::<f64>();
     let learner = method.learner();
     match learner.family {
         Family::Tabular => return ((2 * spaces.actions + 1) * spaces.states * word) as u64,
-        // one remembered sequence per episode: an action byte per slot and seven words
         Family::Episodic => {
-            return config.episodes as u64 * (config.env.max_slots + 7 * word) as u64;
+            return crate::agents::mo_ec::memory_bound_bytes(
+                u64::from(config.episodes),
+                config.env.max_slots,
+            );
         }
         Family::Deep => {}
     }
