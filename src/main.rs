@@ -45,6 +45,9 @@ macro_rules! outln {
 /// process that SIGPIPE ended (128 + 13).
 const CLOSED_PIPE_STATUS: u8 = 141;
 
+/// Exit status of a command line that does not parse (clap's own, as for `--bogus`).
+const USAGE_STATUS: u8 = 2;
+
 #[derive(Parser)]
 #[command(
     name = "snakegait",
@@ -530,7 +533,15 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        // `--help` and `--version` are not errors: clap prints them to stdout
+        Err(err) if !err.use_stderr() => err.exit(),
+        Err(err) => {
+            eprintln!("{}", one_line_usage_error(&err));
+            return ExitCode::from(USAGE_STATUS);
+        }
+    };
     let result = match cli.command {
         Some(command) => run(command),
         None => experiment(&cli.run),
@@ -545,6 +556,22 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// clap's message for a command line it cannot parse, as one line: its first paragraph with the
+/// lines joined (a missing argument is named on the line after "not provided:"), without the tip
+/// and usage that follow, which `--help` gives.
+fn one_line_usage_error(err: &clap::Error) -> String {
+    let rendered = err.render().to_string();
+    let first_paragraph: Vec<&str> = rendered
+        .lines()
+        .map(str::trim)
+        .take_while(|line| !line.is_empty())
+        .collect();
+    format!(
+        "{} (--help lists the options)",
+        escaped(&first_paragraph.join(" "))
+    )
 }
 
 /// `message` with its control characters escaped (`\n`, `\t`, `\u{1b}`), so that an error naming

@@ -1,7 +1,7 @@
 //! The `snakegait` binary's contract (README, "Command line"): outputs, exit codes and one-line
 //! errors.
 
-use crate::common::{assert_one_line_error, scratch, snakegait};
+use crate::common::{assert_one_line_error, assert_success, scratch, snakegait};
 use std::process::Command;
 
 #[test]
@@ -207,4 +207,25 @@ fn model_passes_debians_mujoco_testxml() {
     );
     let text = String::from_utf8_lossy(&output.stdout);
     assert!(text.contains("Max difference : 0"), "{text}");
+}
+
+#[test]
+fn a_command_line_that_does_not_parse_is_one_line() {
+    let cases: [(&[&str], &[&str]); 3] = [
+        (&["run", "--bogus", "x"], &["--bogus"]),
+        (
+            &["run", "experiments/smoke.toml", "--threads", "abc"],
+            &["--threads", "abc"],
+        ),
+        (&["optimum"], &["<RESULTS_DIR>"]),
+    ];
+    for (args, needles) in cases {
+        let output = snakegait(args);
+        assert_one_line_error(&output, needles);
+        assert_eq!(output.status.code(), Some(2), "{args:?}");
+    }
+    // help is not an error: the whole text, on stdout, exit 0
+    let help = snakegait(&["run", "--help"]);
+    assert_success(&help);
+    assert!(String::from_utf8_lossy(&help.stdout).lines().count() > 5);
 }
