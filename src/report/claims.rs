@@ -69,7 +69,7 @@ pub(crate) struct ClaimNumbers {
     pub diff: (f64, f64, f64),
     /// P(A better than B); `None` for a bound.
     pub prob_improvement: Option<f64>,
-    /// Seeds per method.
+    /// Seeds per method: A's when B is one bar value (O1, O3, G1), else the fewer of the two.
     pub n_seeds: usize,
     /// The per-seed values compared, A's then B's, in seed order (`claim_seeds.csv`).
     pub values: [Vec<f64>; 2],
@@ -149,9 +149,18 @@ impl<'a> Context<'a> {
             b: sb,
             diff: (c.diff_mean, c.diff_ci_low, c.diff_ci_high),
             prob_improvement: Some(c.prob_improvement),
-            n_seeds: a.len().min(b.len()),
+            n_seeds: seeds_compared(&a, &b),
             values: [a.to_vec(), b.to_vec()],
         })
+    }
+}
+
+/// The seeds a comparison rests on: A's against a bar (B one value), else the fewer of the two.
+fn seeds_compared(a: &[f64], b: &[f64]) -> usize {
+    if b.len() == 1 {
+        a.len()
+    } else {
+        a.len().min(b.len())
     }
 }
 
@@ -429,7 +438,7 @@ fn epsilon_sweep(cx: &Context<'_>) -> Vec<ClaimRow> {
                         b: stats::summarize(&b, cx.resamples(), &mut rng)?,
                         diff: stats::relative_change(&a, &b, cx.resamples(), &mut rng)?,
                         prob_improvement: None,
-                        n_seeds: a.len().min(b.len()),
+                        n_seeds: seeds_compared(&a, &b),
                         values: [a.clone(), b.clone()],
                     })
                 })();

@@ -292,6 +292,8 @@ fn mo_ec_claims_compare_its_final_policies_with_the_optimum_and_the_best_known_f
         let b = number(at(&claim_columns, row, "b_mean"));
         assert!((a - number(at(&yardstick_columns, ours, measured))).abs() < 1e-12);
         assert!((b - (optimum - 0.02)).abs() < 1e-12, "{row:?}");
+        // against one bar value the seeds counted are MO-EC's
+        assert_eq!(at(&claim_columns, row, "n_seeds"), "2", "{row:?}");
         let verdict = at(&claim_columns, row, "verdict");
         // two seeds: the verdict follows the interval of their mean against the one bar
         let (low, high) = (
