@@ -207,7 +207,17 @@ pub fn optimum_line(r: &crate::records::OptimumRecord, wall_s: Option<f64>) -> S
 pub fn rewrite(dir: &Path) -> Result<Vec<String>> {
     let manifest = read_manifest(dir)?;
     let optimum = read_optional_optimum(&dir.join("optimum.parquet"))?.unwrap_or_default();
-    let front = read_front(&dir.join("front.parquet"), &manifest.records)?;
+    let front_file = dir.join("front.parquet");
+    if !front_file.exists() && !dir.join("episodes.parquet").exists() {
+        // a tables-only folder (results/reduced_2ms): nothing in it can be recomputed
+        return Err(Error::Results {
+            path: dir.to_path_buf(),
+            message: "keeps no record file to derive from (episodes.parquet or front.parquet); \
+                      its tables are final"
+                .into(),
+        });
+    }
+    let front = read_front(&front_file, &manifest.records)?;
     let files = derive_available(dir, &manifest, &optimum, &front)?;
     write_files(dir, &files)?;
     Ok(files.into_iter().map(|f| f.name).collect())

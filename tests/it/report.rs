@@ -127,6 +127,16 @@ fn a_folder_it_cannot_read_is_refused_and_left_unchanged() {
     std::fs::remove_file(missing.join("episodes.parquet")).unwrap();
     assert_refused(&missing, &["episodes.parquet"]);
 
+    // a tables-only folder, as the committed results/reduced_2ms: nothing to recompute
+    let tables = copy("tables");
+    for record in ["episodes.parquet", "greedy.parquet", "front.parquet"] {
+        std::fs::remove_file(tables.join(record)).unwrap();
+    }
+    assert_refused(
+        &tables,
+        &[tables.to_str().unwrap(), "no record file to derive from"],
+    );
+
     let dropped = copy("dropped");
     let path = dropped.join("episodes.parquet");
     let mut frame = ParquetReader::new(std::fs::File::open(&path).unwrap())
