@@ -19,6 +19,7 @@ use crate::report;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use polars::prelude::{Column, DataFrame};
 use std::collections::BTreeMap;
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -444,12 +445,23 @@ fn execute(
         "episodes",
     );
     let (sender, receiver) = std::sync::mpsc::channel::<(String, TaskRecords)>();
+    // a bar drawn nowhere (a batch job's log, a Slurm output file) leaves a line per task instead
+    let log_tasks = options.progress && !std::io::stderr().is_terminal();
+    let started = Instant::now();
     let (computed, (oracle, oracle_steps)) = std::thread::scope(|scope| {
         let writer = scope.spawn(|| -> Result<()> {
-            for (id, task) in receiver {
+            for (done, (id, task)) in receiver.into_iter().enumerate() {
                 partial
                     .save_task(&id, &plan.run, &task)
                     .context(|| format!("saving finished task {id}"))?;
+                if log_tasks {
+                    eprintln!(
+                        "task {id} finished and saved ({} of {} to compute, {:.0} s)",
+                        done + 1,
+                        plan.todo.len(),
+                        started.elapsed().as_secs_f64()
+                    );
+                }
             }
             Ok(())
         });

@@ -293,6 +293,36 @@ fn a_killed_run_resumes_to_the_uninterrupted_result() {
     );
 }
 
+/// A batch job's log (stderr not a terminal, so no bar) gets one line per finished task, each task
+/// once; `--quiet` prints none of them.
+#[test]
+fn a_run_without_a_terminal_logs_each_finished_task() {
+    let dir = scratch("task-log");
+    let out = dir.join("logged");
+    let output = ok(snakegait(&[
+        "run",
+        config(),
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    let mut logged: Vec<&str> = stderr
+        .lines()
+        .filter(|line| line.starts_with("task ") && line.contains(" finished and saved ("))
+        .map(|line| line.split(' ').nth(1).unwrap())
+        .collect();
+    logged.sort_unstable();
+    let mut tasks: Vec<String> = ["FI-MORL", "PPO"]
+        .iter()
+        .flat_map(|method| (0..2).map(move |seed| format!("{method}_seed{seed}_group0")))
+        .collect();
+    tasks.sort_unstable();
+    assert_eq!(logged, tasks, "{stderr}");
+    assert!(stderr.contains("(4 of 4 to compute, "), "{stderr}");
+    let quiet = ok(smoke(&dir.join("quiet"), &[]));
+    assert!(!String::from_utf8_lossy(&quiet.stderr).contains("finished and saved"));
+}
+
 /// The number just before `word` in a command's stdout and stderr (the counts of the `run` and
 /// `merge` summary lines).
 fn count_before(output: &Output, word: &str) -> usize {
