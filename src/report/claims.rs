@@ -149,7 +149,7 @@ impl<'a> Context<'a> {
             b: sb,
             diff: (c.diff_mean, c.diff_ci_low, c.diff_ci_high),
             prob_improvement: Some(c.prob_improvement),
-            n_seeds: seeds_compared(&a, &b),
+            n_seeds: seeds_compared(a, b),
             values: [a.to_vec(), b.to_vec()],
         })
     }
