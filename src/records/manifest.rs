@@ -149,7 +149,8 @@ pub struct Manifest {
     pub git_commit: Option<String>,
     /// Worker threads (0 for a merge).
     pub threads: usize,
-    /// Wall time of the run (or the merge), seconds.
+    /// Wall time of the process that wrote the folder (the run, its last segment when resumed,
+    /// or the merge), seconds.
     pub wall_time_s: f64,
     /// What the records hold.
     pub records: RunDescription,
