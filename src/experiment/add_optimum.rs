@@ -239,6 +239,15 @@ pub fn add_optimum(dir: &Path, options: &OptimumOptions) -> Result<OptimumSummar
     let manifest_path = dir.join("manifest.json");
     let mut manifest = files::read_manifest(dir)?;
     let config = folder_config(&manifest_path, &manifest, &options.overrides)?;
+    if let Some(from) = &config.optimum.from {
+        return Err(refuse(
+            manifest_path,
+            format!(
+                "its optimum is borrowed (optimum.from = {:?}): it is searched in that folder, not here",
+                from.display()
+            ),
+        ));
+    }
     let earlier = folder_config(&manifest_path, &manifest, &[])?.optimum;
     let folder_optimum = read_optional_optimum(&dir.join("optimum.parquet"))?.unwrap_or_default();
     // what the folder's earlier replays cost: its optimum's steps beyond its rows' (they are kept,

@@ -25,6 +25,8 @@ use std::sync::Arc;
 #[cfg(feature = "report")]
 mod add_optimum;
 #[cfg(feature = "report")]
+mod borrow;
+#[cfg(feature = "report")]
 mod pipeline;
 #[cfg(feature = "report")]
 pub use add_optimum::{add_optimum, OptimumOptions, OptimumSummary};

@@ -59,6 +59,9 @@ pub struct OptimumConfig {
     pub long_horizon_slots: usize,
     /// The reference physics timestep, seconds (the finest setting of `snakegait converge`).
     pub reference_timestep_s: f64,
+    /// A results folder whose optimum the run takes instead of searching (`super::borrow`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub from: Option<std::path::PathBuf>,
 }
 
 impl Default for OptimumConfig {
@@ -74,6 +77,7 @@ impl Default for OptimumConfig {
             max_slots: 200,
             long_horizon_slots: 60,
             reference_timestep_s: 0.000_25,
+            from: None,
         }
     }
 }
@@ -128,6 +132,13 @@ impl OptimumConfig {
                     range.end()
                 ));
             }
+        }
+        if let Some(folder) = self.from.as_ref().filter(|_| !self.enabled) {
+            return Err(crate::invalid!(
+                "optimum.from",
+                format!("{:?}", folder.display()),
+                "a borrowed optimum needs optimum.enabled = true"
+            ));
         }
         let dt = self.reference_timestep_s;
         if !(dt.is_finite()

@@ -63,7 +63,8 @@ fn may_differ(key: &str, used: &[Method]) -> bool {
         return false;
     };
     let section = key.split('.').next().unwrap_or(key);
-    matches!(key, "methods" | "seeds")
+    // the name only chooses the default folder; a borrowed optimum is no task's input
+    matches!(key, "methods" | "seeds" | "name" | "optimum.from")
         || section == "render"
         || key
             .strip_prefix("report.")

@@ -212,7 +212,9 @@ pub(crate) fn progress_bar(show: bool, length: u64, unit: &str) -> ProgressBar {
 /// which remain), execute (the tasks and the oracle), then write the results.
 pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
     let started = Instant::now();
-    let config = ExperimentConfig::load(config_path, &options.overrides)?;
+    let mut config = ExperimentConfig::load(config_path, &options.overrides)?;
+    let borrowed = super::borrow::borrow(&mut config, config_path)
+        .map_err(|err| super::config::overrides::attribute(err, config_path, &options.overrides))?;
     let claimed = claim_folder(&config, options)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(claimed.threads)
@@ -237,7 +239,13 @@ pub fn run(config_path: &Path, options: &RunOptions) -> Result<RunSummary> {
             return Err(err);
         }
     };
-    let (optimum, optimum_wall_s) = optimum_once(&experiment, &claimed.partial, options, &pool)?;
+    let (optimum, optimum_wall_s) = match borrowed {
+        Some(records) => {
+            claimed.partial.save_optimum(&records)?;
+            (records, None)
+        }
+        None => optimum_once(&experiment, &claimed.partial, options, &pool)?,
+    };
     let prepared = Prepared {
         experiment,
         summaries,
@@ -512,7 +520,11 @@ fn write_results(
     } = claimed;
     let (tasks_run, tasks_resumed) = (executed.computed.len(), plan.finished.len());
     let experiment = &prepared.experiment;
-    let optimum_steps = prepared.optimum.iter().map(|r| r.physics_steps).sum();
+    // a borrowed optimum's searches are its folder's cost, not this run's
+    let optimum_steps = match config.optimum.from {
+        Some(_) => 0,
+        None => prepared.optimum.iter().map(|r| r.physics_steps).sum(),
+    };
     let mut records = RunRecords {
         oracle: executed.oracle,
         optimum: prepared.optimum,

@@ -241,6 +241,152 @@ fn bad_optimum_values_name_the_key_and_write_nothing() {
     }
 }
 
+/// `optimum.from`: a run at another timestep takes a folder's optimum and calibration instead of
+/// searching (what MO-EC trained on the reference step is judged against), and a folder whose
+/// optimum is another environment's, another integrator's or another calibration's is refused.
+#[test]
+fn a_run_at_another_step_borrows_a_folders_optimum_and_calibration() {
+    let dir = scratch("optimum-borrow");
+    let config = config(&dir, "models/snake8.xml", true);
+    let (source, borrower) = (dir.join("source"), dir.join("borrower"));
+    run(&config, &source, &[]);
+    let from = format!("optimum.from={}", source.display());
+    run(
+        &config,
+        &borrower,
+        &["--set", "physics.timestep_s=0.0025", "--set", &from],
+    );
+    for file in ["optimum.parquet", "optimum_poses.parquet"] {
+        assert_eq!(
+            std::fs::read(source.join(file)).unwrap(),
+            std::fs::read(borrower.join(file)).unwrap(),
+            "{file}"
+        );
+    }
+    let manifest = |dir: &Path| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(dir.join("manifest.json")).unwrap()).unwrap()
+    };
+    let (lent, borrowed) = (manifest(&source), manifest(&borrower));
+    assert_eq!(borrowed["physics"]["timestep_s"], 0.0025);
+    assert_eq!(lent["physics"]["timestep_s"], 0.005);
+    let normalization = &lent["calibration"]["normalization"];
+    assert_eq!(&borrowed["calibration"]["normalization"], normalization);
+    // the config it records fixes the borrowed bounds, so its U is on the optimum's scale
+    assert_eq!(
+        borrowed["config"]["calibration"]["v_max_mps"],
+        normalization["v_max_mps"]
+    );
+    assert!(lent["physics"]["optimum_physics_steps"].as_u64().unwrap() > 0);
+    assert!(
+        borrowed["physics"].get("optimum_physics_steps").is_none(),
+        "the search was the source's cost: {}",
+        borrowed["physics"]
+    );
+    // its learners are measured against the borrowed optimum
+    let optimum_u = |dir: &Path| {
+        let text = std::fs::read_to_string(dir.join("yardstick.csv")).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let column = header.iter().position(|c| *c == "optimum_u").unwrap();
+        lines
+            .map(|line| line.split(',').nth(column).unwrap().to_string())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(optimum_u(&borrower), optimum_u(&source));
+
+    // what it refuses, writing nothing
+    let not_a_folder = format!("optimum.from={}", dir.display());
+    let set_another_calibration = [normalization["v_max_mps"].as_f64().unwrap() * 1.1]
+        .map(|v| format!("calibration.v_max_mps={v}"));
+    for (sets, needles) in [
+        (
+            vec!["env.max_slots=5", &from],
+            vec!["optimum.from", "env.max_slots", "5", "4"],
+        ),
+        (
+            vec!["physics.integrator=RK4", &from],
+            vec!["optimum.from", "RK4", "Euler"],
+        ),
+        (
+            vec![&set_another_calibration[0], &from],
+            vec!["calibration.v_max_mps", "optimum.from"],
+        ),
+        (vec![&not_a_folder], vec!["optimum.from", "manifest.json"]),
+        (
+            vec!["optimum.enabled=false", &from],
+            vec!["optimum.from", "optimum.enabled"],
+        ),
+    ] {
+        let out = dir.join("never");
+        let mut args = vec![
+            "run",
+            config.to_str().unwrap(),
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        for set in &sets {
+            args.extend(["--set", set]);
+        }
+        assert_one_line_error(&snakegait(&args), &needles);
+        assert!(!out.exists(), "{sets:?} wrote {}", out.display());
+    }
+    // a finished run at 2.5 ms with its own search and the source's calibration, extended with
+    // --resume, may take the optimum (and another name): no task reads either, so every task is
+    // reused (MO-EC's reference-step run in docs/RESULTS.md was extended so)
+    let own = dir.join("own");
+    let mut sets: Vec<String> = [
+        "p_min_w",
+        "p_max_w",
+        "v_min_mps",
+        "v_max_mps",
+        "joint_p_max_w",
+    ]
+    .iter()
+    .map(|key| format!("calibration.{key}={}", normalization[key]))
+    .collect();
+    sets.push("physics.timestep_s=0.0025".into());
+    let args = |extra: &[&str]| -> Vec<String> {
+        let mut args: Vec<String> = ["run", config.to_str().unwrap(), "--quiet", "--out"]
+            .map(String::from)
+            .into();
+        args.push(own.display().to_string());
+        for set in &sets {
+            args.extend(["--set".to_string(), set.clone()]);
+        }
+        args.extend(extra.iter().map(|a| a.to_string()));
+        args
+    };
+    let searched = snakegait(&args(&[]).iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(
+        searched.status.success(),
+        "{}",
+        String::from_utf8_lossy(&searched.stderr)
+    );
+    assert_ne!(
+        std::fs::read(own.join("optimum.parquet")).unwrap(),
+        std::fs::read(source.join("optimum.parquet")).unwrap(),
+        "its own search is at its own shipped step"
+    );
+    let extended = args(&["--resume", "--set", &from, "--set", "name=renamed"]);
+    let extended = snakegait(&extended.iter().map(String::as_str).collect::<Vec<_>>());
+    let stderr = String::from_utf8_lossy(&extended.stderr);
+    assert!(extended.status.success(), "{stderr}");
+    assert!(stderr.contains("0 tasks run, 2 resumed"), "{stderr}");
+    assert_eq!(
+        std::fs::read(own.join("optimum.parquet")).unwrap(),
+        std::fs::read(source.join("optimum.parquet")).unwrap()
+    );
+    assert!(manifest(&own)["physics"]
+        .get("optimum_physics_steps")
+        .is_none());
+    // `snakegait optimum` searches a folder's own optimum, which this one does not have
+    let before = snapshot(&borrower);
+    let output = snakegait(&["optimum", borrower.to_str().unwrap()]);
+    assert_one_line_error(&output, &["borrowed", "optimum.from"]);
+    assert_eq!(snapshot(&borrower), before);
+}
+
 /// O1 and O3 read MO-EC's phase-end policies against the optimum and the best-known front: their
 /// numbers are the yardstick's and the hypervolume table's, computed independently.
 #[test]
