@@ -271,13 +271,14 @@ fn the_scalarised_bootstrap_estimates_its_return_better_than_eq_21() {
 /// U (docs/DESIGN.md, "What the learning tests assert"). Measured (coarse model, 3 seeds x 300
 /// episodes, change at 200): mean gap to the oracle over the evaluations of the 50 episodes after
 /// 0.5 -> 0.9, MO-DQN 0.008 (the shipped, weight-conditioned variant; 0.091 without the weight
-/// input), DQN 0.155.
+/// input), DQN 0.155. The test trains 250 episodes: the 50 after the change are all it reads, and
+/// the evaluations in them are those of the 300-episode run (training is the same to episode 249).
 #[test]
 fn mo_dqn_holds_the_new_oracle_after_a_change_to_w_09_where_dqn_does_not() {
     const BOUND: f64 = 0.05;
     let schedule = r#"scenarios=[{ name = "to_0.9", schedule = [{ episode = 0, w = 0.5 }, { episode = 200, w = 0.9 }] }]"#;
     let config = config(&[
-        "episodes=300",
+        "episodes=250",
         "seeds=3",
         schedule,
         r#"methods=["MO-DQN", "DQN"]"#,
