@@ -26,7 +26,8 @@ fn config(dir: &Path, model: &str, optimum_enabled: bool) -> PathBuf {
     path
 }
 
-fn run(config: &Path, out: &Path, extra: &[&str]) {
+/// A quiet run of `config` into `out`, with `extra` arguments.
+fn run_command(config: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
     let mut args = vec![
         "run",
         config.to_str().unwrap(),
@@ -35,7 +36,11 @@ fn run(config: &Path, out: &Path, extra: &[&str]) {
         out.to_str().unwrap(),
     ];
     args.extend_from_slice(extra);
-    let output = snakegait(&args);
+    snakegait(&args)
+}
+
+fn run(config: &Path, out: &Path, extra: &[&str]) {
+    let output = run_command(config, out, extra);
     assert!(
         output.status.success(),
         "{}",
@@ -318,17 +323,8 @@ fn a_run_at_another_step_borrows_a_folders_optimum_and_calibration() {
         ),
     ] {
         let out = dir.join("never");
-        let mut args = vec![
-            "run",
-            config.to_str().unwrap(),
-            "--quiet",
-            "--out",
-            out.to_str().unwrap(),
-        ];
-        for set in &sets {
-            args.extend(["--set", set]);
-        }
-        assert_one_line_error(&snakegait(&args), &needles);
+        let extra: Vec<&str> = sets.iter().flat_map(|set| ["--set", set]).collect();
+        assert_one_line_error(&run_command(&config, &out, &extra), &needles);
         assert!(!out.exists(), "{sets:?} wrote {}", out.display());
     }
     // a finished run at 2.5 ms with its own search and the source's calibration, extended with
@@ -346,30 +342,20 @@ fn a_run_at_another_step_borrows_a_folders_optimum_and_calibration() {
     .map(|key| format!("calibration.{key}={}", normalization[key]))
     .collect();
     sets.push("physics.timestep_s=0.0025".into());
-    let args = |extra: &[&str]| -> Vec<String> {
-        let mut args: Vec<String> = ["run", config.to_str().unwrap(), "--quiet", "--out"]
-            .map(String::from)
-            .into();
-        args.push(own.display().to_string());
-        for set in &sets {
-            args.extend(["--set".to_string(), set.clone()]);
-        }
-        args.extend(extra.iter().map(|a| a.to_string()));
+    let with_sets = |extra: &[&'static str]| -> Vec<&str> {
+        let mut args: Vec<&str> = sets.iter().flat_map(|set| ["--set", set]).collect();
+        args.extend_from_slice(extra);
         args
     };
-    let searched = snakegait(&args(&[]).iter().map(String::as_str).collect::<Vec<_>>());
-    assert!(
-        searched.status.success(),
-        "{}",
-        String::from_utf8_lossy(&searched.stderr)
-    );
+    run(&config, &own, &with_sets(&[]));
     assert_ne!(
         std::fs::read(own.join("optimum.parquet")).unwrap(),
         std::fs::read(source.join("optimum.parquet")).unwrap(),
         "its own search is at its own shipped step"
     );
-    let extended = args(&["--resume", "--set", &from, "--set", "name=renamed"]);
-    let extended = snakegait(&extended.iter().map(String::as_str).collect::<Vec<_>>());
+    let mut extend = with_sets(&["--resume", "--set", "name=renamed", "--set"]);
+    extend.push(&from);
+    let extended = run_command(&config, &own, &extend);
     let stderr = String::from_utf8_lossy(&extended.stderr);
     assert!(extended.status.success(), "{stderr}");
     assert!(stderr.contains("0 tasks run, 2 resumed"), "{stderr}");
