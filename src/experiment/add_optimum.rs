@@ -101,6 +101,35 @@ pub(crate) fn folder_model(
     manifest: &Manifest,
     config: &ExperimentConfig,
 ) -> Result<std::sync::Arc<crate::mujoco::Model>> {
+    same_model_files(manifest_path, manifest, config)?;
+    let model = config.load_model(manifest_path)?;
+    let physics = manifest.info.physics.as_ref();
+    if physics.map(|p| (p.timestep_s.to_bits(), p.integrator.as_str()))
+        != Some((model.timestep().to_bits(), model.integrator().name()))
+    {
+        return Err(refuse(
+            manifest_path.into(),
+            format!(
+                "its physics ({}) differ from the model's ({} s, {})",
+                physics.map_or("none recorded".into(), |p| format!(
+                    "{} s, {}",
+                    p.timestep_s, p.integrator
+                )),
+                model.timestep(),
+                model.integrator().name()
+            ),
+        ));
+    }
+    Ok(model)
+}
+
+/// Whether the model file of `config` and every file it includes are the ones the folder's run
+/// simulated (its manifest's fingerprints).
+pub(crate) fn same_model_files(
+    manifest_path: &Path,
+    manifest: &Manifest,
+    config: &ExperimentConfig,
+) -> Result<()> {
     let (fingerprint, compiled, _) = super::pipeline::model_fingerprints(&config.model)?;
     if let Some(recorded) = manifest
         .info
@@ -127,25 +156,7 @@ pub(crate) fn folder_model(
             ),
         ));
     }
-    let model = config.load_model(manifest_path)?;
-    let physics = manifest.info.physics.as_ref();
-    if physics.map(|p| (p.timestep_s.to_bits(), p.integrator.as_str()))
-        != Some((model.timestep().to_bits(), model.integrator().name()))
-    {
-        return Err(refuse(
-            manifest_path.into(),
-            format!(
-                "its physics ({}) differ from the model's ({} s, {})",
-                physics.map_or("none recorded".into(), |p| format!(
-                    "{} s, {}",
-                    p.timestep_s, p.integrator
-                )),
-                model.timestep(),
-                model.integrator().name()
-            ),
-        ));
-    }
-    Ok(model)
+    Ok(())
 }
 
 /// The folder's front records with every tabular learner's phase-end greedy policy replayed at

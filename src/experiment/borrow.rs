@@ -33,12 +33,21 @@ pub(crate) fn borrow(
         .map_err(|err| refuse(crate::error::one_line(&err.to_string())))?;
     let source = super::add_optimum::folder_config(&folder.join("manifest.json"), &manifest, &[])
         .map_err(|err| refuse(crate::error::one_line(&err.to_string())))?;
-    same_model(config, config_path, &manifest).map_err(refuse)?;
-    if let Some(key) = differing_setting(config, &source)? {
+    super::add_optimum::same_model_files(&folder.join("manifest.json"), &manifest, config)
+        .map_err(|err| refuse(crate::error::one_line(&err.to_string())))?;
+    same_integrator(config, config_path, &manifest).map_err(refuse)?;
+    let (here, there) = (optimum_settings(config)?, optimum_settings(&source)?);
+    if let Some(key) = super::partial::differing_keys(&here, &there).first() {
+        let value = |settings: &Value| {
+            let pointer = format!("/{}", key.replace('.', "/"));
+            settings
+                .pointer(&pointer)
+                .map_or_else(|| "absent".into(), Value::to_string)
+        };
         return Err(refuse(format!(
             "{key} is {} here and {} in the folder: its optimum is another environment's or another search's",
-            setting(config, &key)?,
-            setting(&source, &key)?
+            value(&here),
+            value(&there)
         )));
     }
     take_calibration(config, &manifest)?;
@@ -50,31 +59,18 @@ pub(crate) fn borrow(
     Ok(Some(records))
 }
 
-/// The same model file (and included files) with the same integrator: the timestep is the one
-/// setting a borrowing run may change.
-fn same_model(
+/// The same integrator: the timestep is the one setting a borrowing run may change.
+fn same_integrator(
     config: &ExperimentConfig,
     config_path: &Path,
     manifest: &Manifest,
 ) -> std::result::Result<(), String> {
-    let (file, compiled, _) =
-        super::pipeline::model_fingerprints(&config.model).map_err(|err| err.to_string())?;
-    let info = &manifest.info;
-    if info.model_fnv1a.as_deref() != Some(file.as_str())
-        || info.model_compiled_fnv1a.as_deref() != Some(compiled.as_str())
-    {
-        return Err(format!(
-            "the folder's run simulated another model (model_fnv1a {}), not {} ({file})",
-            info.model_fnv1a.as_deref().unwrap_or("not recorded"),
-            config.model.display()
-        ));
-    }
     let integrator = config
         .load_model(config_path)
         .map_err(|err| err.to_string())?
         .integrator()
         .name();
-    match &info.physics {
+    match &manifest.info.physics {
         Some(physics) if physics.integrator == integrator => Ok(()),
         recorded => Err(format!(
             "the folder's run integrated with {}, this one with {integrator}",
@@ -102,26 +98,6 @@ fn optimum_settings(config: &ExperimentConfig) -> Result<Value> {
         "optimum": optimum,
         "report": { "oracle_starts": config.report.oracle_starts },
     }))
-}
-
-/// The first setting (dotted key) in which the two configs' optimum differs, if any.
-fn differing_setting(
-    config: &ExperimentConfig,
-    source: &ExperimentConfig,
-) -> Result<Option<String>> {
-    Ok(
-        super::partial::differing_keys(&optimum_settings(config)?, &optimum_settings(source)?)
-            .into_iter()
-            .next(),
-    )
-}
-
-/// The value of a dotted setting of [`optimum_settings`], as JSON.
-fn setting(config: &ExperimentConfig, key: &str) -> Result<String> {
-    let pointer = format!("/{}", key.replace('.', "/"));
-    Ok(optimum_settings(config)?
-        .pointer(&pointer)
-        .map_or_else(|| "absent".into(), Value::to_string))
 }
 
 /// Fills every calibration bound the config leaves to calibration with the folder's; a bound the
