@@ -157,9 +157,12 @@ fn short_gait_choice(dir: &Path) -> std::path::PathBuf {
             "camera = \"top\"",
             "camera = \"top\"\nwidth = 48\nheight = 36\nfps = 5",
         );
-    assert!(text.contains("episodes = 4") && text.contains("max_slots = 10"));
+    // the config itself turns the optimum off (G1's bar is the oracle)
+    assert!(["episodes = 4", "max_slots = 10", "enabled = false"]
+        .iter()
+        .all(|line| text.contains(line)));
     let text = text
-        + "\n[calibration]\nslots = 4\n\n[optimum]\nenabled = false\n\n[report]\n\
+        + "\n[calibration]\nslots = 4\n\n[report]\n\
            steady_window = 2\ncurve_block = 2\ngreedy_every = 2\nfront_weights = [0.5]\noracle_starts = 1\n";
     let path = dir.join("gait_choice.toml");
     std::fs::write(&path, text).unwrap();

@@ -301,6 +301,20 @@ fn a_folders_greedy_policy_renders_as_the_episode_its_records_hold() {
     // `report` reads the clips from the manifest: the same page, without rendering
     assert_success(&snakegait(&["report", results.to_str().unwrap()]));
     assert_eq!(page_and_clips(&results).0, page);
+    // `merge` renders at its end as `run` does: the same clips, byte for byte
+    let merged = dir.join("merged");
+    let mut merge = vec!["merge", merged.to_str().unwrap(), results.to_str().unwrap()];
+    merge.extend(["--config", config.to_str().unwrap()]);
+    merge.extend(render_settings);
+    assert_success(&snakegait(&merge));
+    assert_eq!(page_and_clips(&merged).1, clips);
+    for clip in rendered {
+        for key in ["clip", "still"] {
+            let name = clip[key].as_str().unwrap();
+            let bytes = |folder: &std::path::Path| std::fs::read(folder.join(name)).unwrap();
+            assert!(bytes(&merged) == bytes(&results), "{name} differs");
+        }
+    }
     // without a GL context the run still completes, says why, and its page has no clips
     let no_gl = run(&["--resume"], Some("libEGL-missing.so.0"));
     assert_success(&no_gl);
