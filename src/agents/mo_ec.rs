@@ -15,7 +15,8 @@
 //! * **How it explores.** Each training episode serves one target weight: the current weight with
 //!   probability `focus`, otherwise the next of `search_weights` in turn, so that the sequences of
 //!   weights to come are found before the weight changes (as MO-DQN trains at relabelled
-//!   weights). Per target it runs the optimum's two searches with episodes instead of snapshots.
+//!   weights); once `focus_patience` episodes served to the current weight found nothing better
+//!   there, every episode serves the next search weight until one improves the current weight. Per target it runs the optimum's two searches with episodes instead of snapshots.
 //!   First a beam search: every child (one more action) of the `beam_width` best unfinished
 //!   prefixes of a depth by mean U so far is played from rest (the prefix, then the new action
 //!   held), and the best children make the next depth; a child another episode already played
@@ -35,6 +36,9 @@ use rand::seq::SliceRandom;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+
+/// `focus_patience`'s default (docs/DESIGN.md, "MO-EC": measured on weight_change).
+const PATIENCE: u64 = 400;
 
 /// Random changes drawn for one episode before one already played is replayed (only a tiny
 /// problem runs out of new sequences).
@@ -57,6 +61,11 @@ pub struct MoEcConfig {
     /// The discount its value estimate at rest is reported in (`diagnostics.parquet`, beside the
     /// other learners'); it does not learn with a discount.
     pub gamma: f64,
+    /// Episodes served to the current weight without a better episode at it, after which
+    /// `focus` stops applying: every episode serves the next of `search_weights` (the current
+    /// weight among them) until any episode improves the current weight again. 0: `focus`
+    /// always applies.
+    pub focus_patience: u64,
 }
 
 impl Default for MoEcConfig {
@@ -67,6 +76,7 @@ impl Default for MoEcConfig {
             beam_width: 10,
             kick_slots: 3,
             gamma: 0.9,
+            focus_patience: PATIENCE,
         }
     }
 }
@@ -156,10 +166,22 @@ struct Search {
     stage: Stage,
 }
 
+/// How the current weight's search is going, for `focus_patience`.
+#[derive(Debug, Clone)]
+struct Focus {
+    weight: f64,
+    /// The best mean U at `weight` remembered.
+    best_u: f64,
+    /// Episodes served to `weight` since `best_u` last rose.
+    stale: u64,
+}
+
 /// The episode being played.
 #[derive(Debug, Clone)]
 struct Current {
     plan: Vec<u8>,
+    /// The weight whose search chose `plan`.
+    target: f64,
     node: u32,
     discounted: [f64; 2],
     discount: f64,
@@ -176,6 +198,7 @@ pub struct MoEc {
     episodes: Vec<Episode>,
     searches: Vec<Search>,
     next_search_weight: usize,
+    focus: Option<Focus>,
     current: Option<Current>,
 }
 
@@ -200,6 +223,7 @@ impl MoEc {
             episodes: Vec::new(),
             searches: Vec::new(),
             next_search_weight: 0,
+            focus: None,
             current: None,
         })
     }
@@ -273,8 +297,20 @@ impl MoEc {
 
     /// The target weight of the next training episode.
     fn target_weight(&mut self, weight: f64, rng: &mut ChaCha8Rng) -> f64 {
+        if self.focus.as_ref().is_none_or(|f| f.weight != weight) {
+            let best_u = self.best(weight).map_or(f64::NEG_INFINITY, |i| {
+                scalarize(weight, self.episodes[i].mean)
+            });
+            self.focus = Some(Focus {
+                weight,
+                best_u,
+                stale: 0,
+            });
+        }
+        let patience = self.config.focus_patience;
+        let stalled = (self.focus.as_ref()).is_some_and(|f| patience > 0 && f.stale >= patience);
         let others = &self.config.search_weights;
-        if others.is_empty() || rng.random::<f64>() < self.config.focus {
+        if others.is_empty() || (!stalled && rng.random::<f64>() < self.config.focus) {
             return weight;
         }
         let target = others[self.next_search_weight % others.len()];
@@ -292,8 +328,8 @@ impl MoEc {
         pending
     }
 
-    /// The sequence the next training episode plays.
-    fn next_plan(&mut self, weight: f64, rng: &mut ChaCha8Rng) -> Vec<u8> {
+    /// The sequence the next training episode plays, and the weight whose search chose it.
+    fn next_plan(&mut self, weight: f64, rng: &mut ChaCha8Rng) -> (Vec<u8>, f64) {
         let target = self.target_weight(weight, rng);
         let index = match self.searches.iter().position(|s| s.weight == target) {
             Some(index) => index,
@@ -309,10 +345,11 @@ impl MoEc {
                 self.searches.len() - 1
             }
         };
-        if let Some(plan) = self.beam_plan(index) {
-            return plan;
-        }
-        self.local_plan(index, rng)
+        let plan = match self.beam_plan(index) {
+            Some(plan) => plan,
+            None => self.local_plan(index, rng),
+        };
+        (plan, target)
     }
 
     /// The beam's next child to play, advancing a depth when every child of the frontier is
@@ -455,6 +492,15 @@ impl MoEc {
         node.done = true;
         let slots = f64::from(node.depth);
         let mean = node.sums.map(|s| s / slots);
+        if let Some(focus) = &mut self.focus {
+            let u = scalarize(focus.weight, mean);
+            if u > focus.best_u {
+                focus.best_u = u;
+                focus.stale = 0;
+            } else if current.target == focus.weight {
+                focus.stale += 1;
+            }
+        }
         self.episodes.push(Episode {
             actions: self.path(current.node),
             mean,
@@ -467,9 +513,10 @@ impl MoEc {
 impl Agent for MoEc {
     fn act(&mut self, observation: &Observation, weight: f64, rng: &mut ChaCha8Rng) -> usize {
         if self.current.is_none() {
-            let plan = self.next_plan(weight, rng);
+            let (plan, target) = self.next_plan(weight, rng);
             self.current = Some(Current {
                 plan,
+                target,
                 node: 0,
                 discounted: [0.0; 2],
                 discount: 1.0,
@@ -557,13 +604,26 @@ mod tests {
         rewards: impl Fn(usize, usize) -> [f64; 2],
         rng: &mut ChaCha8Rng,
     ) -> Vec<usize> {
+        play_for(agent, weight, slots, rewards, rng).0
+    }
+
+    /// [`play`], also returning the weight whose search chose the episode.
+    fn play_for(
+        agent: &mut MoEc,
+        weight: f64,
+        slots: usize,
+        rewards: impl Fn(usize, usize) -> [f64; 2],
+        rng: &mut ChaCha8Rng,
+    ) -> (Vec<usize>, f64) {
         let mut played = Vec::new();
+        let mut target = f64::NAN;
         for slot in 0..slots {
             let obs = Observation {
                 slot,
                 ..Observation::initial(24)
             };
             let action = agent.act(&obs, weight, rng);
+            target = agent.current.as_ref().expect("act plans an episode").target;
             agent.learn(
                 &transition(&obs, action, rewards(slot, action), slot + 1 == slots),
                 weight,
@@ -572,7 +632,7 @@ mod tests {
             played.push(action);
         }
         agent.end_episode(rng);
-        played
+        (played, target)
     }
 
     #[test]
@@ -588,6 +648,42 @@ mod tests {
             assert!(!seen.contains(&played), "{played:?} played twice");
             seen.push(played);
         }
+    }
+
+    #[test]
+    fn a_stalled_current_weight_hands_its_episodes_to_the_search_weights_until_the_weight_changes()
+    {
+        // every sequence scores the same, so only the first episode improves a weight
+        let config = MoEcConfig {
+            focus: 1.0,
+            search_weights: vec![0.0, 1.0],
+            focus_patience: 3,
+            ..MoEcConfig::default()
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut agent = MoEc::new(config.clone(), &Spaces::of_snake(4, 3)).unwrap();
+        let mut targets = |agent: &mut MoEc, weight: f64, episodes: usize| -> Vec<f64> {
+            (0..episodes)
+                .map(|_| play_for(agent, weight, 3, |_, _| [1.0, 1.0], &mut rng).1)
+                .collect()
+        };
+        // the first episode improves 0.5 and three more do not: then the others in turn
+        assert_eq!(
+            targets(&mut agent, 0.5, 8),
+            [0.5, 0.5, 0.5, 0.5, 0.0, 1.0, 0.0, 1.0]
+        );
+        // a new weight is focused on again, for `focus_patience` episodes that do not improve it
+        assert_eq!(targets(&mut agent, 0.9, 5), [0.9, 0.9, 0.9, 0.0, 1.0]);
+        // without patience, focus 1 serves the current weight only
+        let mut agent = MoEc::new(
+            MoEcConfig {
+                focus_patience: 0,
+                ..config
+            },
+            &Spaces::of_snake(4, 3),
+        )
+        .unwrap();
+        assert_eq!(targets(&mut agent, 0.5, 6), [0.5; 6]);
     }
 
     #[test]

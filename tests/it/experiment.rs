@@ -683,6 +683,7 @@ fn bad_configs_are_rejected_with_key_and_value() {
             &["mo_ec.kick_slots", "1", "at least 2"],
         ),
         ("mo_ec.gamma=1.0", &["mo_ec.gamma", "1"]),
+        ("mo_ec.focus_patience=-1", &["mo_ec.focus_patience", "-1"]),
         ("mo_ec.beam=3", &["beam"]),
     ] {
         assert_rejected(GOOD, &["--set", set], needles);
