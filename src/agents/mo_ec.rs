@@ -16,8 +16,9 @@
 //!   probability `focus`, otherwise the next of `search_weights` in turn, so that the sequences of
 //!   weights to come are found before the weight changes (as MO-DQN trains at relabelled
 //!   weights); once `focus_patience` episodes served to the current weight found nothing better
-//!   there, every episode serves the next search weight until one improves the current weight. Per target it runs the optimum's two searches with episodes instead of snapshots.
-//!   First a beam search: every child (one more action) of the `beam_width` best unfinished
+//!   there, every episode serves the next search weight until one improves the current weight.
+//!   Per target it runs the optimum's two searches with episodes instead of snapshots. First a
+//!   beam search: every child (one more action) of the `beam_width` best unfinished
 //!   prefixes of a depth by mean U so far is played from rest (the prefix, then the new action
 //!   held), and the best children make the next depth; a child another episode already played
 //!   costs nothing, so the trie shared by all targets makes later searches cheaper. Then a local
@@ -172,7 +173,8 @@ struct Focus {
     weight: f64,
     /// The best mean U at `weight` remembered.
     best_u: f64,
-    /// Episodes served to `weight` since `best_u` last rose.
+    /// New episodes served to `weight` since `best_u` last rose (replaying a remembered one,
+    /// which only a tiny problem does, teaches nothing and is not counted).
     stale: u64,
 }
 
