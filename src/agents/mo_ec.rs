@@ -299,18 +299,22 @@ impl MoEc {
 
     /// The target weight of the next training episode.
     fn target_weight(&mut self, weight: f64, rng: &mut ChaCha8Rng) -> f64 {
-        if self.focus.as_ref().is_none_or(|f| f.weight != weight) {
-            let best_u = self.best(weight).map_or(f64::NEG_INFINITY, |i| {
-                scalarize(weight, self.episodes[i].mean)
-            });
-            self.focus = Some(Focus {
-                weight,
-                best_u,
-                stale: 0,
-            });
-        }
+        let stale = match &self.focus {
+            Some(focus) if focus.weight == weight => focus.stale,
+            _ => {
+                let best_u = self.best(weight).map_or(f64::NEG_INFINITY, |i| {
+                    scalarize(weight, self.episodes[i].mean)
+                });
+                self.focus = Some(Focus {
+                    weight,
+                    best_u,
+                    stale: 0,
+                });
+                0
+            }
+        };
         let patience = self.config.focus_patience;
-        let stalled = (self.focus.as_ref()).is_some_and(|f| patience > 0 && f.stale >= patience);
+        let stalled = patience > 0 && stale >= patience;
         let others = &self.config.search_weights;
         if others.is_empty() || (!stalled && rng.random::<f64>() < self.config.focus) {
             return weight;
