@@ -5,6 +5,7 @@ use super::config::{Bounds, CalibrationConfig, ExperimentConfig, VelocityMeasure
 use crate::env::{EnvConfig, Normalization, SlotReport, SnakeEnv};
 use crate::error::Result;
 use crate::mujoco::Model;
+use crate::records::manifest::CalibratedAction;
 use rayon::prelude::*;
 use std::sync::Arc;
 
@@ -133,4 +134,30 @@ pub(crate) fn normalization(
         }
     }
     Ok(n)
+}
+
+/// The bounds `calibration` gives from a run's recorded per-action means (its manifest's
+/// `calibration.actions`): what a run of that calibration section on the same physics uses.
+/// `None` when the means cannot give them: no action recorded, or slot-extreme bounds, whose slot
+/// ranges a manifest does not keep.
+pub(crate) fn normalization_from_means(
+    actions: &[CalibratedAction],
+    calibration: &CalibrationConfig,
+) -> Option<Normalization> {
+    if actions.is_empty() || calibration.bounds != Bounds::ActionMeans {
+        return None;
+    }
+    let summaries: Vec<ActionSummary> = actions
+        .iter()
+        .map(|action| ActionSummary {
+            freq_deg: action.freq_deg,
+            power_w: action.power_w,
+            velocity_mps: action.velocity_mps,
+            joint_power_w: action.max_joint_power_w,
+            // action-mean bounds never read the slot ranges
+            slot_power_range_w: [f64::NAN; 2],
+            slot_velocity_range_mps: [f64::NAN; 2],
+        })
+        .collect();
+    normalization(&summaries, calibration).ok()
 }

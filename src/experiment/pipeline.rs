@@ -1,7 +1,7 @@
 //! A run from config to results folder, and `merge`: output checks, the partial folder, the
 //! parallel runner, the manifest and the report (the `report` feature).
 
-use super::calibration::ActionSummary;
+use super::calibration::{self, ActionSummary};
 use super::clips;
 use super::config::ExperimentConfig;
 use super::partial::{self, MergeInput, Partial};
@@ -762,7 +762,7 @@ pub fn merge(
             &opened
         };
         let refused = match mode {
-            MergeMode::Joined(_) => refused_for_merge(&input.identity, &merged.identity)?,
+            MergeMode::Joined(_) => refused_for_merge(input, &merged.identity)?,
             MergeMode::Shards => refused_for_shard(&input.identity, &first.identity)?,
         };
         if !refused.is_empty() {
@@ -954,11 +954,15 @@ fn refused_for_shard(
 }
 
 /// What an input differs in from the merged run beyond what `--resume` allows, given the methods
-/// both have; `report.oracle_starts` too, because the merged oracle is the inputs'.
+/// both have; `report.oracle_starts` too, because the merged oracle is the inputs'. Calibration
+/// bounds the input fixed and the merged config leaves to calibration (a borrowed optimum fixes
+/// them, `optimum.from`) are no difference when they are the very bounds the merged config
+/// calibrates to from the input's own per-action means: its U is the merged run's U.
 fn refused_for_merge(
-    input: &partial::RunIdentity,
+    input_folder: &MergeInput,
     merged: &partial::RunIdentity,
 ) -> Result<Vec<String>> {
+    let input = &input_folder.identity;
     let has = |i: &partial::RunIdentity, m: &Method| i.config.methods.iter().any(|n| n == m.name());
     let shared: Vec<Method> = (Method::ALL.into_iter())
         .filter(|m| has(input, m) && has(merged, m))
@@ -973,8 +977,22 @@ fn refused_for_merge(
     if input.config.report.oracle_starts != merged.config.report.oracle_starts {
         keys.push("config.report.oracle_starts".into());
     }
+    let recorded = &input_folder.info.calibration;
+    let own = calibration::normalization_from_means(&recorded.actions, &merged.config.calibration);
+    if own == Some(recorded.normalization) {
+        keys.retain(|key| !CALIBRATION_BOUNDS.iter().any(|bound| key == bound));
+    }
     Ok(keys)
 }
+
+/// The identity keys of the eq. (14) bounds a config may fix.
+const CALIBRATION_BOUNDS: [&str; 5] = [
+    "config.calibration.p_min_w",
+    "config.calibration.p_max_w",
+    "config.calibration.v_min_mps",
+    "config.calibration.v_max_mps",
+    "config.calibration.joint_p_max_w",
+];
 
 /// Refuses an input of `merge` whose calibration, physics or oracle differ from the first's (a
 /// shard of another model or build).

@@ -373,6 +373,81 @@ fn a_run_at_another_step_borrows_a_folders_optimum_and_calibration() {
     assert_eq!(snapshot(&borrower), before);
 }
 
+/// A run that borrowed a folder's optimum at the same step joins that folder under `merge
+/// --config`: the calibration it fixed is the one the merged config calibrates to, so the merge
+/// equals one run of both methods. A fixed calibration of its own making is still refused.
+#[test]
+fn a_run_that_borrowed_the_optimum_merges_with_the_folder_it_came_from() {
+    let dir = scratch("optimum-borrow-merge");
+    let config = config(&dir, "models/snake8.xml", true);
+    let (source, borrower, merged, fresh) = (
+        dir.join("source"),
+        dir.join("borrower"),
+        dir.join("merged"),
+        dir.join("fresh"),
+    );
+    run(&config, &source, &[]);
+    let from = format!("optimum.from={}", source.display());
+    run(
+        &config,
+        &borrower,
+        &["--set", r#"methods=["FI-SORL"]"#, "--set", &from],
+    );
+    let both = r#"methods=["FI-MORL", "FI-SORL"]"#;
+    let merge = |inputs: &[&Path]| {
+        let mut args = vec!["merge", merged.to_str().unwrap()];
+        args.extend(inputs.iter().map(|p| p.to_str().unwrap()));
+        args.extend(["--config", config.to_str().unwrap(), "--set", both]);
+        snakegait(&args)
+    };
+    // a calibration fixed 10 % off what the config calibrates to is another U: refused
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(source.join("manifest.json")).unwrap()).unwrap();
+    let v_max = manifest["calibration"]["normalization"]["v_max_mps"]
+        .as_f64()
+        .unwrap();
+    let off = dir.join("off");
+    let off_calibration = format!("calibration.v_max_mps={}", v_max * 1.1);
+    run(
+        &config,
+        &off,
+        &["--set", r#"methods=["FI-SORL"]"#, "--set", &off_calibration],
+    );
+    let before = snapshot(&dir);
+    assert_one_line_error(
+        &merge(&[&source, &off]),
+        &["off", "config.calibration.v_max_mps"],
+    );
+    assert_eq!(snapshot(&dir), before, "a refused merge changed files");
+
+    let output = merge(&[&source, &borrower]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    run(&config, &fresh, &["--set", both]);
+    for table in [
+        "episodes.parquet",
+        "greedy.parquet",
+        "front.parquet",
+        "optimum.parquet",
+        "table4.parquet",
+    ] {
+        assert!(
+            read_parquet(&merged.join(table)).equals_missing(&read_parquet(&fresh.join(table))),
+            "{table}"
+        );
+    }
+    for csv in ["claims.csv", "yardstick.csv", "hypervolume.csv"] {
+        assert_eq!(
+            std::fs::read(merged.join(csv)).unwrap(),
+            std::fs::read(fresh.join(csv)).unwrap(),
+            "{csv}"
+        );
+    }
+}
+
 /// O1 and O3 read MO-EC's phase-end policies against the optimum and the best-known front: their
 /// numbers are the yardstick's and the hypervolume table's, computed independently.
 #[test]
