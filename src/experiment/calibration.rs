@@ -5,7 +5,6 @@ use super::config::{Bounds, CalibrationConfig, ExperimentConfig, VelocityMeasure
 use crate::env::{EnvConfig, Normalization, SlotReport, SnakeEnv};
 use crate::error::Result;
 use crate::mujoco::Model;
-use crate::records::manifest::CalibratedAction;
 use rayon::prelude::*;
 use std::sync::Arc;
 
@@ -139,9 +138,10 @@ pub(crate) fn normalization(
 /// The bounds `calibration` gives from a run's recorded per-action means (its manifest's
 /// `calibration.actions`): what a run of that calibration section on the same physics uses.
 /// `None` when the means cannot give them: no action recorded, or slot-extreme bounds, whose slot
-/// ranges a manifest does not keep.
+/// ranges a manifest does not keep. (`merge --config` reads it.)
+#[cfg(feature = "report")]
 pub(crate) fn normalization_from_means(
-    actions: &[CalibratedAction],
+    actions: &[crate::records::manifest::CalibratedAction],
     calibration: &CalibrationConfig,
 ) -> Option<Normalization> {
     if actions.is_empty() || calibration.bounds != Bounds::ActionMeans {
