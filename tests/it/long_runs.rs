@@ -275,6 +275,17 @@ fn a_killed_run_resumes_to_the_uninterrupted_result() {
     ok(smoke(&whole, &episodes));
     kill_after(&resumed, &episodes, 1);
     assert!(!resumed.exists(), "a killed run left a results folder");
+    // carried to a new machine through a checkpoint (scripts/checkpoint.sh): the partial folder
+    // is saved, lost, and restored from the checkpoint alone
+    let partial = dir.join(".resumed.partial");
+    let checkpoint = scratch("resume-checkpoint").join("weight_change");
+    ok(checkpoint_script("save", &partial, &checkpoint));
+    std::fs::remove_dir_all(&partial).unwrap();
+    ok(checkpoint_script("restore", &checkpoint, &partial));
+    assert_one_line_error(
+        &checkpoint_script("restore", &checkpoint, &partial),
+        &[".resumed.partial", "exists"],
+    );
     // a different config is refused, naming what differs, and keeps the finished tasks
     let changed = smoke(&resumed, &["--set", "episodes=81", "--resume"]);
     assert_one_line_error(&changed, &["--resume", "config.episodes"]);
@@ -291,6 +302,16 @@ fn a_killed_run_resumes_to_the_uninterrupted_result() {
         ["resumed", "whole"],
         "the partial folder was left behind"
     );
+}
+
+/// `scripts/checkpoint.sh COMMAND FROM TO`.
+fn checkpoint_script(command: &str, from: &Path, to: &Path) -> Output {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/checkpoint.sh");
+    Command::new(script)
+        .arg(command)
+        .args([from, to])
+        .output()
+        .unwrap()
 }
 
 /// A batch job's log (stderr not a terminal, so no bar) gets one line per finished task, each task
