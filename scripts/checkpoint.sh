@@ -10,7 +10,9 @@
 # identity (`run.json`), the saved oracle and optimum, and every finished task (`tasks/<id>/`;
 # a task being written has a name starting with `.`, and the lock is the running process's):
 # CHECKPOINT only grows, a file already there is never replaced, and one that differs is refused
-# (another run, or another binary's records). `restore` writes a partial folder that must not
+# (another run, or another binary's records). The one exception is `run.json` of a run grown by
+# `--resume` (methods or seeds added): it replaces the checkpoint's when the partial folder still
+# holds every task of the checkpoint byte for byte. `restore` writes a partial folder that must not
 # exist yet. Errors are one line on stderr and a non-zero status.
 set -euo pipefail
 
@@ -31,18 +33,41 @@ copy_new() {
   cp "$1" "$2.tmp.$$" && mv "$2.tmp.$$" "$2"
 }
 
+# whether partial $2 holds every task of checkpoint $1 with the same bytes
+holds_all_tasks() {
+  local task id file
+  for task in "$1"/tasks/*/; do
+    [ -d "$task" ] || continue
+    id=$(basename "$task")
+    [ -d "$2/tasks/$id" ] || return 1
+    for file in "$task"*; do
+      cmp -s "$file" "$2/tasks/$id/$(basename "$file")" || return 1
+    done
+  done
+}
+
 save() {
   local partial=$1 checkpoint=$2 saved=0 kept=0
   [ -f "$partial/run.json" ] || die "$partial is no partial folder (no run.json)"
   [ ! -e "$checkpoint" ] || [ -d "$checkpoint" ] || die "$checkpoint is not a folder"
-  if [ -f "$checkpoint/run.json" ]; then
-    cmp -s "$partial/run.json" "$checkpoint/run.json" ||
+  local grown=0
+  if [ -f "$checkpoint/run.json" ] && ! cmp -s "$partial/run.json" "$checkpoint/run.json"; then
+    # `--resume` rewrites run.json when methods or seeds are added; the partial is that grown
+    # run only if it still holds every task of the checkpoint, byte for byte
+    holds_all_tasks "$checkpoint" "$partial" ||
       die "$checkpoint/run.json differs from $partial/run.json: a checkpoint of another run"
+    grown=1
   fi
   mkdir -p "$checkpoint/tasks"
   for file in "${RUN_FILES[@]}"; do
+    [ "$file" = run.json ] && [ "$grown" = 1 ] && continue
     [ -f "$partial/$file" ] && { copy_new "$partial/$file" "$checkpoint/$file" || true; }
   done
+  if [ "$grown" = 1 ]; then
+    cp "$partial/run.json" "$checkpoint/run.json.tmp.$$" &&
+      mv "$checkpoint/run.json.tmp.$$" "$checkpoint/run.json"
+    echo "checkpoint: run.json replaced by the grown run's"
+  fi
   local task id
   for task in "$partial"/tasks/*/; do
     [ -d "$task" ] || continue

@@ -217,27 +217,19 @@ fn a_second_run_into_the_same_folder_is_refused_with_the_first_ones_pid() {
     first.wait().unwrap();
 }
 
+/// The partial folder a run with `--out out` writes.
+fn partial_of(out: &Path) -> PathBuf {
+    out.parent().unwrap().join(format!(
+        ".{}.partial",
+        out.file_name().unwrap().to_string_lossy()
+    ))
+}
+
 /// Starts a run, waits until `tasks` tasks are saved, and kills it with SIGKILL.
 fn kill_after(out: &Path, extra: &[&str], tasks: usize) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_snakegait"))
-        .args(["run", config(), "--quiet", "--threads", "2", "--out"])
-        .arg(out)
-        .args(extra)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let saved = out
-        .parent()
-        .unwrap()
-        .join(format!(
-            ".{}.partial",
-            out.file_name().unwrap().to_string_lossy()
-        ))
-        .join("tasks");
-    let started = Instant::now();
-    loop {
-        let done = std::fs::read_dir(&saved)
+    let saved = partial_of(out).join("tasks");
+    kill_when(out, extra, || {
+        std::fs::read_dir(&saved)
             .map(|e| {
                 e.filter(|e| {
                     !e.as_ref()
@@ -248,17 +240,30 @@ fn kill_after(out: &Path, extra: &[&str], tasks: usize) {
                 })
                 .count()
             })
-            .unwrap_or(0);
-        if done >= tasks {
-            break;
-        }
+            .unwrap_or(0)
+            >= tasks
+    });
+}
+
+/// Starts a run and kills it with SIGKILL as soon as `reached` holds.
+fn kill_when(out: &Path, extra: &[&str], reached: impl Fn() -> bool) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_snakegait"))
+        .args(["run", config(), "--quiet", "--threads", "2", "--out"])
+        .arg(out)
+        .args(extra)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    while !reached() {
         assert!(
             child.try_wait().unwrap().is_none(),
             "the run ended before it was killed"
         );
         assert!(
             started.elapsed() < Duration::from_secs(300),
-            "no task finished"
+            "the run never got there"
         );
         std::thread::sleep(Duration::from_millis(10));
     }
@@ -286,6 +291,36 @@ fn a_killed_run_resumes_to_the_uninterrupted_result() {
         &checkpoint_script("restore", &checkpoint, &partial),
         &[".resumed.partial", "exists"],
     );
+    // a run grown by --resume (a seed added) rewrites run.json: the checkpoint takes the grown
+    // run's while that partial folder holds every task it has, byte for byte, and refuses
+    // another run's partial folder, which holds none of them
+    let grown = dir.join("grown");
+    ok(checkpoint_script(
+        "restore",
+        &checkpoint,
+        &partial_of(&grown),
+    ));
+    let identity = |partial: &Path| std::fs::read(partial.join("run.json")).unwrap_or_default();
+    let before = identity(&checkpoint);
+    let grown_run = [episodes[0], episodes[1], "--set", "seeds=3", "--resume"];
+    kill_when(&grown, &grown_run, || {
+        identity(&partial_of(&grown)) != before
+    });
+    let saved = ok(checkpoint_script("save", &partial_of(&grown), &checkpoint));
+    assert!(String::from_utf8_lossy(&saved.stdout).contains("run.json replaced"));
+    assert_eq!(identity(&checkpoint), identity(&partial_of(&grown)));
+    let other = dir.join("other");
+    kill_when(&other, &["--set", "episodes=81"], || {
+        !identity(&partial_of(&other)).is_empty()
+    });
+    assert_one_line_error(
+        &checkpoint_script("save", &partial_of(&other), &checkpoint),
+        &["run.json", "another run"],
+    );
+    assert_eq!(identity(&checkpoint), identity(&partial_of(&grown)));
+    for killed in [&grown, &other] {
+        std::fs::remove_dir_all(partial_of(killed)).unwrap();
+    }
     // a different config is refused, naming what differs, and keeps the finished tasks
     let changed = smoke(&resumed, &["--set", "episodes=81", "--resume"]);
     assert_one_line_error(&changed, &["--resume", "config.episodes"]);
