@@ -30,19 +30,28 @@ copy_new() {
     cmp -s "$1" "$2" || die "$2 differs from $1: another run's checkpoint (nothing replaced)"
     return 1
   fi
+  place "$1" "$2"
+}
+
+# copies file $1 to $2 through a temporary name, so $2 is never half-written
+place() {
   cp "$1" "$2.tmp.$$" && mv "$2.tmp.$$" "$2"
+}
+
+# whether every file of task folder $1 has the same bytes in task folder $2
+same_task() {
+  local file
+  for file in "$1"*; do
+    cmp -s "$file" "$2/$(basename "$file")" || return 1
+  done
 }
 
 # whether partial $2 holds every task of checkpoint $1 with the same bytes
 holds_all_tasks() {
-  local task id file
+  local task
   for task in "$1"/tasks/*/; do
     [ -d "$task" ] || continue
-    id=$(basename "$task")
-    [ -d "$2/tasks/$id" ] || return 1
-    for file in "$task"*; do
-      cmp -s "$file" "$2/tasks/$id/$(basename "$file")" || return 1
-    done
+    same_task "$task" "$2/tasks/$(basename "$task")" || return 1
   done
 }
 
@@ -63,20 +72,13 @@ save() {
     [ "$file" = run.json ] && [ "$grown" = 1 ] && continue
     [ -f "$partial/$file" ] && { copy_new "$partial/$file" "$checkpoint/$file" || true; }
   done
-  if [ "$grown" = 1 ]; then
-    cp "$partial/run.json" "$checkpoint/run.json.tmp.$$" &&
-      mv "$checkpoint/run.json.tmp.$$" "$checkpoint/run.json"
-    echo "checkpoint: run.json replaced by the grown run's"
-  fi
   local task id
   for task in "$partial"/tasks/*/; do
     [ -d "$task" ] || continue
     id=$(basename "$task")
     if [ -d "$checkpoint/tasks/$id" ]; then
-      for file in "$task"*; do
-        cmp -s "$file" "$checkpoint/tasks/$id/$(basename "$file")" ||
-          die "$checkpoint/tasks/$id differs from $task: another run's records (nothing replaced)"
-      done
+      same_task "$task" "$checkpoint/tasks/$id" ||
+        die "$checkpoint/tasks/$id differs from $task: another run's records (nothing replaced)"
       kept=$((kept + 1))
     else
       rm -rf "$checkpoint/tasks/.$id.tmp.$$"
@@ -85,6 +87,11 @@ save() {
       saved=$((saved + 1))
     fi
   done
+  # last, so that a refused task leaves the checkpoint's identity as it was
+  if [ "$grown" = 1 ]; then
+    place "$partial/run.json" "$checkpoint/run.json"
+    echo "checkpoint: run.json replaced by the grown run's"
+  fi
   echo "checkpoint: $saved task(s) saved, $kept already in $checkpoint"
 }
 
