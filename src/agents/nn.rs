@@ -365,9 +365,17 @@ fn log_probs(logits: &[f64]) -> [f64; MAX_ACTIONS] {
     logp
 }
 
+/// `log softmax(logits)` in a stack buffer (its first `logits.len()` entries) and the policy's
+/// entropy, nats.
+fn log_policy(logits: &[f64]) -> ([f64; MAX_ACTIONS], f64) {
+    let logp = log_probs(logits);
+    let h = entropy(&logp[..logits.len()]);
+    (logp, h)
+}
+
 /// Entropy of `softmax(logits)`, nats.
 pub(crate) fn softmax_entropy(logits: &[f64]) -> f64 {
-    entropy(&log_probs(logits)[..logits.len()])
+    log_policy(logits).1
 }
 
 /// Entropy `H = -sum p log p` from log-probabilities.
@@ -401,9 +409,8 @@ pub(crate) fn policy_gradient_loss(
     entropy_coef: f64,
     grad: &mut [f64],
 ) -> f64 {
-    let n = logits.len();
-    let logp = log_probs(logits);
-    let (logp, h) = (&logp[..n], entropy(&logp[..n]));
+    let (logp, h) = log_policy(logits);
+    let logp = &logp[..logits.len()];
     categorical_gradient(logp, h, action, advantage, entropy_coef, grad);
     -advantage * logp[action] - entropy_coef * h
 }
@@ -419,9 +426,8 @@ pub(crate) fn ppo_clip_loss(
     entropy_coef: f64,
     grad: &mut [f64],
 ) -> f64 {
-    let n = logits.len();
-    let logp = log_probs(logits);
-    let (logp, h) = (&logp[..n], entropy(&logp[..n]));
+    let (logp, h) = log_policy(logits);
+    let logp = &logp[..logits.len()];
     let ratio = (logp[action] - old_log_prob).exp();
     let unclipped = ratio * advantage;
     let clipped = ratio.clamp(1.0 - clip, 1.0 + clip) * advantage;

@@ -850,11 +850,11 @@ pub(crate) fn tasks_of_results(
             };
             let owned = RunRecords {
                 episodes: (records.episodes.iter())
-                    .filter(|r| mine(r.method, r.seed, r.scenario))
+                    .filter(|r| mine(r.key.method, r.key.seed, r.key.scenario))
                     .cloned()
                     .collect(),
                 greedy: (records.greedy.iter())
-                    .filter(|r| mine(r.method, r.seed, r.scenario))
+                    .filter(|r| mine(r.key.method, r.key.seed, r.key.scenario))
                     .cloned()
                     .collect(),
                 front: (records.front.iter())

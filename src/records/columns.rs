@@ -6,9 +6,9 @@
 use super::gaits::{GaitPoseRecord, GaitRecord, Motion};
 use super::schema::{frequencies_text, parse_frequencies, Cell, Field, Schema};
 use super::{
-    DiagnosticKind, DiagnosticRecord, EpisodeRecord, FrontRecord, Method, OptimumHorizon,
-    OptimumPolicy, OptimumRecord, OptimumSource, OracleRecord, PolicyReplays, PoseRecord,
-    RecordKey, RunDescription,
+    DiagnosticKind, DiagnosticRecord, EpisodeOutcome, EpisodeRecord, FrontRecord, Method,
+    OptimumHorizon, OptimumPolicy, OptimumRecord, OptimumSource, OracleRecord, PolicyReplays,
+    PoseRecord, RecordKey, RunDescription,
 };
 use crate::error::{Error, Result};
 use crate::robot::GaitFamily;
@@ -16,16 +16,21 @@ use polars::prelude::DataFrame;
 use std::path::Path;
 
 /// A column of a struct field, its name the field's: `real!(power_w, "W", "...")`.
+/// A field of a nested struct is named by its path, its column by the last part:
+/// `real!(outcome.power_w, "W", "...")`.
 macro_rules! real {
     ($field:ident, $unit:literal, $meaning:literal) => {
         real!(stringify!($field) => $field, $unit, $meaning)
     };
-    ($name:expr => $field:ident, $unit:literal, $meaning:literal) => {
+    ($via:ident . $field:ident, $unit:literal, $meaning:literal) => {
+        real!(stringify!($field) => $via.$field, $unit, $meaning)
+    };
+    ($name:expr => $($field:ident).+, $unit:literal, $meaning:literal) => {
         Field {
             name: $name,
             unit: $unit,
             meaning: $meaning,
-            cell: Cell::Real(|r| r.$field, |r, v| r.$field = v),
+            cell: Cell::Real(|r| r.$($field).+, |r, v| r.$($field).+ = v),
             absent: None,
         }
     };
@@ -34,13 +39,19 @@ macro_rules! real {
 /// A `u32` count column of a struct field: `count!(seed, "...")`.
 macro_rules! count {
     ($field:ident, $meaning:literal) => {
+        count!(stringify!($field) => $field, $meaning)
+    };
+    ($via:ident . $field:ident, $meaning:literal) => {
+        count!(stringify!($field) => $via.$field, $meaning)
+    };
+    ($name:expr => $($field:ident).+, $meaning:literal) => {
         Field {
-            name: stringify!($field),
+            name: $name,
             unit: "-",
             meaning: $meaning,
             cell: Cell::Count(
-                |r| u64::from(r.$field),
-                |r, v| r.$field = v as u32,
+                |r| u64::from(r.$($field).+),
+                |r, v| r.$($field).+ = v as u32,
                 u32::MAX as u64,
             ),
             absent: None,
@@ -48,15 +59,19 @@ macro_rules! count {
     };
 }
 
-/// The `method` and `scenario` key columns of a learner's records.
+/// The `method` and `scenario` key columns of a learner's records (`learner_keys!(R, key)` when
+/// they are `R`'s `key.method` and `key.scenario`).
 macro_rules! learner_keys {
-    ($record:ty) => {
+    ($record:ty $(, $via:ident)?) => {
         [
             Field {
                 name: "method",
                 unit: "-",
                 meaning: "learner (a name of the config's `methods`)",
-                cell: Cell::Method(|r: &$record| r.method, |r: &mut $record, v| r.method = v),
+                cell: Cell::Method(
+                    |r: &$record| r$(.$via)?.method,
+                    |r: &mut $record, v| r$(.$via)?.method = v,
+                ),
                 absent: None,
             },
             Field {
@@ -64,8 +79,8 @@ macro_rules! learner_keys {
                 unit: "-",
                 meaning: "scenario name (the config's `scenarios`)",
                 cell: Cell::Scenario(
-                    |r: &$record| r.scenario,
-                    |r: &mut $record, v| r.scenario = v,
+                    |r: &$record| r$(.$via)?.scenario,
+                    |r: &mut $record, v| r$(.$via)?.scenario = v,
                 ),
                 absent: None,
             },
@@ -98,46 +113,50 @@ pub(crate) static EPISODES: Schema<EpisodeRecord> = Schema {
     stems: &["episodes", "greedy"],
     csv: true,
     blank: || EpisodeRecord {
-        method: Method::FiMorl,
-        scenario: 0,
-        seed: 0,
-        episode: 0,
-        weight: 0.0,
-        slots: 0,
-        sim_time_s: 0.0,
-        power_w: 0.0,
-        velocity_mps: 0.0,
-        speed_eq10_mps: 0.0,
-        energy_j: 0.0,
-        distance_m: 0.0,
-        return_u: 0.0,
-        f_p: 0.0,
-        f_v: 0.0,
-        terminated: false,
+        key: RecordKey {
+            method: Method::FiMorl,
+            scenario: 0,
+            seed: 0,
+            episode: 0,
+        },
+        outcome: EpisodeOutcome {
+            weight: 0.0,
+            slots: 0,
+            sim_time_s: 0.0,
+            power_w: 0.0,
+            velocity_mps: 0.0,
+            speed_eq10_mps: 0.0,
+            energy_j: 0.0,
+            distance_m: 0.0,
+            return_u: 0.0,
+            f_p: 0.0,
+            f_v: 0.0,
+            terminated: false,
+        },
     },
     columns: &{
-        let [method, scenario] = learner_keys!(EpisodeRecord);
+        let [method, scenario] = learner_keys!(EpisodeRecord, key);
         [
             method,
             scenario,
-            count!(seed, "seed index, from 0"),
-            count!(episode, "episode index, from 0 (`greedy`: the training episode the evaluation followed)"),
-            real!(weight, "-", "w in force"),
-            count!(slots, "slots run (0.5 s each)"),
-            real!(sim_time_s, "s", "simulated duration"),
-            real!(power_w, "W", "mean over slots of robot power P_k (eq. 8); Table 4's power"),
-            real!(velocity_mps, "m/s", "mean over slots of the forward velocity of the measuring point (`velocity_point`; eq. 11 with forward slot velocities)"),
-            real!(speed_eq10_mps, "m/s", "mean over slots of the eq. (10) speed"),
-            real!(energy_j, "J", "sum over slots of P_k x 0.5 s"),
-            real!(distance_m, "m", "forward (x) progress of the measuring point"),
-            real!(return_u, "-", "mean over slots of U = w f_p + (1 - w) f_v (eq. 22); Table 4's average return"),
-            real!(f_p, "-", "mean over slots of the normalised power objective (eq. 14, clipped to [0, 1])"),
-            real!(f_v, "-", "mean over slots of the normalised velocity objective (eq. 14, clipped to [0, 1])"),
+            count!(key.seed, "seed index, from 0"),
+            count!(key.episode, "episode index, from 0 (`greedy`: the training episode the evaluation followed)"),
+            real!(outcome.weight, "-", "w in force"),
+            count!(outcome.slots, "slots run (0.5 s each)"),
+            real!(outcome.sim_time_s, "s", "simulated duration"),
+            real!(outcome.power_w, "W", "mean over slots of robot power P_k (eq. 8); Table 4's power"),
+            real!(outcome.velocity_mps, "m/s", "mean over slots of the forward velocity of the measuring point (`velocity_point`; eq. 11 with forward slot velocities)"),
+            real!(outcome.speed_eq10_mps, "m/s", "mean over slots of the eq. (10) speed"),
+            real!(outcome.energy_j, "J", "sum over slots of P_k x 0.5 s"),
+            real!(outcome.distance_m, "m", "forward (x) progress of the measuring point"),
+            real!(outcome.return_u, "-", "mean over slots of U = w f_p + (1 - w) f_v (eq. 22); Table 4's average return"),
+            real!(outcome.f_p, "-", "mean over slots of the normalised power objective (eq. 14, clipped to [0, 1])"),
+            real!(outcome.f_v, "-", "mean over slots of the normalised velocity objective (eq. 14, clipped to [0, 1])"),
             Field {
                 name: "terminated",
                 unit: "-",
                 meaning: "the head reached the goal distance (else the slot cap ended the episode)",
-                cell: Cell::Flag(|r| r.terminated, |r, v| r.terminated = v),
+                cell: Cell::Flag(|r| r.outcome.terminated, |r, v| r.outcome.terminated = v),
                 absent: None,
             },
         ]

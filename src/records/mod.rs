@@ -414,7 +414,8 @@ impl RunDescription {
             }
             Ok(())
         };
-        let episode_keys = |r: &EpisodeRecord| (r.method, r.seed, r.episode, r.weight);
+        let episode_keys =
+            |r: &EpisodeRecord| (r.key.method, r.key.seed, r.key.episode, r.outcome.weight);
         rows(
             "episodes.parquet",
             &mut records.episodes.iter().map(episode_keys),
@@ -435,40 +436,40 @@ impl RunDescription {
         }
         let mut seen = std::collections::HashSet::new();
         for (row, r) in records.episodes.iter().enumerate() {
-            if r.episode == self.episodes {
+            if r.key.episode == self.episodes {
                 return Err(mismatch(
                     "episodes.parquet",
                     row,
                     format!(
                         "episode {}, where the manifest has {} episodes (0 to {})",
-                        r.episode,
+                        r.key.episode,
                         self.episodes,
                         self.episodes - 1
                     ),
                 ));
             }
-            let scenario = &self.scenarios[r.scenario];
-            let scheduled = weight_at(&scenario.schedule, r.episode);
-            if r.weight.to_bits() != scheduled.to_bits() {
+            let scenario = &self.scenarios[r.key.scenario];
+            let scheduled = weight_at(&scenario.schedule, r.key.episode);
+            if r.outcome.weight.to_bits() != scheduled.to_bits() {
                 return Err(mismatch(
                     "episodes.parquet",
                     row,
                     format!(
                         "episode {} at weight {}, where scenario {}'s schedule sets {scheduled}",
-                        r.episode, r.weight, scenario.name
+                        r.key.episode, r.outcome.weight, scenario.name
                     ),
                 ));
             }
-            if !seen.insert((r.method, r.scenario, r.seed, r.episode)) {
+            if !seen.insert((r.key.method, r.key.scenario, r.key.seed, r.key.episode)) {
                 return Err(mismatch(
                     "episodes.parquet",
                     row,
                     format!(
                         "{} {} seed {} episode {} appears twice",
-                        r.method.name(),
-                        self.scenarios[r.scenario].name,
-                        r.seed,
-                        r.episode
+                        r.key.method.name(),
+                        self.scenarios[r.key.scenario].name,
+                        r.key.seed,
+                        r.key.episode
                     ),
                 ));
             }
@@ -611,91 +612,9 @@ pub struct RecordKey {
     pub episode: u32,
 }
 
-/// What one episode measured: an [`EpisodeRecord`] without its key.
+/// What one episode measured; an [`EpisodeRecord`] is it under its key.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EpisodeOutcome {
-    /// Weight `w` in force.
-    pub weight: f64,
-    /// Slots run.
-    pub slots: u32,
-    /// Simulated duration, seconds.
-    pub sim_time_s: f64,
-    /// Mean robot power over the slots (eq. 8), watts.
-    pub power_w: f64,
-    /// Mean forward velocity over the slots (eq. 11), m/s.
-    pub velocity_mps: f64,
-    /// Mean eq. (10) speed over the slots, m/s.
-    pub speed_eq10_mps: f64,
-    /// Energy: sum of slot power x slot duration, joules.
-    pub energy_j: f64,
-    /// Forward progress of the measuring point, metres.
-    pub distance_m: f64,
-    /// Mean scalarised reward U over the slots (eq. 22).
-    pub return_u: f64,
-    /// Mean f_p over the slots (eq. 14).
-    pub f_p: f64,
-    /// Mean f_v over the slots (eq. 14).
-    pub f_v: f64,
-    /// The episode reached the goal distance (else it was truncated at the slot cap).
-    pub terminated: bool,
-}
-
-impl EpisodeRecord {
-    /// The record of `outcome` under `key`.
-    #[must_use]
-    pub fn new(key: RecordKey, outcome: &EpisodeOutcome) -> EpisodeRecord {
-        let EpisodeOutcome {
-            weight,
-            slots,
-            sim_time_s,
-            power_w,
-            velocity_mps,
-            speed_eq10_mps,
-            energy_j,
-            distance_m,
-            return_u,
-            f_p,
-            f_v,
-            terminated,
-        } = *outcome;
-        let RecordKey {
-            method,
-            scenario,
-            seed,
-            episode,
-        } = key;
-        EpisodeRecord {
-            method,
-            scenario,
-            seed,
-            episode,
-            weight,
-            slots,
-            sim_time_s,
-            power_w,
-            velocity_mps,
-            speed_eq10_mps,
-            energy_j,
-            distance_m,
-            return_u,
-            f_p,
-            f_v,
-            terminated,
-        }
-    }
-}
-
-/// One row of `episodes.parquet` (columns in README, "Results folder").
-#[derive(Debug, Clone, PartialEq)]
-pub struct EpisodeRecord {
-    /// Learner.
-    pub method: Method,
-    /// Index into [`RunDescription::scenarios`].
-    pub scenario: usize,
-    /// Seed index.
-    pub seed: u32,
-    /// Episode index, from 0.
-    pub episode: u32,
     /// Weight `w` in force.
     pub weight: f64,
     /// Slots run.
@@ -720,6 +639,28 @@ pub struct EpisodeRecord {
     pub f_v: f64,
     /// The episode reached the goal distance (else it was truncated at the slot cap).
     pub terminated: bool,
+}
+
+/// One row of `episodes.parquet` and `greedy.parquet` (columns in README, "Results folder"): an
+/// episode's outcome under the key of the learner, scenario, seed and episode it belongs to (for
+/// a greedy evaluation, the training episode it follows).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EpisodeRecord {
+    /// Whose episode it is.
+    pub key: RecordKey,
+    /// What it measured.
+    pub outcome: EpisodeOutcome,
+}
+
+impl EpisodeRecord {
+    /// The record of `outcome` under `key`.
+    #[must_use]
+    pub fn new(key: RecordKey, outcome: &EpisodeOutcome) -> EpisodeRecord {
+        EpisodeRecord {
+            key,
+            outcome: *outcome,
+        }
+    }
 }
 
 /// A recorded greedy episode of seed 0 at the end of a phase, for its animation
@@ -878,7 +819,7 @@ impl RunRecords {
     /// the front keeps its evaluation weights in the configured order.
     pub fn sort(&mut self) {
         for records in [&mut self.episodes, &mut self.greedy] {
-            records.sort_by_key(|r| (r.method, r.scenario, r.seed, r.episode));
+            records.sort_by_key(|r| (r.key.method, r.key.scenario, r.key.seed, r.key.episode));
         }
         self.front
             .sort_by_key(|r| (r.method, r.scenario, r.seed, r.episode));

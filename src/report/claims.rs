@@ -423,8 +423,8 @@ fn epsilon_sweep(cx: &Context<'_>) -> Vec<ClaimRow> {
         };
         for &other in &others {
             let metrics: [(&str, Field, f64); 2] = [
-                ("power_w", |r| r.power_w, 0.03),
-                ("velocity_mps", |r| r.velocity_mps, 0.05),
+                ("power_w", |r| r.outcome.power_w, 0.03),
+                ("velocity_mps", |r| r.outcome.velocity_mps, 0.05),
             ];
             for (metric, f, bound) in metrics {
                 let (Some(a), Some(b)) = (tails(other, f), tails(baseline, f)) else {
@@ -511,7 +511,7 @@ pub(crate) fn claims<'a>(
     rows.extend(steady_at_half(
         &cx,
         "C4",
-        ("return_u", |r| r.return_u, Better::Higher),
+        ("return_u", |r| r.outcome.return_u, Better::Higher),
         (
             Method::FiMorl,
             &[
@@ -526,13 +526,13 @@ pub(crate) fn claims<'a>(
     for (metric, f, better, paper) in [
         (
             "power_w",
-            (|r: &EpisodeRecord| r.power_w) as Field,
+            (|r: &EpisodeRecord| r.outcome.power_w) as Field,
             Better::Lower,
             "FI-MORL uses 14 % less power than DQN, PPO, VPG",
         ),
         (
             "velocity_mps",
-            |r: &EpisodeRecord| r.velocity_mps,
+            |r: &EpisodeRecord| r.outcome.velocity_mps,
             Better::Higher,
             "FI-MORL is 11 % faster than DQN, PPO, VPG",
         ),
@@ -555,7 +555,7 @@ pub(crate) fn claims<'a>(
     rows.extend(steady_at_half(
         &cx,
         "S1",
-        ("return_u", |r| r.return_u, Better::Higher),
+        ("return_u", |r| r.outcome.return_u, Better::Higher),
         (
             Method::FiMorlS,
             &[(Method::FiMorl, OURS_S1), (Method::FiSorl, OURS_S1)],
@@ -578,7 +578,7 @@ pub(crate) fn claims<'a>(
     rows.extend(steady_at_half(
         &cx,
         "M2",
-        ("return_u", |r| r.return_u, Better::Higher),
+        ("return_u", |r| r.outcome.return_u, Better::Higher),
         (Method::MoDqn, &DEEP.map(|m| (m, OURS_M2))),
     ));
     rows.extend(front_hypervolume(
@@ -718,7 +718,7 @@ fn gait_choice(cx: &Context<'_>) -> Vec<ClaimRow> {
     let mut rows = Vec::new();
     for p in cx.series {
         let scenario = &cx.run.scenarios[p.scenario].name;
-        let a = p.greedy_tail_means(cx.settings.steady_window, |r| r.return_u);
+        let a = p.greedy_tail_means(cx.settings.steady_window, |r| r.outcome.return_u);
         let best = best_single_family(p.phase.weight);
         let rival = best.map_or("best single family".to_string(), |(_, family, freq)| {
             format!("best single family ({family}, F = {freq})")

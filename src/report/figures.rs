@@ -10,6 +10,7 @@ use crate::error::{Error, Result};
 use crate::records::{
     oracle_at, DiagnosticKind, EpisodeRecord, FrontRecord, Method, RunDescription, RunRecords,
 };
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::fmt::Display;
@@ -303,14 +304,7 @@ fn episode_chart<'a, DB: DrawingBackend>(
     episodes: u32,
     y: std::ops::Range<f64>,
     y_desc: &str,
-) -> std::result::Result<
-    ChartContext<
-        'a,
-        DB,
-        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
-    >,
-    String,
-> {
+) -> std::result::Result<LineChart<'a, DB>, String> {
     let mut chart = ChartBuilder::on(area)
         .caption(title, (FONT, 18))
         .margin(12)
@@ -356,12 +350,9 @@ pub(super) fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
         .map_err(err)
 }
 
-/// The chart type of every line figure.
-pub(super) type LineChart<'a, DB> = ChartContext<
-    'a,
-    DB,
-    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
->;
+/// The chart type of every figure with real axes (the line figures, the objective plane).
+pub(super) type LineChart<'a, DB> =
+    ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// A line series with its legend entry (a short sample of the same stroke).
 pub(super) fn labelled_line<'a, DB: DrawingBackend + 'a>(
@@ -547,6 +538,30 @@ struct Scatter<'a> {
     panels: &'a [(usize, String)],
 }
 
+/// A panel of the objective plane, f_v across and f_p up, both from 0 to `top`, titled
+/// `caption`, its mesh drawn (Fig. 7's scatter and the fronts).
+fn objective_plane<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    caption: String,
+    top: f64,
+) -> std::result::Result<LineChart<'a, DB>, String> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, (FONT, 15))
+        .margin(10)
+        .x_label_area_size(45)
+        .y_label_area_size(50)
+        .build_cartesian_2d(0.0..top, 0.0..top)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("f_v (velocity objective)")
+        .y_desc("f_p (power objective)")
+        .label_style((FONT, 12))
+        .draw()
+        .map_err(err)?;
+    Ok(chart)
+}
+
 /// Every k-th of `records`, k the smallest step that keeps at most [`SCATTER_POINTS`].
 pub(crate) fn subsample<'a>(records: &[&'a EpisodeRecord]) -> Vec<&'a EpisodeRecord> {
     let step = records.len().div_ceil(SCATTER_POINTS).max(1);
@@ -563,23 +578,11 @@ impl Figure for Scatter<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
         let areas = root.split_evenly((1, self.panels.len().max(1)));
         for (area, panel) in areas.iter().zip(self.panels) {
-            let mut chart = ChartBuilder::on(area)
-                .caption(
-                    format!("Fig. 7: {}", panel_title(self.run, panel)),
-                    (FONT, 15),
-                )
-                .margin(10)
-                .x_label_area_size(45)
-                .y_label_area_size(50)
-                .build_cartesian_2d(0.0..1.0, 0.0..1.0)
-                .map_err(err)?;
-            chart
-                .configure_mesh()
-                .x_desc("f_v (velocity objective)")
-                .y_desc("f_p (power objective)")
-                .label_style((FONT, 12))
-                .draw()
-                .map_err(err)?;
+            let mut chart = objective_plane(
+                area,
+                format!("Fig. 7: {}", panel_title(self.run, panel)),
+                1.0,
+            )?;
             for method in [Method::FiMorl, Method::FiSorl] {
                 let Some(p) = self.series.iter().find(|p| {
                     p.method == method && p.scenario == panel.0 && p.phase.name == panel.1
@@ -593,11 +596,9 @@ impl Figure for Scatter<'_> {
                     .collect();
                 let c = colour(method);
                 chart
-                    .draw_series(
-                        subsample(&all)
-                            .into_iter()
-                            .map(|r| Circle::new((r.f_v, r.f_p), 2, c.mix(0.5).filled())),
-                    )
+                    .draw_series(subsample(&all).into_iter().map(|r| {
+                        Circle::new((r.outcome.f_v, r.outcome.f_p), 2, c.mix(0.5).filled())
+                    }))
                     .map_err(err)?
                     .label(method.name())
                     .legend(move |(x, y)| Circle::new((x + 8, y), 4, c.filled()));
@@ -659,7 +660,7 @@ impl<'a> Curves<'a> {
                 block_curve(
                     p,
                     settings.curve_block as usize,
-                    |r| r.return_u,
+                    |r| r.outcome.return_u,
                     settings,
                     &mut rng,
                 )
@@ -802,9 +803,11 @@ impl Figure for Boxplots<'_> {
         let names: Vec<&str> = methods.iter().map(|m| m.name()).collect();
         let window = self.settings.steady_window as usize;
         let panels: [(&str, &str, Field); 2] = [
-            ("Fig. 9: power at w = 0.5", "power (W)", |r| r.power_w),
+            ("Fig. 9: power at w = 0.5", "power (W)", |r| {
+                r.outcome.power_w
+            }),
             ("Fig. 9: velocity at w = 0.5", "velocity (m/s)", |r| {
-                r.velocity_mps
+                r.outcome.velocity_mps
             }),
         ];
         let areas = root.split_evenly((1, 2));
@@ -1010,9 +1013,11 @@ impl Figure for Estimates<'_> {
 
 /// Fig. 10's panels: (title, unit, the field drawn).
 const EPSILON_PANELS: [(&str, &str, Field); 2] = [
-    ("Fig. 10(a): power per epsilon", "power (W)", |r| r.power_w),
+    ("Fig. 10(a): power per epsilon", "power (W)", |r| {
+        r.outcome.power_w
+    }),
     ("Fig. 10(b): velocity per epsilon", "velocity (m/s)", |r| {
-        r.velocity_mps
+        r.outcome.velocity_mps
     }),
 ];
 
@@ -1185,23 +1190,11 @@ impl Figure for Front<'_> {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Drawn {
         let areas = root.split_evenly((1, self.panels.len().max(1)));
         for (area, panel) in areas.iter().zip(self.panels) {
-            let mut chart = ChartBuilder::on(area)
-                .caption(
-                    format!("Front: {}", panel_title(self.run, panel)),
-                    (FONT, 15),
-                )
-                .margin(10)
-                .x_label_area_size(45)
-                .y_label_area_size(50)
-                .build_cartesian_2d(0.0..1.05, 0.0..1.05)
-                .map_err(err)?;
-            chart
-                .configure_mesh()
-                .x_desc("f_v (velocity objective)")
-                .y_desc("f_p (power objective)")
-                .label_style((FONT, 12))
-                .draw()
-                .map_err(err)?;
+            let mut chart = objective_plane(
+                area,
+                format!("Front: {}", panel_title(self.run, panel)),
+                1.05,
+            )?;
             chart
                 .draw_series(
                     self.constant

@@ -143,6 +143,14 @@ pub fn derive_available(
     Ok(files)
 }
 
+/// An optimum's reference-step return with its 95 % interval, `0.6800 [0.6780, 0.6860]`.
+fn return_with_interval(r: &crate::records::OptimumRecord) -> String {
+    format!(
+        "{:.4} [{:.4}, {:.4}]",
+        r.return_u, r.return_u_ci_low, r.return_u_ci_high
+    )
+}
+
 /// The optimum for the terminal: one line per (policy, horizon, weight).
 #[must_use]
 pub fn optimum_table(optimum: &[crate::records::OptimumRecord]) -> String {
@@ -153,13 +161,11 @@ pub fn optimum_table(optimum: &[crate::records::OptimumRecord]) -> String {
     for r in optimum {
         let _ = writeln!(
             out,
-            "{:<11}  {:<7}  {:>6}  {:.4} [{:.4}, {:.4}]  {:>9.4}  {:.4} (F={:<2})  {:>5}  {:<23}  {}",
+            "{:<11}  {:<7}  {:>6}  {}  {:>9.4}  {:.4} (F={:<2})  {:>5}  {:<23}  {}",
             r.policy.name(),
             r.horizon.name(),
             r.weight,
-            r.return_u,
-            r.return_u_ci_low,
-            r.return_u_ci_high,
+            return_with_interval(r),
             r.shipped_return_u,
             r.best_constant_u,
             r.best_constant_freq_deg,
@@ -184,13 +190,11 @@ pub fn optimum_line(r: &crate::records::OptimumRecord, wall_s: Option<f64>) -> S
         None => format!("{} physics steps, kept from the folder", r.physics_steps),
     };
     format!(
-        "optimum ({} {}, w = {}): {:.4} [{:.4}, {:.4}] at the reference step, {:.4} shipped, best constant {:.4}; {} slots from {}; {cost}",
+        "optimum ({} {}, w = {}): {} at the reference step, {:.4} shipped, best constant {:.4}; {} slots from {}; {cost}",
         r.policy.name(),
         r.horizon.name(),
         r.weight,
-        r.return_u,
-        r.return_u_ci_low,
-        r.return_u_ci_high,
+        return_with_interval(r),
         r.shipped_return_u,
         r.best_constant_u,
         r.actions_deg.len(),

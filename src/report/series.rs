@@ -20,10 +20,10 @@ struct MethodScenario<'a> {
 /// Sorted records grouped by (method, scenario), then by seed.
 fn series(records: &[EpisodeRecord]) -> Vec<MethodScenario<'_>> {
     let mut out: Vec<MethodScenario<'_>> = Vec::new();
-    for seed in
-        records.chunk_by(|a, b| (a.method, a.scenario, a.seed) == (b.method, b.scenario, b.seed))
-    {
-        let (method, scenario) = (seed[0].method, seed[0].scenario);
+    for seed in records.chunk_by(|a, b| {
+        (a.key.method, a.key.scenario, a.key.seed) == (b.key.method, b.key.scenario, b.key.seed)
+    }) {
+        let (method, scenario) = (seed[0].key.method, seed[0].key.scenario);
         if out
             .last()
             .is_none_or(|s| (s.method, s.scenario) != (method, scenario))
@@ -84,7 +84,7 @@ impl PhaseSeries<'_> {
                 let tail: Vec<f64> = seed
                     .greedy
                     .iter()
-                    .filter(|r| r.episode >= from)
+                    .filter(|r| r.key.episode >= from)
                     .map(|r| f(r))
                     .collect();
                 (!tail.is_empty()).then(|| stats::mean(&tail))
@@ -102,8 +102,8 @@ impl PhaseSeries<'_> {
                     seed.greedy
                         .iter()
                         .map(|r| Evaluation {
-                            episodes: r.episode + 1 - self.phase.start,
-                            return_u: r.return_u,
+                            episodes: r.key.episode + 1 - self.phase.start,
+                            return_u: r.outcome.return_u,
                         })
                         .collect()
                 })
@@ -142,14 +142,18 @@ pub(crate) fn phase_series<'a>(
                     episodes: episodes
                         .iter()
                         .copied()
-                        .filter(|r| range.contains(&r.episode))
+                        .filter(|r| range.contains(&r.key.episode))
                         .collect(),
                     greedy: evaluated
-                        .and_then(|g| g.by_seed.iter().find(|e| e[0].seed == episodes[0].seed))
+                        .and_then(|g| {
+                            g.by_seed
+                                .iter()
+                                .find(|e| e[0].key.seed == episodes[0].key.seed)
+                        })
                         .map(|e| {
                             e.iter()
                                 .copied()
-                                .filter(|r| range.contains(&r.episode))
+                                .filter(|r| range.contains(&r.key.episode))
                                 .collect()
                         })
                         .unwrap_or_default(),

@@ -13,9 +13,9 @@ use polars::prelude::*;
 
 /// Table 4's three quantities.
 pub(crate) const TABLE4_METRICS: [(&str, Field); 3] = [
-    ("power_w", |r| r.power_w),
-    ("velocity_mps", |r| r.velocity_mps),
-    ("return_u", |r| r.return_u),
+    ("power_w", |r| r.outcome.power_w),
+    ("velocity_mps", |r| r.outcome.velocity_mps),
+    ("return_u", |r| r.outcome.return_u),
 ];
 
 /// Rows of string keys and float (nullable) and integer columns, in the order first pushed.
@@ -121,7 +121,7 @@ fn seeds_at_oracle(p: &PhaseSeries<'_>, oracle: &[OracleRecord]) -> Option<i64> 
     let last: Option<Vec<f64>> = p
         .seeds
         .iter()
-        .map(|s| s.greedy.last().map(|r| r.return_u))
+        .map(|s| s.greedy.last().map(|r| r.outcome.return_u))
         .collect();
     Some(
         last?
@@ -191,7 +191,7 @@ pub(crate) fn table4(
             ));
         }
         let greedy_u = p
-            .greedy_tail_means(window, |r| r.return_u)
+            .greedy_tail_means(window, |r| r.outcome.return_u)
             .map(|v| stats::mean(&v));
         floats.extend(against_optimum(p.phase.weight, greedy_u, oracle, optimum));
         rows.push(
@@ -223,7 +223,7 @@ pub(crate) fn steady_state(
             .seeds
             .iter()
             .map(|seed| {
-                let returns: Vec<f64> = seed.episodes.iter().map(|r| r.return_u).collect();
+                let returns: Vec<f64> = seed.episodes.iter().map(|r| r.outcome.return_u).collect();
                 episodes_to_steady(
                     &returns,
                     settings.steady_window as usize,
@@ -330,7 +330,7 @@ pub(crate) fn steady_state(
         let last_greedy: Option<Vec<f64>> = p
             .seeds
             .iter()
-            .map(|s| s.greedy.last().map(|r| r.return_u))
+            .map(|s| s.greedy.last().map(|r| r.outcome.return_u))
             .collect();
         let [optimum_column, _, gap_closed] = against_optimum(
             p.phase.weight,
@@ -397,7 +397,7 @@ pub(crate) fn curves(
         }
         for b in p.blocks(block) {
             let seeds_mean = |f: Field| mean_sd(&b.seed_means(f));
-            let (u, u_sd) = seeds_mean(|r| r.return_u);
+            let (u, u_sd) = seeds_mean(|r| r.outcome.return_u);
             method.push(p.method.name());
             scenario.push(run.scenarios[p.scenario].name.clone());
             for (column, value) in
@@ -410,8 +410,8 @@ pub(crate) fn curves(
                 Some(p.phase.weight),
                 Some(u),
                 u_sd,
-                Some(seeds_mean(|r| r.power_w).0),
-                Some(seeds_mean(|r| r.velocity_mps).0),
+                Some(seeds_mean(|r| r.outcome.power_w).0),
+                Some(seeds_mean(|r| r.outcome.velocity_mps).0),
             ];
             for (column, value) in floats.iter_mut().zip(values) {
                 column.push(value);

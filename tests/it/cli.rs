@@ -18,11 +18,7 @@ fn rollout_writes_the_documented_csv_reproducibly() {
             "--out",
             out.to_str().unwrap(),
         ]);
-        assert!(
-            output.status.success(),
-            "{}",
-            String::from_utf8_lossy(&output.stderr)
-        );
+        assert_success(&output);
     }
     let csv = std::fs::read_to_string(&a).unwrap();
     assert_eq!(
@@ -124,11 +120,7 @@ fn bench_times_every_method_of_a_config() {
         "--agent-episodes",
         "1",
     ]);
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    assert_success(&output);
     let text = String::from_utf8_lossy(&output.stdout);
     for method in crate::common::SMOKE_METHODS {
         for key in ["agent_us_per_slot", "physics_us_per_slot"] {

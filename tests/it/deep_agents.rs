@@ -273,8 +273,8 @@ fn every_deep_agent_beats_a_random_policy_on_the_robot() {
     for method in [Method::Dqn, Method::Ppo, Method::Ac, Method::Vpg] {
         let last: Vec<f64> = records
             .iter()
-            .filter(|r| r.method == method && r.episode >= 150)
-            .map(|r| r.return_u)
+            .filter(|r| r.key.method == method && r.key.episode >= 150)
+            .map(|r| r.outcome.return_u)
             .collect();
         let mean = last.iter().sum::<f64>() / last.len() as f64;
         println!(

@@ -31,11 +31,7 @@ fn run_smoke_from(config: &str, out: &Path, extra: &[&str]) {
     ];
     args.extend_from_slice(extra);
     let output = snakegait(&args);
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    assert_success(&output);
 }
 
 /// The plain smoke run (all cores), run once for every test of this file that compares against it
@@ -204,7 +200,7 @@ fn every_learner_in_the_registry_runs_through_the_smoke_config() {
         let count = |records: &[snakegait::records::EpisodeRecord]| {
             records
                 .iter()
-                .filter(|r| r.method == learner.method)
+                .filter(|r| r.key.method == learner.method)
                 .count()
         };
         assert_eq!(
@@ -878,11 +874,7 @@ fn snakegait_columns_lists_the_columns_every_record_file_has() {
     ];
     for stem in stems {
         let output = snakegait(&["columns", stem]);
-        assert!(
-            output.status.success(),
-            "{}",
-            String::from_utf8_lossy(&output.stderr)
-        );
+        assert_success(&output);
         let listed: Vec<String> = String::from_utf8_lossy(&output.stdout)
             .lines()
             .filter_map(|line| {

@@ -2,7 +2,7 @@
 //! and holds its series; the page opens in a real headless Chromium with every figure and the
 //! claims table.
 
-use crate::common::{scratch, snakegait};
+use crate::common::{assert_success, scratch, snakegait};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
@@ -40,11 +40,7 @@ fn results() -> &'static Path {
             "--out",
             dir.to_str().unwrap(),
         ]);
-        assert!(
-            output.status.success(),
-            "{}",
-            String::from_utf8_lossy(&output.stderr)
-        );
+        assert_success(&output);
         dir
     })
 }
@@ -298,11 +294,7 @@ fn rollout_animates_its_gait_at_one_frame_per_control_step() {
         "--animate",
         path.to_str().unwrap(),
     ]);
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    assert_success(&output);
     let svg = std::fs::read_to_string(&path).unwrap();
     // 4 slots x 10 control steps, and the start pose; 41 x 0.05 s
     assert_eq!(frames(&svg), 41);

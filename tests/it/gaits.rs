@@ -2,7 +2,7 @@
 //! binary writes its records, tables, claims, figure and models; the records do not depend on the
 //! thread count; bad flags are one-line errors that write nothing.
 
-use crate::common::{assert_one_line_error, read_parquet, scratch, snakegait};
+use crate::common::{assert_one_line_error, assert_success, read_parquet, scratch, snakegait};
 use std::path::Path;
 
 /// Two floors (one anisotropic), every family at one point and two frequencies, two starts.
@@ -26,11 +26,7 @@ fn sweep(out: &Path, threads: &str) {
         "--out",
         out.to_str().unwrap(),
     ]);
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    assert_success(&output);
     assert!(String::from_utf8_lossy(&output.stdout).contains("C0"));
 }
 
@@ -171,7 +167,7 @@ fn short_gait_choice(dir: &Path) -> std::path::PathBuf {
 
 #[test]
 fn a_mixed_family_action_set_plays_each_actions_gait_through_the_runner_and_the_report() {
-    use crate::common::{assert_success, load_config};
+    use crate::common::load_config;
     // each action plays its own family: linear progression (actions 0, 1) leaves the yaw joints
     // (each module's second) straight, lateral rolling (2, 3) bends them
     let config = load_config("experiments/gait_choice.toml", &[]);

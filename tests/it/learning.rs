@@ -68,15 +68,15 @@ fn by_seed(records: &[EpisodeRecord], method: Method, scenario: usize) -> Vec<Ve
     let mut by_seed: Vec<Vec<EpisodeRecord>> = Vec::new();
     for record in records
         .iter()
-        .filter(|r| r.method == method && r.scenario == scenario)
+        .filter(|r| r.key.method == method && r.key.scenario == scenario)
     {
         if by_seed
             .last()
-            .is_none_or(|seed| seed[0].seed != record.seed)
+            .is_none_or(|seed| seed[0].key.seed != record.key.seed)
         {
             by_seed.push(Vec::new());
         }
-        by_seed.last_mut().unwrap().push(record.clone());
+        by_seed.last_mut().unwrap().push(*record);
     }
     by_seed
 }
@@ -113,8 +113,8 @@ fn tabular_learners_beat_random_and_approach_the_best_constant_action() {
                 mean(
                     episodes
                         .iter()
-                        .filter(|r| r.episode >= 600)
-                        .map(|r| r.return_u),
+                        .filter(|r| r.key.episode >= 600)
+                        .map(|r| r.outcome.return_u),
                 )
             }))
         };
@@ -158,8 +158,9 @@ fn fi_morl_recovers_faster_than_fi_sorl_after_a_change_to_w_09() {
         mean(by_seed(&runs.greedy, method, 0).iter().map(|evaluations| {
             evaluations
                 .iter()
-                .find(|r| r.episode >= 300)
+                .find(|r| r.key.episode >= 300)
                 .unwrap()
+                .outcome
                 .return_u
         }))
     };
@@ -167,13 +168,13 @@ fn fi_morl_recovers_faster_than_fi_sorl_after_a_change_to_w_09() {
     let after = |method: Method| {
         let by_seed = by_seed(&records, method, 0);
         let to_steady = mean(by_seed.iter().map(|episodes| {
-            let returns: Vec<f64> = episodes[300..].iter().map(|r| r.return_u).collect();
+            let returns: Vec<f64> = episodes[300..].iter().map(|r| r.outcome.return_u).collect();
             snakegait::report::stats::episodes_to_steady(&returns, 100, 0.02) as f64
         }));
         let steady = mean(
             by_seed
                 .iter()
-                .map(|episodes| mean(episodes[500..].iter().map(|r| r.return_u))),
+                .map(|episodes| mean(episodes[500..].iter().map(|r| r.outcome.return_u))),
         );
         (to_steady, steady)
     };
@@ -298,8 +299,8 @@ fn mo_dqn_holds_the_new_oracle_after_a_change_to_w_09_where_dqn_does_not() {
                 mean(
                     evaluations
                         .iter()
-                        .filter(|r| (200..250).contains(&r.episode))
-                        .map(|r| oracle - r.return_u),
+                        .filter(|r| (200..250).contains(&r.key.episode))
+                        .map(|r| oracle - r.outcome.return_u),
                 )
             })
             .collect()
@@ -349,7 +350,13 @@ fn mo_ec_beats_the_best_constant_action_and_re_weights_at_once() {
     };
     let greedy = |scenario: usize| by_seed(&runs.greedy, Method::MoEc, scenario);
     let before: Vec<f64> = (greedy(0).iter())
-        .map(|seed| seed.iter().find(|r| r.episode == 199).unwrap().return_u)
+        .map(|seed| {
+            seed.iter()
+                .find(|r| r.key.episode == 199)
+                .unwrap()
+                .outcome
+                .return_u
+        })
         .collect();
     let (w05, w09, w01) = (oracle(0.5), oracle(0.9), oracle(0.1));
     let summary = format!(
@@ -367,15 +374,15 @@ fn mo_ec_beats_the_best_constant_action_and_re_weights_at_once() {
     for scenario in [0, 1] {
         for seed in greedy(scenario) {
             for pair in seed.windows(2) {
-                let same_phase = (pair[0].episode < 200) == (pair[1].episode < 200);
+                let same_phase = (pair[0].key.episode < 200) == (pair[1].key.episode < 200);
                 assert!(
-                    !same_phase || pair[1].return_u >= pair[0].return_u,
+                    !same_phase || pair[1].outcome.return_u >= pair[0].outcome.return_u,
                     "scenario {scenario} seed {}: {:.4} after episode {} fell to {:.4} after {}",
-                    pair[0].seed,
-                    pair[0].return_u,
-                    pair[0].episode,
-                    pair[1].return_u,
-                    pair[1].episode
+                    pair[0].key.seed,
+                    pair[0].outcome.return_u,
+                    pair[0].key.episode,
+                    pair[1].outcome.return_u,
+                    pair[1].key.episode
                 );
             }
         }

@@ -1,7 +1,9 @@
 //! Long runs through the binary (README, "Long runs"): outputs that lose nothing, resume after
 //! `kill -9`, shards and merge, and the same on a real (local) Slurm cluster.
 
-use crate::common::{assert_one_line_error, read_parquet, scratch, snakegait, snapshot};
+use crate::common::{
+    assert_one_line_error, assert_success, read_parquet, scratch, snakegait, snapshot,
+};
 use polars::prelude::*;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -27,11 +29,7 @@ fn smoke(out: &Path, extra: &[&str]) -> Output {
 }
 
 fn ok(output: Output) -> Output {
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    assert_success(&output);
     output
 }
 

@@ -2,7 +2,7 @@
 //! model, its snakes compile for every size and arrangement, and the arrangement decides in which
 //! planes the body bends.
 
-use crate::common::{assert_one_line_error, scratch, snakegait};
+use crate::common::{assert_one_line_error, assert_success, scratch, snakegait};
 use snakegait::env::{Direction, EnvConfig, Observation, SnakeEnv};
 use snakegait::experiment::gaits::measure;
 use snakegait::mujoco::{Data, Model};
@@ -17,11 +17,7 @@ fn generated(dir: &Path, name: &str, args: &[&str]) -> std::sync::Arc<Model> {
     let mut all = vec!["model", "--out", path.to_str().unwrap()];
     all.extend_from_slice(args);
     let output = snakegait(&all);
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    assert_success(&output);
     Model::from_xml(&path).unwrap()
 }
 

@@ -3,7 +3,8 @@
 //! refused inputs that change nothing.
 
 use crate::common::{
-    assert_one_line_error, read_csv_rows, read_parquet, scratch, snakegait, snapshot,
+    assert_one_line_error, assert_success, read_csv_rows, read_parquet, scratch, snakegait,
+    snapshot,
 };
 use std::path::{Path, PathBuf};
 
@@ -41,11 +42,7 @@ fn run_command(config: &Path, out: &Path, extra: &[&str]) -> std::process::Outpu
 
 fn run(config: &Path, out: &Path, extra: &[&str]) {
     let output = run_command(config, out, extra);
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    assert_success(&output);
 }
 
 #[test]
@@ -153,11 +150,7 @@ fn optimum_command_adds_the_optimum_a_run_would_have_computed() {
         "--set",
         "optimum.enabled=true",
     ]);
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    assert_success(&output);
     // the tabular learner's phase-end greedy tables, replayed by the command from the records,
     // are the learner's own policy: the same replays as the run's, bit for bit
     for file in [
@@ -187,11 +180,7 @@ fn optimum_command_adds_the_optimum_a_run_would_have_computed() {
     let first = steps(&without);
     assert!(first > 0);
     let again = snakegait(&["optimum", without.to_str().unwrap()]);
-    assert!(
-        again.status.success(),
-        "{}",
-        String::from_utf8_lossy(&again.stderr)
-    );
+    assert_success(&again);
     assert_eq!(
         steps(&without),
         first,
@@ -421,11 +410,7 @@ fn a_run_that_borrowed_the_optimum_merges_with_the_folder_it_came_from() {
     assert_eq!(snapshot(&dir), before, "a refused merge changed files");
 
     let output = merge(&[&source, &borrower]);
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    assert_success(&output);
     run(&config, &fresh, &["--set", both]);
     for table in [
         "episodes.parquet",

@@ -374,41 +374,25 @@ fn a_folders_greedy_policy_renders_as_the_episode_its_records_hold() {
     }
     // one policy to a file; then seed 0's every policy into the folder's clips/
     let clip = dir.join("dqn.png");
-    let one = snakegait(&[
-        "render",
-        results.to_str().unwrap(),
+    let render = |args: &[&str]| {
+        let small = ["--width", "64", "--height", "48", "--fps", "5", "--quiet"];
+        let folder = results.to_str().unwrap();
+        snakegait(&[&["render", folder], args, &small[..]].concat())
+    };
+    let one = render(&[
         "--method",
         "DQN",
         "--seed",
         "1",
         "--scenario",
         "to_0.1",
-        "--width",
-        "64",
-        "--height",
-        "48",
-        "--fps",
-        "5",
         "--out",
         clip.to_str().unwrap(),
-        "--quiet",
     ]);
     assert_success(&one);
     let (_, _, frames) = decode_apng(&std::fs::read(&clip).unwrap());
     assert!(frames.len() > 1 && frames.windows(2).any(|p| p[0] != p[1]));
-    assert_success(&snakegait(&[
-        "render",
-        results.to_str().unwrap(),
-        "--camera",
-        "top",
-        "--width",
-        "64",
-        "--height",
-        "48",
-        "--fps",
-        "5",
-        "--quiet",
-    ]));
+    assert_success(&render(&["--camera", "top"]));
     let mut written: Vec<String> = std::fs::read_dir(results.join("clips"))
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())

@@ -86,11 +86,7 @@ fn finished_run(dir: &Path) -> std::path::PathBuf {
     let config = config(dir, 24);
     let out = dir.join("r");
     let run = snakegait(&["run", &config, "--quiet", "--out", out.to_str().unwrap()]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    assert_success(&run);
     out
 }
 
@@ -1405,11 +1401,7 @@ mod properties {
             "--out",
             out.to_str().unwrap(),
         ]);
-        assert!(
-            run.status.success(),
-            "{}",
-            String::from_utf8_lossy(&run.stderr)
-        );
+        assert_success(&run);
         let manifest_path = out.join("manifest.json");
         let original: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(&manifest_path).unwrap()).unwrap();
