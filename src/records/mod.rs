@@ -162,7 +162,7 @@ pub struct RunDescription {
     pub seeds: u32,
     /// Training episodes per (method, scenario, seed).
     pub episodes: u32,
-    /// Scenarios, in config order; [`EpisodeRecord::scenario`] indexes this list.
+    /// Scenarios, in config order; [`RecordKey::scenario`] indexes this list.
     pub scenarios: Vec<Scenario>,
     /// Root of every learner's random stream (and of the report's bootstrap stream).
     pub experiment_seed: u64,
