@@ -873,7 +873,6 @@ fn with_integration(
     model.with_integration(timestep_s, integrator)
 }
 
-/// `I/N` of `--shard`.
 /// `--integrator`'s value, case-insensitively.
 fn parse_integrator(name: String) -> Result<mujoco::Integrator> {
     name.parse().map_err(|reason| Error::InvalidValue {
@@ -883,6 +882,7 @@ fn parse_integrator(name: String) -> Result<mujoco::Integrator> {
     })
 }
 
+/// `I/N` of `--shard`.
 fn parse_shard(text: &str) -> Result<(usize, usize)> {
     let invalid = || snakegait::invalid!("--shard", text, "expected I/N with 0 <= I < N, e.g. 0/2");
     let (i, n) = text.split_once('/').ok_or_else(invalid)?;
