@@ -460,7 +460,7 @@ impl RunDescription {
                     ),
                 ));
             }
-            if !seen.insert((r.key.method, r.key.scenario, r.key.seed, r.key.episode)) {
+            if !seen.insert(r.key) {
                 return Err(mismatch(
                     "episodes.parquet",
                     row,
@@ -599,8 +599,9 @@ impl ReportSettings {
 }
 
 /// Which learner, scenario, seed and episode a record belongs to. Every record of a learner is
-/// built from one, by the code that knows it: there is no default to forget to overwrite.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// built from one, by the code that knows it: there is no default to forget to overwrite. Keys
+/// order by method, scenario, seed, then episode, the order records are kept in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct RecordKey {
     /// Learner.
     pub method: Method,
@@ -819,7 +820,7 @@ impl RunRecords {
     /// the front keeps its evaluation weights in the configured order.
     pub fn sort(&mut self) {
         for records in [&mut self.episodes, &mut self.greedy] {
-            records.sort_by_key(|r| (r.key.method, r.key.scenario, r.key.seed, r.key.episode));
+            records.sort_by_key(|r| r.key);
         }
         self.front
             .sort_by_key(|r| (r.method, r.scenario, r.seed, r.episode));
